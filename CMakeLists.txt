@@ -1,0 +1,31 @@
+cmake_minimum_required(VERSION 3.25)
+project(magalign VERSION 0.1.0 LANGUAGES CXX)
+
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+if(NOT CMAKE_BUILD_TYPE)
+  set(CMAKE_BUILD_TYPE Release)
+endif()
+# Results must not depend on the build machine: no -march=native, no fast-math.
+set(CMAKE_CXX_FLAGS_RELEASE "-O3 -DNDEBUG")
+add_compile_options(-Wall -Wextra)
+
+find_package(Eigen3 3.4 REQUIRED NO_MODULE)
+find_package(nlohmann_json 3 REQUIRED)
+find_package(Threads REQUIRED)
+
+add_subdirectory(core)
+add_subdirectory(server)
+
+option(MAGALIGN_TESTS "Build the tests" ON)
+if(MAGALIGN_TESTS)
+  enable_testing()
+  find_package(GTest REQUIRED)
+  add_subdirectory(tests)
+endif()
+
+option(MAGALIGN_BENCH "Build the benchmarks" ON)
+if(MAGALIGN_BENCH)
+  add_subdirectory(bench)
+endif()

@@ -1,0 +1,9 @@
+add_library(magalign_core STATIC
+  simulation.cpp
+  engine.cpp
+  model.cpp
+  neighbour_grid.cpp
+  serialize.cpp
+)
+target_include_directories(magalign_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(magalign_core PUBLIC Eigen3::Eigen)

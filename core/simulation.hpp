@@ -1,0 +1,132 @@
+// The two-stage protocol of SPEC §5 as one resumable run: stage 1 packs the bed under a
+// moving lid, stage 2 switches the field on and follows the alignment. This is the whole
+// interface the CLI and the daemon use: run with hooks, checkpoint, resume, summary.
+#pragma once
+
+#include <functional>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "spec.hpp"
+
+namespace magalign {
+
+enum class Stage { packing = 1, alignment = 2, done = 3 };
+const char* stage_name(Stage s);
+
+// One row of a time series (SPEC §6). Energies in J, lengths in diameters.
+struct Sample {
+  Stage stage = Stage::packing;
+  long step = 0;
+  double t_s = 0;  // stage time: 0 when the stage starts (stage 2: when the field switches on)
+  double alpha = 0, p2 = 0;
+  double ke_trans_J = 0, ke_rot_J = 0;
+  double e_zeeman_J = 0, e_dipolar_J = 0, e_elastic_J = 0, e_gravity_J = 0;
+  double coordination = 0;      // mean contacts per body (walls not counted)
+  double max_overlap_d = 0;     // largest overlap, particles and walls
+  double sliding_fraction = 0;  // share of particle contacts at the Coulomb limit
+  double bed_height_d = 0;      // top of the highest sphere
+  double packing_fraction = 0;  // sphere volume / (side^2 x bed height)
+  double lid_height_d = 0;
+  double rms_speed_m_s = 0;
+};
+
+struct Progress {
+  Stage stage = Stage::packing;
+  double fraction = 0;  // 0..1 over the whole run
+  double alpha = 0;
+  double t_s = 0;       // stage time
+  long step = 0;        // steps done in this stage
+};
+
+// Wall-clock seconds per named phase of a step (DESIGN §6).
+struct StageTimes {
+  double neighbours_s = 0, pairs_s = 0, walls_s = 0, field_s = 0, integrate_s = 0,
+         observe_s = 0, total_s = 0;
+  long steps = 0;
+  double particle_steps_per_s(int n_bodies) const;
+};
+
+struct Summary {
+  int n_bodies = 0;
+  // stage 1
+  double dt_packing_s = 0;
+  long steps_packing = 0;
+  double lid_height_d = 0, bed_height_d = 0;
+  double packing_fraction_lid = 0;  // sphere volume / volume under the lid
+  double packing_fraction_bed = 0;  // sphere volume / volume under the bed top
+  double coordination_packed = 0;
+  bool settled = false;             // false: stage 1 ended on settle_max_us
+  double packing_time_s = 0;        // simulated
+  double rms_speed_packed_m_s = 0;
+  // stage 2
+  double dt_alignment_s = 0;
+  long steps_alignment = 0;
+  double alignment_time_s = 0;  // simulated
+  bool plateaued = false;
+  double alpha_initial = 0, alpha_final = 0, alpha_max = 0, p2_final = 0;
+  double t90_s = -1;  // first time alpha reached alpha_0 + 0.9 (alpha_final - alpha_0); -1 if never
+  std::vector<double> cos_histogram;  // final cos(phi) counts, bins over [-1, 1]
+  double coordination_final = 0, sliding_fraction_final = 0;
+  // contact physics worth reporting (SPEC §4 note)
+  double normal_damping_ratio = 0;  // gamma_n m_eff sqrt(R delta) / (2 sqrt(k m_eff)) at rest overlap
+  double contact_time_alignment_s = 0;
+  // cost
+  StageTimes time_packing, time_alignment;
+};
+
+enum class RunStatus { completed, cancelled, failed };
+const char* status_name(RunStatus s);
+
+struct RunResult {
+  RunStatus status = RunStatus::completed;
+  std::string reason;  // failed: what blew up; cancelled: "cancelled"
+  Stage stage = Stage::packing;
+  long step = 0;
+};
+
+struct Hooks {
+  std::function<void(const Sample&)> on_sample;          // every sample, both stages
+  std::function<void(const Progress&)> on_progress;      // every progress_every_s of wall time
+  std::function<bool()> stop_requested;                  // polled every few steps
+  std::function<void(const std::string&)> on_packing;    // packing blob, once stage 1 ends
+  std::function<void(const std::string&)> on_checkpoint; // every checkpoint_every_s of wall time
+  double progress_every_s = 0.25;
+  double checkpoint_every_s = 0;  // 0: never
+};
+
+class Engine;  // core/engine.hpp
+
+class Simulation {
+ public:
+  // Stage 1 from a random sparse placement (seeded).
+  explicit Simulation(const Spec& spec);
+  // Stage 2 from a packing blob; throws std::invalid_argument naming the spec key that
+  // does not match the packing (particles.*, container.*, packing.filling_density_g_cm3).
+  static Simulation from_packing(const Spec& spec, const std::string& packing_blob);
+  // The exact state of a checkpoint; the continued run equals an uninterrupted one.
+  static Simulation resume(const Spec& spec, const std::string& checkpoint_blob);
+
+  Simulation(Simulation&&) noexcept;
+  Simulation& operator=(Simulation&&) noexcept;
+  ~Simulation();
+
+  // Runs until done, cancelled (stop_requested) or failed. A cancelled run can be
+  // checkpointed and resumed; calling run() again continues it.
+  RunResult run(const Hooks& hooks = {});
+
+  std::string checkpoint() const;
+  std::string packing() const;  // only valid once stage 1 has ended
+  Stage stage() const;
+  const Summary& summary() const;
+  const std::vector<Sample>& series(Stage s) const;
+  const Engine& engine() const;
+
+ private:
+  Simulation();
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace magalign

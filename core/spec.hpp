@@ -1,0 +1,86 @@
+// The job spec as plain C++: what a user asks for, in the units of the JSON keys.
+// Every default is the paper's (SPEC §1–§5, Table 1). Validation happens at the edge
+// (server/spec_json.cpp); core/ only asserts.
+#pragma once
+
+#include <array>
+#include <cstdint>
+#include <optional>
+#include <string>
+
+namespace magalign {
+
+struct ParticlesSpec {
+  int count = 1000;
+  double diameter_um = 1.0;
+  double density_g_cm3 = 7.5;                   // Table 1: sintered Nd-Fe-B
+  double specific_magnetization_Am2_kg = 148.6;  // Table 1: sigma
+  std::string shape = "sphere";                 // only "sphere" for now (clumps: issue 6)
+};
+
+struct MaterialSpec {
+  double youngs_modulus_GPa = 150.0;  // Table 1: E
+  double kn_over_E = 0.733;           // Table 1: k_n = 0.733 E
+  double kt_over_kn = 2.0 / 3.0;      // Table 1: k_t = 2/3 k_n
+  double gamma_n_per_s_m = 5e7;       // Table 1: gamma_n, 1/(s m)
+  double gammat_over_gamman = 2.0 / 7.0;
+  double friction = 0.3;                     // mu between particles
+  std::optional<double> wall_friction;       // unset: same as friction
+};
+
+struct ContainerSpec {
+  double side_d = 10.0;             // square base, in particle diameters
+  double initial_height_d = 200.0;  // lid start height, in diameters
+};
+
+struct PackingSpec {
+  double filling_density_g_cm3 = 3.4;  // target rho_f; the lid stops at h = N m / (rho_f side^2)
+  double gravity_m_s2 = 9.81;          // along -z
+  double lid_speed_m_s = 5.0;          // fast lid while far above its final height
+  double lid_slow_speed_m_s = 0.5;     // slow lid for the last slow_zone_d
+  double slow_zone_d = 5.0;
+  double settle_rms_speed_m_s = 0.05;  // settled when the rms body speed falls below this
+  double settle_max_us = 20.0;         // or after this long with the lid at its final height
+  std::optional<double> dt_s;          // unset: auto (contact-time rule at 2 x lid speed)
+};
+
+struct PlateauSpec {
+  bool enabled = false;
+  double window_us = 0.5;      // compare the mean alpha of the last two windows
+  double tolerance = 1e-3;     // stop when they differ by less than this
+};
+
+struct AlignmentSpec {
+  double field_T = 1.4;
+  std::array<double, 3> field_direction = {0.0, 0.0, 1.0};  // normalised by the parser
+  double duration_us = 3.0;
+  PlateauSpec plateau;
+  std::optional<double> dt_s;                   // unset: auto (contact-time rule, magnetic speed)
+  std::optional<double> dipole_cutoff_d = 2.5;  // unset ("none"): all pairs interact
+};
+
+struct NumericsSpec {
+  double skin_d = 0.1;            // Verlet skin, in diameters
+  double contact_steps = 50.0;    // tau_c >= contact_steps * dt (SPEC §5)
+  double max_overlap_d = 0.1;     // larger overlap = numerical blow-up
+};
+
+struct OutputSpec {
+  double sample_every_us = 0.01;          // stage 2 series interval
+  double packing_sample_every_us = 1.0;   // stage 1 series interval
+  int histogram_bins = 20;                // cos(phi) histogram in the summary
+};
+
+struct Spec {
+  std::string name;
+  std::uint64_t seed = 1;
+  ParticlesSpec particles;
+  MaterialSpec material;
+  ContainerSpec container;
+  PackingSpec packing;
+  AlignmentSpec alignment;
+  NumericsSpec numerics;
+  OutputSpec output;
+};
+
+}  // namespace magalign
