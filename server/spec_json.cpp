@@ -1,0 +1,585 @@
+#include "spec_json.hpp"
+
+#include <algorithm>
+#include <charconv>
+#include <cmath>
+#include <cstdio>
+#include <limits>
+#include <numbers>
+#include <set>
+#include <string_view>
+
+namespace magalign {
+
+using nlohmann::json;
+
+namespace {
+
+// Shortest text that reads back to the same double.
+std::string num(double x) {
+  char buf[64];
+  auto r = std::to_chars(buf, buf + sizeof buf, x);
+  return std::string(buf, r.ptr);
+}
+
+// A value as it appears in a message: numbers as written, strings quoted, others by type.
+std::string shown(const json& v) {
+  if (v.is_string() || v.is_number() || v.is_boolean() || v.is_null()) {
+    std::string s = v.dump(-1, ' ', false, json::error_handler_t::replace);
+    if (s.size() > 60) s = s.substr(0, 57) + "...";
+    return s;
+  }
+  return std::string("an ") + v.type_name();
+}
+
+// Four significant digits, for figures derived in a message.
+std::string approx(double x) {
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%.4g", x);
+  return buf;
+}
+
+std::string got(const json& v) {
+  if (v.is_number() || v.is_null()) return "got " + shown(v);
+  return std::string("got ") + v.type_name() + (v.is_string() || v.is_boolean() ? " " + shown(v) : "");
+}
+
+std::string escape_pointer(std::string_view key) {
+  std::string out;
+  for (char c : key) {
+    if (c == '~') out += "~0";
+    else if (c == '/') out += "~1";
+    else out += c;
+  }
+  return out;
+}
+
+std::size_t edit_distance(std::string_view a, std::string_view b) {
+  std::vector<std::size_t> row(b.size() + 1);
+  for (std::size_t j = 0; j <= b.size(); ++j) row[j] = j;
+  for (std::size_t i = 1; i <= a.size(); ++i) {
+    std::size_t diag = row[0];
+    row[0] = i;
+    for (std::size_t j = 1; j <= b.size(); ++j) {
+      std::size_t up = row[j];
+      bool same = std::tolower(static_cast<unsigned char>(a[i - 1])) ==
+                  std::tolower(static_cast<unsigned char>(b[j - 1]));
+      row[j] = std::min({row[j] + 1, row[j - 1] + 1, diag + (same ? 0 : 1)});
+      diag = up;
+    }
+  }
+  return row[b.size()];
+}
+
+// A numeric interval; unbounded sides use infinity.
+struct Range {
+  double lo, hi;
+  bool lo_open, hi_open;
+  bool contains(double x) const {
+    return (lo_open ? x > lo : x >= lo) && (hi_open ? x < hi : x <= hi);
+  }
+  std::string text() const {
+    bool has_lo = std::isfinite(lo), has_hi = std::isfinite(hi);
+    if (has_lo && has_hi)
+      return std::string(lo_open ? "(" : "[") + num(lo) + ", " + num(hi) + (hi_open ? ")" : "]");
+    if (has_lo) return std::string(lo_open ? "> " : ">= ") + num(lo);
+    if (has_hi) return std::string(hi_open ? "< " : "<= ") + num(hi);
+    return "any number";
+  }
+};
+constexpr double inf = std::numeric_limits<double>::infinity();
+Range closed(double lo, double hi) { return {lo, hi, false, false}; }
+Range left_open(double lo, double hi) { return {lo, hi, true, false}; }
+Range positive() { return {0, inf, true, true}; }
+Range non_negative() { return {0, inf, false, true}; }
+
+// Walks one JSON object at a time, collecting issues instead of throwing.
+class Reader {
+ public:
+  std::vector<SpecIssue> issues;
+
+  void add(std::string path, std::string message) {
+    issues.push_back({std::move(path), std::move(message)});
+  }
+
+  // Any issue at path or below it among the first n issues?
+  bool bad(const std::string& path, std::size_t n) const {
+    return std::any_of(issues.begin(), issues.begin() + static_cast<std::ptrdiff_t>(n), [&](const SpecIssue& i) {
+      return i.path == path || i.path.starts_with(path + "/");
+    });
+  }
+
+  // Checks that j is an object with only the allowed keys. False if j is not an object.
+  bool object(const json& j, const std::string& path, const std::vector<std::string_view>& keys) {
+    if (!j.is_object()) {
+      add(path, std::string("expected an object, ") + got(j));
+      return false;
+    }
+    for (const auto& [key, value] : j.items()) {
+      if (std::find(keys.begin(), keys.end(), key) != keys.end()) continue;
+      std::string list, best;
+      std::size_t best_d = std::numeric_limits<std::size_t>::max();
+      for (auto k : keys) {
+        list += (list.empty() ? "" : ", ") + std::string(k);
+        std::size_t d = edit_distance(key, k);
+        if (d < best_d) best_d = d, best = std::string(k);
+      }
+      std::string msg = "unknown key; expected one of: " + list;
+      if (best_d <= std::max<std::size_t>(2, key.size() / 3)) msg += " (did you mean \"" + best + "\"?)";
+      add(path + "/" + escape_pointer(key), msg);
+    }
+    return true;
+  }
+
+  static const json* find(const json& obj, std::string_view key) {
+    auto it = obj.find(key);
+    return it == obj.end() ? nullptr : &*it;
+  }
+
+  // Reads a finite number in range into out; leaves out untouched on any problem.
+  void number(const json& obj, const std::string& path, std::string_view key, double& out, Range r) {
+    const json* v = find(obj, key);
+    if (!v) return;
+    std::string p = path + "/" + std::string(key);
+    if (auto x = checked_number(*v, p, r)) out = *x;
+  }
+
+  std::optional<double> checked_number(const json& v, const std::string& p, Range r,
+                                       const char* expected = "a number") {
+    if (!v.is_number()) {
+      add(p, std::string("expected ") + expected + ", " + got(v));
+      return std::nullopt;
+    }
+    double x = v.get<double>();
+    if (!std::isfinite(x) || !r.contains(x)) {
+      add(p, "must be " + range_words(r) + ", got " + shown(v));
+      return std::nullopt;
+    }
+    return x;
+  }
+
+  static std::string range_words(const Range& r) {
+    std::string t = r.text();
+    return (std::isfinite(r.lo) && std::isfinite(r.hi)) ? "in " + t : t;
+  }
+
+  // Integers: JSON integers, or numbers written with a fraction or exponent (1e6) whose
+  // value is a whole number.
+  std::optional<long double> integer_value(const json& v, const std::string& p) {
+    if (v.is_number_unsigned()) return static_cast<long double>(v.get<std::uint64_t>());
+    if (v.is_number_integer()) return static_cast<long double>(v.get<std::int64_t>());
+    if (v.is_number_float()) {
+      double x = v.get<double>();
+      if (std::isfinite(x) && x == std::floor(x)) return x;
+      add(p, "expected an integer, got " + shown(v));
+      return std::nullopt;
+    }
+    add(p, std::string("expected an integer, ") + got(v));
+    return std::nullopt;
+  }
+
+  void integer(const json& obj, const std::string& path, std::string_view key, int& out,
+               long lo, long hi) {
+    const json* v = find(obj, key);
+    if (!v) return;
+    std::string p = path + "/" + std::string(key);
+    auto x = integer_value(*v, p);
+    if (!x) return;
+    if (*x < lo || *x > hi) {
+      add(p, "must be an integer in [" + std::to_string(lo) + ", " + std::to_string(hi) +
+                 "], got " + shown(*v));
+      return;
+    }
+    out = static_cast<int>(*x);
+  }
+
+  void boolean(const json& obj, const std::string& path, std::string_view key, bool& out) {
+    const json* v = find(obj, key);
+    if (!v) return;
+    if (!v->is_boolean()) {
+      add(path + "/" + std::string(key), std::string("expected true or false, ") + got(*v));
+      return;
+    }
+    out = v->get<bool>();
+  }
+
+  // A number in r, or the given keyword meaning "unset".
+  void number_or_word(const json& obj, const std::string& path, std::string_view key,
+                      std::optional<double>& out, Range r, const char* word) {
+    const json* v = find(obj, key);
+    if (!v) return;
+    std::string p = path + "/" + std::string(key);
+    if (v->is_string()) {
+      if (v->get<std::string>() == word) {
+        out.reset();
+      } else {
+        add(p, std::string("expected \"") + word + "\" or a number " + range_words(r) + ", " + got(*v));
+      }
+      return;
+    }
+    std::string expected = std::string("\"") + word + "\" or a number";
+    if (auto x = checked_number(*v, p, r, expected.c_str())) out = *x;
+  }
+};
+
+std::size_t utf8_length(const std::string& s) {
+  return static_cast<std::size_t>(
+      std::count_if(s.begin(), s.end(), [](char c) { return (static_cast<unsigned char>(c) & 0xC0) != 0x80; }));
+}
+
+bool valid_utf8(const std::string& s) {
+  try {
+    (void)json(s).dump();
+    return true;
+  } catch (const json::type_error&) {
+    return false;
+  }
+}
+
+void read_particles(Reader& r, const json& j, ParticlesSpec& s) {
+  const std::string p = "/particles";
+  if (!r.object(j, p, {"count", "diameter_um", "density_g_cm3", "specific_magnetization_Am2_kg", "shape"}))
+    return;
+  r.integer(j, p, "count", s.count, 1, 2'000'000);
+  r.number(j, p, "diameter_um", s.diameter_um, left_open(0, 1000));
+  r.number(j, p, "density_g_cm3", s.density_g_cm3, left_open(0, 30));
+  r.number(j, p, "specific_magnetization_Am2_kg", s.specific_magnetization_Am2_kg, closed(0, 1000));
+  if (const json* v = Reader::find(j, "shape")) {
+    if (!v->is_string()) {
+      r.add(p + "/shape", std::string("expected a string, ") + got(*v));
+    } else if (v->get<std::string>() != "sphere") {
+      r.add(p + "/shape", "only \"sphere\" is supported so far; clumps are planned");
+    } else {
+      s.shape = "sphere";
+    }
+  }
+}
+
+void read_material(Reader& r, const json& j, MaterialSpec& s) {
+  const std::string p = "/material";
+  if (!r.object(j, p, {"youngs_modulus_GPa", "kn_over_E", "kt_over_kn", "gamma_n_per_s_m",
+                       "gammat_over_gamman", "friction", "wall_friction"}))
+    return;
+  r.number(j, p, "youngs_modulus_GPa", s.youngs_modulus_GPa, left_open(0, 2000));
+  r.number(j, p, "kn_over_E", s.kn_over_E, left_open(0, 10));
+  r.number(j, p, "kt_over_kn", s.kt_over_kn, closed(0, 10));
+  r.number(j, p, "gamma_n_per_s_m", s.gamma_n_per_s_m, closed(0, 1e15));
+  r.number(j, p, "gammat_over_gamman", s.gammat_over_gamman, closed(0, 10));
+  r.number(j, p, "friction", s.friction, closed(0, 1));
+  if (const json* v = Reader::find(j, "wall_friction")) {
+    if (v->is_null()) {
+      s.wall_friction.reset();
+    } else if (auto x = r.checked_number(*v, p + "/wall_friction", closed(0, 1),
+                                         "null (same as friction) or a number")) {
+      s.wall_friction = *x;
+    }
+  }
+}
+
+void read_container(Reader& r, const json& j, ContainerSpec& s) {
+  const std::string p = "/container";
+  if (!r.object(j, p, {"side_d", "initial_height_d"})) return;
+  r.number(j, p, "side_d", s.side_d, closed(2, 10000));
+  r.number(j, p, "initial_height_d", s.initial_height_d, closed(2, 1e6));
+}
+
+void read_packing(Reader& r, const json& j, PackingSpec& s) {
+  const std::string p = "/packing";
+  if (!r.object(j, p, {"filling_density_g_cm3", "gravity_m_s2", "lid_speed_m_s", "lid_slow_speed_m_s",
+                       "slow_zone_d", "settle_rms_speed_m_s", "settle_max_us", "dt_s"}))
+    return;
+  r.number(j, p, "filling_density_g_cm3", s.filling_density_g_cm3, positive());
+  r.number(j, p, "gravity_m_s2", s.gravity_m_s2, closed(0, 1000));
+  r.number(j, p, "lid_speed_m_s", s.lid_speed_m_s, left_open(0, 100));
+  // The bound depends on lid_speed_m_s: checked in cross_check once both are known.
+  r.number(j, p, "lid_slow_speed_m_s", s.lid_slow_speed_m_s, left_open(0, 100));
+  r.number(j, p, "slow_zone_d", s.slow_zone_d, closed(0, 1000));
+  r.number(j, p, "settle_rms_speed_m_s", s.settle_rms_speed_m_s, non_negative());
+  r.number(j, p, "settle_max_us", s.settle_max_us, closed(0, 1e4));
+  r.number_or_word(j, p, "dt_s", s.dt_s, left_open(0, 1e-6), "auto");
+}
+
+void read_alignment(Reader& r, const json& j, AlignmentSpec& s) {
+  const std::string p = "/alignment";
+  if (!r.object(j, p, {"field_T", "field_direction", "duration_us", "plateau", "dt_s", "dipole_cutoff_d"}))
+    return;
+  r.number(j, p, "field_T", s.field_T, closed(0, 100));
+  if (const json* v = Reader::find(j, "field_direction")) {
+    const std::string q = p + "/field_direction";
+    if (!v->is_array() || v->size() != 3) {
+      r.add(q, std::string("expected an array of 3 numbers [x, y, z], ") +
+                   (v->is_array() ? "got " + std::to_string(v->size()) + " elements" : got(*v)));
+    } else {
+      std::array<double, 3> d{};
+      bool ok = true;
+      for (std::size_t i = 0; i < 3; ++i) {
+        auto x = r.checked_number((*v)[i], q + "/" + std::to_string(i), {-inf, inf, true, true});
+        ok = ok && x.has_value();
+        if (x) d[i] = *x;
+      }
+      double n2 = d[0] * d[0] + d[1] * d[1] + d[2] * d[2];
+      if (ok && !(n2 > 0 && std::isfinite(n2))) {
+        r.add(q, "must have non-zero (finite) length, e.g. [0, 0, 1] for +z");
+      } else if (ok) {
+        // Leave an already-unit vector alone so that spec_to_json -> parse_spec is exact.
+        if (std::abs(n2 - 1.0) > 4 * std::numeric_limits<double>::epsilon()) {
+          double n = std::sqrt(n2);
+          for (double& c : d) c /= n;
+        }
+        s.field_direction = d;
+      }
+    }
+  }
+  r.number(j, p, "duration_us", s.duration_us, left_open(0, 1e5));
+  if (const json* v = Reader::find(j, "plateau")) {
+    const std::string q = p + "/plateau";
+    if (r.object(*v, q, {"enabled", "window_us", "tolerance"})) {
+      r.boolean(*v, q, "enabled", s.plateau.enabled);
+      r.number(*v, q, "window_us", s.plateau.window_us, positive());
+      r.number(*v, q, "tolerance", s.plateau.tolerance, positive());
+    }
+  }
+  r.number_or_word(j, p, "dt_s", s.dt_s, left_open(0, 1e-6), "auto");
+  r.number_or_word(j, p, "dipole_cutoff_d", s.dipole_cutoff_d, {1.0, inf, false, true}, "none");
+}
+
+void read_numerics(Reader& r, const json& j, NumericsSpec& s) {
+  const std::string p = "/numerics";
+  if (!r.object(j, p, {"skin_d", "contact_steps", "max_overlap_d"})) return;
+  r.number(j, p, "skin_d", s.skin_d, left_open(0, 1));
+  r.number(j, p, "contact_steps", s.contact_steps, closed(5, 1000));
+  r.number(j, p, "max_overlap_d", s.max_overlap_d, left_open(0, 0.5));
+}
+
+void read_output(Reader& r, const json& j, OutputSpec& s) {
+  const std::string p = "/output";
+  if (!r.object(j, p, {"sample_every_us", "packing_sample_every_us", "histogram_bins"})) return;
+  r.number(j, p, "sample_every_us", s.sample_every_us, positive());
+  r.number(j, p, "packing_sample_every_us", s.packing_sample_every_us, positive());
+  r.integer(j, p, "histogram_bins", s.histogram_bins, 1, 1000);
+}
+
+void read_top(Reader& r, const json& j, Spec& s) {
+  if (!r.object(j, "", {"name", "seed", "particles", "material", "container", "packing", "alignment",
+                        "numerics", "output"}))
+    return;
+  if (const json* v = Reader::find(j, "name")) {
+    if (!v->is_string()) {
+      r.add("/name", std::string("expected a string, ") + got(*v));
+    } else {
+      std::string name = v->get<std::string>();
+      if (!valid_utf8(name)) r.add("/name", "is not valid UTF-8");
+      else if (utf8_length(name) > 200)
+        r.add("/name", "must be at most 200 characters, got " + std::to_string(utf8_length(name)));
+      else s.name = std::move(name);
+    }
+  }
+  if (const json* v = Reader::find(j, "seed")) {
+    if (v->is_number_unsigned()) {
+      s.seed = v->get<std::uint64_t>();
+    } else if (v->is_number_integer()) {
+      if (v->get<std::int64_t>() < 0) r.add("/seed", "must be a non-negative integer, got " + shown(*v));
+      else s.seed = static_cast<std::uint64_t>(v->get<std::int64_t>());
+    } else if (auto x = r.integer_value(*v, "/seed")) {
+      // Whole numbers written as floats; beyond 2^53 they are not exact, so refuse them.
+      if (*x < 0 || *x > 9007199254740992.0L)
+        r.add("/seed", "must be a non-negative integer (write large seeds without exponent), got " + shown(*v));
+      else s.seed = static_cast<std::uint64_t>(*x);
+    }
+  }
+  if (const json* v = Reader::find(j, "particles")) read_particles(r, *v, s.particles);
+  if (const json* v = Reader::find(j, "material")) read_material(r, *v, s.material);
+  if (const json* v = Reader::find(j, "container")) read_container(r, *v, s.container);
+  if (const json* v = Reader::find(j, "packing")) read_packing(r, *v, s.packing);
+  if (const json* v = Reader::find(j, "alignment")) read_alignment(r, *v, s.alignment);
+  if (const json* v = Reader::find(j, "numerics")) read_numerics(r, *v, s.numerics);
+  if (const json* v = Reader::find(j, "output")) read_output(r, *v, s.output);
+}
+
+// Checks that tie several keys together; each runs only when its inputs were read cleanly,
+// so one typo does not cascade into a list of follow-up complaints.
+void cross_check(Reader& r, const Spec& s) {
+  const std::size_t read_issues = r.issues.size();  // judge inputs by the reading only
+  auto clean = [&](std::initializer_list<const char*> paths) {
+    return std::none_of(paths.begin(), paths.end(), [&](const char* p) { return r.bad(p, read_issues); });
+  };
+  const SpecFigures f = spec_figures(s);
+
+  if (clean({"/packing/lid_speed_m_s", "/packing/lid_slow_speed_m_s"}) &&
+      s.packing.lid_slow_speed_m_s > s.packing.lid_speed_m_s) {
+    r.add("/packing/lid_slow_speed_m_s",
+          "must be in (0, packing.lid_speed_m_s = " + num(s.packing.lid_speed_m_s) + "], got " +
+              num(s.packing.lid_slow_speed_m_s));
+  }
+
+  bool densities = clean({"/particles/density_g_cm3", "/packing/filling_density_g_cm3"});
+  if (densities && f.filling_fraction >= kRandomClosePacking) {
+    r.add("/packing/filling_density_g_cm3",
+          "must be below " + num(kRandomClosePacking) + " x particles.density_g_cm3 = " +
+              num(kRandomClosePacking * s.particles.density_g_cm3) +
+              " g/cm3 (random close packing), got " + num(s.packing.filling_density_g_cm3) +
+              " (" + num(std::round(f.filling_fraction * 1000) / 10) + " % of particles.density_g_cm3)");
+    densities = false;
+  }
+
+  const bool geometry = densities && clean({"/particles/count", "/container/side_d"});
+  if (geometry && f.lid_height_d < 1.0) {
+    r.add("/packing/filling_density_g_cm3",
+          "final lid height would be " + approx(f.lid_height_d) +
+              " d, below one diameter; lower packing.filling_density_g_cm3 or container.side_d, or raise "
+              "particles.count");
+  }
+  if (geometry && clean({"/container/initial_height_d"}) && f.lid_height_d >= s.container.initial_height_d) {
+    r.add("/container/initial_height_d",
+          "must be above the final lid height " + approx(f.lid_height_d) + " d (from particles.count, " +
+              "container.side_d and packing.filling_density_g_cm3), got " + num(s.container.initial_height_d));
+  }
+  if (clean({"/particles/count", "/container/side_d", "/container/initial_height_d"}) &&
+      f.start_volume_fraction > kMaxStartVolumeFraction) {
+    const double need = s.particles.count * (std::numbers::pi / 6) /
+                        (kMaxStartVolumeFraction * s.container.side_d * s.container.side_d);
+    r.add("/container/initial_height_d",
+          "too low for a sparse start: " + std::to_string(s.particles.count) + " spheres would fill " +
+              num(std::round(f.start_volume_fraction * 1000) / 10) + " % of the container (at most " +
+              num(kMaxStartVolumeFraction * 100) + " %); needs at least " + num(std::ceil(need * 10) / 10) +
+              " d for container.side_d = " + num(s.container.side_d) + ", got " + num(s.container.initial_height_d));
+  }
+}
+
+std::string summary_of(const std::vector<SpecIssue>& issues) {
+  std::string s = "invalid spec: ";
+  if (issues.empty()) return s + "(no details)";
+  const auto& first = issues.front();
+  s += (first.path.empty() ? std::string("(top level)") : first.path) + ": " + first.message;
+  if (issues.size() > 1) s += " (and " + std::to_string(issues.size() - 1) + " more)";
+  return s;
+}
+
+}  // namespace
+
+SpecError::SpecError(std::vector<SpecIssue> issues)
+    : std::runtime_error(summary_of(issues)), issues_(std::move(issues)) {}
+
+SpecFigures spec_figures(const Spec& s) {
+  SpecFigures f;
+  const double pi = std::numbers::pi;
+  const double side2 = s.container.side_d * s.container.side_d;
+  f.lid_height_d = s.particles.count * pi * s.particles.density_g_cm3 /
+                   (6 * s.packing.filling_density_g_cm3 * side2);
+  f.lid_height_um = f.lid_height_d * s.particles.diameter_um;
+  const double d_m = s.particles.diameter_um * 1e-6;
+  const double rho_kg_m3 = s.particles.density_g_cm3 * 1e3;
+  f.body_mass_kg = rho_kg_m3 * pi * d_m * d_m * d_m / 6;
+  f.moment_Am2 = s.particles.specific_magnetization_Am2_kg * f.body_mass_kg;
+  f.filling_fraction = s.packing.filling_density_g_cm3 / s.particles.density_g_cm3;
+  f.start_volume_fraction = s.particles.count * (pi / 6) / (side2 * s.container.initial_height_d);
+  return f;
+}
+
+Spec parse_spec(const json& j) {
+  Reader r;
+  Spec s{};
+  read_top(r, j, s);
+  if (j.is_object()) cross_check(r, s);
+  if (!r.issues.empty()) throw SpecError(std::move(r.issues));
+  return s;
+}
+
+json spec_to_json(const Spec& s) {
+  auto opt = [](const std::optional<double>& v, const char* word) -> json {
+    return v ? json(*v) : json(word);
+  };
+  json j;
+  j["name"] = s.name;
+  j["seed"] = s.seed;
+  j["particles"] = {
+      {"count", s.particles.count},
+      {"diameter_um", s.particles.diameter_um},
+      {"density_g_cm3", s.particles.density_g_cm3},
+      {"specific_magnetization_Am2_kg", s.particles.specific_magnetization_Am2_kg},
+      {"shape", s.particles.shape},
+  };
+  j["material"] = {
+      {"youngs_modulus_GPa", s.material.youngs_modulus_GPa},
+      {"kn_over_E", s.material.kn_over_E},
+      {"kt_over_kn", s.material.kt_over_kn},
+      {"gamma_n_per_s_m", s.material.gamma_n_per_s_m},
+      {"gammat_over_gamman", s.material.gammat_over_gamman},
+      {"friction", s.material.friction},
+      {"wall_friction", s.material.wall_friction ? json(*s.material.wall_friction) : json(nullptr)},
+  };
+  j["container"] = {
+      {"side_d", s.container.side_d},
+      {"initial_height_d", s.container.initial_height_d},
+  };
+  j["packing"] = {
+      {"filling_density_g_cm3", s.packing.filling_density_g_cm3},
+      {"gravity_m_s2", s.packing.gravity_m_s2},
+      {"lid_speed_m_s", s.packing.lid_speed_m_s},
+      {"lid_slow_speed_m_s", s.packing.lid_slow_speed_m_s},
+      {"slow_zone_d", s.packing.slow_zone_d},
+      {"settle_rms_speed_m_s", s.packing.settle_rms_speed_m_s},
+      {"settle_max_us", s.packing.settle_max_us},
+      {"dt_s", opt(s.packing.dt_s, "auto")},
+  };
+  j["alignment"] = {
+      {"field_T", s.alignment.field_T},
+      {"field_direction", s.alignment.field_direction},
+      {"duration_us", s.alignment.duration_us},
+      {"plateau",
+       {{"enabled", s.alignment.plateau.enabled},
+        {"window_us", s.alignment.plateau.window_us},
+        {"tolerance", s.alignment.plateau.tolerance}}},
+      {"dt_s", opt(s.alignment.dt_s, "auto")},
+      {"dipole_cutoff_d", opt(s.alignment.dipole_cutoff_d, "none")},
+  };
+  j["numerics"] = {
+      {"skin_d", s.numerics.skin_d},
+      {"contact_steps", s.numerics.contact_steps},
+      {"max_overlap_d", s.numerics.max_overlap_d},
+  };
+  j["output"] = {
+      {"sample_every_us", s.output.sample_every_us},
+      {"packing_sample_every_us", s.output.packing_sample_every_us},
+      {"histogram_bins", s.output.histogram_bins},
+  };
+  return j;
+}
+
+void set_path(json& j, const std::string& dotted, const std::string& value) {
+  std::vector<std::string> keys;
+  std::size_t start = 0;
+  while (true) {
+    std::size_t dot = dotted.find('.', start);
+    keys.push_back(dotted.substr(start, dot == std::string::npos ? std::string::npos : dot - start));
+    if (dot == std::string::npos) break;
+    start = dot + 1;
+  }
+  std::string pointer;
+  for (const auto& k : keys) pointer += "/" + escape_pointer(k);
+  if (std::any_of(keys.begin(), keys.end(), [](const std::string& k) { return k.empty(); })) {
+    throw SpecError({{pointer, "cannot set \"" + dotted + "\": empty key; write e.g. alignment.field_T=0.5"}});
+  }
+  if (j.is_null()) j = json::object();
+  json* node = &j;
+  std::string at;
+  for (std::size_t i = 0; i < keys.size(); ++i) {
+    if (!node->is_object()) {
+      throw SpecError({{at, "cannot set \"" + dotted + "\": " + (at.empty() ? "the spec" : at) + " is " +
+                                "a " + node->type_name() + ", not an object"}});
+    }
+    at += "/" + escape_pointer(keys[i]);
+    node = &(*node)[keys[i]];
+    if (i + 1 < keys.size() && node->is_null()) *node = json::object();
+  }
+  json parsed = json::parse(value, nullptr, /*allow_exceptions=*/false);
+  *node = parsed.is_discarded() ? json(value) : std::move(parsed);
+}
+
+json issues_to_json(const std::vector<SpecIssue>& issues) {
+  json a = json::array();
+  for (const auto& i : issues) a.push_back({{"path", i.path}, {"message", i.message}});
+  return a;
+}
+
+}  // namespace magalign

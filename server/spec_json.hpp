@@ -1,0 +1,63 @@
+// The one JSON edge for job specs (DESIGN §7: validate once, at the edge). Used by the
+// command-line tool and by the daemon: nothing here prints or exits; every problem is
+// reported as data in a SpecError.
+#pragma once
+
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "spec.hpp"
+
+namespace magalign {
+
+struct SpecIssue {
+  std::string path;     // JSON Pointer of the offending key, e.g. "/alignment/field_T"; "" = the whole spec
+  std::string message;  // what is wrong and what is allowed
+};
+
+// Carries every problem found, not just the first.
+class SpecError : public std::runtime_error {
+ public:
+  explicit SpecError(std::vector<SpecIssue> issues);
+  const std::vector<SpecIssue>& issues() const noexcept { return issues_; }
+
+ private:
+  std::vector<SpecIssue> issues_;
+};
+
+// Spec{} overlaid with the keys of j (names and nesting exactly as in core/spec.hpp),
+// range-checked and cross-checked. Throws SpecError listing all problems.
+Spec parse_spec(const nlohmann::json& j);
+
+// The full resolved spec, every key present: parse_spec(spec_to_json(s)) == s.
+// Unset optionals are written as "auto" (dt_s), "none" (dipole_cutoff_d), null (wall_friction).
+nlohmann::json spec_to_json(const Spec& spec);
+
+// --set support: "alignment.field_T" + "0.5" sets j["alignment"]["field_T"] = 0.5. The value
+// is parsed as JSON when it is valid JSON, otherwise taken as a plain string. Missing
+// intermediate objects are created. Throws SpecError when the path is empty or runs
+// through a value that is not an object.
+void set_path(nlohmann::json& j, const std::string& dotted, const std::string& value);
+
+// Figures that follow from a spec alone (no simulation), in the units of their names.
+struct SpecFigures {
+  double lid_height_d = 0;           // final lid height h = N m / (rho_f side^2), SPEC §5
+  double lid_height_um = 0;
+  double body_mass_kg = 0;           // one sphere
+  double moment_Am2 = 0;             // |m| = sigma * mass, SPEC §1
+  double filling_fraction = 0;       // rho_f / rho: volume fraction under the lid at the end
+  double start_volume_fraction = 0;  // sphere volume / container volume at the sparse start
+};
+SpecFigures spec_figures(const Spec& spec);
+
+// Limits the parser enforces that are not plain ranges of one key.
+inline constexpr double kRandomClosePacking = 0.64;  // filling_density / density must stay below
+inline constexpr double kMaxStartVolumeFraction = 0.3;
+
+// [{"path": ..., "message": ...}, ...] for API answers.
+nlohmann::json issues_to_json(const std::vector<SpecIssue>& issues);
+
+}  // namespace magalign

@@ -1,0 +1,471 @@
+#include "spec_json.hpp"
+
+#include <cmath>
+#include <numbers>
+
+#include <gtest/gtest.h>
+
+namespace magalign {
+namespace {
+
+using nlohmann::json;
+
+// Field-by-field equality: core/spec.hpp has no operator==, and comparing through
+// spec_to_json would hide a key that spec_to_json forgets.
+void expect_same(const Spec& a, const Spec& b) {
+  EXPECT_EQ(a.name, b.name);
+  EXPECT_EQ(a.seed, b.seed);
+  EXPECT_EQ(a.particles.count, b.particles.count);
+  EXPECT_EQ(a.particles.diameter_um, b.particles.diameter_um);
+  EXPECT_EQ(a.particles.density_g_cm3, b.particles.density_g_cm3);
+  EXPECT_EQ(a.particles.specific_magnetization_Am2_kg, b.particles.specific_magnetization_Am2_kg);
+  EXPECT_EQ(a.particles.shape, b.particles.shape);
+  EXPECT_EQ(a.material.youngs_modulus_GPa, b.material.youngs_modulus_GPa);
+  EXPECT_EQ(a.material.kn_over_E, b.material.kn_over_E);
+  EXPECT_EQ(a.material.kt_over_kn, b.material.kt_over_kn);
+  EXPECT_EQ(a.material.gamma_n_per_s_m, b.material.gamma_n_per_s_m);
+  EXPECT_EQ(a.material.gammat_over_gamman, b.material.gammat_over_gamman);
+  EXPECT_EQ(a.material.friction, b.material.friction);
+  EXPECT_EQ(a.material.wall_friction, b.material.wall_friction);
+  EXPECT_EQ(a.container.side_d, b.container.side_d);
+  EXPECT_EQ(a.container.initial_height_d, b.container.initial_height_d);
+  EXPECT_EQ(a.packing.filling_density_g_cm3, b.packing.filling_density_g_cm3);
+  EXPECT_EQ(a.packing.gravity_m_s2, b.packing.gravity_m_s2);
+  EXPECT_EQ(a.packing.lid_speed_m_s, b.packing.lid_speed_m_s);
+  EXPECT_EQ(a.packing.lid_slow_speed_m_s, b.packing.lid_slow_speed_m_s);
+  EXPECT_EQ(a.packing.slow_zone_d, b.packing.slow_zone_d);
+  EXPECT_EQ(a.packing.settle_rms_speed_m_s, b.packing.settle_rms_speed_m_s);
+  EXPECT_EQ(a.packing.settle_max_us, b.packing.settle_max_us);
+  EXPECT_EQ(a.packing.dt_s, b.packing.dt_s);
+  EXPECT_EQ(a.alignment.field_T, b.alignment.field_T);
+  EXPECT_EQ(a.alignment.field_direction, b.alignment.field_direction);
+  EXPECT_EQ(a.alignment.duration_us, b.alignment.duration_us);
+  EXPECT_EQ(a.alignment.plateau.enabled, b.alignment.plateau.enabled);
+  EXPECT_EQ(a.alignment.plateau.window_us, b.alignment.plateau.window_us);
+  EXPECT_EQ(a.alignment.plateau.tolerance, b.alignment.plateau.tolerance);
+  EXPECT_EQ(a.alignment.dt_s, b.alignment.dt_s);
+  EXPECT_EQ(a.alignment.dipole_cutoff_d, b.alignment.dipole_cutoff_d);
+  EXPECT_EQ(a.numerics.skin_d, b.numerics.skin_d);
+  EXPECT_EQ(a.numerics.contact_steps, b.numerics.contact_steps);
+  EXPECT_EQ(a.numerics.max_overlap_d, b.numerics.max_overlap_d);
+  EXPECT_EQ(a.output.sample_every_us, b.output.sample_every_us);
+  EXPECT_EQ(a.output.packing_sample_every_us, b.output.packing_sample_every_us);
+  EXPECT_EQ(a.output.histogram_bins, b.output.histogram_bins);
+}
+
+// The issues parse_spec reports for j; fails the test if it accepts j.
+std::vector<SpecIssue> issues_of(const json& j) {
+  try {
+    parse_spec(j);
+  } catch (const SpecError& e) {
+    return e.issues();
+  }
+  ADD_FAILURE() << "parse_spec accepted " << j.dump();
+  return {};
+}
+
+// The single issue for j, which must be at path; returns its message.
+std::string only_issue(const json& j, const std::string& path) {
+  auto issues = issues_of(j);
+  if (issues.size() != 1) {
+    std::string all;
+    for (const auto& i : issues) all += "\n  " + i.path + ": " + i.message;
+    ADD_FAILURE() << "expected one issue at " << path << ", got " << issues.size() << ":" << all;
+    return {};
+  }
+  EXPECT_EQ(issues[0].path, path);
+  return issues[0].message;
+}
+
+bool contains(const std::string& s, const std::string& part) { return s.find(part) != std::string::npos; }
+
+TEST(ParseSpec, EmptyObjectGivesTheDefaults) { expect_same(parse_spec(json::object()), Spec{}); }
+
+TEST(ParseSpec, OverlaysOnlyTheGivenKeys) {
+  Spec s = parse_spec({{"alignment", {{"field_T", 0.5}, {"plateau", {{"enabled", true}}}}},
+                       {"particles", {{"count", 400}}}});
+  EXPECT_EQ(s.alignment.field_T, 0.5);
+  EXPECT_TRUE(s.alignment.plateau.enabled);
+  EXPECT_EQ(s.alignment.plateau.window_us, Spec{}.alignment.plateau.window_us);
+  EXPECT_EQ(s.particles.count, 400);
+  EXPECT_EQ(s.particles.diameter_um, Spec{}.particles.diameter_um);
+}
+
+TEST(ParseSpec, DefaultsWrittenOutRoundTrip) { expect_same(parse_spec(spec_to_json(Spec{})), Spec{}); }
+
+TEST(ParseSpec, EveryKeyChangedRoundTrips) {
+  Spec s;
+  s.name = "round trip ü";
+  s.seed = 18446744073709551615ull;
+  s.particles.count = 1234;
+  s.particles.diameter_um = 2.5;
+  s.particles.density_g_cm3 = 7.6;
+  s.particles.specific_magnetization_Am2_kg = 150.1;
+  s.material.youngs_modulus_GPa = 160;
+  s.material.kn_over_E = 0.7;
+  s.material.kt_over_kn = 0.6;
+  s.material.gamma_n_per_s_m = 1e6;
+  s.material.gammat_over_gamman = 0.3;
+  s.material.friction = 0.1 + 0.2;  // not exactly 0.3: the digits must survive
+  s.material.wall_friction = 0.25;
+  s.container.side_d = 12;
+  s.container.initial_height_d = 250;
+  s.packing.filling_density_g_cm3 = 3.0;
+  s.packing.gravity_m_s2 = 9.8;
+  s.packing.lid_speed_m_s = 4;
+  s.packing.lid_slow_speed_m_s = 0.4;
+  s.packing.slow_zone_d = 6;
+  s.packing.settle_rms_speed_m_s = 0.01;
+  s.packing.settle_max_us = 30;
+  s.packing.dt_s = 1e-9;
+  s.alignment.field_T = 0.7;
+  s.alignment.field_direction = {1.0 / std::sqrt(2.0), 0.0, 1.0 / std::sqrt(2.0)};
+  s.alignment.duration_us = 2;
+  s.alignment.plateau = {true, 0.25, 1e-4};
+  s.alignment.dt_s = 1e-11;
+  s.alignment.dipole_cutoff_d.reset();
+  s.numerics.skin_d = 0.2;
+  s.numerics.contact_steps = 60;
+  s.numerics.max_overlap_d = 0.05;
+  s.output.sample_every_us = 0.02;
+  s.output.packing_sample_every_us = 0.5;
+  s.output.histogram_bins = 40;
+  json j = spec_to_json(s);
+  expect_same(parse_spec(j), s);
+  // Through text as well, as spec.json is written and read.
+  expect_same(parse_spec(json::parse(j.dump(2))), s);
+}
+
+TEST(SpecToJson, WritesEveryKeyAndTheWordsForUnsetOptionals) {
+  json j = spec_to_json(Spec{});
+  EXPECT_EQ(j["packing"]["dt_s"], "auto");
+  EXPECT_EQ(j["alignment"]["dt_s"], "auto");
+  EXPECT_EQ(j["alignment"]["dipole_cutoff_d"], 2.5);
+  EXPECT_TRUE(j["material"]["wall_friction"].is_null());
+  EXPECT_EQ(j["alignment"]["plateau"]["enabled"], false);
+  Spec s;
+  s.alignment.dipole_cutoff_d.reset();
+  EXPECT_EQ(spec_to_json(s)["alignment"]["dipole_cutoff_d"], "none");
+  EXPECT_EQ(j.size(), 9u);
+  EXPECT_EQ(j["particles"].size(), 5u);
+  EXPECT_EQ(j["material"].size(), 7u);
+  EXPECT_EQ(j["container"].size(), 2u);
+  EXPECT_EQ(j["packing"].size(), 8u);
+  EXPECT_EQ(j["alignment"].size(), 6u);
+  EXPECT_EQ(j["alignment"]["plateau"].size(), 3u);
+  EXPECT_EQ(j["numerics"].size(), 3u);
+  EXPECT_EQ(j["output"].size(), 3u);
+}
+
+TEST(ParseSpec, TopLevelMustBeAnObject) {
+  auto m = only_issue(json::array({1, 2}), "");
+  EXPECT_TRUE(contains(m, "expected an object, got array")) << m;
+}
+
+TEST(ParseSpec, UnknownTopLevelKey) {
+  auto m = only_issue({{"alignmnet", json::object()}}, "/alignmnet");
+  EXPECT_TRUE(contains(m, "unknown key; expected one of: name, seed, particles")) << m;
+  EXPECT_TRUE(contains(m, "did you mean \"alignment\"")) << m;
+}
+
+TEST(ParseSpec, UnknownNestedKey) {
+  auto m = only_issue({{"alignment", {{"plateau", {{"windows_us", 1.0}}}}}}, "/alignment/plateau/windows_us");
+  EXPECT_TRUE(contains(m, "expected one of: enabled, window_us, tolerance")) << m;
+  EXPECT_TRUE(contains(m, "did you mean \"window_us\"")) << m;
+}
+
+TEST(ParseSpec, UnknownKeyFarFromAnyGetsNoGuess) {
+  auto m = only_issue({{"particles", {{"zzzzzzzzzz", 1}}}}, "/particles/zzzzzzzzzz");
+  EXPECT_FALSE(contains(m, "did you mean")) << m;
+}
+
+TEST(ParseSpec, PointerEscapesSlashAndTilde) {
+  only_issue({{"output", {{"a/b~c", 1}}}}, "/output/a~1b~0c");
+}
+
+TEST(ParseSpec, SectionOfTheWrongType) {
+  auto m = only_issue({{"material", 3}}, "/material");
+  EXPECT_EQ(m, "expected an object, got 3");
+}
+
+TEST(ParseSpec, WrongTypes) {
+  EXPECT_EQ(only_issue({{"alignment", {{"field_T", "1.4"}}}}, "/alignment/field_T"),
+            "expected a number, got string \"1.4\"");
+  EXPECT_EQ(only_issue({{"material", {{"friction", true}}}}, "/material/friction"),
+            "expected a number, got boolean true");
+  EXPECT_EQ(only_issue({{"particles", {{"count", "many"}}}}, "/particles/count"),
+            "expected an integer, got string \"many\"");
+  EXPECT_EQ(only_issue({{"alignment", {{"plateau", {{"enabled", 1}}}}}}, "/alignment/plateau/enabled"),
+            "expected true or false, got 1");
+  EXPECT_EQ(only_issue({{"name", 5}}, "/name"), "expected a string, got 5");
+  EXPECT_EQ(only_issue({{"particles", {{"shape", nullptr}}}}, "/particles/shape"), "expected a string, got null");
+  EXPECT_EQ(only_issue({{"container", {{"side_d", json::array()}}}}, "/container/side_d"),
+            "expected a number, got array");
+}
+
+TEST(ParseSpec, OutOfRangeNamesTheRange) {
+  EXPECT_EQ(only_issue({{"alignment", {{"field_T", 101}}}}, "/alignment/field_T"), "must be in [0, 100], got 101");
+  EXPECT_EQ(only_issue({{"particles", {{"diameter_um", 0}}}}, "/particles/diameter_um"),
+            "must be in (0, 1000], got 0");
+  EXPECT_EQ(only_issue({{"material", {{"friction", -0.1}}}}, "/material/friction"), "must be in [0, 1], got -0.1");
+  EXPECT_EQ(only_issue({{"numerics", {{"contact_steps", 4}}}}, "/numerics/contact_steps"),
+            "must be in [5, 1000], got 4");
+  EXPECT_EQ(only_issue({{"output", {{"sample_every_us", 0}}}}, "/output/sample_every_us"), "must be > 0, got 0");
+  EXPECT_EQ(only_issue({{"packing", {{"settle_rms_speed_m_s", -1}}}}, "/packing/settle_rms_speed_m_s"),
+            "must be >= 0, got -1");
+  EXPECT_EQ(only_issue({{"particles", {{"count", 0}}}}, "/particles/count"),
+            "must be an integer in [1, 2000000], got 0");
+  EXPECT_EQ(only_issue({{"output", {{"histogram_bins", 1001}}}}, "/output/histogram_bins"),
+            "must be an integer in [1, 1000], got 1001");
+}
+
+TEST(ParseSpec, RangeEdgesAreInclusiveWhereStated) {
+  Spec s = parse_spec({{"material", {{"friction", 0}, {"kt_over_kn", 0}, {"gamma_n_per_s_m", 0}}},
+                       {"alignment", {{"field_T", 0}, {"dipole_cutoff_d", 1.0}}},
+                       {"numerics", {{"max_overlap_d", 0.5}, {"skin_d", 1}}},
+                       {"packing", {{"gravity_m_s2", 0}, {"slow_zone_d", 0}, {"settle_max_us", 0}}}});
+  EXPECT_EQ(s.material.friction, 0);
+  EXPECT_EQ(s.alignment.dipole_cutoff_d, 1.0);
+  EXPECT_EQ(s.numerics.max_overlap_d, 0.5);
+  only_issue({{"numerics", {{"max_overlap_d", 0.50001}}}}, "/numerics/max_overlap_d");
+  only_issue({{"alignment", {{"dipole_cutoff_d", 0.999}}}}, "/alignment/dipole_cutoff_d");
+}
+
+TEST(ParseSpec, IntegersMayBeWrittenAsWholeFloats) {
+  EXPECT_EQ(parse_spec({{"particles", {{"count", 1e3}}}}).particles.count, 1000);
+  EXPECT_EQ(only_issue({{"particles", {{"count", 10.5}}}}, "/particles/count"), "expected an integer, got 10.5");
+  EXPECT_EQ(only_issue({{"output", {{"histogram_bins", 2.5}}}}, "/output/histogram_bins"),
+            "expected an integer, got 2.5");
+}
+
+TEST(ParseSpec, Seed) {
+  EXPECT_EQ(parse_spec({{"seed", 0}}).seed, 0u);
+  EXPECT_EQ(parse_spec(json::parse(R"({"seed": 18446744073709551615})")).seed, 18446744073709551615ull);
+  EXPECT_EQ(parse_spec({{"seed", 42.0}}).seed, 42u);
+  EXPECT_TRUE(contains(only_issue({{"seed", -1}}, "/seed"), "non-negative integer")) << "negative";
+  EXPECT_EQ(only_issue({{"seed", 1.5}}, "/seed"), "expected an integer, got 1.5");
+  EXPECT_TRUE(contains(only_issue({{"seed", 1e30}}, "/seed"), "non-negative integer"));
+  EXPECT_EQ(only_issue({{"seed", "1"}}, "/seed"), "expected an integer, got string \"1\"");
+}
+
+TEST(ParseSpec, Name) {
+  EXPECT_EQ(parse_spec({{"name", std::string(200, 'x')}}).name, std::string(200, 'x'));
+  // 200 two-byte characters are 200 characters, not 400.
+  std::string umlauts;
+  for (int i = 0; i < 200; ++i) umlauts += "ü";
+  EXPECT_EQ(parse_spec({{"name", umlauts}}).name, umlauts);
+  EXPECT_EQ(only_issue({{"name", std::string(201, 'x')}}, "/name"), "must be at most 200 characters, got 201");
+  EXPECT_EQ(only_issue({{"name", std::string("bad \xff byte")}}, "/name"), "is not valid UTF-8");
+}
+
+TEST(ParseSpec, ShapeOnlySphere) {
+  EXPECT_EQ(parse_spec({{"particles", {{"shape", "sphere"}}}}).particles.shape, "sphere");
+  EXPECT_EQ(only_issue({{"particles", {{"shape", "clump"}}}}, "/particles/shape"),
+            "only \"sphere\" is supported so far; clumps are planned");
+}
+
+TEST(ParseSpec, WallFrictionNullOrNumber) {
+  EXPECT_FALSE(parse_spec(json::object()).material.wall_friction.has_value());
+  EXPECT_EQ(parse_spec({{"material", {{"wall_friction", 0.5}}}}).material.wall_friction, 0.5);
+  Spec s = parse_spec({{"material", {{"wall_friction", nullptr}}}});
+  EXPECT_FALSE(s.material.wall_friction.has_value());
+  EXPECT_EQ(only_issue({{"material", {{"wall_friction", 2}}}}, "/material/wall_friction"),
+            "must be in [0, 1], got 2");
+  EXPECT_EQ(only_issue({{"material", {{"wall_friction", "same"}}}}, "/material/wall_friction"),
+            "expected null (same as friction) or a number, got string \"same\"");
+}
+
+TEST(ParseSpec, DtAutoOrNumber) {
+  Spec s = parse_spec({{"packing", {{"dt_s", 1e-9}}}, {"alignment", {{"dt_s", 1e-6}}}});
+  EXPECT_EQ(s.packing.dt_s, 1e-9);
+  EXPECT_EQ(s.alignment.dt_s, 1e-6);
+  s = parse_spec({{"packing", {{"dt_s", "auto"}}}, {"alignment", {{"dt_s", "auto"}}}});
+  EXPECT_FALSE(s.packing.dt_s.has_value());
+  EXPECT_FALSE(s.alignment.dt_s.has_value());
+  EXPECT_EQ(only_issue({{"packing", {{"dt_s", 2e-6}}}}, "/packing/dt_s"), "must be in (0, 1e-06], got 2e-06");
+  EXPECT_EQ(only_issue({{"alignment", {{"dt_s", 0}}}}, "/alignment/dt_s"), "must be in (0, 1e-06], got 0");
+  EXPECT_EQ(only_issue({{"alignment", {{"dt_s", "Auto"}}}}, "/alignment/dt_s"),
+            "expected \"auto\" or a number in (0, 1e-06], got string \"Auto\"");
+  EXPECT_EQ(only_issue({{"packing", {{"dt_s", nullptr}}}}, "/packing/dt_s"),
+            "expected \"auto\" or a number, got null");
+}
+
+TEST(ParseSpec, CutoffNoneOrNumber) {
+  EXPECT_FALSE(parse_spec({{"alignment", {{"dipole_cutoff_d", "none"}}}}).alignment.dipole_cutoff_d.has_value());
+  EXPECT_EQ(parse_spec({{"alignment", {{"dipole_cutoff_d", 4}}}}).alignment.dipole_cutoff_d, 4.0);
+  EXPECT_EQ(only_issue({{"alignment", {{"dipole_cutoff_d", "all"}}}}, "/alignment/dipole_cutoff_d"),
+            "expected \"none\" or a number >= 1, got string \"all\"");
+  EXPECT_EQ(only_issue({{"alignment", {{"dipole_cutoff_d", 0.5}}}}, "/alignment/dipole_cutoff_d"),
+            "must be >= 1, got 0.5");
+}
+
+TEST(ParseSpec, FieldDirectionIsNormalised) {
+  Spec s = parse_spec({{"alignment", {{"field_direction", {3, 0, 4}}}}});
+  EXPECT_DOUBLE_EQ(s.alignment.field_direction[0], 0.6);
+  EXPECT_DOUBLE_EQ(s.alignment.field_direction[1], 0.0);
+  EXPECT_DOUBLE_EQ(s.alignment.field_direction[2], 0.8);
+  s = parse_spec({{"alignment", {{"field_direction", {0, -2, 0}}}}});
+  EXPECT_EQ(s.alignment.field_direction, (std::array<double, 3>{0, -1, 0}));
+}
+
+TEST(ParseSpec, FieldDirectionProblems) {
+  EXPECT_TRUE(contains(only_issue({{"alignment", {{"field_direction", {0, 0, 0}}}}}, "/alignment/field_direction"),
+                       "non-zero"));
+  EXPECT_EQ(only_issue({{"alignment", {{"field_direction", {0, 1}}}}}, "/alignment/field_direction"),
+            "expected an array of 3 numbers [x, y, z], got 2 elements");
+  EXPECT_EQ(only_issue({{"alignment", {{"field_direction", "z"}}}}, "/alignment/field_direction"),
+            "expected an array of 3 numbers [x, y, z], got string \"z\"");
+  EXPECT_EQ(only_issue({{"alignment", {{"field_direction", {0, "1", 0}}}}}, "/alignment/field_direction/1"),
+            "expected a number, got string \"1\"");
+}
+
+TEST(ParseSpec, SlowLidNotFasterThanFastLid) {
+  EXPECT_EQ(only_issue({{"packing", {{"lid_speed_m_s", 1}, {"lid_slow_speed_m_s", 2}}}},
+                       "/packing/lid_slow_speed_m_s"),
+            "must be in (0, packing.lid_speed_m_s = 1], got 2");
+  EXPECT_EQ(parse_spec({{"packing", {{"lid_speed_m_s", 1}, {"lid_slow_speed_m_s", 1}}}}).packing.lid_slow_speed_m_s,
+            1.0);
+}
+
+TEST(ParseSpec, FillingDensityBelowRandomClosePacking) {
+  // 0.64 x 7.5 = 4.8 g/cm3.
+  auto m = only_issue({{"packing", {{"filling_density_g_cm3", 4.8}}}}, "/packing/filling_density_g_cm3");
+  EXPECT_TRUE(contains(m, "below 0.64 x particles.density_g_cm3 = 4.8 g/cm3 (random close packing)")) << m;
+  EXPECT_TRUE(contains(m, "got 4.8")) << m;
+  EXPECT_EQ(only_issue({{"packing", {{"filling_density_g_cm3", 0}}}}, "/packing/filling_density_g_cm3"),
+            "must be > 0, got 0");
+  // The same ratio is fine for a denser material.
+  parse_spec({{"packing", {{"filling_density_g_cm3", 4.8}}}, {"particles", {{"density_g_cm3", 8}}}});
+}
+
+TEST(ParseSpec, FinalLidHeightAtLeastOneDiameter) {
+  // h = N pi rho / (6 rho_f side^2) = 10 pi 7.5 / (6 3.4 100) = 0.1155 d
+  auto m = only_issue({{"particles", {{"count", 10}}}}, "/packing/filling_density_g_cm3");
+  EXPECT_TRUE(contains(m, "final lid height would be 0.1155 d")) << m;
+  EXPECT_TRUE(contains(m, "below one diameter")) << m;
+}
+
+TEST(ParseSpec, FinalLidHeightBelowInitialHeight) {
+  // 30000 spheres under a 10 d base: h = 346.5 d > 200 d. The sparse start fails too.
+  auto issues = issues_of({{"particles", {{"count", 30000}}}});
+  ASSERT_EQ(issues.size(), 2u);
+  EXPECT_EQ(issues[0].path, "/container/initial_height_d");
+  EXPECT_TRUE(contains(issues[0].message, "must be above the final lid height 346.5")) << issues[0].message;
+  EXPECT_EQ(issues[1].path, "/container/initial_height_d");
+  EXPECT_TRUE(contains(issues[1].message, "sparse start")) << issues[1].message;
+}
+
+TEST(ParseSpec, SparseStartMustFit) {
+  // 10000 spheres: 10000 pi/6 / (100 200) = 26.2 % fits; 12000 = 31.4 % does not.
+  parse_spec({{"particles", {{"count", 10000}}}, {"packing", {{"filling_density_g_cm3", 4.0}}}});
+  auto m = only_issue({{"particles", {{"count", 12000}}}, {"packing", {{"filling_density_g_cm3", 4.0}}}},
+                      "/container/initial_height_d");
+  // minimum height: 12000 pi/6 / (0.3 100) = 209.44 d
+  EXPECT_TRUE(contains(m, "needs at least 209.5 d")) << m;
+  EXPECT_TRUE(contains(m, "31.4 %")) << m;
+}
+
+TEST(ParseSpec, DerivedChecksSkipFieldsThatAreAlreadyWrong) {
+  // A bad count must not also produce lid-height complaints computed from the default.
+  only_issue({{"particles", {{"count", "ten"}}}, {"packing", {{"filling_density_g_cm3", 4.0}}}}, "/particles/count");
+  only_issue({{"packing", {{"filling_density_g_cm3", -1}}}}, "/packing/filling_density_g_cm3");
+}
+
+TEST(ParseSpec, CollectsAllProblemsAtOnce) {
+  json j = {
+      {"seed", -3},
+      {"particles", {{"count", 0}, {"shape", "clump"}}},
+      {"alignment", {{"field_T", "strong"}, {"extra", 1}, {"plateau", {{"tolerance", 0}}}}},
+      {"output", 7},
+      {"colour", "red"},
+  };
+  auto issues = issues_of(j);
+  std::vector<std::string> paths;
+  for (const auto& i : issues) paths.push_back(i.path);
+  std::sort(paths.begin(), paths.end());
+  EXPECT_EQ(paths, (std::vector<std::string>{"/alignment/extra", "/alignment/field_T", "/alignment/plateau/tolerance",
+                                             "/colour", "/output", "/particles/count", "/particles/shape", "/seed"}));
+  try {
+    parse_spec(j);
+  } catch (const SpecError& e) {
+    EXPECT_TRUE(contains(e.what(), "invalid spec: ")) << e.what();
+    EXPECT_TRUE(contains(e.what(), "(and 7 more)")) << e.what();
+  }
+}
+
+TEST(IssuesToJson, PathAndMessage) {
+  json a = issues_to_json({{"/a", "bad"}, {"", "worse"}});
+  EXPECT_EQ(a, json::parse(R"([{"path":"/a","message":"bad"},{"path":"","message":"worse"}])"));
+}
+
+TEST(SpecFigures, PaperNumbers) {
+  SpecFigures f = spec_figures(Spec{});
+  EXPECT_NEAR(f.lid_height_d, 1000 * std::numbers::pi * 7.5 / (6 * 3.4 * 100), 1e-12);
+  EXPECT_NEAR(f.lid_height_um, f.lid_height_d, 1e-12);
+  EXPECT_NEAR(f.body_mass_kg, 7500 * std::numbers::pi / 6 * 1e-18, 1e-30);
+  EXPECT_NEAR(f.moment_Am2, 5.84e-13, 0.01e-13);  // SPEC §1
+  EXPECT_NEAR(f.filling_fraction, 3.4 / 7.5, 1e-15);
+  EXPECT_NEAR(f.start_volume_fraction, 1000 * std::numbers::pi / 6 / 20000, 1e-15);
+}
+
+TEST(SetPath, NumbersStringsAndJson) {
+  json j = json::object();
+  set_path(j, "alignment.field_T", "0.5");
+  set_path(j, "alignment.dt_s", "auto");
+  set_path(j, "alignment.dipole_cutoff_d", "\"none\"");
+  set_path(j, "alignment.field_direction", "[1, 0, 0]");
+  set_path(j, "alignment.plateau.enabled", "true");
+  set_path(j, "material.wall_friction", "null");
+  set_path(j, "name", "my run");
+  set_path(j, "seed", "7");
+  EXPECT_EQ(j["alignment"]["field_T"], 0.5);
+  EXPECT_EQ(j["alignment"]["dt_s"], "auto");
+  EXPECT_EQ(j["alignment"]["dipole_cutoff_d"], "none");
+  EXPECT_EQ(j["alignment"]["field_direction"], json::array({1, 0, 0}));
+  EXPECT_EQ(j["alignment"]["plateau"]["enabled"], true);
+  EXPECT_TRUE(j["material"].contains("wall_friction"));
+  EXPECT_TRUE(j["material"]["wall_friction"].is_null());
+  EXPECT_EQ(j["name"], "my run");
+  Spec s = parse_spec(j);
+  EXPECT_EQ(s.alignment.field_T, 0.5);
+  EXPECT_FALSE(s.alignment.dipole_cutoff_d.has_value());
+  EXPECT_EQ(s.alignment.field_direction, (std::array<double, 3>{1, 0, 0}));
+  EXPECT_EQ(s.seed, 7u);
+}
+
+TEST(SetPath, OverwritesAndKeepsSiblings) {
+  json j = {{"alignment", {{"field_T", 1.4}, {"duration_us", 2}}}};
+  set_path(j, "alignment.field_T", "0.1");
+  EXPECT_EQ(j["alignment"]["field_T"], 0.1);
+  EXPECT_EQ(j["alignment"]["duration_us"], 2);
+  json n;  // null becomes an object
+  set_path(n, "particles.count", "5");
+  EXPECT_EQ(n["particles"]["count"], 5);
+}
+
+TEST(SetPath, UnknownKeysAreLeftForParseSpecToReport) {
+  json j = json::object();
+  set_path(j, "alignment.feild_T", "1");
+  only_issue(j, "/alignment/feild_T");
+}
+
+TEST(SetPath, Errors) {
+  json j = {{"alignment", {{"field_T", 1.4}}}};
+  try {
+    set_path(j, "alignment.field_T.x", "1");
+    ADD_FAILURE() << "no error for a path through a number";
+  } catch (const SpecError& e) {
+    ASSERT_EQ(e.issues().size(), 1u);
+    EXPECT_EQ(e.issues()[0].path, "/alignment/field_T");
+    EXPECT_TRUE(contains(e.issues()[0].message, "/alignment/field_T is a number, not an object"))
+        << e.issues()[0].message;
+  }
+  for (const char* bad : {"", "alignment.", ".field_T", "a..b"}) {
+    EXPECT_THROW(set_path(j, bad, "1"), SpecError) << bad;
+  }
+  json arr = json::array();
+  EXPECT_THROW(set_path(arr, "a", "1"), SpecError);
+}
+
+}  // namespace
+}  // namespace magalign
