@@ -1,0 +1,335 @@
+#include "engine.hpp"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <numbers>
+#include <sstream>
+
+namespace magalign {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+double seconds_since(Clock::time_point& t0) {
+  const auto t1 = Clock::now();
+  const double s = std::chrono::duration<double>(t1 - t0).count();
+  t0 = t1;
+  return s;
+}
+
+// Rotation of q by the angle |w| dt about w (exact for a free sphere).
+Quat rotate(const Quat& q, const Vec3& w, double dt) {
+  const double angle = w.norm() * dt;
+  if (angle == 0) return q;
+  const Vec3 axis = w / w.norm();
+  const double h = 0.5 * angle;
+  const Quat dq(std::cos(h), std::sin(h) * axis.x(), std::sin(h) * axis.y(),
+                std::sin(h) * axis.z());
+  return (dq * q).normalized();
+}
+
+constexpr int kWalls = 6;
+
+}  // namespace
+
+Quat random_rotation(double u1, double u2, double u3) {
+  const double a = std::sqrt(1 - u1), b = std::sqrt(u1);
+  const double t2 = 2 * std::numbers::pi * u2, t3 = 2 * std::numbers::pi * u3;
+  return Quat(b * std::cos(t3), a * std::sin(t2), a * std::cos(t2), b * std::sin(t3));
+}
+
+Engine::Engine(const Model& model, State state, bool dipoles, bool field_on)
+    : model_(&model), st_(std::move(state)), dipoles_(dipoles), field_on_(field_on) {
+  const Model& m = model;
+  double range = 2 * m.max_radius;
+  if (dipoles_) {
+    const double diagonal =
+        std::sqrt(2 * m.side * m.side + m.initial_height * m.initial_height);
+    range = std::max(range, m.dipole_cutoff.value_or(2 * diagonal));
+  }
+  list_cutoff_ = range + m.skin;
+  if (!m.spheres_are_bodies) {
+    for (auto* a : {&st_.xs, &st_.vs, &st_.ws, &st_.fs, &st_.ts}) a->assign(m.n_spheres, Vec3::Zero());
+  }
+  st_.ms.resize(m.n_spheres, Vec3::Zero());
+  st_.wall_history.resize(static_cast<size_t>(m.n_spheres) * kWalls, Vec3::Zero());
+  st_.wall_touching.resize(static_cast<size_t>(m.n_spheres) * kWalls, 0);
+  sync_spheres();
+}
+
+void Engine::sync_spheres() {
+  const Model& m = *model_;
+  for (int s = 0; s < m.n_spheres; ++s) {
+    const int b = m.sphere_body[s];
+    if (!m.spheres_are_bodies) {
+      const Vec3 off = st_.q[b] * m.sphere_offset[s];
+      st_.xs[s] = st_.x[b] + off;
+      st_.vs[s] = st_.v[b] + st_.w[b].cross(off);
+      st_.ws[s] = st_.w[b];
+    }
+    st_.ms[s] = (m.sphere_moment[s] * st_.moment_sign[b]) * (st_.q[b] * m.easy_axis_body);
+  }
+}
+
+std::string Engine::rebuild_if_needed(StageTimes& times, bool force) {
+  const Model& m = *model_;
+  auto t0 = Clock::now();
+  const Vec3* x = xs();
+  const bool stale = force || static_cast<int>(st_.neighbours.x_ref.size()) != m.n_spheres ||
+                     st_.neighbours.cutoff != list_cutoff_;
+  const double d2 = stale ? 0 : max_displacement2(st_.neighbours, x, m.n_spheres);
+  const double half_skin = 0.5 * m.skin;
+  if (!stale && d2 <= half_skin * half_skin) {
+    times.neighbours_s += seconds_since(t0);
+    return {};
+  }
+  // Every rebuild is a checkpoint of sanity: finite and inside the container.
+  const double slack = m.diameter;
+  for (int s = 0; s < m.n_spheres; ++s) {
+    const Vec3& p = x[s];
+    if (!p.allFinite()) {
+      std::ostringstream os;
+      os << "numerical blow-up: position of body " << m.sphere_body[s] << " is not finite";
+      return os.str();
+    }
+    if (p.x() < -slack || p.y() < -slack || p.z() < -slack || p.x() > m.side + slack ||
+        p.y() > m.side + slack || p.z() > st_.lid_z + slack) {
+      std::ostringstream os;
+      os << "numerical blow-up: body " << m.sphere_body[s] << " left the container";
+      return os.str();
+    }
+  }
+  build_neighbours(st_.neighbours, x, m.n_spheres, m.sphere_body, list_cutoff_, Vec3::Zero(),
+                   Vec3(m.side, m.side, st_.lid_z));
+  times.neighbours_s += seconds_since(t0);
+  return {};
+}
+
+std::string Engine::compute_forces(double dt, StageTimes& times) {
+  sync_spheres();
+  if (auto err = rebuild_if_needed(times, true); !err.empty()) return err;
+  return forces(dt, times);
+}
+
+std::string Engine::forces(double dt, StageTimes& times) {
+  const Model& m = *model_;
+  State& s = st_;
+  auto t0 = Clock::now();
+  const bool sab = m.spheres_are_bodies;
+  const Vec3* x = xs();
+  const Vec3* v = sab ? s.v.data() : s.vs.data();
+  const Vec3* w = sab ? s.w.data() : s.ws.data();
+  Vec3* f = sab ? s.f.data() : s.fs.data();
+  Vec3* t = sab ? s.tau.data() : s.ts.data();
+  const int n = m.n_spheres;
+  for (int i = 0; i < n; ++i) f[i].setZero(), t[i].setZero();
+  ForceStats st;
+  const double rc2 = dipoles_ && m.dipole_cutoff ? *m.dipole_cutoff * *m.dipole_cutoff
+                                                 : std::numeric_limits<double>::infinity();
+
+  // Pairs: contact and dipole share one loop over the neighbour list (Newton's third law
+  // and accumulation written once).
+  NeighbourList& nl = s.neighbours;
+  for (int i = 0; i < n; ++i) {
+    const Vec3 xi = x[i];
+    const double ri = m.sphere_radius[i];
+    const double mi = m.body_mass[m.sphere_body[i]];
+    Vec3 fi = Vec3::Zero(), ti = Vec3::Zero();
+    for (int k = nl.start[i]; k < nl.start[i + 1]; ++k) {
+      const int j = nl.j[k];
+      const Vec3 r = xi - x[j];
+      const double r2 = r.squaredNorm();
+      const double rj = m.sphere_radius[j];
+      const double reach = ri + rj;
+      if (r2 < reach * reach) {
+        const double dist = std::sqrt(r2);
+        const double delta = reach - dist;
+        const double mj = m.body_mass[m.sphere_body[j]];
+        const HertzContact::Input in{r / dist, delta, ri - 0.5 * delta, rj - 0.5 * delta,
+                                     ri * rj / reach, mi * mj / (mi + mj), v[i], v[j], w[i], w[j]};
+        nl.touching[k] = 1;
+        const auto c = HertzContact::evaluate(m.contact, in, nl.history[k], dt);
+        fi += c.force;
+        f[j] -= c.force;
+        ti += c.torque_i;
+        t[j] += c.torque_j;
+        st.e_elastic += c.energy;
+        ++st.contacts;
+        st.sliding += c.sliding;
+        if (delta > st.max_overlap) st.max_overlap = delta, st.worst_i = i, st.worst_j = j;
+      } else if (nl.touching[k]) {
+        nl.touching[k] = 0;
+        nl.history[k].setZero();
+      }
+      if (dipoles_ && r2 < rc2) {
+        const auto d = DipoleDipole::evaluate(r, s.ms[i], s.ms[j]);
+        fi += d.force;
+        f[j] -= d.force;
+        ti += d.torque_i;
+        t[j] += d.torque_j;
+        st.e_dipolar += d.energy;
+      }
+    }
+    f[i] += fi;
+    t[i] += ti;
+  }
+  times.pairs_s += seconds_since(t0);
+
+  // Walls: the same contact law against a partner of infinite mass and radius.
+  const Vec3 zero = Vec3::Zero();
+  for (int i = 0; i < n; ++i) {
+    const double ri = m.sphere_radius[i];
+    const double mi = m.body_mass[m.sphere_body[i]];
+    const double gaps[kWalls] = {x[i].x(), m.side - x[i].x(), x[i].y(),
+                                 m.side - x[i].y(), x[i].z(), s.lid_z - x[i].z()};
+    for (int k = 0; k < kWalls; ++k) {
+      const size_t slot = static_cast<size_t>(i) * kWalls + k;
+      const double delta = ri - gaps[k];
+      if (delta <= 0) {
+        if (s.wall_touching[slot]) s.wall_touching[slot] = 0, s.wall_history[slot].setZero();
+        continue;
+      }
+      Vec3 normal = Vec3::Zero();
+      normal[k / 2] = (k % 2 == 0) ? 1.0 : -1.0;
+      const Vec3 wall_v = (k == 5) ? Vec3(0, 0, s.lid_vz) : zero;
+      const HertzContact::Input in{normal, delta, ri - 0.5 * delta, 0.0, ri, mi,
+                                   v[i], wall_v, w[i], zero};
+      s.wall_touching[slot] = 1;
+      const auto c = HertzContact::evaluate(m.wall_contact, in, s.wall_history[slot], dt);
+      f[i] += c.force;
+      t[i] += c.torque_i;
+      st.e_elastic += c.energy;
+      if (delta > st.max_overlap) st.max_overlap = delta, st.worst_i = i, st.worst_j = -1 - k;
+    }
+  }
+  times.walls_s += seconds_since(t0);
+
+  if (field_on_) {
+    for (int i = 0; i < n; ++i) {
+      const auto z = FieldTorque::evaluate(s.ms[i], m.field);
+      t[i] += z.torque;
+      st.e_zeeman += z.energy;
+    }
+  }
+  // Sum sphere forces into bodies (Box2D bodies owning shapes); then gravity on bodies.
+  if (!sab) {
+    for (int b = 0; b < m.n_bodies; ++b) s.f[b].setZero(), s.tau[b].setZero();
+    for (int i = 0; i < n; ++i) {
+      const int b = m.sphere_body[i];
+      s.f[b] += f[i];
+      s.tau[b] += t[i] + (x[i] - s.x[b]).cross(f[i]);
+    }
+  }
+  for (int b = 0; b < m.n_bodies; ++b) s.f[b] += m.body_mass[b] * m.gravity;
+  times.field_s += seconds_since(t0);
+  s.stats = st;
+
+  if (st.max_overlap > m.max_overlap) {
+    std::ostringstream os;
+    os << "numerical blow-up: overlap of " << st.max_overlap / m.diameter
+       << " d between body " << m.sphere_body[st.worst_i];
+    if (st.worst_j >= 0)
+      os << " and body " << m.sphere_body[st.worst_j];
+    else
+      os << " and wall " << (-1 - st.worst_j);
+    os << " exceeds numerics.max_overlap_d = " << m.max_overlap / m.diameter;
+    return os.str();
+  }
+  return {};
+}
+
+std::string Engine::step(double dt, StageTimes& times) {
+  const Model& m = *model_;
+  State& s = st_;
+  auto t0 = Clock::now();
+  const double half = 0.5 * dt;
+  for (int b = 0; b < m.n_bodies; ++b) {
+    const double inv_m = 1.0 / m.body_mass[b], inv_i = 1.0 / m.body_inertia[b];
+    s.v[b] += (half * inv_m) * s.f[b];
+    s.w[b] += (half * inv_i) * s.tau[b];
+    s.x[b] += dt * s.v[b];
+    s.q[b] = rotate(s.q[b], s.w[b], dt);
+  }
+  s.lid_z += dt * s.lid_vz;
+  if (!m.spheres_are_bodies || dipoles_ || field_on_) sync_spheres();
+  times.integrate_s += seconds_since(t0);
+
+  if (auto err = rebuild_if_needed(times, false); !err.empty()) return err;
+  if (auto err = forces(dt, times); !err.empty()) return err;
+
+  t0 = Clock::now();
+  for (int b = 0; b < m.n_bodies; ++b) {
+    s.v[b] += (half / m.body_mass[b]) * s.f[b];
+    s.w[b] += (half / m.body_inertia[b]) * s.tau[b];
+  }
+  s.time += dt;
+  ++s.step;
+  ++times.steps;
+  times.integrate_s += seconds_since(t0);
+  return {};
+}
+
+double Engine::rms_speed() const {
+  double sum = 0;
+  for (const Vec3& v : st_.v) sum += v.squaredNorm();
+  return st_.v.empty() ? 0 : std::sqrt(sum / st_.v.size());
+}
+
+std::vector<double> Engine::cos_histogram(int bins) const {
+  const Model& m = *model_;
+  std::vector<double> h(bins, 0.0);
+  const Vec3 bhat = m.field.norm() > 0 ? Vec3(m.field.normalized()) : Vec3(0, 0, 1);
+  for (int b = 0; b < m.n_bodies; ++b) {
+    const double c = st_.moment_sign[b] * (st_.q[b] * m.easy_axis_body).dot(bhat);
+    const int k = std::clamp(static_cast<int>((c + 1) * 0.5 * bins), 0, bins - 1);
+    h[k] += 1;
+  }
+  return h;
+}
+
+Sample Engine::observe(Stage stage) const {
+  const Model& m = *model_;
+  const State& s = st_;
+  Sample o;
+  o.stage = stage;
+  o.step = s.step;
+  o.t_s = s.time;
+  const Vec3 bhat = m.field.norm() > 0 ? Vec3(m.field.normalized()) : Vec3(0, 0, 1);
+  double msum = 0, a = 0, p2 = 0;
+  for (int i = 0; i < m.n_spheres; ++i) {
+    const int b = m.sphere_body[i];
+    const double c = s.moment_sign[b] * (s.q[b] * m.easy_axis_body).dot(bhat);
+    const double mag = m.sphere_moment[i];
+    msum += mag;
+    a += mag * c;
+    p2 += mag * 0.5 * (3 * c * c - 1);
+  }
+  o.alpha = msum > 0 ? a / msum : 0;
+  o.p2 = msum > 0 ? p2 / msum : 0;
+  for (int b = 0; b < m.n_bodies; ++b) {
+    o.ke_trans_J += 0.5 * m.body_mass[b] * s.v[b].squaredNorm();
+    o.ke_rot_J += 0.5 * m.body_inertia[b] * s.w[b].squaredNorm();
+    o.e_gravity_J -= m.body_mass[b] * m.gravity.dot(s.x[b]);
+  }
+  o.e_zeeman_J = st_.stats.e_zeeman;
+  o.e_dipolar_J = st_.stats.e_dipolar;
+  o.e_elastic_J = st_.stats.e_elastic;
+  o.coordination = m.n_bodies ? 2.0 * st_.stats.contacts / m.n_bodies : 0;
+  o.sliding_fraction = st_.stats.contacts ? double(st_.stats.sliding) / st_.stats.contacts : 0;
+  o.max_overlap_d = st_.stats.max_overlap / m.diameter;
+  const Vec3* x = xs();
+  double top = 0, volume = 0;
+  for (int i = 0; i < m.n_spheres; ++i) {
+    const double r = m.sphere_radius[i];
+    top = std::max(top, x[i].z() + r);
+    volume += 4.0 / 3.0 * std::numbers::pi * r * r * r;
+  }
+  o.bed_height_d = top / m.diameter;
+  o.packing_fraction = top > 0 ? volume / (m.side * m.side * top) : 0;
+  o.lid_height_d = s.lid_z / m.diameter;
+  o.rms_speed_m_s = rms_speed();
+  return o;
+}
+
+}  // namespace magalign

@@ -1,0 +1,81 @@
+// The per-step state (MuJoCo's mjData) and the step: neighbours, pairs (contacts and
+// dipoles), walls, field, integrate. The hot loops live here and only here.
+#pragma once
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "model.hpp"
+#include "neighbour_grid.hpp"
+#include "simulation.hpp"
+
+namespace magalign {
+
+// Outputs of the last force evaluation that observables need.
+struct ForceStats {
+  double e_elastic = 0, e_dipolar = 0, e_zeeman = 0;
+  long contacts = 0, sliding = 0;  // particle-particle
+  double max_overlap = 0;
+  int worst_i = -1, worst_j = -1;  // the pair (or sphere and wall: j = -1 - wall) of max_overlap
+};
+
+struct State {
+  // Bodies.
+  std::vector<Vec3> x;      // (n_bodies x 3) centre of mass, m
+  std::vector<Vec3> v;      // (n_bodies x 3) m/s
+  std::vector<Quat> q;      // (n_bodies) body-to-world rotation
+  std::vector<Vec3> w;      // (n_bodies x 3) angular velocity, rad/s
+  std::vector<Vec3> f;      // (n_bodies x 3) force of the last evaluation, N
+  std::vector<Vec3> tau;    // (n_bodies x 3) torque about the centre of mass, N m
+  std::vector<double> moment_sign;  // (n_bodies) +1/-1: which way along the easy axis m points
+  // Spheres (empty when every body is one sphere: then the body arrays are used).
+  std::vector<Vec3> xs, vs, ws, fs, ts;  // (n_spheres x 3)
+  std::vector<Vec3> ms;     // (n_spheres x 3) world moments, A m^2 (always filled)
+  // Walls: x=0, x=side, y=0, y=side, z=0 (floor), z=lid.
+  std::vector<Vec3> wall_history;          // (n_spheres*6 x 3)
+  std::vector<std::uint8_t> wall_touching; // (n_spheres*6)
+  double lid_z = 0, lid_vz = 0;
+  NeighbourList neighbours;
+  ForceStats stats;  // of the last force evaluation
+  double time = 0;   // stage time, s
+  long step = 0;     // steps in this stage
+};
+
+class Engine {
+ public:
+  Engine(const Model& model, State state, bool dipoles, bool field_on);
+
+  const Model& model() const { return *model_; }
+  const State& state() const { return st_; }
+  State& state() { return st_; }
+  bool dipoles() const { return dipoles_; }
+  bool field_on() const { return field_on_; }
+
+  // One velocity-Verlet step of length dt. Returns an empty string, or why it blew up.
+  std::string step(double dt, StageTimes& times);
+  // Refresh sphere positions, velocities and moments from the bodies (after a load).
+  void sync_spheres();
+  // Forces at the current positions without advancing (start of a stage); dt is the
+  // stage's step, by which the tangential springs advance.
+  std::string compute_forces(double dt, StageTimes& times);
+
+  Sample observe(Stage stage) const;
+  std::vector<double> cos_histogram(int bins) const;
+  double rms_speed() const;
+
+ private:
+  std::string rebuild_if_needed(StageTimes& times, bool force);
+  std::string forces(double dt, StageTimes& times);
+  const Vec3* xs() const { return model_->spheres_are_bodies ? st_.x.data() : st_.xs.data(); }
+
+  const Model* model_;
+  State st_;
+  bool dipoles_, field_on_;
+  double list_cutoff_;
+};
+
+// A uniformly random rotation from three uniforms in [0, 1) (Shoemake).
+Quat random_rotation(double u1, double u2, double u3);
+
+}  // namespace magalign

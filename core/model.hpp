@@ -1,0 +1,66 @@
+// Everything that does not change during a run (MuJoCo's mjModel): body templates, contact
+// and magnetic parameters, container, field, time steps. Built once from a validated Spec.
+#pragma once
+
+#include <optional>
+#include <vector>
+
+#include "dipole_dipole.hpp"
+#include "hertz_contact.hpp"
+#include "spec.hpp"
+#include "vec.hpp"
+
+namespace magalign {
+
+struct Model {
+  // Bodies and the spheres they own. A sphere is the one-sphere clump; the pair and wall
+  // loops work on spheres, forces are summed into bodies.
+  int n_bodies = 0;
+  int n_spheres = 0;
+  std::vector<int> sphere_body;      // (n_spheres)
+  std::vector<Vec3> sphere_offset;   // (n_spheres x 3) body frame, from the centre of mass
+  std::vector<double> sphere_radius; // (n_spheres) m
+  std::vector<double> sphere_moment; // (n_spheres) |m| in A m^2, along the body's easy axis
+  std::vector<double> body_mass;     // (n_bodies) kg
+  std::vector<double> body_inertia;  // (n_bodies) kg m^2, isotropic (spheres)
+  Vec3 easy_axis_body{0, 0, 1};      // unit, body frame
+  bool spheres_are_bodies = true;    // every body is one sphere at its centre of mass
+
+  double diameter = 0;  // m, the length unit of the spec
+  double max_radius = 0;
+
+  HertzContact::Params contact;       // particle-particle
+  HertzContact::Params wall_contact;  // particle-wall (wall friction)
+  Vec3 gravity{0, 0, 0};              // m/s^2
+
+  // Container [0, side] x [0, side] x [0, lid].
+  double side = 0;
+  double initial_height = 0;
+  double final_height = 0;  // lid stop: N m / (rho_f side^2)
+
+  // Stage 1.
+  double lid_speed = 0, lid_slow_speed = 0, slow_zone = 0;
+  double settle_rms_speed = 0, settle_max_time = 0;
+  double dt_packing = 0;
+  double packing_sample_every = 0;
+
+  // Stage 2.
+  Vec3 field{0, 0, 0};                   // T
+  std::optional<double> dipole_cutoff;   // m; nullopt: all pairs
+  double duration = 0;
+  PlateauSpec plateau;
+  double dt_alignment = 0;
+  double sample_every = 0;
+  double contact_time_alignment = 0;     // tau_c at the magnetic speed scale
+  double magnetic_speed = 0;             // m/s, the speed scale behind auto dt
+
+  double skin = 0;
+  double max_overlap = 0;
+  int histogram_bins = 20;
+  std::uint64_t seed = 1;
+};
+
+// Derived constants and the `auto` time steps (docs/model.md).
+Model build_model(const Spec& spec);
+
+}  // namespace magalign

@@ -1,0 +1,98 @@
+#include "neighbour_grid.hpp"
+
+#include <algorithm>
+#include <cmath>
+
+namespace magalign {
+
+void build_neighbours(NeighbourList& list, const Vec3* x, int n, const std::vector<int>& body,
+                      double cutoff, const Vec3& lo, const Vec3& hi) {
+  // Cells at least `cutoff` wide, so all partners are in the 27 surrounding cells.
+  int dims[3];
+  double inv_cell[3];
+  for (int a = 0; a < 3; ++a) {
+    const double extent = std::max(hi[a] - lo[a], cutoff);
+    dims[a] = std::clamp(static_cast<int>(extent / cutoff), 1, 1 << 10);
+    inv_cell[a] = dims[a] / extent;
+  }
+  const long n_cells = static_cast<long>(dims[0]) * dims[1] * dims[2];
+  std::vector<int> cell_of(n);
+  std::vector<int> cell_start(n_cells + 1, 0);
+  auto coord = [&](const Vec3& p, int a) {
+    return std::clamp(static_cast<int>((p[a] - lo[a]) * inv_cell[a]), 0, dims[a] - 1);
+  };
+  for (int i = 0; i < n; ++i) {
+    const int c = (coord(x[i], 2) * dims[1] + coord(x[i], 1)) * dims[0] + coord(x[i], 0);
+    cell_of[i] = c;
+    ++cell_start[c + 1];
+  }
+  for (long c = 0; c < n_cells; ++c) cell_start[c + 1] += cell_start[c];
+  std::vector<int> cell_items(n);
+  {
+    std::vector<int> fill(cell_start.begin(), cell_start.end() - 1);
+    for (int i = 0; i < n; ++i) cell_items[fill[cell_of[i]]++] = i;
+  }
+
+  // Touching pairs of the old list, per owner, to carry their history over.
+  NeighbourList old;
+  std::swap(old.start, list.start);
+  std::swap(old.j, list.j);
+  std::swap(old.history, list.history);
+  std::swap(old.touching, list.touching);
+  const bool have_old = static_cast<int>(old.start.size()) == n + 1;
+
+  list.start.assign(n + 1, 0);
+  list.j.clear();
+  list.history.clear();
+  list.touching.clear();
+  const double rc2 = cutoff * cutoff;
+  for (int i = 0; i < n; ++i) {
+    const int cx = coord(x[i], 0), cy = coord(x[i], 1), cz = coord(x[i], 2);
+    const int begin = static_cast<int>(list.j.size());
+    for (int z = std::max(cz - 1, 0); z <= std::min(cz + 1, dims[2] - 1); ++z)
+      for (int y = std::max(cy - 1, 0); y <= std::min(cy + 1, dims[1] - 1); ++y)
+        for (int xx = std::max(cx - 1, 0); xx <= std::min(cx + 1, dims[0] - 1); ++xx) {
+          const int c = (z * dims[1] + y) * dims[0] + xx;
+          for (int k = cell_start[c]; k < cell_start[c + 1]; ++k) {
+            const int jj = cell_items[k];
+            if (jj <= i || body[jj] == body[i]) continue;
+            if ((x[i] - x[jj]).squaredNorm() < rc2) list.j.push_back(jj);
+          }
+        }
+    // Ascending partners: a cache-friendly order that does not depend on the grid.
+    std::sort(list.j.begin() + begin, list.j.end());
+    list.start[i + 1] = static_cast<int>(list.j.size());
+  }
+  list.history.assign(list.j.size(), Vec3::Zero());
+  list.touching.assign(list.j.size(), 0);
+  if (have_old) {
+    for (int i = 0; i < n; ++i) {
+      int k = list.start[i];
+      const int k_end = list.start[i + 1];
+      for (int o = old.start[i]; o < old.start[i + 1]; ++o) {
+        if (!old.touching[o]) continue;
+        // Both segments are sorted by partner: advance to it.
+        while (k < k_end && list.j[k] < old.j[o]) ++k;
+        if (k < k_end && list.j[k] == old.j[o]) {
+          list.history[k] = old.history[o];
+          list.touching[k] = 1;
+        }
+      }
+    }
+  }
+  list.x_ref.assign(x, x + n);
+  list.cutoff = cutoff;
+  ++list.builds;
+}
+
+double max_displacement2(const NeighbourList& list, const Vec3* x, int n) {
+  double m = 0;
+  for (int i = 0; i < n; ++i) {
+    const double d2 = (x[i] - list.x_ref[i]).squaredNorm();
+    if (std::isnan(d2)) return d2;  // a NaN position forces a rebuild, which reports it
+    m = std::max(m, d2);
+  }
+  return m;
+}
+
+}  // namespace magalign

@@ -1,0 +1,33 @@
+// Verlet neighbour list built on a cell grid (half list: each pair once, i < j, never two
+// spheres of one body). Rebuilt only when a sphere has moved more than half the skin since
+// the last build; tangential contact history rides along with the pair across rebuilds.
+#pragma once
+
+#include <cstdint>
+#include <vector>
+
+#include "vec.hpp"
+
+namespace magalign {
+
+struct NeighbourList {
+  std::vector<int> start;          // (n_spheres + 1) CSR offsets into j
+  std::vector<int> j;              // (n_pairs) partner of the owning sphere i, j > i
+  std::vector<Vec3> history;       // (n_pairs x 3) tangential spring of the contact, m
+  std::vector<std::uint8_t> touching;  // (n_pairs) 1 while the pair is in contact
+  std::vector<Vec3> x_ref;         // (n_spheres x 3) positions at the last build
+  double cutoff = 0;               // interaction range + skin
+  long builds = 0;
+
+  int n_pairs() const { return static_cast<int>(j.size()); }
+};
+
+// Rebuilds `list` for positions x (n spheres) inside the box [lo, hi] (spheres slightly
+// outside are binned at the edge), keeping history for pairs that were touching.
+void build_neighbours(NeighbourList& list, const Vec3* x, int n, const std::vector<int>& body,
+                      double cutoff, const Vec3& lo, const Vec3& hi);
+
+// Largest squared displacement of any sphere since the last build.
+double max_displacement2(const NeighbourList& list, const Vec3* x, int n);
+
+}  // namespace magalign

@@ -1,0 +1,487 @@
+#include "simulation.hpp"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <numbers>
+#include <random>
+#include <sstream>
+#include <stdexcept>
+
+#include "engine.hpp"
+#include "model.hpp"
+#include "serialize.hpp"
+
+namespace magalign {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+constexpr std::uint64_t kCheckpointMagic = 0x54504b43474c414dULL;  // "MALGCKPT"
+constexpr std::uint64_t kPackingMagic = 0x4b4341504c414d47ULL;     // "GMALPACK"
+constexpr std::uint32_t kFormatVersion = 1;
+constexpr int kPollSteps = 64;  // stop, progress and settle checks every this many steps
+
+// A portable stream of uniforms in [0, 1): mt19937_64's sequence is fixed by the standard,
+// unlike the library distributions.
+class Uniform {
+ public:
+  Uniform(std::uint64_t seed, std::uint64_t stream) : rng_(seed * 0x9E3779B97F4A7C15ULL + stream) {}
+  double operator()() { return static_cast<double>(rng_() >> 11) * 0x1p-53; }
+
+ private:
+  std::mt19937_64 rng_;
+};
+
+// Random sequential addition: bodies at random, no two closer than 1.05 d, all clear of the
+// walls (SPEC §5 "placed sparsely at random, without overlap").
+State place_bodies(const Model& m) {
+  State s;
+  const int n = m.n_bodies;
+  const double r = m.max_radius, gap = 0.05 * m.diameter, min_dist = 2 * r + gap;
+  const Vec3 lo(r + gap, r + gap, r + gap);
+  const Vec3 hi(m.side - r - gap, m.side - r - gap, m.initial_height - r - gap);
+  Uniform u(m.seed, 1);
+  // Hash grid of cells min_dist wide.
+  int dims[3];
+  for (int a = 0; a < 3; ++a) dims[a] = std::max(1, static_cast<int>((hi[a] - lo[a]) / min_dist));
+  std::vector<std::vector<int>> cells(static_cast<size_t>(dims[0]) * dims[1] * dims[2]);
+  auto cell = [&](const Vec3& p, int a) {
+    return std::clamp(static_cast<int>((p[a] - lo[a]) / (hi[a] - lo[a]) * dims[a]), 0, dims[a] - 1);
+  };
+  const long max_attempts = 2000L * n + 10000;
+  long attempts = 0;
+  while (static_cast<int>(s.x.size()) < n) {
+    if (++attempts > max_attempts) {
+      std::ostringstream os;
+      os << "could not place " << n << " bodies without overlap (placed " << s.x.size()
+         << "); raise container.initial_height_d or container.side_d";
+      throw std::runtime_error(os.str());
+    }
+    const Vec3 p(lo.x() + u() * (hi.x() - lo.x()), lo.y() + u() * (hi.y() - lo.y()),
+                 lo.z() + u() * (hi.z() - lo.z()));
+    const int cx = cell(p, 0), cy = cell(p, 1), cz = cell(p, 2);
+    bool free = true;
+    for (int z = std::max(cz - 1, 0); free && z <= std::min(cz + 1, dims[2] - 1); ++z)
+      for (int y = std::max(cy - 1, 0); free && y <= std::min(cy + 1, dims[1] - 1); ++y)
+        for (int x = std::max(cx - 1, 0); free && x <= std::min(cx + 1, dims[0] - 1); ++x)
+          for (int k : cells[(static_cast<size_t>(z) * dims[1] + y) * dims[0] + x])
+            if ((s.x[k] - p).squaredNorm() < min_dist * min_dist) free = false;
+    if (!free) continue;
+    cells[(static_cast<size_t>(cz) * dims[1] + cy) * dims[0] + cx].push_back(static_cast<int>(s.x.size()));
+    s.x.push_back(p);
+  }
+  for (int b = 0; b < n; ++b) {
+    const double u1 = u(), u2 = u(), u3 = u();
+    s.q.push_back(random_rotation(u1, u2, u3));
+  }
+  s.v.assign(n, Vec3::Zero());
+  s.w.assign(n, Vec3::Zero());
+  s.f.assign(n, Vec3::Zero());
+  s.tau.assign(n, Vec3::Zero());
+  s.moment_sign.assign(n, 1.0);
+  s.lid_z = m.initial_height;
+  return s;
+}
+
+void check_same(const char* what, const char* key, double packed, double asked) {
+  if (std::abs(packed - asked) <= 1e-12 * std::max(std::abs(packed), std::abs(asked))) return;
+  std::ostringstream os;
+  os << "the packing does not match the spec: " << key << " is " << asked
+     << " but the packing was made with " << packed << " (" << what << ")";
+  throw std::invalid_argument(os.str());
+}
+
+}  // namespace
+
+const char* stage_name(Stage s) {
+  switch (s) {
+    case Stage::packing: return "packing";
+    case Stage::alignment: return "alignment";
+    case Stage::done: return "done";
+  }
+  return "?";
+}
+
+const char* status_name(RunStatus s) {
+  switch (s) {
+    case RunStatus::completed: return "completed";
+    case RunStatus::cancelled: return "cancelled";
+    case RunStatus::failed: return "failed";
+  }
+  return "?";
+}
+
+double StageTimes::particle_steps_per_s(int n_bodies) const {
+  return total_s > 0 ? double(steps) * n_bodies / total_s : 0;
+}
+
+struct Simulation::Impl {
+  Spec spec;
+  Model model;
+  std::unique_ptr<Engine> engine;
+  Stage stage = Stage::packing;
+  double hold_time = 0;  // stage 1: time with the lid at its final height
+  std::vector<Sample> series_packing, series_alignment;
+  Summary summary;
+  std::string packing_blob;
+  std::string failure;   // a failure found while setting up a stage
+  long packing_estimate = 0, alignment_steps = 0, sample_steps = 1;
+
+  explicit Impl(const Spec& s) : spec(s), model(build_model(s)) {
+    summary.n_bodies = model.n_bodies;
+    summary.dt_packing_s = model.dt_packing;
+    summary.dt_alignment_s = model.dt_alignment;
+    summary.contact_time_alignment_s = model.contact_time_alignment;
+    summary.normal_damping_ratio = damping_ratio();
+    const double travel = std::max(model.initial_height - model.final_height - model.slow_zone, 0.0);
+    const double slow = std::min(model.slow_zone, model.initial_height - model.final_height);
+    packing_estimate = static_cast<long>(
+        (travel / model.lid_speed + slow / model.lid_slow_speed + model.settle_max_time) /
+        model.dt_packing);
+    alignment_steps = std::max(1L, std::lround(model.duration / model.dt_alignment));
+  }
+
+  // Normal damping ratio of a particle contact resting under a head-to-tail dipole pull,
+  // zeta = c / (2 sqrt(k m)) with the linearised Hertz stiffness k = 1.5 k_n sqrt(R d) and
+  // dashpot c = m_eff gamma_n sqrt(R d) (SPEC §4 note: tiny; energy leaves by friction).
+  double damping_ratio() const {
+    const double R = model.max_radius, r_eff = R / 2, m_eff = model.body_mass[0] / 2;
+    const double mom = model.sphere_moment[0];
+    const double pull = std::max(6 * kMu0Over4Pi * mom * mom / std::pow(2 * R, 4),
+                                 model.body_mass[0] * model.gravity.norm());
+    if (pull <= 0 || model.contact.kn <= 0) return 0;
+    const double delta = std::pow(pull / (model.contact.kn * std::sqrt(r_eff)), 2.0 / 3.0);
+    const double k = 1.5 * model.contact.kn * std::sqrt(r_eff * delta);
+    const double c = m_eff * model.contact.gamma_n * std::sqrt(r_eff * delta);
+    return c / (2 * std::sqrt(k * m_eff));
+  }
+
+  void start_packing() {
+    State s = place_bodies(model);
+    engine = std::make_unique<Engine>(model, std::move(s), false, false);
+    stage = Stage::packing;
+    StageTimes& t = summary.time_packing;
+    failure = engine->compute_forces(model.dt_packing, t);
+    sample_steps = std::max(1L, std::lround(model.packing_sample_every / model.dt_packing));
+    record(engine->observe(Stage::packing));
+  }
+
+  std::string make_packing() const {
+    const State& s = engine->state();
+    BlobWriter w;
+    w.pod(kPackingMagic), w.pod(kFormatVersion);
+    w.pod(model.n_bodies), w.pod(model.diameter), w.pod(model.body_mass[0]);
+    w.pod(model.side), w.pod(model.final_height), w.pod(model.spheres_are_bodies);
+    w.array(s.x), w.array(s.q), w.array(s.wall_history), w.array(s.wall_touching);
+    w.pod(s.lid_z);
+    w.array(s.neighbours.start), w.array(s.neighbours.j), w.array(s.neighbours.history);
+    w.array(s.neighbours.touching);
+    write_summary(w, summary);
+    return w.take();
+  }
+
+  // Stage 2 from a packed bed at rest (SPEC §5), from a blob in both the straight-through and
+  // the reuse case, so that the two cannot differ.
+  void start_alignment(const std::string& blob) {
+    BlobReader r(blob);
+    if (r.pod<std::uint64_t>() != kPackingMagic) throw std::invalid_argument("not a magalign packing file");
+    if (r.pod<std::uint32_t>() != kFormatVersion) throw std::invalid_argument("packing file of an unsupported version");
+    check_same("bodies", "particles.count", r.pod<int>(), model.n_bodies);
+    check_same("diameter in m", "particles.diameter_um", r.pod<double>(), model.diameter);
+    check_same("body mass in kg", "particles.density_g_cm3", r.pod<double>(), model.body_mass[0]);
+    check_same("container side in m", "container.side_d", r.pod<double>(), model.side);
+    check_same("lid height in m", "packing.filling_density_g_cm3", r.pod<double>(), model.final_height);
+    check_same("one sphere per body", "particles.shape", r.pod<bool>(), model.spheres_are_bodies);
+    State s;
+    s.x = r.array<Vec3>(), s.q = r.array<Quat>();
+    s.wall_history = r.array<Vec3>(), s.wall_touching = r.array<std::uint8_t>();
+    s.lid_z = r.pod<double>();
+    s.neighbours.start = r.array<int>(), s.neighbours.j = r.array<int>();
+    s.neighbours.history = r.array<Vec3>(), s.neighbours.touching = r.array<std::uint8_t>();
+    const Summary packed = read_summary(r);
+    if (!r.at_end() || static_cast<int>(s.x.size()) != model.n_bodies)
+      throw std::invalid_argument("packing file is corrupt");
+
+    const int n = model.n_bodies;
+    s.v.assign(n, Vec3::Zero()), s.w.assign(n, Vec3::Zero());
+    s.f.assign(n, Vec3::Zero()), s.tau.assign(n, Vec3::Zero());
+    s.lid_vz = 0;
+    // Easy axes: a sphere's orientation is free (its contacts do not depend on it), so it is
+    // drawn anew from this run's seed; then each moment points along its axis the way that
+    // has a positive projection on the field, so cos(phi) is uniform in [0, 1] (SPEC §5).
+    Uniform u(model.seed, 2);
+    const Vec3 bhat = model.field.norm() > 0 ? Vec3(model.field.normalized()) : Vec3(0, 0, 1);
+    s.moment_sign.resize(n);
+    for (int b = 0; b < n; ++b) {
+      if (model.spheres_are_bodies) {
+        const double u1 = u(), u2 = u(), u3 = u();
+        s.q[b] = random_rotation(u1, u2, u3);
+      }
+      s.moment_sign[b] = (s.q[b] * model.easy_axis_body).dot(bhat) >= 0 ? 1.0 : -1.0;
+    }
+    // Keep the packing figures; the stage 2 ones start now.
+    const Summary keep = summary;
+    summary = packed;
+    summary.dt_alignment_s = keep.dt_alignment_s;
+    summary.contact_time_alignment_s = keep.contact_time_alignment_s;
+    summary.normal_damping_ratio = keep.normal_damping_ratio;
+    summary.time_alignment = {};
+
+    engine = std::make_unique<Engine>(model, std::move(s), true, model.field.norm() > 0);
+    stage = Stage::alignment;
+    packing_blob = blob;
+    failure = engine->compute_forces(model.dt_alignment, summary.time_alignment);
+    sample_steps = std::max(1L, std::lround(model.sample_every / model.dt_alignment));
+    record(engine->observe(Stage::alignment));
+  }
+
+  void record(const Sample& s) {
+    (s.stage == Stage::packing ? series_packing : series_alignment).push_back(s);
+    last_sample = s;
+    fresh_sample = true;
+  }
+  Sample last_sample;
+  bool fresh_sample = false;
+
+  void finish_packing() {
+    const Sample o = engine->observe(Stage::packing);
+    if (series_packing.empty() || series_packing.back().step != o.step) record(o);
+    Summary& s = summary;
+    s.steps_packing = engine->state().step;
+    s.packing_time_s = engine->state().time;
+    s.lid_height_d = o.lid_height_d;
+    s.bed_height_d = o.bed_height_d;
+    s.packing_fraction_bed = o.packing_fraction;
+    s.packing_fraction_lid = o.bed_height_d > 0 ? o.packing_fraction * o.bed_height_d / o.lid_height_d : 0;
+    s.coordination_packed = o.coordination;
+    s.rms_speed_packed_m_s = o.rms_speed_m_s;
+  }
+
+  void finish_alignment(bool plateaued) {
+    const Sample o = engine->observe(Stage::alignment);
+    if (series_alignment.back().step != o.step) record(o);
+    Summary& s = summary;
+    s.steps_alignment = engine->state().step;
+    s.alignment_time_s = engine->state().time;
+    s.plateaued = plateaued;
+    s.alpha_initial = series_alignment.front().alpha;
+    s.alpha_final = o.alpha;
+    s.p2_final = o.p2;
+    s.alpha_max = s.alpha_initial;
+    for (const Sample& x : series_alignment) s.alpha_max = std::max(s.alpha_max, x.alpha);
+    s.t90_s = -1;
+    if (s.alpha_final > s.alpha_initial) {
+      const double target = s.alpha_initial + 0.9 * (s.alpha_final - s.alpha_initial);
+      for (const Sample& x : series_alignment)
+        if (x.alpha >= target) { s.t90_s = x.t_s; break; }
+    }
+    s.cos_histogram = engine->cos_histogram(model.histogram_bins);
+    s.coordination_final = o.coordination;
+    s.sliding_fraction_final = o.sliding_fraction;
+  }
+
+  // SPEC §5 plateau: the mean alpha of the last window and of the one before differ by
+  // less than the tolerance.
+  bool plateau_reached() const {
+    if (!model.plateau.enabled) return false;
+    const double t = engine->state().time, w = model.plateau.window_us * 1e-6;
+    if (t < 2 * w) return false;
+    double sum[2] = {0, 0};
+    int cnt[2] = {0, 0};
+    for (auto it = series_alignment.rbegin(); it != series_alignment.rend(); ++it) {
+      const int k = it->t_s > t - w ? 0 : (it->t_s > t - 2 * w ? 1 : 2);
+      if (k == 2) break;
+      sum[k] += it->alpha, ++cnt[k];
+    }
+    if (cnt[0] == 0 || cnt[1] == 0) return false;
+    return std::abs(sum[0] / cnt[0] - sum[1] / cnt[1]) < model.plateau.tolerance;
+  }
+
+  // Stage 1 lid: fast while far above its final height, slow in the last slow_zone, then held.
+  void set_lid_speed() {
+    State& s = engine->state();
+    const double gap = s.lid_z - model.final_height;
+    if (gap <= 0) {
+      s.lid_z = model.final_height;
+      s.lid_vz = 0;
+      return;
+    }
+    const double speed = gap > model.slow_zone ? model.lid_speed : model.lid_slow_speed;
+    s.lid_vz = -std::min(speed, gap / model.dt_packing);
+  }
+
+  double fraction() const {
+    const long done1 = stage == Stage::packing ? engine->state().step : summary.steps_packing;
+    const long est1 = stage == Stage::packing ? std::max(packing_estimate, done1 + 1) : summary.steps_packing;
+    const long done2 = stage == Stage::alignment ? engine->state().step : (stage == Stage::done ? alignment_steps : 0);
+    return std::clamp(double(done1 + done2) / double(est1 + alignment_steps), 0.0, 1.0);
+  }
+
+  std::string checkpoint() const {
+    BlobWriter w;
+    w.pod(kCheckpointMagic), w.pod(kFormatVersion);
+    w.pod(model.n_bodies), w.pod(model.seed), w.pod(model.dt_packing), w.pod(model.dt_alignment);
+    w.pod(stage), w.pod(hold_time);
+    write_state(w, engine->state());
+    w.array(series_packing), w.array(series_alignment);
+    write_summary(w, summary);
+    w.str(packing_blob);
+    return w.take();
+  }
+};
+
+Simulation::Simulation() = default;
+Simulation::Simulation(Simulation&&) noexcept = default;
+Simulation& Simulation::operator=(Simulation&&) noexcept = default;
+Simulation::~Simulation() = default;
+
+Simulation::Simulation(const Spec& spec) : impl_(std::make_unique<Impl>(spec)) {
+  impl_->start_packing();
+}
+
+Simulation Simulation::from_packing(const Spec& spec, const std::string& blob) {
+  Simulation sim;
+  sim.impl_ = std::make_unique<Impl>(spec);
+  sim.impl_->start_alignment(blob);
+  return sim;
+}
+
+Simulation Simulation::resume(const Spec& spec, const std::string& blob) {
+  Simulation sim;
+  sim.impl_ = std::make_unique<Impl>(spec);
+  Impl& I = *sim.impl_;
+  BlobReader r(blob);
+  if (r.pod<std::uint64_t>() != kCheckpointMagic) throw std::invalid_argument("not a magalign checkpoint");
+  if (r.pod<std::uint32_t>() != kFormatVersion) throw std::invalid_argument("checkpoint of an unsupported version");
+  check_same("bodies", "particles.count", r.pod<int>(), I.model.n_bodies);
+  if (r.pod<std::uint64_t>() != I.model.seed) throw std::invalid_argument("the checkpoint was made with another seed");
+  check_same("stage 1 time step", "packing.dt_s", r.pod<double>(), I.model.dt_packing);
+  check_same("stage 2 time step", "alignment.dt_s", r.pod<double>(), I.model.dt_alignment);
+  I.stage = r.pod<Stage>();
+  I.hold_time = r.pod<double>();
+  State s = read_state(r);
+  I.series_packing = r.array<Sample>();
+  I.series_alignment = r.array<Sample>();
+  I.summary = read_summary(r);
+  I.packing_blob = r.str();
+  if (!r.at_end()) throw std::invalid_argument("checkpoint is corrupt");
+  const bool s2 = I.stage != Stage::packing;
+  I.engine = std::make_unique<Engine>(I.model, std::move(s), s2, s2 && I.model.field.norm() > 0);
+  I.sample_steps = s2 ? std::max(1L, std::lround(I.model.sample_every / I.model.dt_alignment))
+                      : std::max(1L, std::lround(I.model.packing_sample_every / I.model.dt_packing));
+  return sim;
+}
+
+RunResult Simulation::run(const Hooks& hooks) {
+  Impl& I = *impl_;
+  RunResult res;
+  auto fail = [&](const std::string& why) {
+    res.status = RunStatus::failed;
+    res.reason = why;
+    res.stage = I.stage;
+    res.step = I.engine->state().step;
+    return res;
+  };
+  if (!I.failure.empty()) return fail(I.failure);
+  auto last_progress = Clock::now(), last_checkpoint = Clock::now();
+  auto stage_start = Clock::now();
+  auto stage_times = [&]() -> StageTimes& {
+    return I.stage == Stage::packing ? I.summary.time_packing : I.summary.time_alignment;
+  };
+  auto close_stage_clock = [&]() {
+    const auto now = Clock::now();
+    stage_times().total_s += std::chrono::duration<double>(now - stage_start).count();
+    stage_start = now;
+  };
+  auto emit = [&]() {
+    if (I.fresh_sample && hooks.on_sample) hooks.on_sample(I.last_sample);
+    I.fresh_sample = false;
+  };
+  emit();
+
+  while (I.stage != Stage::done) {
+    Engine& e = *I.engine;
+    const bool packing = I.stage == Stage::packing;
+    const double dt = packing ? I.model.dt_packing : I.model.dt_alignment;
+    if (packing) I.set_lid_speed();
+    if (auto err = e.step(dt, stage_times()); !err.empty()) {
+      close_stage_clock();
+      std::ostringstream os;
+      os << err << " (" << stage_name(I.stage) << " step " << e.state().step + 1 << ")";
+      return fail(os.str());
+    }
+    const long step = e.state().step;
+    if (packing && e.state().lid_z <= I.model.final_height) I.hold_time += dt;
+    if (step % I.sample_steps == 0) {
+      auto t0 = Clock::now();
+      I.record(e.observe(I.stage));
+      stage_times().observe_s += std::chrono::duration<double>(Clock::now() - t0).count();
+      emit();
+    }
+    if (packing && step % kPollSteps == 0 && e.state().lid_z <= I.model.final_height &&
+        (e.rms_speed() < I.model.settle_rms_speed || I.hold_time >= I.model.settle_max_time)) {
+      I.summary.settled = e.rms_speed() < I.model.settle_rms_speed;
+      I.finish_packing();
+      emit();
+      close_stage_clock();
+      I.packing_blob = I.make_packing();
+      if (hooks.on_packing) hooks.on_packing(I.packing_blob);
+      const std::string blob = I.packing_blob;
+      I.start_alignment(blob);
+      emit();
+      if (!I.failure.empty()) return fail(I.failure);
+      continue;
+    }
+    if (!packing) {
+      const bool plateau = step % I.sample_steps == 0 && I.plateau_reached();
+      if (plateau || step >= I.alignment_steps) {
+        I.finish_alignment(plateau);
+        emit();
+        close_stage_clock();
+        I.stage = Stage::done;
+        break;
+      }
+    }
+    if (step % kPollSteps == 0) {
+      const auto now = Clock::now();
+      if (hooks.on_progress &&
+          std::chrono::duration<double>(now - last_progress).count() >= hooks.progress_every_s) {
+        last_progress = now;
+        hooks.on_progress({I.stage, I.fraction(), I.last_sample.alpha, e.state().time, step});
+      }
+      if (hooks.on_checkpoint && hooks.checkpoint_every_s > 0 &&
+          std::chrono::duration<double>(now - last_checkpoint).count() >= hooks.checkpoint_every_s) {
+        last_checkpoint = now;
+        close_stage_clock();
+        hooks.on_checkpoint(I.checkpoint());
+      }
+      if (hooks.stop_requested && hooks.stop_requested()) {
+        close_stage_clock();
+        res.status = RunStatus::cancelled;
+        res.reason = "cancelled";
+        res.stage = I.stage;
+        res.step = step;
+        return res;
+      }
+    }
+  }
+  if (hooks.on_progress) hooks.on_progress({Stage::done, 1.0, I.summary.alpha_final, I.engine->state().time, I.engine->state().step});
+  res.stage = Stage::done;
+  res.step = I.engine->state().step;
+  return res;
+}
+
+std::string Simulation::checkpoint() const { return impl_->checkpoint(); }
+std::string Simulation::packing() const {
+  if (impl_->packing_blob.empty()) throw std::logic_error("stage 1 has not ended yet");
+  return impl_->packing_blob;
+}
+Stage Simulation::stage() const { return impl_->stage; }
+const Summary& Simulation::summary() const { return impl_->summary; }
+const std::vector<Sample>& Simulation::series(Stage s) const {
+  return s == Stage::packing ? impl_->series_packing : impl_->series_alignment;
+}
+const Engine& Simulation::engine() const { return *impl_->engine; }
+
+}  // namespace magalign
