@@ -556,7 +556,10 @@ void set_path(json& j, const std::string& dotted, const std::string& value) {
     start = dot + 1;
   }
   std::string pointer;
-  for (const auto& k : keys) pointer += "/" + escape_pointer(k);
+  for (const auto& k : keys) {
+    pointer += '/';
+    pointer += escape_pointer(k);
+  }
   if (std::any_of(keys.begin(), keys.end(), [](const std::string& k) { return k.empty(); })) {
     throw SpecError({{pointer, "cannot set \"" + dotted + "\": empty key; write e.g. alignment.field_T=0.5"}});
   }
@@ -565,10 +568,13 @@ void set_path(json& j, const std::string& dotted, const std::string& value) {
   std::string at;
   for (std::size_t i = 0; i < keys.size(); ++i) {
     if (!node->is_object()) {
-      throw SpecError({{at, "cannot set \"" + dotted + "\": " + (at.empty() ? "the spec" : at) + " is " +
-                                "a " + node->type_name() + ", not an object"}});
+      const std::string type = node->type_name();
+      const std::string article = type == "array" ? "an " : "a ";
+      throw SpecError({{at, "cannot set \"" + dotted + "\": " + (at.empty() ? "the spec" : at) + " is " + article +
+                                type + ", not an object"}});
     }
-    at += "/" + escape_pointer(keys[i]);
+    at += '/';
+    at += escape_pointer(keys[i]);
     node = &(*node)[keys[i]];
     if (i + 1 < keys.size() && node->is_null()) *node = json::object();
   }

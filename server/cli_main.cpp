@@ -1,0 +1,565 @@
+// magalign: run, resume and check jobs from the command line. All parsing and checking
+// goes through spec_json; this file only handles arguments, files, progress and signals.
+#include <unistd.h>
+
+#include <algorithm>
+#include <atomic>
+#include <chrono>
+#include <cmath>
+#include <csignal>
+#include <cstdio>
+#include <filesystem>
+#include <iostream>
+#include <optional>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include "presets.hpp"
+#include "result_files.hpp"
+#include "simulation.hpp"
+#include "spec_json.hpp"
+
+#ifndef MAGALIGN_VERSION
+#define MAGALIGN_VERSION "unknown"
+#endif
+
+namespace fs = std::filesystem;
+using nlohmann::json;
+
+namespace magalign {
+namespace {
+
+constexpr int kExitDone = 0;
+constexpr int kExitFailed = 1;
+constexpr int kExitUsage = 2;
+constexpr int kExitFile = 3;
+constexpr int kExitInterrupted = 130;
+
+const char* const kUsage = R"(magalign - DEM simulation of the magnetic alignment of Nd-Fe-B powders
+
+Usage:
+  magalign run [SPEC.json] [--preset NAME] [--set key.path=value]... [--packing FILE]
+               --out DIR [--quiet] [--checkpoint-every SECONDS]
+      Pack a bed (stage 1), switch the field on and follow the alignment (stage 2).
+      The spec comes from SPEC.json or from a preset (one of the two), then each --set
+      overrides one key, e.g. --set alignment.field_T=0.5 --set material.friction=0.2.
+      --packing FILE starts stage 2 from a packing.bin of an earlier run (same particles,
+      container and filling density) instead of packing anew.
+      Writes into DIR: spec.json (the full resolved spec), summary.json, series.csv
+      (stage 2; t_s = 0 when the field switches on), packing_series.csv (stage 1) and
+      packing.bin (the packed bed, reusable with --packing).
+      Ctrl-C stops the run and writes DIR/checkpoint.bin; --checkpoint-every also writes
+      it every SECONDS of wall time while running.
+  magalign resume DIR [--quiet] [--checkpoint-every SECONDS]
+      Continue an interrupted run from DIR/spec.json and DIR/checkpoint.bin.
+  magalign validate [SPEC.json] [--preset NAME] [--set key.path=value]...
+      Check a spec and print figures that follow from it, or every problem found.
+  magalign presets [NAME]
+      List the built-in presets, or print one as a full spec (a start for your own).
+  magalign help | --help | --version
+
+Spec keys, units, defaults and ranges: docs/spec.md.
+
+Exit codes:
+  0    done
+  1    the run failed (numerical blow-up: the reason and step are printed and stored
+       in DIR/summary.json)
+  2    bad usage or an invalid spec
+  3    a file could not be read or written
+  130  interrupted (Ctrl-C or SIGTERM); continue with 'magalign resume DIR'
+)";
+
+// Bad command-line use; the message says what to do instead.
+struct UsageError : std::runtime_error {
+  using std::runtime_error::runtime_error;
+};
+
+// --- signals --------------------------------------------------------------------------
+
+std::atomic<bool> g_stop_requested{false};
+static_assert(std::atomic<bool>::is_always_lock_free);
+
+extern "C" void on_stop_signal(int) { g_stop_requested.store(true); }
+
+// The first SIGINT/SIGTERM asks the run to stop cleanly; SA_RESETHAND makes a second one
+// end the process at once, for when the user really means it.
+void install_stop_handlers() {
+  struct sigaction sa {};
+  sa.sa_handler = on_stop_signal;
+  sigemptyset(&sa.sa_mask);
+  sa.sa_flags = SA_RESETHAND;
+  sigaction(SIGINT, &sa, nullptr);
+  sigaction(SIGTERM, &sa, nullptr);
+}
+
+// --- arguments ------------------------------------------------------------------------
+
+struct Args {
+  std::vector<std::string> positional;
+  std::optional<std::string> preset, packing, out;
+  std::vector<std::string> sets;
+  bool quiet = false;
+  double checkpoint_every_s = 0;
+};
+
+// Accepts "--opt value" and "--opt=value". allowed: the options this command takes.
+Args parse_args(const std::vector<std::string>& argv, const std::string& command,
+                const std::vector<std::string>& allowed) {
+  Args a;
+  auto is_allowed = [&](const std::string& o) { return std::find(allowed.begin(), allowed.end(), o) != allowed.end(); };
+  for (std::size_t i = 0; i < argv.size(); ++i) {
+    std::string arg = argv[i];
+    if (arg.size() < 2 || arg.rfind("--", 0) != 0) {
+      if (arg.size() > 1 && arg[0] == '-')
+        throw UsageError("unknown option " + arg + " for 'magalign " + command + "'; see 'magalign help'");
+      a.positional.push_back(arg);
+      continue;
+    }
+    std::string name = arg, value;
+    bool has_value = false;
+    if (auto eq = arg.find('='); eq != std::string::npos) {
+      name = arg.substr(0, eq);
+      value = arg.substr(eq + 1);
+      has_value = true;
+    }
+    if (!is_allowed(name))
+      throw UsageError("unknown option " + name + " for 'magalign " + command + "'; see 'magalign help'");
+    if (name == "--quiet") {
+      if (has_value) throw UsageError("--quiet takes no value");
+      a.quiet = true;
+      continue;
+    }
+    if (!has_value) {
+      if (i + 1 >= argv.size()) throw UsageError(name + " needs a value; see 'magalign help'");
+      value = argv[++i];
+    }
+    if (name == "--preset") {
+      if (a.preset) throw UsageError("--preset given twice; choose one preset and change keys with --set");
+      a.preset = value;
+    } else if (name == "--set") {
+      a.sets.push_back(value);
+    } else if (name == "--packing") {
+      a.packing = value;
+    } else if (name == "--out") {
+      a.out = value;
+    } else if (name == "--checkpoint-every") {
+      std::size_t used = 0;
+      double s = -1;
+      try {
+        s = std::stod(value, &used);
+      } catch (const std::exception&) {
+      }
+      if (used != value.size() || !(s > 0) || !std::isfinite(s))
+        throw UsageError("--checkpoint-every needs a positive number of seconds, got \"" + value + "\"");
+      a.checkpoint_every_s = s;
+    }
+  }
+  return a;
+}
+
+std::string strip_json_prefix(const std::string& what) {
+  // nlohmann messages start with "[json.exception.parse_error.101] ".
+  if (!what.empty() && what[0] == '[')
+    if (auto close = what.find("] "); close != std::string::npos) return what.substr(close + 2);
+  return what;
+}
+
+json read_json_file(const fs::path& path) {
+  const std::string text = read_file(path);
+  try {
+    return json::parse(text);
+  } catch (const json::parse_error& e) {
+    throw UsageError(path.string() + " is not valid JSON: " + strip_json_prefix(e.what()) +
+                     "; fix the file (see docs/spec.md for an example)");
+  }
+}
+
+// Where the spec came from, for messages.
+struct SpecSource {
+  json j;
+  std::string origin;
+};
+
+// SPEC.json or --preset (exactly one), then the --set overrides.
+SpecSource load_spec_json(const Args& a, const std::string& command) {
+  if (a.positional.size() > 1)
+    throw UsageError("'magalign " + command + "' takes one spec file, got " + std::to_string(a.positional.size()) +
+                     "; merge them or change keys with --set");
+  const bool has_file = !a.positional.empty();
+  if (has_file && a.preset)
+    throw UsageError("give either SPEC.json or --preset, not both; to start from a preset and change keys, use "
+                     "--preset " + *a.preset + " --set key.path=value");
+  if (!has_file && !a.preset)
+    throw UsageError("no spec: give SPEC.json or --preset NAME (try --preset quick; 'magalign presets' lists them)");
+  SpecSource src;
+  if (has_file) {
+    src.j = read_json_file(a.positional[0]);
+    src.origin = a.positional[0];
+  } else {
+    src.j = find_preset(*a.preset).overlay;
+    src.origin = "preset " + *a.preset;
+  }
+  for (const std::string& kv : a.sets) {
+    auto eq = kv.find('=');
+    if (eq == std::string::npos)
+      throw UsageError("--set expects key.path=value, e.g. --set alignment.field_T=0.5; got \"" + kv + "\"");
+    set_path(src.j, kv.substr(0, eq), kv.substr(eq + 1));
+  }
+  if (!a.sets.empty()) src.origin += " with --set";
+  return src;
+}
+
+void print_issues(std::ostream& os, const std::vector<SpecIssue>& issues) {
+  for (const auto& i : issues) os << "  " << (i.path.empty() ? "(top level)" : i.path) << ": " << i.message << "\n";
+}
+
+// parse_spec with the origin in the error.
+struct InvalidSpec : std::runtime_error {
+  InvalidSpec(std::string origin, std::vector<SpecIssue> issues)
+      : std::runtime_error("invalid spec"), origin(std::move(origin)), issues(std::move(issues)) {}
+  std::string origin;
+  std::vector<SpecIssue> issues;
+};
+
+Spec parse_from(const SpecSource& src) {
+  try {
+    return parse_spec(src.j);
+  } catch (const SpecError& e) {
+    throw InvalidSpec(src.origin, e.issues());
+  }
+}
+
+// --- progress -------------------------------------------------------------------------
+
+std::string clock_text(double s) {
+  if (!(s >= 0) || !std::isfinite(s)) return "--";
+  long t = static_cast<long>(s + 0.5);
+  char buf[32];
+  if (t >= 3600) std::snprintf(buf, sizeof buf, "%ldh%02ldm", t / 3600, t / 60 % 60);
+  else if (t >= 60) std::snprintf(buf, sizeof buf, "%ldm%02lds", t / 60, t % 60);
+  else std::snprintf(buf, sizeof buf, "%lds", t);
+  return buf;
+}
+
+// A bar redrawn in place on a terminal; plain lines every few seconds otherwise (logs).
+class ProgressReport {
+ public:
+  explicit ProgressReport(bool quiet) : quiet_(quiet), tty_(isatty(STDERR_FILENO) == 1) {}
+
+  static constexpr double kIntervalS = 0.25;  // Hooks::progress_every_s
+
+  void update(const Progress& p) {
+    if (quiet_) return;
+    const auto now = Clock::now();
+    const double elapsed = std::chrono::duration<double>(now - start_).count();
+    if (!first_fraction_) first_fraction_ = p.fraction;
+    if (!tty_ && p.stage != Stage::done && std::chrono::duration<double>(now - last_line_).count() < kLineEveryS)
+      return;
+    last_line_ = now;
+    const double done = p.fraction - *first_fraction_;  // a resumed run starts part way
+    const double eta = p.stage == Stage::done ? 0 : done > 1e-3 ? elapsed * (1 - p.fraction) / done : -1;
+    const int percent = static_cast<int>(p.fraction * 100);
+    // alpha means nothing before the field is on.
+    char alpha[32] = "";
+    if (p.stage != Stage::packing) std::snprintf(alpha, sizeof alpha, "alpha %.4f, ", p.alpha);
+    char line[200];
+    if (tty_) {
+      const int width = 24, filled = std::clamp(static_cast<int>(p.fraction * width), 0, width);
+      std::snprintf(line, sizeof line, "\r[%s%s] %3d%% %-9s %st %.4g us, ETA %-8s", std::string(filled, '#').c_str(),
+                    std::string(width - filled, '.').c_str(), percent, stage_name(p.stage), alpha, p.t_s * 1e6,
+                    clock_text(eta).c_str());
+      drawn_ = true;
+    } else {
+      std::snprintf(line, sizeof line, "%s %d%%: step %ld, t %.4g us, %selapsed %s, ETA %s\n", stage_name(p.stage),
+                    percent, p.step, p.t_s * 1e6, alpha, clock_text(elapsed).c_str(), clock_text(eta).c_str());
+    }
+    std::fputs(line, stderr);
+    std::fflush(stderr);
+  }
+
+  void finish() {
+    if (drawn_) std::fputs("\n", stderr);
+    drawn_ = false;
+  }
+
+ private:
+  using Clock = std::chrono::steady_clock;
+  static constexpr double kLineEveryS = 5.0;
+  bool quiet_, tty_, drawn_ = false;
+  Clock::time_point start_ = Clock::now(), last_line_ = start_;
+  std::optional<double> first_fraction_;
+};
+
+// --- running --------------------------------------------------------------------------
+
+struct RunContext {
+  fs::path dir;
+  Spec spec;
+  std::optional<std::string> packing_source;  // set: stage 1 was skipped, packing read from here
+  bool quiet = false;
+  double checkpoint_every_s = 0;
+  double prior_wall_s = 0;  // wall time of the run before it was interrupted
+};
+
+void write_series(const fs::path& dir, const Simulation& sim) {
+  std::ostringstream alignment, packing;
+  write_series_csv(alignment, sim.series(Stage::alignment));
+  write_series_csv(packing, sim.series(Stage::packing));
+  write_file_atomic(dir / "series.csv", alignment.str());
+  write_file_atomic(dir / "packing_series.csv", packing.str());
+}
+
+std::string g3(double x) {
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%.3g", x);
+  return buf;
+}
+
+int drive(Simulation& sim, const RunContext& ctx) {
+  install_stop_handlers();
+  ProgressReport progress(ctx.quiet);
+  std::optional<FileError> hook_error;  // a write in a hook failed: stop, then report it
+
+  Hooks hooks;
+  hooks.stop_requested = [&] { return g_stop_requested.load() || hook_error.has_value(); };
+  hooks.on_progress = [&](const Progress& p) { progress.update(p); };
+  hooks.progress_every_s = ProgressReport::kIntervalS;
+  hooks.on_packing = [&](const std::string& blob) {
+    if (ctx.packing_source) return;
+    try {
+      write_file_atomic(ctx.dir / "packing.bin", blob);
+    } catch (const FileError& e) {
+      hook_error = e;
+    }
+  };
+  if (ctx.checkpoint_every_s > 0) {
+    hooks.checkpoint_every_s = ctx.checkpoint_every_s;
+    hooks.on_checkpoint = [&](const std::string& blob) {
+      try {
+        write_file_atomic(ctx.dir / "checkpoint.bin", blob);
+      } catch (const FileError& e) {
+        hook_error = e;
+      }
+    };
+  }
+
+  const auto t0 = std::chrono::steady_clock::now();
+  const RunResult result = sim.run(hooks);
+  const double wall_s = ctx.prior_wall_s + std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  progress.finish();
+
+  json summary = summary_to_json(sim.summary(), ctx.spec, wall_s);
+  summary.update(run_result_to_json(result));
+  if (ctx.packing_source) summary["packing_source"] = *ctx.packing_source;
+  const std::string dir = ctx.dir.string();
+
+  // Everything below writes files; a FileError goes to main (exit 3).
+  write_series(ctx.dir, sim);
+  if (result.status == RunStatus::cancelled) {
+    write_file_atomic(ctx.dir / "checkpoint.bin", sim.checkpoint());
+    write_file_atomic(ctx.dir / "summary.json", summary.dump(2) + "\n");
+    if (hook_error) throw *hook_error;
+    std::cerr << "interrupted in stage " << stage_name(result.stage) << " at step " << result.step
+              << "; the state is saved in " << (ctx.dir / "checkpoint.bin").string() << "\n"
+              << "continue with: magalign resume " << dir << "\n";
+    return kExitInterrupted;
+  }
+  write_file_atomic(ctx.dir / "summary.json", summary.dump(2) + "\n");
+  if (hook_error) throw *hook_error;
+  if (result.status == RunStatus::failed) {
+    std::cerr << "error: the run failed in stage " << stage_name(result.stage) << " at step " << result.step << ": "
+              << result.reason << "\n"
+              << "  the series so far and summary.json (status \"failed\") are in " << dir << "\n";
+    const bool packing = result.stage == Stage::packing;
+    const auto& dt = packing ? ctx.spec.packing.dt_s : ctx.spec.alignment.dt_s;
+    const char* key = packing ? "packing.dt_s" : "alignment.dt_s";
+    if (dt)
+      std::cerr << "  " << key << " is set to " << *dt << " s: try a smaller value, or \"auto\"\n";
+    else
+      std::cerr << "  a smaller time step usually helps: raise numerics.contact_steps (now "
+                << ctx.spec.numerics.contact_steps << "), or set " << key << " below the auto value in summary.json\n";
+    return kExitFailed;
+  }
+  std::error_code ec;
+  fs::remove(ctx.dir / "checkpoint.bin", ec);  // finished: nothing left to resume
+  if (!ctx.quiet) {
+    const Summary& s = sim.summary();
+    std::cout << "done: alpha " << g3(s.alpha_initial) << " -> " << g3(s.alpha_final) << " (max " << g3(s.alpha_max)
+              << ") after " << g3(s.alignment_time_s * 1e6) << " us at " << g3(ctx.spec.alignment.field_T) << " T";
+    if (s.t90_s >= 0) std::cout << ", t90 " << g3(s.t90_s * 1e6) << " us";
+    std::cout << "; bed packing fraction " << g3(s.packing_fraction_bed) << "; wall time " << clock_text(wall_s)
+              << "\nresults in " << dir << "\n";
+  }
+  return kExitDone;
+}
+
+int cmd_run(const std::vector<std::string>& argv) {
+  const Args a = parse_args(argv, "run", {"--preset", "--set", "--packing", "--out", "--quiet", "--checkpoint-every"});
+  if (!a.out) throw UsageError("'magalign run' needs --out DIR, the folder for the results");
+  const SpecSource src = load_spec_json(a, "run");
+  RunContext ctx;
+  ctx.spec = parse_from(src);
+  ctx.dir = *a.out;
+  ctx.quiet = a.quiet;
+  ctx.checkpoint_every_s = a.checkpoint_every_s;
+
+  std::string packing_blob;
+  if (a.packing) {
+    packing_blob = read_file(*a.packing);
+    ctx.packing_source = fs::absolute(*a.packing).lexically_normal().string();
+  }
+  std::optional<Simulation> sim;
+  try {
+    sim.emplace(a.packing ? Simulation::from_packing(ctx.spec, packing_blob) : Simulation(ctx.spec));
+  } catch (const std::invalid_argument& e) {
+    if (!a.packing) throw UsageError(std::string("cannot set up the run: ") + e.what() + "; check the spec");
+    throw UsageError("cannot start from the packing " + *a.packing + ": " + e.what() +
+                     "; use the spec the packing was made with (spec.json beside it) or drop --packing");
+  }
+
+  std::error_code ec;
+  fs::create_directories(ctx.dir, ec);
+  if (ec) throw FileError(ctx.dir, "cannot create the output folder: " + ec.message());
+  // Stale results of an earlier run in the same folder would contradict this one.
+  fs::remove(ctx.dir / "checkpoint.bin", ec);
+  fs::remove(ctx.dir / "summary.json", ec);
+  write_file_atomic(ctx.dir / "spec.json", spec_to_json(ctx.spec).dump(2) + "\n");
+  return drive(*sim, ctx);
+}
+
+int cmd_resume(const std::vector<std::string>& argv) {
+  const Args a = parse_args(argv, "resume", {"--quiet", "--checkpoint-every"});
+  if (a.positional.size() != 1) throw UsageError("'magalign resume' needs exactly one DIR, the --out of the run");
+  RunContext ctx;
+  ctx.dir = a.positional[0];
+  ctx.quiet = a.quiet;
+  ctx.checkpoint_every_s = a.checkpoint_every_s;
+  const fs::path spec_path = ctx.dir / "spec.json";
+  const fs::path checkpoint_path = ctx.dir / "checkpoint.bin";
+  if (!fs::exists(spec_path))
+    throw FileError(spec_path, "not found; is " + ctx.dir.string() + " the --out folder of a run?");
+  if (!fs::exists(checkpoint_path))
+    throw FileError(checkpoint_path,
+                    "not found: nothing to resume (a checkpoint is written when a run is interrupted, or with "
+                    "--checkpoint-every; a finished run removes it)");
+  ctx.spec = parse_from({read_json_file(spec_path), spec_path.string()});
+  // The interrupted run's summary knows where its packing came from and how long it ran.
+  const fs::path summary_path = ctx.dir / "summary.json";
+  if (fs::exists(summary_path)) {
+    json old = json::parse(read_file(summary_path), nullptr, false);
+    if (old.is_object()) {
+      if (auto it = old.find("packing_source"); it != old.end() && it->is_string())
+        ctx.packing_source = it->get<std::string>();
+      if (auto it = old.find("wall_time_s"); it != old.end() && it->is_number())
+        ctx.prior_wall_s = it->get<double>();
+    }
+  }
+  const std::string blob = read_file(checkpoint_path);
+  std::optional<Simulation> sim;
+  try {
+    sim.emplace(Simulation::resume(ctx.spec, blob));
+  } catch (const std::invalid_argument& e) {
+    throw UsageError("cannot resume from " + checkpoint_path.string() + ": " + e.what() +
+                     "; spec.json and checkpoint.bin must come from the same run (start it again with "
+                     "'magalign run')");
+  }
+  return drive(*sim, ctx);
+}
+
+int cmd_validate(const std::vector<std::string>& argv) {
+  const Args a = parse_args(argv, "validate", {"--preset", "--set"});
+  const Spec spec = parse_from(load_spec_json(a, "validate"));
+  const SpecFigures f = spec_figures(spec);
+  char buf[512];
+  std::snprintf(buf, sizeof buf,
+                "ok\n"
+                "  final lid height    %.4g d = %.4g um\n"
+                "  body mass           %.4g kg\n"
+                "  moment |m|          %.4g A m^2\n"
+                "  filling fraction    %.1f %% (packing.filling_density_g_cm3 / particles.density_g_cm3)\n"
+                "  sparse start        %.1f %% of the container volume\n",
+                f.lid_height_d, f.lid_height_um, f.body_mass_kg, f.moment_Am2, f.filling_fraction * 100,
+                f.start_volume_fraction * 100);
+  std::cout << buf;
+  return kExitDone;
+}
+
+int cmd_presets(const std::vector<std::string>& argv) {
+  const Args a = parse_args(argv, "presets", {});
+  if (a.positional.size() > 1) throw UsageError("'magalign presets' takes at most one NAME");
+  if (a.positional.empty()) {
+    std::size_t width = 0;
+    for (const auto& p : presets()) width = std::max(width, p.name.size());
+    for (const auto& p : presets())
+      std::cout << p.name << std::string(width + 2 - p.name.size(), ' ') << p.description << "\n";
+    return kExitDone;
+  }
+  const Preset& p = find_preset(a.positional[0]);
+  std::cout << spec_to_json(parse_from({p.overlay, "preset " + p.name})).dump(2) << "\n";
+  return kExitDone;
+}
+
+int dispatch(const std::vector<std::string>& args) {
+  if (args.empty()) {
+    std::cerr << kUsage;
+    return kExitUsage;
+  }
+  const std::string& cmd = args[0];
+  const std::vector<std::string> rest(args.begin() + 1, args.end());
+  if (cmd == "help" || cmd == "--help" || cmd == "-h") {
+    std::cout << kUsage;
+    return kExitDone;
+  }
+  if (cmd == "--version" || cmd == "version") {
+    std::cout << "magalign " << MAGALIGN_VERSION << "\n";
+    return kExitDone;
+  }
+  if (cmd == "run") return cmd_run(rest);
+  if (cmd == "resume") return cmd_resume(rest);
+  if (cmd == "validate") return cmd_validate(rest);
+  if (cmd == "presets") return cmd_presets(rest);
+  throw UsageError("unknown command \"" + cmd + "\"; the commands are run, resume, validate, presets, help");
+}
+
+}  // namespace
+}  // namespace magalign
+
+int main(int argc, char** argv) {
+  using namespace magalign;
+  try {
+    return dispatch(std::vector<std::string>(argv + 1, argv + argc));
+  } catch (const UsageError& e) {
+    std::cerr << "error: " << e.what() << "\n";
+    return kExitUsage;
+  } catch (const InvalidSpec& e) {
+    std::cerr << "error: invalid spec (" << e.origin << "), " << e.issues.size()
+              << (e.issues.size() == 1 ? " problem:\n" : " problems:\n");
+    print_issues(std::cerr, e.issues);
+    std::cerr << "fix these keys and try again; docs/spec.md lists every key with its unit and range\n";
+    return kExitUsage;
+  } catch (const SpecError& e) {  // from set_path
+    std::cerr << "error: bad --set:\n";
+    print_issues(std::cerr, e.issues());
+    std::cerr << "write --set key.path=value with a dotted path of spec keys, e.g. --set alignment.field_T=0.5\n";
+    return kExitUsage;
+  } catch (const UnknownPreset& e) {
+    std::cerr << "error: " << e.what() << "; 'magalign presets' describes them\n";
+    return kExitUsage;
+  } catch (const FileError& e) {
+    std::cerr << "error: " << e.what() << "\n";
+    return kExitFile;
+  } catch (const fs::filesystem_error& e) {
+    std::cerr << "error: " << e.what() << "; check the path and its permissions\n";
+    return kExitFile;
+  } catch (const std::bad_alloc&) {
+    std::cerr << "error: out of memory; try fewer particles (particles.count)\n";
+    return kExitFailed;
+  } catch (const std::exception& e) {
+    std::cerr << "error: internal error: " << e.what() << "\nplease report it together with the spec you ran\n";
+    return kExitFailed;
+  } catch (...) {
+    std::cerr << "error: internal error of unknown kind; please report it together with the spec you ran\n";
+    return kExitFailed;
+  }
+}
