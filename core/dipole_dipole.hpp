@@ -2,6 +2,8 @@
 // mu0/(4 pi). Stateless and symmetric in use: the caller applies -force to j.
 #pragma once
 
+#include <cmath>
+
 #include "vec.hpp"
 
 namespace magalign {
@@ -16,20 +18,33 @@ struct DipoleDipole {
     double energy;
   };
 
+  // The kernel on plain numbers, so that the engine's batched pair loop can vectorise it.
   // r = x_i - x_j (m), m_i and m_j in A m^2.
+  struct Terms {
+    double fx, fy, fz, tix, tiy, tiz, tjx, tjy, tjz, u;
+  };
+  static inline Terms kernel(double rx, double ry, double rz, double ix, double iy, double iz,
+                             double jx, double jy, double jz) {
+    const double inv_r2 = 1.0 / (rx * rx + ry * ry + rz * rz);
+    const double inv_r = std::sqrt(inv_r2);
+    const double pre = kMu0Over4Pi * inv_r2 * inv_r;  // mu0 / (4 pi r^3)
+    const double a = (ix * rx + iy * ry + iz * rz);      // (m_i . r^) r
+    const double b = (jx * rx + jy * ry + jz * rz);      // (m_j . r^) r
+    const double c = ix * jx + iy * jy + iz * jz;
+    const double ab = a * b * inv_r2;
+    const double fp = 3.0 * pre * inv_r2, fr = c - 5.0 * ab;
+    const double cx = iy * jz - iz * jy, cy = iz * jx - ix * jz, cz = ix * jy - iy * jx;
+    const double bi = 3.0 * b * inv_r2, aj = 3.0 * a * inv_r2;
+    return {fp * (a * jx + b * ix + fr * rx),   fp * (a * jy + b * iy + fr * ry),
+            fp * (a * jz + b * iz + fr * rz),   pre * (bi * (iy * rz - iz * ry) - cx),
+            pre * (bi * (iz * rx - ix * rz) - cy), pre * (bi * (ix * ry - iy * rx) - cz),
+            pre * (aj * (jy * rz - jz * ry) + cx), pre * (aj * (jz * rx - jx * rz) + cy),
+            pre * (aj * (jx * ry - jy * rx) + cz), pre * (c - 3.0 * ab)};
+  }
+
   static Result evaluate(const Vec3& r, const Vec3& m_i, const Vec3& m_j) {
-    const double r2 = r.squaredNorm();
-    const double inv_r = 1.0 / std::sqrt(r2);
-    const Vec3 rh = r * inv_r;
-    const double a = m_i.dot(rh), b = m_j.dot(rh), c = m_i.dot(m_j);
-    const double pre = kMu0Over4Pi * inv_r * inv_r * inv_r;
-    Result res;
-    res.energy = pre * (c - 3.0 * a * b);
-    res.force = (3.0 * pre * inv_r) * (a * m_j + b * m_i + (c - 5.0 * a * b) * rh);
-    const Vec3 mixmj = m_i.cross(m_j);
-    res.torque_i = pre * (3.0 * b * m_i.cross(rh) - mixmj);
-    res.torque_j = pre * (3.0 * a * m_j.cross(rh) + mixmj);
-    return res;
+    const Terms o = kernel(r.x(), r.y(), r.z(), m_i.x(), m_i.y(), m_i.z(), m_j.x(), m_j.y(), m_j.z());
+    return {Vec3(o.fx, o.fy, o.fz), Vec3(o.tix, o.tiy, o.tiz), Vec3(o.tjx, o.tjy, o.tjz), o.u};
   }
 };
 

@@ -18,18 +18,60 @@ double seconds_since(Clock::time_point& t0) {
   return s;
 }
 
-// Rotation of q by the angle |w| dt about w (exact for a free sphere).
+// Rotation of q by the angle |w| dt about w (exact for a free sphere). Per step the
+// half-angle is tiny: the Taylor series to h^5 is then exact to round-off and far cheaper
+// than sin and cos.
 Quat rotate(const Quat& q, const Vec3& w, double dt) {
-  const double angle = w.norm() * dt;
-  if (angle == 0) return q;
-  const Vec3 axis = w / w.norm();
-  const double h = 0.5 * angle;
-  const Quat dq(std::cos(h), std::sin(h) * axis.x(), std::sin(h) * axis.y(),
-                std::sin(h) * axis.z());
+  const double w2 = w.squaredNorm();
+  if (w2 == 0) return q;
+  const double h2 = 0.25 * w2 * dt * dt;  // (half angle)^2
+  double c, s_over_w;                     // cos h, sin h / |w|
+  if (h2 < 1e-6) {
+    c = 1 - h2 * (0.5 - h2 * (1.0 / 24));
+    s_over_w = 0.5 * dt * (1 - h2 * (1.0 / 6 - h2 * (1.0 / 120)));
+  } else {
+    const double wn = std::sqrt(w2), h = 0.5 * wn * dt;
+    c = std::cos(h);
+    s_over_w = std::sin(h) / wn;
+  }
+  const Quat dq(c, s_over_w * w.x(), s_over_w * w.y(), s_over_w * w.z());
   return (dq * q).normalized();
 }
 
 constexpr int kWalls = 6;
+
+// Dipole partners of one sphere, gathered into plain arrays so that the kernel vectorises.
+constexpr int kBatch = 64;
+struct DipoleBatch {
+  int n = 0;
+  int j[kBatch];
+  double rx[kBatch], ry[kBatch], rz[kBatch], mx[kBatch], my[kBatch], mz[kBatch];
+  double fx[kBatch], fy[kBatch], fz[kBatch], tix[kBatch], tiy[kBatch], tiz[kBatch];
+  double tjx[kBatch], tjy[kBatch], tjz[kBatch], u[kBatch];
+};
+
+// Evaluates a batch for sphere i and accumulates it in pair order (so the sums do not
+// depend on the vector width). The AVX2 clone uses no FMA: results are the same bits.
+__attribute__((target_clones("avx2", "default"))) void flush_dipoles(
+    DipoleBatch& b, const Vec3& mi, Vec3& fi, Vec3& ti, Vec3* f, Vec3* t, double& energy) {
+  const double ix = mi.x(), iy = mi.y(), iz = mi.z();
+  for (int p = 0; p < b.n; ++p) {
+    const auto o = DipoleDipole::kernel(b.rx[p], b.ry[p], b.rz[p], ix, iy, iz, b.mx[p],
+                                        b.my[p], b.mz[p]);
+    b.fx[p] = o.fx, b.fy[p] = o.fy, b.fz[p] = o.fz;
+    b.tix[p] = o.tix, b.tiy[p] = o.tiy, b.tiz[p] = o.tiz;
+    b.tjx[p] = o.tjx, b.tjy[p] = o.tjy, b.tjz[p] = o.tjz, b.u[p] = o.u;
+  }
+  for (int p = 0; p < b.n; ++p) {
+    const Vec3 force(b.fx[p], b.fy[p], b.fz[p]);
+    fi += force;
+    f[b.j[p]] -= force;
+    ti += Vec3(b.tix[p], b.tiy[p], b.tiz[p]);
+    t[b.j[p]] += Vec3(b.tjx[p], b.tjy[p], b.tjz[p]);
+    energy += b.u[p];
+  }
+  b.n = 0;
+}
 
 }  // namespace
 
@@ -131,6 +173,7 @@ std::string Engine::forces(double dt, StageTimes& times) {
   // Pairs: contact and dipole share one loop over the neighbour list (Newton's third law
   // and accumulation written once).
   NeighbourList& nl = s.neighbours;
+  DipoleBatch batch;
   for (int i = 0; i < n; ++i) {
     const Vec3 xi = x[i];
     const double ri = m.sphere_radius[i];
@@ -163,14 +206,14 @@ std::string Engine::forces(double dt, StageTimes& times) {
         nl.history[k].setZero();
       }
       if (dipoles_ && r2 < rc2) {
-        const auto d = DipoleDipole::evaluate(r, s.ms[i], s.ms[j]);
-        fi += d.force;
-        f[j] -= d.force;
-        ti += d.torque_i;
-        t[j] += d.torque_j;
-        st.e_dipolar += d.energy;
+        const int p = batch.n++;
+        batch.j[p] = j;
+        batch.rx[p] = r.x(), batch.ry[p] = r.y(), batch.rz[p] = r.z();
+        batch.mx[p] = s.ms[j].x(), batch.my[p] = s.ms[j].y(), batch.mz[p] = s.ms[j].z();
+        if (batch.n == kBatch) flush_dipoles(batch, s.ms[i], fi, ti, f, t, st.e_dipolar);
       }
     }
+    if (batch.n) flush_dipoles(batch, s.ms[i], fi, ti, f, t, st.e_dipolar);
     f[i] += fi;
     t[i] += ti;
   }
