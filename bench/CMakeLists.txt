@@ -1,1 +1,2 @@
-# (being written)
+add_executable(bench_dem bench_dem.cpp)
+target_link_libraries(bench_dem PRIVATE magalign_core)

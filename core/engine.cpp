@@ -319,6 +319,12 @@ double Engine::rms_speed() const {
   return st_.v.empty() ? 0 : std::sqrt(sum / st_.v.size());
 }
 
+double Engine::max_speed() const {
+  double m = 0;
+  for (const Vec3& v : st_.v) m = std::max(m, v.squaredNorm());
+  return std::sqrt(m);
+}
+
 std::vector<double> Engine::cos_histogram(int bins) const {
   const Model& m = *model_;
   std::vector<double> h(bins, 0.0);

@@ -63,6 +63,7 @@ class Engine {
   Sample observe(Stage stage) const;
   std::vector<double> cos_histogram(int bins) const;
   double rms_speed() const;
+  double max_speed() const;
 
  private:
   std::string rebuild_if_needed(StageTimes& times, bool force);

@@ -69,17 +69,29 @@ Model build_model(const Spec& s) {
     return std::min(HertzContact::contact_time(m.contact.kn, R / 2, mass / 2, v),
                     HertzContact::contact_time(m.contact.kn, R, mass, v));
   };
-  // Stage 1: a body hit by the lid leaves at up to twice the lid speed.
-  m.dt_packing = s.packing.dt_s.value_or(shortest_contact(2.0 * m.lid_speed) / steps);
+  // Stage 1, resting-contact rule: a contact at the bottom of the bed, loaded by the weight
+  // of the column above it (final height / d bodies), oscillates with the linearised Hertz
+  // stiffness k = 1.5 k_n sqrt(R_eff delta); its half period pi sqrt(m_eff / k) lasts
+  // contact_steps steps. Without gravity, the impact rule at the slow lid speed stands in.
+  m.packing_impact_steps = s.packing.impact_steps;
+  const double weight = std::max(1.0, m.final_height / d) * mass * s.packing.gravity_m_s2;
+  double dt_rest = shortest_contact(2.0 * m.lid_slow_speed) / m.packing_impact_steps;
+  if (weight > 0) {
+    const double delta = std::pow(weight / (m.contact.kn * std::sqrt(R / 2)), 2.0 / 3.0);
+    const double k_lin = 1.5 * m.contact.kn * std::sqrt(R / 2 * delta);
+    dt_rest = std::numbers::pi * std::sqrt(mass / 2 / k_lin) / steps;
+  }
+  m.dt_packing_fixed = s.packing.dt_s.has_value();
+  m.dt_packing = s.packing.dt_s.value_or(dt_rest);
 
   // Stage 2: the speed scale is that of a pair that turns all the magnetic energy it can
   // release (Zeeman |m|B plus a head-to-tail contact 2 mu0 m^2 / (4 pi d^3)) into relative
   // motion; the field rotation period must also be resolved by 100 steps.
   const double e_mag = moment * s.alignment.field_T + 2.0 * kMu0Over4Pi * moment * moment / (d * d * d);
-  m.magnetic_speed = std::sqrt(2.0 * e_mag / (mass / 2));
+  m.magnetic_speed = std::max(std::sqrt(2.0 * e_mag / (mass / 2)), 1e-3);
   m.contact_time_alignment = shortest_contact(m.magnetic_speed);
   const double omega = std::sqrt(e_mag / m.body_inertia[0]);
-  const double dt_rot = 2.0 * std::numbers::pi / omega / 100.0;
+  const double dt_rot = omega > 0 ? 2.0 * std::numbers::pi / omega / 100.0 : m.dt_packing;
   m.dt_alignment =
       s.alignment.dt_s.value_or(std::min(m.contact_time_alignment / steps, dt_rot));
   return m;

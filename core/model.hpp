@@ -41,7 +41,12 @@ struct Model {
   // Stage 1.
   double lid_speed = 0, lid_slow_speed = 0, slow_zone = 0;
   double settle_rms_speed = 0, settle_max_time = 0;
+  // Stage 1 dt: fixed if the spec sets it, else adapted every few steps so that an impact at
+  // twice the current top speed lasts packing_impact_steps, but never above dt_packing (the
+  // resting-contact rule, SPEC §5).
   double dt_packing = 0;
+  bool dt_packing_fixed = false;
+  double packing_impact_steps = 10;
   double packing_sample_every = 0;
 
   // Stage 2.

@@ -32,7 +32,7 @@ namespace {
 // Every scalar field of Summary, in one fixed order, for writing and reading alike.
 template <class S, class F>
 void summary_scalars(S& s, F&& f) {
-  f(s.n_bodies), f(s.dt_packing_s), f(s.steps_packing), f(s.lid_height_d), f(s.bed_height_d);
+  f(s.n_bodies), f(s.dt_packing_s), f(s.dt_packing_min_s), f(s.steps_packing), f(s.lid_height_d), f(s.bed_height_d);
   f(s.packing_fraction_lid), f(s.packing_fraction_bed), f(s.coordination_packed);
   f(s.settled), f(s.packing_time_s), f(s.rms_speed_packed_m_s);
   f(s.dt_alignment_s), f(s.steps_alignment), f(s.alignment_time_s), f(s.plateaued);

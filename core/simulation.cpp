@@ -126,19 +126,21 @@ struct Simulation::Impl {
   Summary summary;
   std::string packing_blob;
   std::string failure;   // a failure found while setting up a stage
-  long packing_estimate = 0, alignment_steps = 0, sample_steps = 1;
+  long alignment_steps = 0, sample_steps = 1;
+  double dt1 = 0;            // current stage 1 step
+  double next_sample_t = 0;  // stage 1 samples by time (its step varies)
+  double packing_time_estimate = 0;
 
   explicit Impl(const Spec& s) : spec(s), model(build_model(s)) {
     summary.n_bodies = model.n_bodies;
     summary.dt_packing_s = model.dt_packing;
+    summary.dt_packing_min_s = model.dt_packing;
     summary.dt_alignment_s = model.dt_alignment;
     summary.contact_time_alignment_s = model.contact_time_alignment;
     summary.normal_damping_ratio = damping_ratio();
     const double travel = std::max(model.initial_height - model.final_height - model.slow_zone, 0.0);
     const double slow = std::min(model.slow_zone, model.initial_height - model.final_height);
-    packing_estimate = static_cast<long>(
-        (travel / model.lid_speed + slow / model.lid_slow_speed + model.settle_max_time) /
-        model.dt_packing);
+    packing_time_estimate = travel / model.lid_speed + slow / model.lid_slow_speed + model.settle_max_time;
     alignment_steps = std::max(1L, std::lround(model.duration / model.dt_alignment));
   }
 
@@ -161,10 +163,29 @@ struct Simulation::Impl {
     State s = place_bodies(model);
     engine = std::make_unique<Engine>(model, std::move(s), false, false);
     stage = Stage::packing;
-    StageTimes& t = summary.time_packing;
-    failure = engine->compute_forces(model.dt_packing, t);
-    sample_steps = std::max(1L, std::lround(model.packing_sample_every / model.dt_packing));
+    dt1 = packing_dt();
+    failure = engine->compute_forces(dt1, summary.time_packing);
     record(engine->observe(Stage::packing));
+    next_sample_t = model.packing_sample_every;
+  }
+
+  // Stage 1 auto dt (docs/model.md): an impact at twice the top speed (of the bodies or the
+  // lid) lasts packing_impact_steps, capped by the resting-contact step.
+  double packing_dt() {
+    if (model.dt_packing_fixed) return model.dt_packing;
+    const double lid = engine->state().lid_z > model.final_height
+                           ? (engine->state().lid_z - model.final_height > model.slow_zone ? model.lid_speed : model.lid_slow_speed)
+                           : 0.0;
+    const double v = 2.0 * std::max(engine->max_speed(), lid);
+    double dt = model.dt_packing;
+    if (v > 0) {
+      const double R = model.max_radius, mass = model.body_mass[0];
+      const double tc = std::min(HertzContact::contact_time(model.contact.kn, R / 2, mass / 2, v),
+                                 HertzContact::contact_time(model.contact.kn, R, mass, v));
+      dt = std::min(dt, tc / model.packing_impact_steps);
+    }
+    summary.dt_packing_min_s = std::min(summary.dt_packing_min_s, dt);
+    return dt;
   }
 
   std::string make_packing() const {
@@ -308,21 +329,24 @@ struct Simulation::Impl {
       return;
     }
     const double speed = gap > model.slow_zone ? model.lid_speed : model.lid_slow_speed;
-    s.lid_vz = -std::min(speed, gap / model.dt_packing);
+    s.lid_vz = -std::min(speed, gap / dt1);
   }
 
+  // Whole-run progress, weighting each stage by its (estimated) number of steps.
   double fraction() const {
-    const long done1 = stage == Stage::packing ? engine->state().step : summary.steps_packing;
-    const long est1 = stage == Stage::packing ? std::max(packing_estimate, done1 + 1) : summary.steps_packing;
-    const long done2 = stage == Stage::alignment ? engine->state().step : (stage == Stage::done ? alignment_steps : 0);
-    return std::clamp(double(done1 + done2) / double(est1 + alignment_steps), 0.0, 1.0);
+    const double est1 = packing_time_estimate / model.dt_packing;
+    const double w1 = stage == Stage::packing ? est1 : double(summary.steps_packing);
+    const double f1 = stage == Stage::packing ? std::min(engine->state().time / packing_time_estimate, 1.0) : 1.0;
+    const double f2 = stage == Stage::alignment ? double(engine->state().step) / alignment_steps
+                                                 : (stage == Stage::done ? 1.0 : 0.0);
+    return std::clamp((w1 * f1 + alignment_steps * f2) / (w1 + alignment_steps), 0.0, 1.0);
   }
 
   std::string checkpoint() const {
     BlobWriter w;
     w.pod(kCheckpointMagic), w.pod(kFormatVersion);
     w.pod(model.n_bodies), w.pod(model.seed), w.pod(model.dt_packing), w.pod(model.dt_alignment);
-    w.pod(stage), w.pod(hold_time);
+    w.pod(stage), w.pod(hold_time), w.pod(dt1), w.pod(next_sample_t);
     write_state(w, engine->state());
     w.array(series_packing), w.array(series_alignment);
     write_summary(w, summary);
@@ -360,6 +384,8 @@ Simulation Simulation::resume(const Spec& spec, const std::string& blob) {
   check_same("stage 2 time step", "alignment.dt_s", r.pod<double>(), I.model.dt_alignment);
   I.stage = r.pod<Stage>();
   I.hold_time = r.pod<double>();
+  I.dt1 = r.pod<double>();
+  I.next_sample_t = r.pod<double>();
   State s = read_state(r);
   I.series_packing = r.array<Sample>();
   I.series_alignment = r.array<Sample>();
@@ -368,8 +394,7 @@ Simulation Simulation::resume(const Spec& spec, const std::string& blob) {
   if (!r.at_end()) throw std::invalid_argument("checkpoint is corrupt");
   const bool s2 = I.stage != Stage::packing;
   I.engine = std::make_unique<Engine>(I.model, std::move(s), s2, s2 && I.model.field.norm() > 0);
-  I.sample_steps = s2 ? std::max(1L, std::lround(I.model.sample_every / I.model.dt_alignment))
-                      : std::max(1L, std::lround(I.model.packing_sample_every / I.model.dt_packing));
+  if (s2) I.sample_steps = std::max(1L, std::lround(I.model.sample_every / I.model.dt_alignment));
   return sim;
 }
 
@@ -403,7 +428,7 @@ RunResult Simulation::run(const Hooks& hooks) {
   while (I.stage != Stage::done) {
     Engine& e = *I.engine;
     const bool packing = I.stage == Stage::packing;
-    const double dt = packing ? I.model.dt_packing : I.model.dt_alignment;
+    const double dt = packing ? I.dt1 : I.model.dt_alignment;
     if (packing) I.set_lid_speed();
     if (auto err = e.step(dt, stage_times()); !err.empty()) {
       close_stage_clock();
@@ -413,7 +438,8 @@ RunResult Simulation::run(const Hooks& hooks) {
     }
     const long step = e.state().step;
     if (packing && e.state().lid_z <= I.model.final_height) I.hold_time += dt;
-    if (step % I.sample_steps == 0) {
+    if (packing ? e.state().time >= I.next_sample_t : step % I.sample_steps == 0) {
+      if (packing) I.next_sample_t += I.model.packing_sample_every;
       auto t0 = Clock::now();
       I.record(e.observe(I.stage));
       stage_times().observe_s += std::chrono::duration<double>(Clock::now() - t0).count();
@@ -433,6 +459,7 @@ RunResult Simulation::run(const Hooks& hooks) {
       if (!I.failure.empty()) return fail(I.failure);
       continue;
     }
+    if (packing && step % kPollSteps == 0) I.dt1 = I.packing_dt();
     if (!packing) {
       const bool plateau = step % I.sample_steps == 0 && I.plateau_reached();
       if (plateau || step >= I.alignment_steps) {

@@ -51,7 +51,8 @@ struct StageTimes {
 struct Summary {
   int n_bodies = 0;
   // stage 1
-  double dt_packing_s = 0;
+  double dt_packing_s = 0;      // largest stage 1 step (the resting-contact rule, or fixed)
+  double dt_packing_min_s = 0;  // smallest stage 1 step the impact rule took
   long steps_packing = 0;
   double lid_height_d = 0, bed_height_d = 0;
   double packing_fraction_lid = 0;  // sphere volume / volume under the lid

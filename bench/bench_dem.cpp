@@ -1,0 +1,65 @@
+// Throughput of the DEM core: particle-steps per second and per-phase wall times, for the
+// packing stage and the alignment stage, on beds of the paper's density with a wider base
+// as N grows. Prints a Markdown table (docs/PERFORMANCE.md quotes it).
+//
+//   bench_dem [N ...]        default: 1000 8000 64000
+//
+// Stage 1 here is a short compression (sparse start at 25 % volume fraction, lid to the
+// paper's final height, no settling); stage 2 runs a fixed number of steps from that bed
+// with the 2.5 d dipole cutoff and a 1.4 T field.
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <numbers>
+#include <string>
+#include <vector>
+
+#include "simulation.hpp"
+
+using namespace magalign;
+
+namespace {
+
+void print_row(const char* stage, int n, const StageTimes& t) {
+  const double per = t.total_s > 0 ? t.total_s / (double(t.steps) * n) * 1e9 : 0;
+  std::printf("| %6d | %-9s | %8ld | %10.3g | %7.1f | %6.2f | %6.2f | %6.2f | %6.2f | %6.2f | %6.2f |\n",
+              n, stage, t.steps, t.particle_steps_per_s(n), per, t.total_s, t.neighbours_s,
+              t.pairs_s, t.walls_s, t.field_s, t.integrate_s);
+  std::fflush(stdout);
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  std::vector<int> sizes;
+  for (int a = 1; a < argc; ++a) sizes.push_back(std::atoi(argv[a]));
+  if (sizes.empty()) sizes = {1000, 8000, 64000};
+  const long steps2 = 2000;
+
+  std::printf("| N | stage | steps | particle-steps/s | ns per particle-step | total s | neighbours s | pairs s | walls s | field+gravity s | integrate s |\n");
+  std::printf("|---|---|---|---|---|---|---|---|---|---|---|\n");
+  for (int n : sizes) {
+    Spec s;
+    s.particles.count = n;
+    s.container.side_d = 10.0 * std::sqrt(n / 1000.0);  // same height, wider base
+    const double sphere = std::numbers::pi / 6.0;
+    s.container.initial_height_d = n * sphere / (0.25 * s.container.side_d * s.container.side_d);
+    s.packing.settle_max_us = 0.0;
+    s.packing.slow_zone_d = 0.5;
+    s.alignment.field_T = 1.4;
+    s.output.sample_every_us = 1e3;
+    s.output.packing_sample_every_us = 1e3;
+    Simulation probe(s);
+    s.alignment.duration_us = steps2 * probe.summary().dt_alignment_s * 1e6;
+    Simulation sim(s);
+    const RunResult r = sim.run();
+    if (r.status != RunStatus::completed) {
+      std::fprintf(stderr, "N=%d: %s\n", n, r.reason.c_str());
+      return 1;
+    }
+    print_row("packing", n, sim.summary().time_packing);
+    print_row("alignment", n, sim.summary().time_alignment);
+  }
+  return 0;
+}
