@@ -1,1 +1,333 @@
+// Engine-level physics: conservation laws of the pair loop and the integrator, the field
+// pendulum, and a head-on Hertz collision against independent integrations.
+#include "engine.hpp"
+
 #include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdio>
+#include <numbers>
+#include <random>
+#include <vector>
+
+#include "model.hpp"
+
+namespace magalign {
+namespace {
+
+constexpr double kD = 1e-6;
+
+double uniform(std::mt19937_64& rng) { return static_cast<double>(rng() >> 11) * 0x1p-53; }
+
+// The Table 1 model for n spheres, in a box so large that no wall is ever reached, without
+// gravity. Tests switch off what they do not want.
+Model free_space_model(int n) {
+  Spec spec;
+  spec.particles.count = n;
+  Model m = build_model(spec);
+  m.gravity = Vec3::Zero();
+  m.side = 100 * kD;
+  m.initial_height = 100 * kD;
+  m.final_height = 100 * kD;
+  return m;
+}
+
+State empty_state(const Model& m) {
+  State s;
+  const int n = m.n_bodies;
+  s.x.assign(n, Vec3::Zero());
+  s.v.assign(n, Vec3::Zero());
+  s.q.assign(n, Quat::Identity());
+  s.w.assign(n, Vec3::Zero());
+  s.f.assign(n, Vec3::Zero());
+  s.tau.assign(n, Vec3::Zero());
+  s.moment_sign.assign(n, 1.0);
+  s.lid_z = m.initial_height;
+  return s;
+}
+
+const Vec3 kCentre(50 * kD, 50 * kD, 50 * kD);
+
+// A loose cluster of n spheres on a jittered lattice 1.12 d apart around kCentre, closing in
+// at about `speed`, with random spins and easy axes: it collides many times within a
+// microsecond.
+State cluster(const Model& m, double speed, std::uint64_t seed) {
+  State s = empty_state(m);
+  std::mt19937_64 rng(seed);
+  auto jitter = [&](double a) { return a * (2 * uniform(rng) - 1); };
+  const int n = m.n_bodies;
+  for (int i = 0; i < n; ++i) {
+    const Vec3 cell(i % 2, (i / 2) % 2, i / 4);
+    const Vec3 lattice = 1.12 * kD * (cell - Vec3(0.5, 0.5, 0.5 * ((n - 1) / 4)));
+    s.x[i] = kCentre + lattice + Vec3(jitter(0.04 * kD), jitter(0.04 * kD), jitter(0.04 * kD));
+    s.v[i] = -speed * lattice / kD + Vec3(jitter(speed), jitter(speed), jitter(speed));
+    s.w[i] = Vec3(jitter(2e6), jitter(2e6), jitter(2e6));
+    s.q[i] = random_rotation(uniform(rng), uniform(rng), uniform(rng));
+  }
+  return s;
+}
+
+// The Hertz contact time of two Table 1 spheres at the relative speed v.
+double pair_contact_time(const Model& m, double v) {
+  const double R = m.sphere_radius[0], mass = m.body_mass[0];
+  return HertzContact::contact_time(m.contact.kn, R / 2, mass / 2, v);
+}
+
+struct Momenta {
+  Vec3 p, l;                 // total linear and angular momentum (about kCentre)
+  double p_scale, l_scale;   // sum of the magnitudes of the terms
+};
+
+Momenta momenta(const Model& m, const State& s) {
+  Momenta r{Vec3::Zero(), Vec3::Zero(), 0, 0};
+  for (int b = 0; b < m.n_bodies; ++b) {
+    const double mass = m.body_mass[b], inertia = m.body_inertia[b];
+    const Vec3 arm = s.x[b] - kCentre;
+    r.p += mass * s.v[b];
+    r.l += mass * arm.cross(s.v[b]) + inertia * s.w[b];
+    r.p_scale += mass * s.v[b].norm();
+    r.l_scale += mass * arm.norm() * s.v[b].norm() + inertia * s.w[b].norm();
+  }
+  return r;
+}
+
+// Frictional contacts (Table 1 mu, k_t, gammas), dipoles with the default 2.5 d cutoff:
+// every pair term obeys Newton's third law and torque_i + torque_j + r x F = 0, and the
+// kick-drift-kick steps then keep both momenta to round-off.
+TEST(EngineConservation, MomentumAndAngularMomentumOfAFrictionalDipolarCluster) {
+  const Model m = free_space_model(10);
+  ASSERT_TRUE(m.dipole_cutoff.has_value());
+  ASSERT_GT(m.contact.mu, 0);
+  ASSERT_GT(m.contact.kt, 0);
+  Engine e(m, cluster(m, 1.0, 3), true, false);
+  const double dt = pair_contact_time(m, 3.0) / 50;
+  StageTimes times;
+  ASSERT_EQ(e.compute_forces(dt, times), "");
+  const Momenta m0 = momenta(m, e.state());
+  double max_dp = 0, max_dl = 0, p_scale = m0.p_scale, l_scale = m0.l_scale;
+  long contact_steps = 0, sliding_steps = 0;
+  const long steps = std::lround(1e-6 / dt);
+  for (long k = 0; k < steps; ++k) {
+    ASSERT_EQ(e.step(dt, times), "") << "step " << k;
+    const Momenta mk = momenta(m, e.state());
+    max_dp = std::max(max_dp, (mk.p - m0.p).norm());
+    max_dl = std::max(max_dl, (mk.l - m0.l).norm());
+    p_scale = std::max(p_scale, mk.p_scale);
+    l_scale = std::max(l_scale, mk.l_scale);
+    contact_steps += e.state().stats.contacts > 0;
+    sliding_steps += e.state().stats.sliding > 0;
+  }
+  std::printf("steps %ld, with contacts %ld, with sliding %ld; |dP|/P_scale %.3g, |dL|/L_scale %.3g\n",
+              steps, contact_steps, sliding_steps, max_dp / p_scale, max_dl / l_scale);
+  // The cluster really collided, slid and turned.
+  EXPECT_GT(contact_steps, steps / 10);
+  EXPECT_GT(sliding_steps, 10);
+  // Round-off: ~1e-16 per operation, accumulated over 1e4 steps.
+  EXPECT_LT(max_dp / p_scale, 1e-12);
+  EXPECT_LT(max_dl / l_scale, 1e-12);
+}
+
+double total_energy(const Engine& e) {
+  const Sample o = e.observe(Stage::alignment);
+  return o.ke_trans_J + o.ke_rot_J + o.e_dipolar_J + o.e_elastic_J + o.e_zeeman_J;
+}
+
+struct DriftRun {
+  double max_dev;     // max |E(t) - E(0)|
+  double e0;
+  long contact_steps;
+};
+
+DriftRun energy_drift(const Model& m, double dt, double duration, bool field) {
+  Engine e(m, cluster(m, 1.0, 4), true, field);
+  StageTimes times;
+  EXPECT_EQ(e.compute_forces(dt, times), "");
+  const double e0 = total_energy(e);
+  DriftRun r{0, e0, 0};
+  const long steps = std::lround(duration / dt);
+  for (long k = 0; k < steps; ++k) {
+    const std::string err = e.step(dt, times);
+    if (!err.empty()) {
+      ADD_FAILURE() << err;
+      break;
+    }
+    r.max_dev = std::max(r.max_dev, std::abs(total_energy(e) - e0));
+    r.contact_steps += e.state().stats.contacts > 0;
+  }
+  return r;
+}
+
+// No friction, no damping, all dipole pairs (no cutoff discontinuity): the scheme is second
+// order, so the largest energy error over a fixed time shrinks ~4x per halving of dt. (Over
+// seeds 1-8 the ratios at these steps lie in 3.5 .. 5.2: single worst impacts dominate the
+// maximum, so the band is wide.)
+class EngineEnergy : public ::testing::TestWithParam<bool> {};
+
+TEST_P(EngineEnergy, ErrorShrinksFourfoldWhenDtHalves) {
+  const bool field = GetParam();
+  Model m = free_space_model(8);
+  m.contact.mu = 0, m.contact.kt = 0, m.contact.gamma_n = 0, m.contact.gamma_t = 0;
+  m.dipole_cutoff = std::nullopt;
+  m.field = Vec3(0, 0, field ? 0.05 : 0.0);
+  const double dt0 = pair_contact_time(m, 3.0) / 50;
+  const double duration = 0.5e-6;
+  double prev = 0;
+  std::vector<double> ratios;
+  for (int h = 0; h < 3; ++h) {
+    const double dt = dt0 / (1 << h);
+    const DriftRun r = energy_drift(m, dt, duration, field);
+    std::printf("dt %.3g s: max |E - E0| = %.3g J (E0 %.3g J), steps with contacts %ld\n", dt,
+                r.max_dev, r.e0, r.contact_steps);
+    EXPECT_GT(r.contact_steps, 0);
+    if (h > 0) ratios.push_back(prev / r.max_dev);
+    prev = r.max_dev;
+  }
+  for (double q : ratios) {
+    EXPECT_GT(q, 3.0);
+    EXPECT_LT(q, 5.5);
+  }
+}
+
+INSTANTIATE_TEST_SUITE_P(Field, EngineEnergy, ::testing::Values(false, true),
+                         [](const auto& info) { return info.param ? "FieldOn" : "FieldOff"; });
+
+// One free sphere whose moment starts 2 degrees off the field: a pendulum of angular
+// frequency sqrt(|m| B / I) (SPEC §4 note).
+TEST(EngineField, SmallAngleOscillationPeriod) {
+  Model m = free_space_model(1);
+  const double B = 1.0;
+  m.field = Vec3(0, 0, B);
+  State s = empty_state(m);
+  s.x[0] = kCentre;
+  const double theta0 = 2.0 * std::numbers::pi / 180;
+  s.q[0] = Quat(Eigen::AngleAxisd(theta0, Vec3::UnitY()));
+  Engine e(m, s, false, true);
+  const double omega = std::sqrt(m.sphere_moment[0] * B / m.body_inertia[0]);
+  const double period = 2 * std::numbers::pi / omega;
+  const double dt = period / 2000;
+  StageTimes times;
+  ASSERT_EQ(e.compute_forces(dt, times), "");
+  auto angle = [&] {
+    const Vec3 axis = e.state().q[0] * m.easy_axis_body;
+    return std::atan2(axis.x(), axis.z());
+  };
+  std::vector<double> crossings;
+  double prev = angle(), t_prev = 0, amplitude = 0;
+  for (long k = 0; k < std::lround(5.3 * period / dt); ++k) {
+    ASSERT_EQ(e.step(dt, times), "");
+    const double a = angle(), t = e.state().time;
+    amplitude = std::max(amplitude, std::abs(a));
+    if ((prev > 0) != (a > 0)) crossings.push_back(t_prev + dt * prev / (prev - a));
+    prev = a, t_prev = t;
+  }
+  ASSERT_GE(crossings.size(), 10u);
+  const double measured = 2 * (crossings.back() - crossings.front()) / (crossings.size() - 1);
+  std::printf("period %.6g s, expected %.6g s (relative %.2e), amplitude %.4f deg\n", measured,
+              period, measured / period - 1, amplitude * 180 / std::numbers::pi);
+  EXPECT_NEAR(measured / period, 1.0, 0.005);
+  EXPECT_NEAR(amplitude, theta0, 1e-3 * theta0);
+  // The first zero crossing is at a quarter period.
+  EXPECT_NEAR(crossings.front() / period, 0.25, 0.005);
+}
+
+// Two spheres approaching head on along x at relative speed v; returns the contact duration
+// (from the interpolated instants where the centre distance crosses 2R) and the restitution.
+struct Collision {
+  double duration, restitution;
+};
+
+Collision head_on(const Model& m, double v, double dt) {
+  State s = empty_state(m);
+  const double R = m.sphere_radius[0];
+  const double gap0 = 0.01 * kD;
+  s.x[0] = kCentre - Vec3(R + 0.5 * gap0, 0, 0);
+  s.x[1] = kCentre + Vec3(R + 0.5 * gap0, 0, 0);
+  s.v[0] = Vec3(0.5 * v, 0, 0);
+  s.v[1] = Vec3(-0.5 * v, 0, 0);
+  Engine e(m, s, false, false);
+  StageTimes times;
+  EXPECT_EQ(e.compute_forces(dt, times), "");
+  auto gap = [&] { return (e.state().x[1] - e.state().x[0]).norm() - 2 * R; };
+  double g_prev = gap(), t_prev = 0, t_in = -1, t_out = -1;
+  for (long k = 0; t_out < 0 || e.state().time < t_out + 10 * dt; ++k) {
+    if (k > 10 * std::lround(gap0 / v / dt) + 100000) {
+      ADD_FAILURE() << "no separation";
+      return {0, 0};
+    }
+    EXPECT_EQ(e.step(dt, times), "");
+    const double g = gap(), t = e.state().time;
+    if (g_prev > 0 && g <= 0) t_in = t_prev + dt * g_prev / (g_prev - g);
+    if (g_prev <= 0 && g > 0) t_out = t_prev + dt * g_prev / (g_prev - g);
+    g_prev = g, t_prev = t;
+  }
+  const double v_out = (e.state().v[1] - e.state().v[0]).x();
+  return {t_out - t_in, v_out / v};
+}
+
+Model collision_model() {
+  Model m = free_space_model(2);
+  m.field = Vec3::Zero();
+  return m;
+}
+
+TEST(EngineCollision, ContactDurationMatchesHertzContactTime) {
+  const Model m = collision_model();
+  for (double v : {0.5, 4.0}) {
+    const double tc = pair_contact_time(m, v);
+    const Collision c = head_on(m, v, tc / 200);
+    std::printf("v %.2f m/s: contact %.5g s, HertzContact::contact_time %.5g s, restitution %.9f\n",
+                v, c.duration, tc, c.restitution);
+    EXPECT_NEAR(c.duration / tc, 1.0, 0.02) << "v = " << v;
+  }
+}
+
+// m_eff x'' = -sqrt(R_eff x) (k_n x + m_eff gamma_n x'), x(0) = 0, x'(0) = v by RK4 with a
+// tiny step; returns -x'/v when x comes back to 0.
+double rk4_restitution(double kn, double gamma_n, double r_eff, double m_eff, double v) {
+  auto acc = [&](double x, double u) {
+    return x > 0 ? -std::sqrt(r_eff * x) * (kn * x + m_eff * gamma_n * u) / m_eff : 0.0;
+  };
+  const double h = HertzContact::contact_time(kn, r_eff, m_eff, v) / 100000;
+  double x = 0, u = v;
+  for (long k = 0;; ++k) {
+    const double k1x = u, k1u = acc(x, u);
+    const double k2x = u + 0.5 * h * k1u, k2u = acc(x + 0.5 * h * k1x, u + 0.5 * h * k1u);
+    const double k3x = u + 0.5 * h * k2u, k3u = acc(x + 0.5 * h * k2x, u + 0.5 * h * k2u);
+    const double k4x = u + h * k3u, k4u = acc(x + h * k3x, u + h * k3u);
+    const double xn = x + h / 6 * (k1x + 2 * k2x + 2 * k3x + k4x);
+    const double un = u + h / 6 * (k1u + 2 * k2u + 2 * k3u + k4u);
+    if (k > 0 && xn < 0) return -(u + (un - u) * x / (x - xn)) / v;
+    x = xn, u = un;
+  }
+}
+
+TEST(EngineCollision, RestitutionWithStrongNormalDampingMatchesRK4) {
+  Model m = collision_model();
+  m.contact.gamma_n = 1.5e16;  // ~3e8 x Table 1: a clearly inelastic contact
+  const double v = 2.0;
+  const double R = m.sphere_radius[0], mass = m.body_mass[0];
+  const double ref = rk4_restitution(m.contact.kn, m.contact.gamma_n, R / 2, mass / 2, v);
+  ASSERT_GT(ref, 0.6);
+  ASSERT_LT(ref, 0.9);
+  const Collision c = head_on(m, v, pair_contact_time(m, v) / 400);
+  std::printf("restitution %.6f, RK4 %.6f\n", c.restitution, ref);
+  EXPECT_NEAR(c.restitution / ref, 1.0, 0.01);
+}
+
+TEST(EngineCollision, DefaultNormalDampingIsPracticallyElastic) {
+  const Model m = collision_model();
+  ASSERT_EQ(m.contact.gamma_n, 5e7);
+  const double v = 2.0;
+  // The integrator alone changes e by up to ~4e-5 per impact at 50 steps per contact and
+  // ~2e-7 at 400 (either sign, by the phase of the first touch in a step): resolve finely.
+  const Collision c = head_on(m, v, pair_contact_time(m, v) / 400);
+  const double ref = rk4_restitution(m.contact.kn, m.contact.gamma_n, m.sphere_radius[0] / 2,
+                                     m.body_mass[0] / 2, v);
+  std::printf("Table 1 gamma_n: restitution %.12f (RK4 %.12f, 1 - e = %.3g)\n", c.restitution,
+              ref, 1 - c.restitution);
+  EXPECT_GT(c.restitution, 0.999999);
+  EXPECT_LE(c.restitution, 1.0 + 1e-6);
+}
+
+}  // namespace
+}  // namespace magalign
