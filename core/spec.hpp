@@ -39,8 +39,8 @@ struct PackingSpec {
   double lid_speed_m_s = 5.0;          // fast lid while far above its final height
   double lid_slow_speed_m_s = 0.5;     // slow lid for the last slow_zone_d
   double slow_zone_d = 5.0;
-  double settle_rms_speed_m_s = 1e-3;  // settled when the rms body speed falls below this
-  double settle_max_us = 200.0;        // or after this long with the lid at its final height
+  double settle_rms_speed_m_s = 1e-4;  // settled when the rms body speed falls below this
+  double settle_max_us = 5000.0;       // or after this long with the lid at its final height
   double impact_steps = 10.0;          // auto dt: an impact at the current top speed lasts this many steps
   std::optional<double> dt_s;          // unset: auto (impact rule, capped by the resting-contact rule)
 };
