@@ -38,6 +38,7 @@ json summary_to_json(const Summary& s, const Spec& spec, double wall_s) {
       {"n_bodies", s.n_bodies},
       // stage 1
       {"dt_packing_s", s.dt_packing_s},
+      {"dt_packing_min_s", s.dt_packing_min_s},
       {"steps_packing", s.steps_packing},
       {"packing_time_s", s.packing_time_s},
       {"lid_height_d", s.lid_height_d},

@@ -286,7 +286,7 @@ void read_container(Reader& r, const json& j, ContainerSpec& s) {
 void read_packing(Reader& r, const json& j, PackingSpec& s) {
   const std::string p = "/packing";
   if (!r.object(j, p, {"filling_density_g_cm3", "gravity_m_s2", "lid_speed_m_s", "lid_slow_speed_m_s",
-                       "slow_zone_d", "settle_rms_speed_m_s", "settle_max_us", "dt_s"}))
+                       "slow_zone_d", "settle_rms_speed_m_s", "settle_max_us", "impact_steps", "dt_s"}))
     return;
   r.number(j, p, "filling_density_g_cm3", s.filling_density_g_cm3, positive());
   r.number(j, p, "gravity_m_s2", s.gravity_m_s2, closed(0, 1000));
@@ -296,6 +296,7 @@ void read_packing(Reader& r, const json& j, PackingSpec& s) {
   r.number(j, p, "slow_zone_d", s.slow_zone_d, closed(0, 1000));
   r.number(j, p, "settle_rms_speed_m_s", s.settle_rms_speed_m_s, non_negative());
   r.number(j, p, "settle_max_us", s.settle_max_us, closed(0, 1e4));
+  r.number(j, p, "impact_steps", s.impact_steps, closed(1, 1000));
   r.number_or_word(j, p, "dt_s", s.dt_s, left_open(0, 1e-6), "auto");
 }
 
@@ -444,6 +445,24 @@ void cross_check(Reader& r, const Spec& s) {
               num(kMaxStartVolumeFraction * 100) + " %); needs at least " + num(std::ceil(need * 10) / 10) +
               " d for container.side_d = " + num(s.container.side_d) + ", got " + num(s.container.initial_height_d));
   }
+  // A series is held in memory and written as CSV: keep each below kMaxSeriesRows rows.
+  if (clean({"/alignment/duration_us", "/output/sample_every_us"})) {
+    const double rows = s.alignment.duration_us / s.output.sample_every_us;
+    if (rows > kMaxSeriesRows)
+      r.add("/output/sample_every_us",
+            "would give " + approx(rows) + " stage 2 samples over alignment.duration_us = " +
+                num(s.alignment.duration_us) + " us (at most " + approx(kMaxSeriesRows) + "); use at least " +
+                approx(s.alignment.duration_us / kMaxSeriesRows) + " us");
+  }
+  if (geometry && clean({"/container/initial_height_d", "/packing/lid_speed_m_s", "/packing/lid_slow_speed_m_s",
+                         "/packing/slow_zone_d", "/packing/settle_max_us", "/output/packing_sample_every_us"})) {
+    const double rows = f.packing_time_estimate_us / s.output.packing_sample_every_us;
+    if (rows > kMaxSeriesRows)
+      r.add("/output/packing_sample_every_us",
+            "would give about " + approx(rows) + " stage 1 samples over the estimated " +
+                approx(f.packing_time_estimate_us) + " us of packing (at most " + approx(kMaxSeriesRows) +
+                "); use at least " + approx(f.packing_time_estimate_us / kMaxSeriesRows) + " us");
+  }
 }
 
 std::string summary_of(const std::vector<SpecIssue>& issues) {
@@ -473,6 +492,12 @@ SpecFigures spec_figures(const Spec& s) {
   f.moment_Am2 = s.particles.specific_magnetization_Am2_kg * f.body_mass_kg;
   f.filling_fraction = s.packing.filling_density_g_cm3 / s.particles.density_g_cm3;
   f.start_volume_fraction = s.particles.count * (pi / 6) / (side2 * s.container.initial_height_d);
+  // Lid travel at the fast speed, then the slow zone, then the longest settling time.
+  const double slow_d = std::min(s.packing.slow_zone_d, std::max(0.0, s.container.initial_height_d - f.lid_height_d));
+  const double fast_d = std::max(0.0, s.container.initial_height_d - f.lid_height_d - slow_d);
+  f.packing_time_estimate_us = fast_d * s.particles.diameter_um / s.packing.lid_speed_m_s +
+                               slow_d * s.particles.diameter_um / s.packing.lid_slow_speed_m_s +
+                               s.packing.settle_max_us;
   return f;
 }
 
@@ -520,6 +545,7 @@ json spec_to_json(const Spec& s) {
       {"slow_zone_d", s.packing.slow_zone_d},
       {"settle_rms_speed_m_s", s.packing.settle_rms_speed_m_s},
       {"settle_max_us", s.packing.settle_max_us},
+      {"impact_steps", s.packing.impact_steps},
       {"dt_s", opt(s.packing.dt_s, "auto")},
   };
   j["alignment"] = {

@@ -50,12 +50,14 @@ struct SpecFigures {
   double moment_Am2 = 0;             // |m| = sigma * mass, SPEC §1
   double filling_fraction = 0;       // rho_f / rho: volume fraction under the lid at the end
   double start_volume_fraction = 0;  // sphere volume / container volume at the sparse start
+  double packing_time_estimate_us = 0;  // lid travel (fast, then slow zone) plus settle_max_us: the longest stage 1 expected
 };
 SpecFigures spec_figures(const Spec& spec);
 
 // Limits the parser enforces that are not plain ranges of one key.
 inline constexpr double kRandomClosePacking = 0.64;  // filling_density / density must stay below
 inline constexpr double kMaxStartVolumeFraction = 0.3;
+inline constexpr double kMaxSeriesRows = 1e6;  // samples per stage: duration / sample interval
 
 // [{"path": ..., "message": ...}, ...] for API answers.
 nlohmann::json issues_to_json(const std::vector<SpecIssue>& issues);

@@ -41,7 +41,7 @@ TEST(SummaryToJson, KeysCarryTheirUnits) {
   EXPECT_EQ(j["time_alignment"]["steps"], 300);
   // 10 bodies x 400 steps in 4 s of stepping.
   EXPECT_DOUBLE_EQ(j["particle_steps_per_s"].get<double>(), 1000.0);
-  for (const char* key : {"dt_alignment_s", "steps_packing", "steps_alignment", "lid_height_d", "bed_height_d",
+  for (const char* key : {"dt_alignment_s", "dt_packing_min_s", "steps_packing", "steps_alignment", "lid_height_d", "bed_height_d",
                           "packing_fraction_lid", "packing_fraction_bed", "coordination_packed", "settled",
                           "packing_time_s", "rms_speed_packed_m_s", "alignment_time_s", "plateaued",
                           "alpha_initial", "alpha_max", "p2_final", "coordination_final", "sliding_fraction_final",

@@ -36,6 +36,7 @@ void expect_same(const Spec& a, const Spec& b) {
   EXPECT_EQ(a.packing.slow_zone_d, b.packing.slow_zone_d);
   EXPECT_EQ(a.packing.settle_rms_speed_m_s, b.packing.settle_rms_speed_m_s);
   EXPECT_EQ(a.packing.settle_max_us, b.packing.settle_max_us);
+  EXPECT_EQ(a.packing.impact_steps, b.packing.impact_steps);
   EXPECT_EQ(a.packing.dt_s, b.packing.dt_s);
   EXPECT_EQ(a.alignment.field_T, b.alignment.field_T);
   EXPECT_EQ(a.alignment.field_direction, b.alignment.field_direction);
@@ -117,6 +118,7 @@ TEST(ParseSpec, EveryKeyChangedRoundTrips) {
   s.packing.slow_zone_d = 6;
   s.packing.settle_rms_speed_m_s = 0.01;
   s.packing.settle_max_us = 30;
+  s.packing.impact_steps = 12.5;
   s.packing.dt_s = 1e-9;
   s.alignment.field_T = 0.7;
   s.alignment.field_direction = {1.0 / std::sqrt(2.0), 0.0, 1.0 / std::sqrt(2.0)};
@@ -150,7 +152,7 @@ TEST(SpecToJson, WritesEveryKeyAndTheWordsForUnsetOptionals) {
   EXPECT_EQ(j["particles"].size(), 5u);
   EXPECT_EQ(j["material"].size(), 7u);
   EXPECT_EQ(j["container"].size(), 2u);
-  EXPECT_EQ(j["packing"].size(), 8u);
+  EXPECT_EQ(j["packing"].size(), 9u);
   EXPECT_EQ(j["alignment"].size(), 6u);
   EXPECT_EQ(j["alignment"]["plateau"].size(), 3u);
   EXPECT_EQ(j["numerics"].size(), 3u);
@@ -210,6 +212,8 @@ TEST(ParseSpec, OutOfRangeNamesTheRange) {
   EXPECT_EQ(only_issue({{"material", {{"friction", -0.1}}}}, "/material/friction"), "must be in [0, 1], got -0.1");
   EXPECT_EQ(only_issue({{"numerics", {{"contact_steps", 4}}}}, "/numerics/contact_steps"),
             "must be in [5, 1000], got 4");
+  EXPECT_EQ(only_issue({{"packing", {{"impact_steps", 0.5}}}}, "/packing/impact_steps"),
+            "must be in [1, 1000], got 0.5");
   EXPECT_EQ(only_issue({{"output", {{"sample_every_us", 0}}}}, "/output/sample_every_us"), "must be > 0, got 0");
   EXPECT_EQ(only_issue({{"packing", {{"settle_rms_speed_m_s", -1}}}}, "/packing/settle_rms_speed_m_s"),
             "must be >= 0, got -1");
@@ -363,6 +367,19 @@ TEST(ParseSpec, SparseStartMustFit) {
   // minimum height: 12000 pi/6 / (0.3 100) = 209.44 d
   EXPECT_TRUE(contains(m, "needs at least 209.5 d")) << m;
   EXPECT_TRUE(contains(m, "31.4 %")) << m;
+}
+
+TEST(ParseSpec, SeriesLengthIsCapped) {
+  // 1e5 us / 0.01 us = 1e7 stage 2 samples.
+  auto m = only_issue({{"alignment", {{"duration_us", 1e5}}}}, "/output/sample_every_us");
+  EXPECT_TRUE(contains(m, "would give 1e+07 stage 2 samples")) << m;
+  EXPECT_TRUE(contains(m, "use at least 0.1 us")) << m;
+  parse_spec({{"alignment", {{"duration_us", 1e5}}}, {"output", {{"sample_every_us", 0.1}}}});
+  // Stage 1: (200 - 11.55 - 5) d at 5 m/s + 5 d at 0.5 m/s + settle_max_us, sampled every 1e-5 us.
+  const double estimate = (200 - spec_figures(Spec{}).lid_height_d - 5) / 5 + 5 / 0.5 + Spec{}.packing.settle_max_us;
+  EXPECT_NEAR(spec_figures(Spec{}).packing_time_estimate_us, estimate, 1e-9);
+  m = only_issue({{"output", {{"packing_sample_every_us", 1e-5}}}}, "/output/packing_sample_every_us");
+  EXPECT_TRUE(contains(m, "stage 1 samples over the estimated")) << m;
 }
 
 TEST(ParseSpec, DerivedChecksSkipFieldsThatAreAlreadyWrong) {
