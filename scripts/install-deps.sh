@@ -1,0 +1,17 @@
+#!/usr/bin/env bash
+# Installs the Debian 12 packages magalign builds and tests with (as root). Skips the
+# package index update when everything is already there.
+set -euo pipefail
+packages=(build-essential cmake pkg-config libeigen3-dev nlohmann-json3-dev
+          libcpp-httplib-dev libsqlite3-dev libosmesa6-dev libpng-dev
+          googletest libgtest-dev libbenchmark-dev)
+missing=()
+for p in "${packages[@]}"; do
+  dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
+done
+if [ ${#missing[@]} -gt 0 ]; then
+  echo "installing: ${missing[*]}"
+  export DEBIAN_FRONTEND=noninteractive
+  apt-get update -qq
+  apt-get install -y -qq --no-install-recommends "${missing[@]}"
+fi
