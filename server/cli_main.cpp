@@ -422,6 +422,9 @@ int cmd_run(const std::vector<std::string>& argv) {
   fs::create_directories(ctx.dir, ec);
   if (ec) throw FileError(ctx.dir, "cannot create the output folder: " + ec.message());
   // Stale results of an earlier run in the same folder would contradict this one.
+  if (fs::exists(ctx.dir / "checkpoint.bin", ec) && !ctx.quiet)
+    std::cerr << "note: " << ctx.dir.string() << " held an unfinished run; starting afresh (use 'magalign resume "
+              << ctx.dir.string() << "' to continue one instead)\n";
   fs::remove(ctx.dir / "checkpoint.bin", ec);
   fs::remove(ctx.dir / "summary.json", ec);
   write_file_atomic(ctx.dir / "spec.json", spec_to_json(ctx.spec).dump(2) + "\n");
