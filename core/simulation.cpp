@@ -198,7 +198,9 @@ struct Simulation::Impl {
     w.pod(s.lid_z);
     w.array(s.neighbours.start), w.array(s.neighbours.j), w.array(s.neighbours.history);
     w.array(s.neighbours.touching);
-    write_summary(w, summary);
+    Summary figures = summary;  // the bed's figures; wall-clock times stay with the run
+    figures.time_packing = {};
+    write_summary(w, figures);
     return w.take();
   }
 
@@ -244,6 +246,7 @@ struct Simulation::Impl {
     // Keep the packing figures; the stage 2 ones start now.
     const Summary keep = summary;
     summary = packed;
+    summary.time_packing = keep.time_packing;  // zero unless this run packed the bed
     summary.dt_alignment_s = keep.dt_alignment_s;
     summary.contact_time_alignment_s = keep.contact_time_alignment_s;
     summary.normal_damping_ratio = keep.normal_damping_ratio;
@@ -401,14 +404,15 @@ Simulation Simulation::resume(const Spec& spec, const std::string& blob) {
 RunResult Simulation::run(const Hooks& hooks) {
   Impl& I = *impl_;
   RunResult res;
-  auto fail = [&](const std::string& why) {
+  // step: the stage step that failed (0: the force evaluation that starts the stage).
+  auto fail = [&](const std::string& why, long step) {
     res.status = RunStatus::failed;
     res.reason = why;
     res.stage = I.stage;
-    res.step = I.engine->state().step;
+    res.step = step;
     return res;
   };
-  if (!I.failure.empty()) return fail(I.failure);
+  if (!I.failure.empty()) return fail(I.failure + " (" + stage_name(I.stage) + " step 0)", 0);
   auto last_progress = Clock::now(), last_checkpoint = Clock::now();
   auto stage_start = Clock::now();
   auto stage_times = [&]() -> StageTimes& {
@@ -432,9 +436,10 @@ RunResult Simulation::run(const Hooks& hooks) {
     if (packing) I.set_lid_speed();
     if (auto err = e.step(dt, stage_times()); !err.empty()) {
       close_stage_clock();
+      const long failed_step = e.state().step + 1;
       std::ostringstream os;
-      os << err << " (" << stage_name(I.stage) << " step " << e.state().step + 1 << ")";
-      return fail(os.str());
+      os << err << " (" << stage_name(I.stage) << " step " << failed_step << ")";
+      return fail(os.str(), failed_step);
     }
     const long step = e.state().step;
     if (packing && e.state().lid_z <= I.model.final_height) I.hold_time += dt;
@@ -456,7 +461,7 @@ RunResult Simulation::run(const Hooks& hooks) {
       const std::string blob = I.packing_blob;
       I.start_alignment(blob);
       emit();
-      if (!I.failure.empty()) return fail(I.failure);
+      if (!I.failure.empty()) return fail(I.failure + " (alignment step 0)", 0);
       continue;
     }
     if (packing && step % kPollSteps == 0) I.dt1 = I.packing_dt();

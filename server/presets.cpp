@@ -13,6 +13,8 @@ json quick_overlay() {
       {"name", "quick"},
       {"particles", {{"count", 300}}},
       {"container", {{"side_d", 6.0}, {"initial_height_d", 40.0}}},
+      // 0.1 ms: the bed is compressed and cooled, not yet collapsed under gravity (~2.5 ms).
+      {"packing", {{"settle_max_us", 100.0}}},
       {"alignment", {{"field_T", 1.0}, {"duration_us", 1.0}}},
       {"output", {{"sample_every_us", 0.01}}},
   };
@@ -34,7 +36,7 @@ json paper_overlay(const std::string& name, double field_T) {
 
 std::vector<Preset> make_presets() {
   return {
-      {"quick", "demo: 300 spheres in a 6 d box, 1 T for 1 us; checks an install end to end", quick_overlay()},
+      {"quick", "demo: 300 spheres in a 6 d box, 0.1 ms of settling, 1 T for 1 us; checks an install end to end", quick_overlay()},
       {"paper-0.1T", "the paper's Fig. 2 run at 0.1 T: 1000 spheres, mu = 0.3, 3 us",
        paper_overlay("paper-0.1T", 0.1)},
       {"paper-0.5T", "the paper's Fig. 2 run at 0.5 T: 1000 spheres, mu = 0.3, 3 us",
