@@ -91,6 +91,25 @@ Momenta momenta(const Model& m, const State& s) {
   return r;
 }
 
+// The pair loop sees exactly the pairs it should, whatever the Verlet list did: the number
+// of overlapping pairs and the dipolar energy of all pairs within the cutoff, by brute force.
+void expect_pairs_like_brute_force(const Model& m, const State& s, long step) {
+  long contacts = 0;
+  double energy = 0, scale = 0;
+  for (int i = 0; i < m.n_bodies; ++i)
+    for (int j = i + 1; j < m.n_bodies; ++j) {
+      const Vec3 r = s.x[i] - s.x[j];
+      if (r.norm() < m.sphere_radius[i] + m.sphere_radius[j]) ++contacts;
+      if (!m.dipole_cutoff || r.norm() < *m.dipole_cutoff) {
+        const double u = DipoleDipole::evaluate(r, s.ms[i], s.ms[j]).energy;
+        energy += u;
+        scale += std::abs(u);
+      }
+    }
+  EXPECT_EQ(s.stats.contacts, contacts) << "step " << step;
+  EXPECT_NEAR(s.stats.e_dipolar, energy, 1e-12 * scale) << "step " << step;
+}
+
 // Frictional contacts (Table 1 mu, k_t, gammas), dipoles with the default 2.5 d cutoff:
 // every pair term obeys Newton's third law and torque_i + torque_j + r x F = 0, and the
 // kick-drift-kick steps then keep both momenta to round-off.
@@ -116,7 +135,9 @@ TEST(EngineConservation, MomentumAndAngularMomentumOfAFrictionalDipolarCluster) 
     l_scale = std::max(l_scale, mk.l_scale);
     contact_steps += e.state().stats.contacts > 0;
     sliding_steps += e.state().stats.sliding > 0;
+    if (k % 16 == 0) expect_pairs_like_brute_force(m, e.state(), k);
   }
+  EXPECT_GT(e.state().neighbours.builds, 3);  // the Verlet list was rebuilt on the way
   std::printf("steps %ld, with contacts %ld, with sliding %ld; |dP|/P_scale %.3g, |dL|/L_scale %.3g\n",
               steps, contact_steps, sliding_steps, max_dp / p_scale, max_dl / l_scale);
   // The cluster really collided, slid and turned.
@@ -327,6 +348,69 @@ TEST(EngineCollision, DefaultNormalDampingIsPracticallyElastic) {
               ref, 1 - c.restitution);
   EXPECT_GT(c.restitution, 0.999999);
   EXPECT_LE(c.restitution, 1.0 + 1e-6);
+}
+
+
+// A wall is a partner of infinite mass and radius: a sphere dropped on the floor stays in
+// contact for the Hertz time with R_eff = R, m_eff = m.
+TEST(EngineCollision, FloorImpactLastsTheWallContactTime) {
+  Model m = free_space_model(1);
+  m.field = Vec3::Zero();
+  const double R = m.sphere_radius[0], v = 1.5;
+  State s = empty_state(m);
+  s.x[0] = Vec3(50 * kD, 50 * kD, R + 0.005 * kD);
+  s.v[0] = Vec3(0, 0, -v);
+  const double tc = HertzContact::contact_time(m.contact.kn, R, m.body_mass[0], v);
+  const double dt = tc / 400;
+  Engine e(m, s, false, false);
+  StageTimes times;
+  ASSERT_EQ(e.compute_forces(dt, times), "");
+  double g_prev = e.state().x[0].z() - R, t_prev = 0, t_in = -1, t_out = -1;
+  for (long k = 0; t_out < 0 && k < 100000; ++k) {
+    ASSERT_EQ(e.step(dt, times), "");
+    const double g = e.state().x[0].z() - R, t = e.state().time;
+    if (g_prev > 0 && g <= 0) t_in = t_prev + dt * g_prev / (g_prev - g);
+    if (g_prev <= 0 && g > 0) t_out = t_prev + dt * g_prev / (g_prev - g);
+    g_prev = g, t_prev = t;
+  }
+  ASSERT_GT(t_in, 0);
+  ASSERT_GT(t_out, 0);
+  std::printf("floor contact %.5g s, wall contact time %.5g s, rebound %.7f m/s\n", t_out - t_in,
+              tc, e.state().v[0].z());
+  EXPECT_NEAR((t_out - t_in) / tc, 1.0, 0.02);
+  EXPECT_NEAR(e.state().v[0].z() / v, 1.0, 1e-5);
+}
+
+// The lid's own velocity enters the dashpot: a lid coming down at 1 m/s on a sphere at rest,
+// with strong damping, leaves the sphere at v_lid (1 + e), e from the RK4 reference with
+// R_eff = R, m_eff = m at the relative speed |v_lid|.
+TEST(EngineCollision, MovingLidImpactWithDampingMatchesRK4) {
+  Model m = free_space_model(1);
+  m.field = Vec3::Zero();
+  m.wall_contact.gamma_n = 1.5e16;
+  const double R = m.sphere_radius[0], mass = m.body_mass[0], v_lid = -1.0;
+  State s = empty_state(m);
+  s.x[0] = Vec3(50 * kD, 50 * kD, 50 * kD);
+  s.lid_z = s.x[0].z() + R + 0.005 * kD;
+  s.lid_vz = v_lid;
+  const double e_ref = rk4_restitution(m.wall_contact.kn, m.wall_contact.gamma_n, R, mass, -v_lid);
+  ASSERT_GT(e_ref, 0.6);
+  ASSERT_LT(e_ref, 0.95);
+  const double dt = HertzContact::contact_time(m.wall_contact.kn, R, mass, -v_lid) / 400;
+  Engine e(m, s, false, false);
+  StageTimes times;
+  ASSERT_EQ(e.compute_forces(dt, times), "");
+  bool touched = false;
+  for (long k = 0; k < 100000; ++k) {
+    ASSERT_EQ(e.step(dt, times), "");
+    const double gap = e.state().lid_z - e.state().x[0].z() - R;
+    touched = touched || gap < 0;
+    if (touched && gap > 0.001 * kD) break;
+  }
+  ASSERT_TRUE(touched);
+  const double e_measured = e.state().v[0].z() / v_lid - 1;
+  std::printf("lid restitution %.6f, RK4 %.6f\n", e_measured, e_ref);
+  EXPECT_NEAR(e_measured / e_ref, 1.0, 0.01);
 }
 
 }  // namespace

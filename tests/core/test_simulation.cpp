@@ -62,7 +62,10 @@ bool same_bits(double a, double b) {
 // Every field of the summary but the wall-clock timings (which no two runs share): named
 // fields for a readable message, then the whole serialised summary with the timings zeroed,
 // which also covers fields added later.
-::testing::AssertionResult same_summary(const Summary& a, const Summary& b) {
+// compare_packing_cost: false when one run reused the other's packing (then its stage 1 cost
+// is zero: it packed nothing).
+::testing::AssertionResult same_summary(const Summary& a, const Summary& b,
+                                        bool compare_packing_cost = true) {
 #define MAGALIGN_CMP(f)                                                                   \
   if (!same_bits(static_cast<double>(a.f), static_cast<double>(b.f)))                     \
     return ::testing::AssertionFailure() << "summary." #f ": " << a.f << " vs " << b.f;
@@ -74,16 +77,17 @@ bool same_bits(double a, double b) {
   MAGALIGN_CMP(alpha_initial) MAGALIGN_CMP(alpha_final) MAGALIGN_CMP(alpha_max)
   MAGALIGN_CMP(p2_final) MAGALIGN_CMP(t90_s) MAGALIGN_CMP(coordination_final)
   MAGALIGN_CMP(sliding_fraction_final) MAGALIGN_CMP(normal_damping_ratio)
-  MAGALIGN_CMP(contact_time_alignment_s) MAGALIGN_CMP(time_packing.steps)
-  MAGALIGN_CMP(time_alignment.steps)
+  MAGALIGN_CMP(contact_time_alignment_s) MAGALIGN_CMP(time_alignment.steps)
+  if (compare_packing_cost) MAGALIGN_CMP(time_packing.steps)
 #undef MAGALIGN_CMP
   if (a.cos_histogram != b.cos_histogram) return ::testing::AssertionFailure() << "summary.cos_histogram";
-  auto bytes = [](Summary s) {
+  auto bytes = [compare_packing_cost](Summary s) {
     for (StageTimes* t : {&s.time_packing, &s.time_alignment}) {
       const long steps = t->steps;
       *t = StageTimes{};
       t->steps = steps;
     }
+    if (!compare_packing_cost) s.time_packing = StageTimes{};
     BlobWriter w;
     write_summary(w, s);
     return w.take();
@@ -248,7 +252,8 @@ TEST(SimulationPacking, ReusedPackingGivesTheSameAlignment) {
   const RunResult r = reuse.run();
   ASSERT_EQ(r.status, RunStatus::completed) << r.reason;
   EXPECT_TRUE(same_series(ref.sim.series(Stage::alignment), reuse.series(Stage::alignment)));
-  EXPECT_TRUE(same_summary(ref.sim.summary(), reuse.summary()));
+  EXPECT_TRUE(same_summary(ref.sim.summary(), reuse.summary(), false));
+  EXPECT_EQ(reuse.summary().time_packing.steps, 0);  // this run packed nothing
   EXPECT_TRUE(same_bodies(ref.sim.engine().state(), reuse.engine().state()));
 }
 
@@ -297,16 +302,14 @@ long reason_step(const std::string& reason) {
   return std::stol(m[1]);
 }
 
-// A failed run: status failed, the reason says blow-up and names the step. (Whether that is
-// the failing step or the last good one: see ReasonAndResultNameTheSameStep.)
+// A failed run: status failed, the reason says blow-up and names the step that failed, the
+// same number as RunResult.step (the CLI prints both side by side).
 void expect_blow_up(const RunResult& r, Stage stage) {
   EXPECT_EQ(r.status, RunStatus::failed);
   EXPECT_EQ(r.stage, stage);
   EXPECT_NE(r.reason.find("blow-up"), std::string::npos) << r.reason;
   EXPECT_NE(r.reason.find(stage_name(stage)), std::string::npos) << r.reason;
-  const long named = reason_step(r.reason);
-  EXPECT_GE(named, r.step) << r.reason;
-  EXPECT_LE(named, r.step + 1) << r.reason;
+  EXPECT_EQ(reason_step(r.reason), r.step) << r.reason;
   EXPECT_GT(r.step, 0);
   std::printf("RunResult.step %ld, reason: %s\n", r.step, r.reason.c_str());
 }
@@ -330,19 +333,6 @@ TEST(SimulationBlowUp, OverlapBeyondTheLimitFails) {
   expect_blow_up(r, Stage::packing);
   EXPECT_NE(r.reason.find("overlap"), std::string::npos) << r.reason;
   EXPECT_NE(r.reason.find("numerics.max_overlap_d"), std::string::npos) << r.reason;
-}
-
-// A user reads both numbers side by side (the CLI prints "failed ... at step <RunResult.step>:
-// <reason>"), so they should agree.
-TEST(SimulationBlowUp, ReasonAndResultNameTheSameStep) {
-  GTEST_SKIP() << "core bug: Simulation::run reports RunResult.step = steps completed, but "
-                  "the reason names step + 1 (core/simulation.cpp, the e.step() failure path)";
-  Spec spec = small_spec();
-  spec.numerics.max_overlap_d = 1e-6;
-  Simulation sim(spec);
-  const RunResult r = sim.run();
-  ASSERT_EQ(r.status, RunStatus::failed);
-  EXPECT_EQ(reason_step(r.reason), r.step) << r.reason;
 }
 
 // The engine names the pair; a NaN is caught at the next neighbour check.
@@ -452,6 +442,62 @@ TEST(SimulationIntegration, AlignmentRaisesAlphaFromOneHalf) {
   EXPECT_LE(s.alpha_max, 1.0);
   EXPECT_GT(s.t90_s, 0);
   EXPECT_LT(s.t90_s, 0.2e-6);
+
+  // t90 by its definition (SPEC §6): the first sample at alpha_0 + 0.9 (alpha_final - alpha_0).
+  const double target = s.alpha_initial + 0.9 * (s.alpha_final - s.alpha_initial);
+  double t90 = -1;
+  for (const Sample& o : sim.series(Stage::alignment))
+    if (o.alpha >= target) {
+      t90 = o.t_s;
+      break;
+    }
+  EXPECT_EQ(s.t90_s, t90);
+  // The final histogram of cos(phi) over [-1, 1] holds every body, and its mean is alpha.
+  ASSERT_EQ(s.cos_histogram.size(), static_cast<size_t>(spec.output.histogram_bins));
+  double count = 0, mean = 0;
+  const double width = 2.0 / s.cos_histogram.size();
+  for (size_t k = 0; k < s.cos_histogram.size(); ++k) {
+    count += s.cos_histogram[k];
+    mean += s.cos_histogram[k] * (-1 + (k + 0.5) * width);
+  }
+  EXPECT_EQ(count, 250);
+  EXPECT_NEAR(mean / count, s.alpha_final, 0.5 * width);
+}
+
+// SPEC §5 plateau: with a tolerance no change can exceed, the run stops at the first sample
+// after two windows.
+TEST(SimulationIntegration, PlateauStopsAfterTwoWindows) {
+  Spec spec = small_spec();
+  spec.alignment.duration_us = 1.0;
+  spec.alignment.plateau.enabled = true;
+  spec.alignment.plateau.window_us = 0.02;
+  spec.alignment.plateau.tolerance = 2.0;
+  Simulation sim(spec);
+  const RunResult r = sim.run();
+  ASSERT_EQ(r.status, RunStatus::completed) << r.reason;
+  const Summary& s = sim.summary();
+  EXPECT_TRUE(s.plateaued);
+  EXPECT_GE(s.alignment_time_s, 0.04e-6);
+  EXPECT_LT(s.alignment_time_s, 0.04e-6 + 1.01 * spec.output.sample_every_us * 1e-6);
+
+  // And with a tolerance nothing meets, it runs its full duration.
+  spec.alignment.duration_us = 0.1;
+  spec.alignment.plateau.tolerance = 0.0;
+  Simulation full(spec);
+  ASSERT_EQ(full.run().status, RunStatus::completed);
+  EXPECT_FALSE(full.summary().plateaued);
+  EXPECT_NEAR(full.summary().alignment_time_s, 0.1e-6, full.summary().dt_alignment_s);
+}
+
+// SPEC §4 note: the Table 1 normal damping ratio of a 1 um contact is tiny. For a contact
+// held by the head-to-tail pull F = 6 mu0 m^2 / (4 pi d^4) = 2.05e-7 N: delta =
+// (F / (k_n sqrt(R/2)))^(2/3) = 2.40e-10 m, k = 1.5 k_n sqrt(R/2 delta) = 1.28e3 N/m,
+// c = (m/2) gamma_n sqrt(R/2 delta) = 7.6e-16 kg/s, zeta = c / (2 sqrt(k m/2)) = 2.4e-10.
+TEST(SimulationSummary, NormalDampingRatioOfTheTableOneContact) {
+  Simulation sim(small_spec());
+  const double zeta = sim.summary().normal_damping_ratio;
+  std::printf("normal damping ratio %.3g\n", zeta);
+  EXPECT_NEAR(zeta, 2.4e-10, 0.05e-10);
 }
 
 }  // namespace
