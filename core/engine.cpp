@@ -35,7 +35,10 @@ Quat rotate(const Quat& q, const Vec3& w, double dt) {
     s_over_w = std::sin(h) / wn;
   }
   const Quat dq(c, s_over_w * w.x(), s_over_w * w.y(), s_over_w * w.z());
-  return (dq * q).normalized();
+  Quat r = dq * q;
+  // One Newton step towards unit length: keeps |q| = 1 to round-off without sqrt or divide.
+  r.coeffs() *= 0.5 * (3.0 - r.squaredNorm());
+  return r;
 }
 
 constexpr int kWalls = 6;
@@ -96,7 +99,11 @@ Engine::Engine(const Model& model, State state, bool dipoles, bool field_on)
   }
   st_.ms.resize(m.n_spheres, Vec3::Zero());
   st_.wall_history.resize(static_cast<size_t>(m.n_spheres) * kWalls, Vec3::Zero());
-  st_.wall_touching.resize(static_cast<size_t>(m.n_spheres) * kWalls, 0);
+  st_.wall_touching.resize(m.n_spheres, 0);
+  for (int b = 0; b < m.n_bodies; ++b) {
+    inv_mass_.push_back(1.0 / m.body_mass[b]);
+    inv_inertia_.push_back(1.0 / m.body_inertia[b]);
+  }
   sync_spheres();
 }
 
@@ -223,14 +230,17 @@ std::string Engine::forces(double dt, StageTimes& times) {
   const Vec3 zero = Vec3::Zero();
   for (int i = 0; i < n; ++i) {
     const double ri = m.sphere_radius[i];
-    const double mi = m.body_mass[m.sphere_body[i]];
     const double gaps[kWalls] = {x[i].x(), m.side - x[i].x(), x[i].y(),
                                  m.side - x[i].y(), x[i].z(), s.lid_z - x[i].z()};
+    unsigned touching = s.wall_touching[i];
+    if (touching == 0 && *std::min_element(gaps, gaps + kWalls) >= ri) continue;
+    const double mi = m.body_mass[m.sphere_body[i]];
     for (int k = 0; k < kWalls; ++k) {
       const size_t slot = static_cast<size_t>(i) * kWalls + k;
+      const unsigned bit = 1u << k;
       const double delta = ri - gaps[k];
       if (delta <= 0) {
-        if (s.wall_touching[slot]) s.wall_touching[slot] = 0, s.wall_history[slot].setZero();
+        if (touching & bit) touching &= ~bit, s.wall_history[slot].setZero();
         continue;
       }
       Vec3 normal = Vec3::Zero();
@@ -238,13 +248,14 @@ std::string Engine::forces(double dt, StageTimes& times) {
       const Vec3 wall_v = (k == 5) ? Vec3(0, 0, s.lid_vz) : zero;
       const HertzContact::Input in{normal, delta, ri - 0.5 * delta, 0.0, ri, mi,
                                    v[i], wall_v, w[i], zero};
-      s.wall_touching[slot] = 1;
+      touching |= bit;
       const auto c = HertzContact::evaluate(m.wall_contact, in, s.wall_history[slot], dt);
       f[i] += c.force;
       t[i] += c.torque_i;
       st.e_elastic += c.energy;
       if (delta > st.max_overlap) st.max_overlap = delta, st.worst_i = i, st.worst_j = -1 - k;
     }
+    s.wall_touching[i] = static_cast<std::uint8_t>(touching);
   }
   times.walls_s += seconds_since(t0);
 
@@ -288,9 +299,8 @@ std::string Engine::step(double dt, StageTimes& times) {
   auto t0 = Clock::now();
   const double half = 0.5 * dt;
   for (int b = 0; b < m.n_bodies; ++b) {
-    const double inv_m = 1.0 / m.body_mass[b], inv_i = 1.0 / m.body_inertia[b];
-    s.v[b] += (half * inv_m) * s.f[b];
-    s.w[b] += (half * inv_i) * s.tau[b];
+    s.v[b] += (half * inv_mass_[b]) * s.f[b];
+    s.w[b] += (half * inv_inertia_[b]) * s.tau[b];
     s.x[b] += dt * s.v[b];
     s.q[b] = rotate(s.q[b], s.w[b], dt);
   }
@@ -303,8 +313,8 @@ std::string Engine::step(double dt, StageTimes& times) {
 
   t0 = Clock::now();
   for (int b = 0; b < m.n_bodies; ++b) {
-    s.v[b] += (half / m.body_mass[b]) * s.f[b];
-    s.w[b] += (half / m.body_inertia[b]) * s.tau[b];
+    s.v[b] += (half * inv_mass_[b]) * s.f[b];
+    s.w[b] += (half * inv_inertia_[b]) * s.tau[b];
   }
   s.time += dt;
   ++s.step;

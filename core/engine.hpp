@@ -34,7 +34,7 @@ struct State {
   std::vector<Vec3> ms;     // (n_spheres x 3) world moments, A m^2 (always filled)
   // Walls: x=0, x=side, y=0, y=side, z=0 (floor), z=lid.
   std::vector<Vec3> wall_history;          // (n_spheres*6 x 3)
-  std::vector<std::uint8_t> wall_touching; // (n_spheres*6)
+  std::vector<std::uint8_t> wall_touching; // (n_spheres) bit k set while touching wall k
   double lid_z = 0, lid_vz = 0;
   NeighbourList neighbours;
   ForceStats stats;  // of the last force evaluation
@@ -74,6 +74,7 @@ class Engine {
   State st_;
   bool dipoles_, field_on_;
   double list_cutoff_;
+  std::vector<double> inv_mass_, inv_inertia_;  // (n_bodies)
 };
 
 // A uniformly random rotation from three uniforms in [0, 1) (Shoemake).
