@@ -93,13 +93,17 @@ Momenta momenta(const Model& m, const State& s) {
 
 // The pair loop sees exactly the pairs it should, whatever the Verlet list did: the number
 // of overlapping pairs and the dipolar energy of all pairs within the cutoff, by brute force.
-void expect_pairs_like_brute_force(const Model& m, const State& s, long step) {
+void expect_pairs_like_brute_force(const Engine& e, long step) {
+  const Model& m = e.model();
+  const State& s = e.state();
   long contacts = 0;
-  double energy = 0, scale = 0;
+  double energy = 0, scale = 0, max_overlap = 0;
   for (int i = 0; i < m.n_bodies; ++i)
     for (int j = i + 1; j < m.n_bodies; ++j) {
       const Vec3 r = s.x[i] - s.x[j];
-      if (r.norm() < m.sphere_radius[i] + m.sphere_radius[j]) ++contacts;
+      const double overlap = m.sphere_radius[i] + m.sphere_radius[j] - r.norm();
+      if (overlap > 0) ++contacts;
+      max_overlap = std::max(max_overlap, overlap);
       if (!m.dipole_cutoff || r.norm() < *m.dipole_cutoff) {
         const double u = DipoleDipole::evaluate(r, s.ms[i], s.ms[j]).energy;
         energy += u;
@@ -108,6 +112,9 @@ void expect_pairs_like_brute_force(const Model& m, const State& s, long step) {
     }
   EXPECT_EQ(s.stats.contacts, contacts) << "step " << step;
   EXPECT_NEAR(s.stats.e_dipolar, energy, 1e-12 * scale) << "step " << step;
+  const Sample o = e.observe(Stage::alignment);
+  EXPECT_EQ(o.coordination, 2.0 * contacts / m.n_bodies) << "step " << step;
+  EXPECT_NEAR(o.max_overlap_d, max_overlap / m.diameter, 1e-12) << "step " << step;
 }
 
 // Frictional contacts (Table 1 mu, k_t, gammas), dipoles with the default 2.5 d cutoff:
@@ -135,7 +142,7 @@ TEST(EngineConservation, MomentumAndAngularMomentumOfAFrictionalDipolarCluster) 
     l_scale = std::max(l_scale, mk.l_scale);
     contact_steps += e.state().stats.contacts > 0;
     sliding_steps += e.state().stats.sliding > 0;
-    if (k % 16 == 0) expect_pairs_like_brute_force(m, e.state(), k);
+    if (k % 16 == 0) expect_pairs_like_brute_force(e, k);
   }
   EXPECT_GT(e.state().neighbours.builds, 3);  // the Verlet list was rebuilt on the way
   std::printf("steps %ld, with contacts %ld, with sliding %ld; |dP|/P_scale %.3g, |dL|/L_scale %.3g\n",

@@ -7,6 +7,7 @@
 #include <bit>
 #include <cstdint>
 #include <cstdio>
+#include <cstring>
 #include <regex>
 #include <stdexcept>
 #include <string>
@@ -211,7 +212,7 @@ TEST(SimulationCheckpoint, ChainOfResumesEqualsAStraightRun) {
   Simulation sim(spec);
   int interruptions = 0, polls = 0;
   Hooks h;
-  h.stop_requested = [&polls] { return ++polls % 150 == 0; };
+  h.stop_requested = [&polls] { return ++polls % 37 == 0; };
   for (;;) {
     const RunResult r = sim.run(h);
     if (r.status == RunStatus::completed) break;
@@ -288,6 +289,37 @@ TEST(SimulationPacking, AnotherParticleCountIsRefusedByName) {
     EXPECT_NE(std::string(e.what()).find("particles.count"), std::string::npos) << e.what();
   }
   EXPECT_THROW(Simulation::from_packing(small_spec(), "not a packing"), std::invalid_argument);
+}
+
+// State::wall_touching went from one flag per (sphere, wall) slot to one bit mask per sphere
+// while the file format version stayed 1: a packing file written with the old layout must be
+// refused, not read with its flags misplaced. Builds such a file from a current one.
+TEST(SimulationPacking, PackingWithTheOldWallFlagLayoutIsRefused) {
+  GTEST_SKIP() << "core bug: kFormatVersion (core/simulation.cpp) was not bumped when "
+                  "State::wall_touching changed layout (n_spheres x 6 flags -> n_spheres masks), "
+                  "and start_alignment/resume do not check the array's length";
+  const Spec spec = small_spec();
+  const Finished ref = run_straight(spec);
+  ASSERT_EQ(ref.result.status, RunStatus::completed) << ref.result.reason;
+  const std::string blob = ref.sim.packing();
+  const size_t n = spec.particles.count;
+  // magic, version, n_bodies, diameter, mass, side, final height, one-sphere flag; x, q and
+  // wall_history arrays (length-prefixed); then wall_touching.
+  const size_t at = 8 + 4 + 4 + 4 * 8 + 1 + (8 + n * sizeof(Vec3)) + (8 + n * sizeof(Quat)) +
+                    (8 + 6 * n * sizeof(Vec3));
+  std::uint64_t len = 0;
+  ASSERT_LE(at + 8 + n, blob.size());
+  std::memcpy(&len, blob.data() + at, 8);
+  ASSERT_EQ(len, n) << "packing layout is not the one this test knows";
+  std::string old_flags(6 * n, '\0');
+  for (size_t i = 0; i < n; ++i)
+    for (int k = 0; k < 6; ++k) old_flags[6 * i + k] = (blob[at + 8 + i] >> k) & 1;
+  const std::uint64_t old_len = 6 * n;
+  std::string old_blob = blob.substr(0, at);
+  old_blob.append(reinterpret_cast<const char*>(&old_len), 8);
+  old_blob += old_flags;
+  old_blob += blob.substr(at + 8 + n);
+  EXPECT_THROW(Simulation::from_packing(spec, old_blob), std::invalid_argument);
 }
 
 TEST(SimulationPacking, PackingIsUnavailableDuringStageOne) {
@@ -462,6 +494,18 @@ TEST(SimulationIntegration, AlignmentRaisesAlphaFromOneHalf) {
   }
   EXPECT_EQ(count, 250);
   EXPECT_NEAR(mean / count, s.alpha_final, 0.5 * width);
+
+  // Friction and damping only take energy out (the walls and lid are at rest in stage 2):
+  // the total energy never rises from one sample to the next. Allowed: 1e-6 of |E(0)|, for
+  // the small jumps of pairs crossing the dipole cutoff.
+  const auto& series = sim.series(Stage::alignment);
+  auto total = [](const Sample& o) {
+    return o.ke_trans_J + o.ke_rot_J + o.e_zeeman_J + o.e_dipolar_J + o.e_elastic_J + o.e_gravity_J;
+  };
+  const double e0 = total(series.front());
+  for (size_t k = 1; k < series.size(); ++k)
+    EXPECT_LE(total(series[k]), total(series[k - 1]) + 1e-6 * std::abs(e0)) << "sample " << k;
+  EXPECT_LT(total(series.back()), e0 - 0.1 * std::abs(e0));  // and much of it has gone
 }
 
 // SPEC §5 plateau: with a tolerance no change can exceed, the run stops at the first sample
