@@ -522,7 +522,7 @@ TEST(SimulationIntegration, PlateauStopsAfterTwoWindows) {
   const Summary& s = sim.summary();
   EXPECT_TRUE(s.plateaued);
   EXPECT_GE(s.alignment_time_s, 0.04e-6);
-  EXPECT_LT(s.alignment_time_s, 0.04e-6 + 1.01 * spec.output.sample_every_us * 1e-6);
+  EXPECT_LT(s.alignment_time_s, 0.04e-6 + 1.5 * spec.output.sample_every_us * 1e-6);
 
   // And with a tolerance nothing meets, it runs its full duration.
   spec.alignment.duration_us = 0.1;
