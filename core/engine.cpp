@@ -1,6 +1,7 @@
 #include "engine.hpp"
 
 #include <algorithm>
+#include <cassert>
 #include <chrono>
 #include <cmath>
 #include <numbers>
@@ -77,6 +78,31 @@ __attribute__((target_clones("avx2", "default"))) void flush_dipoles(
 }
 
 }  // namespace
+
+void sort_spatially(const Model& m, State& s) {
+  assert(m.spheres_are_bodies);
+  const int n = m.n_bodies;
+  auto cell = [&](double v) { return static_cast<long>(std::floor(v / m.diameter)); };
+  const long nx = cell(m.side) + 3, ny = nx;
+  std::vector<std::pair<long, int>> key(n);
+  for (int b = 0; b < n; ++b) {
+    const Vec3& p = s.x[b];
+    key[b] = {((cell(p.z()) + 1) * ny + cell(p.y()) + 1) * nx + cell(p.x()) + 1, b};
+  }
+  std::sort(key.begin(), key.end());
+  std::vector<int> new_index(n);
+  for (int k = 0; k < n; ++k) new_index[key[k].second] = k;
+  auto permute = [&](auto& a, int per_body) {
+    if (a.empty()) return;
+    auto old = a;
+    for (int b = 0; b < n; ++b)
+      for (int k = 0; k < per_body; ++k) a[static_cast<size_t>(new_index[b]) * per_body + k] = old[static_cast<size_t>(b) * per_body + k];
+  };
+  permute(s.x, 1), permute(s.v, 1), permute(s.q, 1), permute(s.w, 1);
+  permute(s.f, 1), permute(s.tau, 1), permute(s.moment_sign, 1);
+  permute(s.wall_history, kWalls), permute(s.wall_touching, 1);
+  renumber_touching(s.neighbours, new_index);
+}
 
 Quat random_rotation(double u1, double u2, double u3) {
   const double a = std::sqrt(1 - u1), b = std::sqrt(u1);

@@ -77,6 +77,10 @@ class Engine {
   std::vector<double> inv_mass_, inv_inertia_;  // (n_bodies)
 };
 
+// Renumbers the bodies in the order of a grid of one-diameter cells (z, then y, then x), so
+// that neighbours sit close in memory; for one-sphere bodies.
+void sort_spatially(const Model& m, State& s);
+
 // A uniformly random rotation from three uniforms in [0, 1) (Shoemake).
 Quat random_rotation(double u1, double u2, double u3);
 

@@ -8,12 +8,17 @@ namespace magalign {
 void build_neighbours(NeighbourList& list, const Vec3* x, int n, const std::vector<int>& body,
                       double cutoff, const Vec3& lo, const Vec3& hi) {
   // Cells at least `cutoff` wide, so all partners are in the 27 surrounding cells.
+  // A sparse box would need far more cells than spheres: widen the cells so that there
+  // are at most about two per sphere (the list is the same, only the search is wider).
+  double extent[3], volume = 1;
+  for (int a = 0; a < 3; ++a) extent[a] = std::max(hi[a] - lo[a], cutoff), volume *= extent[a];
+  const double max_cells = std::max(2.0 * n, 27.0);
+  const double cell = std::max(cutoff, std::cbrt(volume / max_cells));
   int dims[3];
   double inv_cell[3];
   for (int a = 0; a < 3; ++a) {
-    const double extent = std::max(hi[a] - lo[a], cutoff);
-    dims[a] = std::clamp(static_cast<int>(extent / cutoff), 1, 1 << 10);
-    inv_cell[a] = dims[a] / extent;
+    dims[a] = std::max(1, static_cast<int>(extent[a] / cell));
+    inv_cell[a] = dims[a] / extent[a];
   }
   const long n_cells = static_cast<long>(dims[0]) * dims[1] * dims[2];
   std::vector<int> cell_of(n);
@@ -83,6 +88,33 @@ void build_neighbours(NeighbourList& list, const Vec3* x, int n, const std::vect
   list.x_ref.assign(x, x + n);
   list.cutoff = cutoff;
   ++list.builds;
+}
+
+void renumber_touching(NeighbourList& list, const std::vector<int>& new_index) {
+  struct Pair {
+    int i, j;
+    Vec3 h;
+  };
+  std::vector<Pair> pairs;
+  const int n = static_cast<int>(new_index.size());
+  for (int i = 0; i + 1 < static_cast<int>(list.start.size()); ++i)
+    for (int k = list.start[i]; k < list.start[i + 1]; ++k) {
+      if (!list.touching[k]) continue;
+      int a = new_index[i], b = new_index[list.j[k]];
+      Vec3 h = list.history[k];
+      if (a > b) std::swap(a, b), h = -h;  // the spring is of v_i - v_j: it flips with the pair
+      pairs.push_back({a, b, h});
+    }
+  std::sort(pairs.begin(), pairs.end(),
+            [](const Pair& p, const Pair& q) { return p.i != q.i ? p.i < q.i : p.j < q.j; });
+  list.start.assign(n + 1, 0);
+  list.j.clear(), list.history.clear(), list.touching.clear();
+  for (const Pair& p : pairs) {
+    ++list.start[p.i + 1];
+    list.j.push_back(p.j), list.history.push_back(p.h), list.touching.push_back(1);
+  }
+  for (int i = 0; i < n; ++i) list.start[i + 1] += list.start[i];
+  list.x_ref.clear();
 }
 
 double max_displacement2(const NeighbourList& list, const Vec3* x, int n) {

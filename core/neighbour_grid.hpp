@@ -27,6 +27,10 @@ struct NeighbourList {
 void build_neighbours(NeighbourList& list, const Vec3* x, int n, const std::vector<int>& body,
                       double cutoff, const Vec3& lo, const Vec3& hi);
 
+// Renumbers the spheres (new_index[old] = new), keeping only the touching pairs with their
+// history; build_neighbours then carries them into a full list.
+void renumber_touching(NeighbourList& list, const std::vector<int>& new_index);
+
 // Largest squared displacement of any sphere since the last build.
 double max_displacement2(const NeighbourList& list, const Vec3* x, int n);
 

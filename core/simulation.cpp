@@ -19,7 +19,7 @@ using Clock = std::chrono::steady_clock;
 
 constexpr std::uint64_t kCheckpointMagic = 0x54504b43474c414dULL;  // "MALGCKPT"
 constexpr std::uint64_t kPackingMagic = 0x4b4341504c414d47ULL;     // "GMALPACK"
-constexpr std::uint32_t kFormatVersion = 1;
+constexpr std::uint32_t kFormatVersion = 2;  // 2: one wall-contact mask per sphere
 constexpr int kPollSteps = 64;  // stop, progress and settle checks every this many steps
 
 // A portable stream of uniforms in [0, 1): mt19937_64's sequence is fixed by the standard,
@@ -81,6 +81,7 @@ State place_bodies(const Model& m) {
   s.tau.assign(n, Vec3::Zero());
   s.moment_sign.assign(n, 1.0);
   s.lid_z = m.initial_height;
+  sort_spatially(m, s);
   return s;
 }
 
@@ -90,6 +91,22 @@ void check_same(const char* what, const char* key, double packed, double asked) 
   os << "the packing does not match the spec: " << key << " is " << asked
      << " but the packing was made with " << packed << " (" << what << ")";
   throw std::invalid_argument(os.str());
+}
+
+// A packing or checkpoint read back must have arrays of the sizes this model implies.
+void check_sizes(const Model& m, const State& s, bool dynamics) {
+  const size_t nb = m.n_bodies, ns = m.n_spheres;
+  const NeighbourList& l = s.neighbours;
+  bool ok = s.x.size() == nb && s.q.size() == nb && s.wall_history.size() == 6 * ns &&
+            s.wall_touching.size() == ns && l.start.size() == ns + 1 &&
+            l.j.size() == l.history.size() && l.j.size() == l.touching.size() &&
+            static_cast<size_t>(l.start.back()) == l.j.size() && l.start.front() == 0;
+  if (dynamics)
+    ok = ok && s.v.size() == nb && s.w.size() == nb && s.f.size() == nb && s.tau.size() == nb &&
+         s.moment_sign.size() == nb && (l.x_ref.empty() || l.x_ref.size() == ns);
+  for (size_t k = 0; ok && k < l.j.size(); ++k) ok = l.j[k] >= 0 && static_cast<size_t>(l.j[k]) < ns;
+  for (size_t i = 0; ok && i < ns; ++i) ok = l.start[i] <= l.start[i + 1];
+  if (!ok) throw std::invalid_argument("file is corrupt or of another layout");
 }
 
 }  // namespace
@@ -223,13 +240,14 @@ struct Simulation::Impl {
     s.neighbours.start = r.array<int>(), s.neighbours.j = r.array<int>();
     s.neighbours.history = r.array<Vec3>(), s.neighbours.touching = r.array<std::uint8_t>();
     const Summary packed = read_summary(r);
-    if (!r.at_end() || static_cast<int>(s.x.size()) != model.n_bodies)
-      throw std::invalid_argument("packing file is corrupt");
+    if (!r.at_end()) throw std::invalid_argument("packing file is corrupt");
+    check_sizes(model, s, false);
 
     const int n = model.n_bodies;
     s.v.assign(n, Vec3::Zero()), s.w.assign(n, Vec3::Zero());
     s.f.assign(n, Vec3::Zero()), s.tau.assign(n, Vec3::Zero());
     s.lid_vz = 0;
+    sort_spatially(model, s);  // the gas of stage 1 has shuffled them: restore memory locality
     // Easy axes: a sphere's orientation is free (its contacts do not depend on it), so it is
     // drawn anew from this run's seed; then each moment points along its axis the way that
     // has a positive projection on the field, so cos(phi) is uniform in [0, 1] (SPEC §5).
@@ -395,6 +413,7 @@ Simulation Simulation::resume(const Spec& spec, const std::string& blob) {
   I.summary = read_summary(r);
   I.packing_blob = r.str();
   if (!r.at_end()) throw std::invalid_argument("checkpoint is corrupt");
+  check_sizes(I.model, s, true);
   const bool s2 = I.stage != Stage::packing;
   I.engine = std::make_unique<Engine>(I.model, std::move(s), s2, s2 && I.model.field.norm() > 0);
   if (s2) I.sample_steps = std::max(1L, std::lround(I.model.sample_every / I.model.dt_alignment));

@@ -295,9 +295,6 @@ TEST(SimulationPacking, AnotherParticleCountIsRefusedByName) {
 // while the file format version stayed 1: a packing file written with the old layout must be
 // refused, not read with its flags misplaced. Builds such a file from a current one.
 TEST(SimulationPacking, PackingWithTheOldWallFlagLayoutIsRefused) {
-  GTEST_SKIP() << "core bug: kFormatVersion (core/simulation.cpp) was not bumped when "
-                  "State::wall_touching changed layout (n_spheres x 6 flags -> n_spheres masks), "
-                  "and start_alignment/resume do not check the array's length";
   const Spec spec = small_spec();
   const Finished ref = run_straight(spec);
   ASSERT_EQ(ref.result.status, RunStatus::completed) << ref.result.reason;
