@@ -79,6 +79,17 @@ __attribute__((target_clones("avx2", "default"))) void flush_dipoles(
 
 }  // namespace
 
+State state_at_rest(const Model& m, std::vector<Vec3> x, std::vector<Quat> q) {
+  State s;
+  const int n = m.n_bodies;
+  s.x = std::move(x);
+  s.q = std::move(q);
+  for (auto* a : {&s.v, &s.w, &s.f, &s.tau}) a->assign(n, Vec3::Zero());
+  s.moment_sign.assign(n, 1.0);
+  s.lid_z = m.initial_height;
+  return s;
+}
+
 void sort_spatially(const Model& m, State& s) {
   assert(m.spheres_are_bodies);
   const int n = m.n_bodies;

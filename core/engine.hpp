@@ -77,6 +77,10 @@ class Engine {
   std::vector<double> inv_mass_, inv_inertia_;  // (n_bodies)
 };
 
+// Bodies at rest at x with orientations q (n_bodies each), moments along +ê, the lid at the
+// container's initial height.
+State state_at_rest(const Model& m, std::vector<Vec3> x, std::vector<Quat> q);
+
 // Renumbers the bodies in the order of a grid of one-diameter cells (z, then y, then x), so
 // that neighbours sit close in memory; for one-sphere bodies.
 void sort_spatially(const Model& m, State& s);

@@ -36,7 +36,7 @@ class Uniform {
 // Random sequential addition: bodies at random, no two closer than 1.05 d, all clear of the
 // walls (SPEC §5 "placed sparsely at random, without overlap").
 State place_bodies(const Model& m) {
-  State s;
+  std::vector<Vec3> x;
   const int n = m.n_bodies;
   const double r = m.max_radius, gap = 0.05 * m.diameter, min_dist = 2 * r + gap;
   const Vec3 lo(r + gap, r + gap, r + gap);
@@ -51,10 +51,10 @@ State place_bodies(const Model& m) {
   };
   const long max_attempts = 2000L * n + 10000;
   long attempts = 0;
-  while (static_cast<int>(s.x.size()) < n) {
+  while (static_cast<int>(x.size()) < n) {
     if (++attempts > max_attempts) {
       std::ostringstream os;
-      os << "could not place " << n << " bodies without overlap (placed " << s.x.size()
+      os << "could not place " << n << " bodies without overlap (placed " << x.size()
          << "); raise container.initial_height_d or container.side_d";
       throw std::runtime_error(os.str());
     }
@@ -64,23 +64,19 @@ State place_bodies(const Model& m) {
     bool free = true;
     for (int z = std::max(cz - 1, 0); free && z <= std::min(cz + 1, dims[2] - 1); ++z)
       for (int y = std::max(cy - 1, 0); free && y <= std::min(cy + 1, dims[1] - 1); ++y)
-        for (int x = std::max(cx - 1, 0); free && x <= std::min(cx + 1, dims[0] - 1); ++x)
-          for (int k : cells[(static_cast<size_t>(z) * dims[1] + y) * dims[0] + x])
-            if ((s.x[k] - p).squaredNorm() < min_dist * min_dist) free = false;
+        for (int c = std::max(cx - 1, 0); free && c <= std::min(cx + 1, dims[0] - 1); ++c)
+          for (int k : cells[(static_cast<size_t>(z) * dims[1] + y) * dims[0] + c])
+            if ((x[k] - p).squaredNorm() < min_dist * min_dist) free = false;
     if (!free) continue;
-    cells[(static_cast<size_t>(cz) * dims[1] + cy) * dims[0] + cx].push_back(static_cast<int>(s.x.size()));
-    s.x.push_back(p);
+    cells[(static_cast<size_t>(cz) * dims[1] + cy) * dims[0] + cx].push_back(static_cast<int>(x.size()));
+    x.push_back(p);
   }
+  std::vector<Quat> q;
   for (int b = 0; b < n; ++b) {
     const double u1 = u(), u2 = u(), u3 = u();
-    s.q.push_back(random_rotation(u1, u2, u3));
+    q.push_back(random_rotation(u1, u2, u3));
   }
-  s.v.assign(n, Vec3::Zero());
-  s.w.assign(n, Vec3::Zero());
-  s.f.assign(n, Vec3::Zero());
-  s.tau.assign(n, Vec3::Zero());
-  s.moment_sign.assign(n, 1.0);
-  s.lid_z = m.initial_height;
+  State s = state_at_rest(m, std::move(x), std::move(q));
   sort_spatially(m, s);
   return s;
 }
@@ -233,8 +229,8 @@ struct Simulation::Impl {
     check_same("container side in m", "container.side_d", r.pod<double>(), model.side);
     check_same("lid height in m", "packing.filling_density_g_cm3", r.pod<double>(), model.final_height);
     check_same("one sphere per body", "particles.shape", r.pod<bool>(), model.spheres_are_bodies);
-    State s;
-    s.x = r.array<Vec3>(), s.q = r.array<Quat>();
+    std::vector<Vec3> x = r.array<Vec3>();
+    State s = state_at_rest(model, std::move(x), r.array<Quat>());
     s.wall_history = r.array<Vec3>(), s.wall_touching = r.array<std::uint8_t>();
     s.lid_z = r.pod<double>();
     s.neighbours.start = r.array<int>(), s.neighbours.j = r.array<int>();
@@ -244,16 +240,12 @@ struct Simulation::Impl {
     check_sizes(model, s, false);
 
     const int n = model.n_bodies;
-    s.v.assign(n, Vec3::Zero()), s.w.assign(n, Vec3::Zero());
-    s.f.assign(n, Vec3::Zero()), s.tau.assign(n, Vec3::Zero());
-    s.lid_vz = 0;
     sort_spatially(model, s);  // the gas of stage 1 has shuffled them: restore memory locality
     // Easy axes: a sphere's orientation is free (its contacts do not depend on it), so it is
     // drawn anew from this run's seed; then each moment points along its axis the way that
     // has a positive projection on the field, so cos(phi) is uniform in [0, 1] (SPEC §5).
     Uniform u(model.seed, 2);
     const Vec3 bhat = model.field.norm() > 0 ? Vec3(model.field.normalized()) : Vec3(0, 0, 1);
-    s.moment_sign.resize(n);
     for (int b = 0; b < n; ++b) {
       if (model.spheres_are_bodies) {
         const double u1 = u(), u2 = u(), u3 = u();

@@ -33,17 +33,8 @@ Model free_space_model(int n) {
 }
 
 State empty_state(const Model& m) {
-  State s;
-  const int n = m.n_bodies;
-  s.x.assign(n, Vec3::Zero());
-  s.v.assign(n, Vec3::Zero());
-  s.q.assign(n, Quat::Identity());
-  s.w.assign(n, Vec3::Zero());
-  s.f.assign(n, Vec3::Zero());
-  s.tau.assign(n, Vec3::Zero());
-  s.moment_sign.assign(n, 1.0);
-  s.lid_z = m.initial_height;
-  return s;
+  return state_at_rest(m, std::vector<Vec3>(m.n_bodies, Vec3::Zero()),
+                       std::vector<Quat>(m.n_bodies, Quat::Identity()));
 }
 
 const Vec3 kCentre(50 * kD, 50 * kD, 50 * kD);
