@@ -8,3 +8,23 @@ gtest_discover_tests(test_server)
 
 # The command-line tool driven from outside (exit codes, files, interrupt and resume).
 add_test(NAME cli_end_to_end COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/test_cli.sh $<TARGET_FILE:magalign>)
+
+# magalignd end to end: the real daemon on a free loopback port with a temporary database,
+# driven over HTTP against docs/api.md. Only where the daemon target exists.
+if(TARGET magalignd)
+  find_package(PkgConfig REQUIRED)
+  pkg_check_modules(E2E_HTTPLIB REQUIRED IMPORTED_TARGET cpp-httplib)
+  add_executable(test_daemon
+    test_daemon_jobs.cpp
+    test_daemon_errors.cpp
+    test_daemon_restart.cpp
+    test_daemon_service.cpp
+  )
+  target_compile_definitions(test_daemon PRIVATE
+    MAGALIGND_PATH="$<TARGET_FILE:magalignd>"
+    MAGALIGN_CLI_PATH="$<TARGET_FILE:magalign>")
+  target_link_libraries(test_daemon PRIVATE PkgConfig::E2E_HTTPLIB nlohmann_json::nlohmann_json
+                        GTest::gtest_main Threads::Threads)
+  add_dependencies(test_daemon magalignd magalign)
+  gtest_discover_tests(test_daemon DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 120)
+endif()

@@ -1,0 +1,449 @@
+// magalignd end to end: a job's life over HTTP (submit, poll, results, workers, cancel,
+// priorities, a growing series, the event stream), against docs/api.md.
+#include <algorithm>
+#include <map>
+#include <regex>
+#include <set>
+
+#include "daemon_harness.hpp"
+
+namespace e2e {
+namespace {
+
+const std::vector<std::string> kColumns = {
+    "t_s",          "step",         "alpha",         "p2",          "ke_trans_J",    "ke_rot_J",
+    "e_zeeman_J",   "e_dipolar_J",  "e_elastic_J",   "e_gravity_J", "coordination",  "max_overlap_d",
+    "sliding_fraction", "bed_height_d", "packing_fraction", "lid_height_d", "rms_speed_m_s"};
+
+bool is_time(const json& v) {
+  static const std::regex iso(R"(^\d{4}-\d{2}-\d{2}T\d{2}:\d{2}:\d{2}\.\d{3}Z$)");
+  return v.is_string() && std::regex_match(v.get<std::string>(), iso);
+}
+
+std::string id_path(std::int64_t id, const std::string& rest = "") { return "/jobs/" + std::to_string(id) + rest; }
+
+std::vector<std::string> lines_of(const std::string& text) {
+  std::vector<std::string> out;
+  std::istringstream in(text);
+  std::string line;
+  while (std::getline(in, line)) out.push_back(line);
+  return out;
+}
+
+std::string joined(const std::vector<std::string>& v, const char* sep = ",") {
+  std::string s;
+  for (const auto& x : v) s += (s.empty() ? "" : sep) + x;
+  return s;
+}
+
+// The checks every stored series must pass: docs/api.md's JSON form, t_s from 0 upwards.
+void expect_sensible_series(const json& s, std::int64_t id, const std::string& stage) {
+  SCOPED_TRACE("series of stage " + stage);
+  ASSERT_TRUE(s.is_object()) << s.dump();
+  EXPECT_EQ(s.value("job_id", -1), id);
+  EXPECT_EQ(s.value("stage", ""), stage);
+  EXPECT_EQ(s.value("offset", -1), 0);
+  ASSERT_TRUE(s.contains("columns") && s["columns"].is_array());
+  EXPECT_EQ(s["columns"].get<std::vector<std::string>>(), kColumns);
+  ASSERT_TRUE(s.contains("rows") && s["rows"].is_array());
+  const auto& rows = s["rows"];
+  EXPECT_EQ(s.value("total", -1), static_cast<long>(rows.size()));
+  ASSERT_GT(rows.size(), 1u);
+  double last_t = -1;
+  long last_step = -1;
+  for (size_t i = 0; i < rows.size(); ++i) {
+    ASSERT_TRUE(rows[i].is_array() && rows[i].size() == kColumns.size()) << "row " << i << ": " << rows[i].dump();
+    for (const auto& v : rows[i]) ASSERT_TRUE(v.is_number()) << "row " << i << ": " << rows[i].dump();
+    const double t = rows[i][0].get<double>();
+    const long step = rows[i][1].get<long>();
+    if (i == 0) {
+      EXPECT_EQ(t, 0.0) << "the first sample of a stage is at t_s = 0";
+      EXPECT_EQ(step, 0);
+    } else {
+      EXPECT_GT(t, last_t) << "t_s does not increase at row " << i;
+      EXPECT_GT(step, last_step) << "step does not increase at row " << i;
+    }
+    last_t = t;
+    last_step = step;
+  }
+}
+
+class DaemonJobs : public DaemonTest {};
+
+TEST_F(DaemonJobs, SubmitRunsToSucceededWithSummarySeriesAndPacking) {
+  Daemon& d = start_daemon();
+  // A charset parameter on the content type is allowed.
+  const Reply sub = d.post("/jobs", small_spec().dump(), "application/json; charset=utf-8");
+  ASSERT_EQ(sub.status, 201) << describe(sub);
+  ASSERT_TRUE(sub.j.is_object());
+  const std::int64_t id = sub.j.value("id", std::int64_t{0});
+  ASSERT_GT(id, 0);
+  EXPECT_EQ(sub.header("Location"), "/api/v1/jobs/" + std::to_string(id));
+  EXPECT_EQ(sub.j.value("name", ""), "t");
+  EXPECT_EQ(sub.j.value("state", ""), "queued");
+  EXPECT_EQ(sub.j.value("stage", ""), "packing");
+  EXPECT_EQ(sub.j.value("priority", -99), 0);
+  EXPECT_TRUE(sub.j["progress"].is_number());
+  EXPECT_TRUE(sub.j["alpha"].is_null());
+  EXPECT_TRUE(is_time(sub.j["created_at"])) << sub.j["created_at"];
+  EXPECT_TRUE(sub.j["finished_at"].is_null());
+  EXPECT_EQ(sub.j.value("has_packing", true), false);
+  EXPECT_TRUE(sub.j["summary"].is_null());
+  EXPECT_TRUE(sub.j["error"].is_null());
+  ASSERT_TRUE(sub.j["transitions"].is_array() && !sub.j["transitions"].empty()) << sub.body;
+  EXPECT_EQ(sub.j["transitions"][0].value("state", ""), "queued");
+  EXPECT_TRUE(is_time(sub.j["transitions"][0]["at"]));
+  EXPECT_TRUE(sub.j["transitions"][0]["note"].is_string());
+  // The full resolved spec, every section, with the submitted values and the defaults.
+  const json& spec = sub.j["spec"];
+  for (const char* k : {"name", "seed", "particles", "material", "container", "packing", "alignment", "numerics", "output"})
+    EXPECT_TRUE(spec.contains(k)) << "resolved spec lacks " << k << ": " << spec.dump();
+  EXPECT_EQ(spec["particles"].value("count", 0), 60);
+  EXPECT_EQ(spec["alignment"].value("field_T", 0.0), 1.0);
+  EXPECT_EQ(spec["alignment"].value("dt_s", json()).dump(), "\"auto\"");
+  EXPECT_EQ(spec["material"].value("friction", 0.0), 0.3);
+
+  const json done = d.wait_finished(id);
+  ASSERT_EQ(done.value("state", ""), "succeeded") << done.dump();
+  EXPECT_EQ(done.value("stage", ""), "done");
+  EXPECT_EQ(done.value("progress", 0.0), 1.0);
+  EXPECT_TRUE(done.value("has_packing", false));
+  EXPECT_TRUE(done["error"].is_null());
+  ASSERT_TRUE(is_time(done["started_at"]) && is_time(done["finished_at"])) << done.dump();
+  EXPECT_LE(done["created_at"].get<std::string>(), done["started_at"].get<std::string>());
+  EXPECT_LE(done["started_at"].get<std::string>(), done["finished_at"].get<std::string>());
+  std::vector<std::string> states;
+  for (const auto& t : done["transitions"]) states.push_back(t.value("state", ""));
+  EXPECT_EQ(states, (std::vector<std::string>{"queued", "running", "succeeded"}));
+
+  const json& sum = done["summary"];
+  ASSERT_TRUE(sum.is_object()) << done.dump();
+  EXPECT_EQ(sum.value("status", ""), "completed");
+  EXPECT_EQ(sum.value("stage", ""), "done");
+  EXPECT_EQ(sum.value("n_bodies", 0), 60);
+  EXPECT_EQ(sum.value("seed", 0), 3);
+  EXPECT_EQ(sum.value("name", ""), "t");
+  for (const char* k : {"alpha_initial", "alpha_final", "alpha_max", "p2_final", "dt_packing_s", "dt_alignment_s",
+                        "packing_fraction_bed", "lid_height_d", "bed_height_d", "wall_time_s", "particle_steps_per_s"}) {
+    ASSERT_TRUE(sum.contains(k) && sum[k].is_number()) << k << " missing or not a number: " << sum.dump();
+    EXPECT_TRUE(std::isfinite(sum[k].get<double>())) << k;
+  }
+  const double a0 = sum["alpha_initial"].get<double>(), a1 = sum["alpha_final"].get<double>();
+  EXPECT_NEAR(a0, 0.5, 0.2) << "random easy axes start near alpha = 1/2";
+  EXPECT_GT(a1, a0) << "the field aligns the particles";
+  EXPECT_LE(a1, 1.0);
+  ASSERT_TRUE(done["alpha"].is_number());
+  EXPECT_NEAR(done["alpha"].get<double>(), a1, 1e-9) << "the job's latest alpha is the final one";
+  ASSERT_TRUE(sum.contains("time_packing") && sum["time_packing"].is_object());
+  ASSERT_TRUE(sum.contains("time_alignment") && sum["time_alignment"].is_object());
+
+  // Series, JSON and CSV, both stages.
+  std::map<std::string, std::string> csv;
+  for (const std::string stage : {"alignment", "packing"}) {
+    const Reply js = d.get(id_path(id, stage == "alignment" ? "/series" : "/series?stage=packing"));
+    ASSERT_EQ(js.status, 200) << describe(js);
+    EXPECT_EQ(js.content_type().rfind("application/json", 0), 0u) << js.content_type();
+    expect_sensible_series(js.j, id, stage);
+    const long total = js.j.value("total", 0L);
+
+    const Reply c = d.get(id_path(id, "/series?format=csv&stage=" + stage));
+    ASSERT_EQ(c.status, 200) << describe(c);
+    EXPECT_EQ(c.content_type().rfind("text/csv", 0), 0u) << c.content_type();
+    const auto lines = lines_of(c.body);
+    ASSERT_FALSE(lines.empty());
+    EXPECT_EQ(lines[0], joined(kColumns)) << "CSV header row";
+    EXPECT_EQ(static_cast<long>(lines.size()) - 1, total) << "CSV rows vs JSON total";
+    csv[stage] = c.body;
+
+    // Reading in pieces: offset skips rows.
+    const Reply tail = d.get(id_path(id, "/series?stage=" + stage + "&offset=" + std::to_string(total - 1)));
+    ASSERT_EQ(tail.status, 200) << describe(tail);
+    EXPECT_EQ(tail.j.value("offset", -1L), total - 1);
+    EXPECT_EQ(tail.j.value("total", -1L), total);
+    ASSERT_EQ(tail.j["rows"].size(), 1u);
+    EXPECT_EQ(tail.j["rows"][0], js.j["rows"][total - 1]);
+    const Reply past = d.get(id_path(id, "/series?stage=" + stage + "&offset=" + std::to_string(total)));
+    ASSERT_EQ(past.status, 200) << describe(past);
+    EXPECT_TRUE(past.j["rows"].is_array() && past.j["rows"].empty()) << past.body;
+  }
+  // The alignment series ends at the summary's final alpha.
+  {
+    const Reply js = d.get(id_path(id, "/series"));
+    EXPECT_EQ(js.j["rows"].back()[2].get<double>(), a1);
+    EXPECT_EQ(js.j["rows"][0][2].get<double>(), a0);
+  }
+
+  const Reply pk = d.get(id_path(id, "/packing"));
+  ASSERT_EQ(pk.status, 200) << describe(pk);
+  EXPECT_EQ(pk.content_type(), "application/octet-stream");
+  EXPECT_EQ(pk.header("Content-Disposition"),
+            "attachment; filename=\"job-" + std::to_string(id) + "-packing.bin\"");
+  EXPECT_GT(pk.body.size(), 60u * 3 * sizeof(double)) << "the bed has 60 positions at least";
+
+  // The same spec through the command-line tool gives the same files (docs/api.md: the CLI's
+  // formats exactly, the same bytes as packing.bin).
+  const fs::path cli = d.dir() / "cli";
+  {
+    std::ofstream(d.dir() / "spec.json") << done["spec"].dump(2);
+    const int rc = run_command({MAGALIGN_CLI_PATH, "run", (d.dir() / "spec.json").string(), "--out", cli.string(), "--quiet"},
+                               d.dir() / "cli.log");
+    ASSERT_EQ(rc, 0) << slurp(d.dir() / "cli.log");
+  }
+  EXPECT_TRUE(csv["alignment"] == slurp(cli / "series.csv"))
+      << "daemon CSV vs the CLI's series.csv differ at " << first_difference(csv["alignment"], slurp(cli / "series.csv"));
+  EXPECT_TRUE(csv["packing"] == slurp(cli / "packing_series.csv"))
+      << "daemon CSV vs the CLI's packing_series.csv differ at "
+      << first_difference(csv["packing"], slurp(cli / "packing_series.csv"));
+  EXPECT_TRUE(pk.body == slurp(cli / "packing.bin")) << "GET packing differs from the CLI's packing.bin";
+  EXPECT_EQ(physics_of_summary(sum), physics_of_summary(json::parse(slurp(cli / "summary.json"))));
+
+  // The list, then delete.
+  const Reply list = d.get("/jobs");
+  ASSERT_EQ(list.status, 200) << describe(list);
+  EXPECT_EQ(list.j.value("total", -1), 1);
+  EXPECT_EQ(list.j.value("limit", -1), 50);
+  EXPECT_EQ(list.j.value("offset", -1), 0);
+  ASSERT_EQ(list.j["jobs"].size(), 1u);
+  EXPECT_EQ(list.j["jobs"][0].value("id", std::int64_t{0}), id);
+
+  const Reply del = d.del(id_path(id));
+  ASSERT_EQ(del.status, 200) << describe(del);
+  EXPECT_EQ(del.j, (json{{"deleted", id}}));
+  EXPECT_TRUE(is_error(d.get(id_path(id)), 404));
+  EXPECT_TRUE(is_error(d.get(id_path(id, "/series")), 404));
+  EXPECT_TRUE(is_error(d.get(id_path(id, "/packing")), 404));
+  EXPECT_EQ(d.get("/jobs").j.value("total", -1), 0);
+}
+
+TEST_F(DaemonJobs, PresetFormWithOverridesAndPriority) {
+  Daemon& d = start_daemon();
+  const json body = {{"preset", "quick"},
+                     {"set",
+                      {{"particles.count", 60},
+                       {"container.side_d", 4},
+                       {"container.initial_height_d", 20},
+                       {"packing.settle_max_us", 5},
+                       {"alignment.duration_us", 0.05},
+                       {"alignment.dt_s", "auto"}}},
+                     {"priority", 7}};
+  const Reply r = d.post_json("/jobs", body);
+  ASSERT_EQ(r.status, 201) << describe(r);
+  EXPECT_EQ(r.j.value("priority", 0), 7);
+  const json& spec = r.j["spec"];
+  EXPECT_EQ(spec["particles"].value("count", 0), 60);
+  EXPECT_EQ(spec["container"].value("side_d", 0.0), 4.0);
+  EXPECT_EQ(spec["alignment"].value("duration_us", 0.0), 0.05);
+  EXPECT_EQ(spec["alignment"].value("field_T", 0.0), 1.0) << "the quick preset's field stays";
+  const json done = d.wait_finished(r.j["id"].get<std::int64_t>());
+  EXPECT_EQ(done.value("state", ""), "succeeded") << done.dump();
+
+  // GET /presets lists them with their full specs.
+  const Reply p = d.get("/presets");
+  ASSERT_EQ(p.status, 200) << describe(p);
+  ASSERT_TRUE(p.j.contains("presets") && p.j["presets"].is_array()) << p.body;
+  std::set<std::string> names;
+  for (const auto& e : p.j["presets"]) {
+    names.insert(e.value("name", ""));
+    EXPECT_TRUE(e["description"].is_string());
+    EXPECT_TRUE(e["spec"].is_object() && e["spec"].contains("particles") && e["spec"].contains("numerics")) << e.dump();
+  }
+  for (const char* n : {"quick", "paper-0.1T", "paper-0.5T", "paper-1.4T"}) EXPECT_TRUE(names.count(n)) << n;
+}
+
+TEST_F(DaemonJobs, TwoWorkersRunTwoJobsAtOnce) {
+  Daemon& d = start_daemon(workers(2));
+  const auto a = d.submit(long_spec("a"));
+  const auto b = d.submit(long_spec("b"));
+  json h;
+  long running = 0;
+  const bool both = poll_until(
+      [&] {
+        h = d.health();
+        running = d.get("/jobs?state=running").j.value("total", 0L);
+        return h.value("busy_workers", 0) == 2 && running == 2;
+      },
+      30s);
+  EXPECT_TRUE(both) << "never saw both jobs running at once; last /health " << h.dump() << ", running " << running;
+  EXPECT_EQ(h.value("workers", 0), 2);
+  EXPECT_EQ(h.value("queue_depth", -1), 0);
+  for (auto id : {a, b}) {
+    const Reply c = d.post_empty(id_path(id, "/cancel"));
+    EXPECT_EQ(c.status, 200) << describe(c);
+  }
+  for (auto id : {a, b}) EXPECT_EQ(d.wait_finished(id, 10s).value("state", ""), "cancelled");
+  EXPECT_TRUE(poll_until([&] { return d.health().value("busy_workers", -1) == 0; }, 10s));
+}
+
+TEST_F(DaemonJobs, CancelQueuedAndRunningJobs) {
+  Daemon& d = start_daemon();
+  const auto run = d.submit(long_spec());
+  d.wait_state(run, "running");
+  const auto q = d.submit(small_spec("queued"));
+  ASSERT_EQ(d.job(q).value("state", ""), "queued");
+
+  // queued: cancelled at once.
+  const Reply c1 = d.post_empty(id_path(q, "/cancel"));
+  ASSERT_EQ(c1.status, 200) << describe(c1);
+  EXPECT_EQ(c1.j.value("state", ""), "cancelled");
+  EXPECT_TRUE(c1.j["started_at"].is_null());
+  EXPECT_TRUE(is_time(c1.j["finished_at"]));
+  EXPECT_TRUE(c1.j["summary"].is_null());
+  ASSERT_FALSE(c1.j["transitions"].empty());
+  EXPECT_EQ(c1.j["transitions"].back().value("state", ""), "cancelled");
+  // Again: nothing changes.
+  const Reply c2 = d.post_empty(id_path(q, "/cancel"));
+  ASSERT_EQ(c2.status, 200) << describe(c2);
+  EXPECT_EQ(c2.j.value("state", ""), "cancelled");
+  EXPECT_EQ(c2.j["transitions"], c1.j["transitions"]);
+  EXPECT_EQ(c2.j["finished_at"], c1.j["finished_at"]);
+
+  // running: stops at its next poll, well within a second.
+  ASSERT_EQ(d.job(run).value("state", ""), "running");
+  const auto t0 = Clock::now();
+  const Reply c3 = d.post_empty(id_path(run, "/cancel"));
+  ASSERT_EQ(c3.status, 200) << describe(c3);
+  const json j = d.wait_state(run, "cancelled", 5s);
+  const double took = seconds_since(t0);
+  EXPECT_LT(took, 1.5) << "the running job took " << took << " s to end cancelled";
+  EXPECT_EQ(c3.j.value("state", ""), "cancelled") << "the cancel answer (it may wait 2 s) normally shows cancelled";
+  EXPECT_TRUE(j["summary"].is_null());
+  EXPECT_TRUE(j["error"].is_null());
+  EXPECT_TRUE(is_time(j["started_at"]));
+  EXPECT_TRUE(is_time(j["finished_at"]));
+  std::vector<std::string> states;
+  for (const auto& t : j["transitions"]) states.push_back(t.value("state", ""));
+  EXPECT_EQ(states, (std::vector<std::string>{"queued", "running", "cancelled"}));
+  EXPECT_TRUE(poll_until(
+      [&] {
+        const json h = d.health();
+        return h.value("busy_workers", -1) == 0 && h.value("queue_depth", -1) == 0;
+      },
+      5s));
+  // What was stored up to the cancel stays readable, and the job can be deleted.
+  EXPECT_EQ(d.get(id_path(run, "/series?stage=packing")).status, 200);
+  EXPECT_EQ(d.del(id_path(q)).status, 200);
+  EXPECT_EQ(d.del(id_path(run)).status, 200);
+}
+
+TEST_F(DaemonJobs, PrioritiesOrderTheQueue) {
+  Daemon& d = start_daemon();
+  const auto blocker = d.submit(long_spec());
+  d.wait_state(blocker, "running");
+  std::map<std::string, std::int64_t> id;
+  for (const auto& [name, prio] : std::vector<std::pair<std::string, int>>{
+           {"low", -5}, {"high", 10}, {"mid-a", 0}, {"mid-b", 0}}) {
+    json body = small_spec(name);
+    body["priority"] = prio;
+    id[name] = d.submit(body);
+  }
+  const json h = d.health();
+  EXPECT_EQ(h.value("queue_depth", -1), 4) << h.dump();
+  EXPECT_EQ(h.value("busy_workers", -1), 1) << h.dump();
+  EXPECT_EQ(d.get("/jobs?state=queued").j.value("total", -1), 4);
+  ASSERT_EQ(d.post_empty(id_path(blocker, "/cancel")).status, 200);
+
+  std::vector<std::pair<std::string, std::string>> started;  // (started_at, name)
+  std::map<std::string, json> jobs;
+  for (const auto& [name, jid] : id) {
+    jobs[name] = d.wait_finished(jid);
+    EXPECT_EQ(jobs[name].value("state", ""), "succeeded") << name;
+    ASSERT_TRUE(is_time(jobs[name]["started_at"])) << jobs[name].dump();
+    started.emplace_back(jobs[name]["started_at"].get<std::string>(), name);
+  }
+  std::sort(started.begin(), started.end());
+  std::vector<std::string> order;
+  for (const auto& s : started) order.push_back(s.second);
+  EXPECT_EQ(order, (std::vector<std::string>{"high", "mid-a", "mid-b", "low"}))
+      << "higher priority first, equal priorities in submission order";
+  // One worker: each starts after the one before has finished.
+  for (size_t i = 1; i < order.size(); ++i)
+    EXPECT_LE(jobs[order[i - 1]]["finished_at"].get<std::string>(), jobs[order[i]]["started_at"].get<std::string>());
+}
+
+TEST_F(DaemonJobs, SeriesGrowsWhileTheJobRuns) {
+  Daemon& d = start_daemon();
+  const auto id = d.submit(long_spec());
+  long first = 0;
+  json s1;
+  ASSERT_TRUE(poll_until(
+      [&] {
+        s1 = d.get(id_path(id, "/series")).j;
+        first = s1.value("total", 0L);
+        return first > 0;
+      },
+      30s))
+      << "no alignment rows while the job runs; last answer " << s1.dump().substr(0, 300);
+  std::this_thread::sleep_for(1s);
+  const Reply r2 = d.get(id_path(id, "/series?offset=" + std::to_string(first)));
+  const json j = d.job(id);
+  ASSERT_EQ(j.value("state", ""), "running") << "the job ended before the second read; make it longer";
+  ASSERT_EQ(r2.status, 200) << describe(r2);
+  const long second = r2.j.value("total", 0L);
+  EXPECT_GT(second, first) << "rows are appended at least every half second";
+  ASSERT_EQ(static_cast<long>(r2.j["rows"].size()), second - first);
+  if (second > first) {
+    EXPECT_GT(r2.j["rows"][0][0].get<double>(), s1["rows"].back()[0].get<double>()) << "the new rows come after the old";
+  }
+  EXPECT_GT(j.value("progress", 0.0), 0.0);
+  EXPECT_LT(j.value("progress", 1.0), 1.0);
+  EXPECT_EQ(j.value("stage", ""), "alignment");
+  EXPECT_TRUE(j["alpha"].is_number()) << "alpha is set once stage 2 has begun";
+  EXPECT_TRUE(j.value("has_packing", false));
+  EXPECT_EQ(d.get(id_path(id, "/packing")).status, 200) << "stage 1 has ended: the bed is there";
+  ASSERT_EQ(d.post_empty(id_path(id, "/cancel")).status, 200);
+  d.wait_state(id, "cancelled", 5s);
+}
+
+TEST_F(DaemonJobs, EventStreamSendsProgressAndAFinalStateThenCloses) {
+  Daemon& d = start_daemon();
+  const auto id = d.submit(small_spec("events", 1.5));
+  const SseStream s = read_events(d, id_path(id, "/events"), 60s);
+  ASSERT_EQ(s.head.status, 200) << s.head.body;
+  EXPECT_EQ(s.head.content_type().rfind("text/event-stream", 0), 0u) << s.head.content_type();
+  EXPECT_TRUE(s.ended_by_server) << "the stream did not end by itself (" << s.head.error << ") after "
+                                 << s.closed_at_s << " s";
+  ASSERT_GE(s.events.size(), 2u);
+  EXPECT_TRUE(s.trailing.empty()) << "half an event at the end: " << s.trailing;
+  EXPECT_EQ(s.events.front().event, "state") << "the first event is the job as it is";
+  int progress = 0;
+  double last_progress = -1;
+  for (const auto& e : s.events) {
+    SCOPED_TRACE(e.event + ": " + e.data);
+    ASSERT_TRUE(e.j.is_object()) << "data is one JSON object";
+    EXPECT_EQ(e.j.value("id", std::int64_t{0}), id);
+    ASSERT_TRUE(e.event == "state" || e.event == "progress");
+    for (const char* k : {"state", "stage", "progress", "alpha"}) EXPECT_TRUE(e.j.contains(k)) << k;
+    if (e.event == "progress") {
+      ++progress;
+      EXPECT_EQ(e.j.value("state", ""), "running");
+      EXPECT_TRUE(e.j["t_s"].is_number());
+      EXPECT_TRUE(e.j["step"].is_number_integer());
+      EXPECT_GE(e.j.value("progress", -1.0), last_progress) << "progress goes forward";
+      last_progress = e.j.value("progress", -1.0);
+    } else if (&e != &s.events.front()) {
+      for (const char* k : {"error", "at", "note"}) EXPECT_TRUE(e.j.contains(k)) << k;
+    }
+  }
+  EXPECT_GE(progress, 1) << "a job of about a second sends progress events";
+  const auto& last = s.events.back();
+  EXPECT_EQ(last.event, "state");
+  EXPECT_EQ(last.j.value("state", ""), "succeeded") << last.data;
+  EXPECT_LT(s.closed_at_s - last.at_s, 2.0) << "the stream closes after the final state event";
+  EXPECT_EQ(d.job(id).value("state", ""), "succeeded");
+
+  // Connecting to a finished job: its state, then the end at once.
+  const SseStream again = read_events(d, id_path(id, "/events"), 20s);
+  ASSERT_EQ(again.head.status, 200);
+  EXPECT_TRUE(again.ended_by_server);
+  ASSERT_EQ(again.events.size(), 1u);
+  EXPECT_EQ(again.events[0].event, "state");
+  EXPECT_EQ(again.events[0].j.value("state", ""), "succeeded");
+  EXPECT_LT(again.closed_at_s, 2.0);
+
+  const SseStream none = read_events(d, "/jobs/987654/events", 20s);
+  EXPECT_EQ(none.head.status, 404);
+  EXPECT_TRUE(none.head.j.is_object() && none.head.j.contains("error")) << none.head.body;
+}
+
+}  // namespace
+}  // namespace e2e
