@@ -12,3 +12,35 @@ target_link_libraries(magalign_service PUBLIC magalign_core nlohmann_json::nlohm
 add_executable(magalign cli_main.cpp)
 target_compile_definitions(magalign PRIVATE MAGALIGN_VERSION="${PROJECT_VERSION}")
 target_link_libraries(magalign PRIVATE magalign_service Threads::Threads)
+
+# The daemon: jobs (store, queue, workers, events; no HTTP) and the REST layer on top.
+find_package(SQLite3 REQUIRED)
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(HTTPLIB REQUIRED IMPORTED_TARGET cpp-httplib)
+
+add_library(magalign_jobs STATIC
+  job_store.cpp
+  job_queue.cpp
+  event_hub.cpp
+  workers.cpp
+  job_json.cpp
+  job_submission.cpp
+  daemon_config.cpp
+)
+target_link_libraries(magalign_jobs PUBLIC magalign_service SQLite::SQLite3 Threads::Threads)
+
+# The OpenAPI document is kept as JSON and embedded as a string.
+set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/openapi.json)
+file(READ ${CMAKE_CURRENT_SOURCE_DIR}/openapi.json MAGALIGN_OPENAPI_JSON)
+configure_file(openapi_json.cpp.in ${CMAKE_CURRENT_BINARY_DIR}/openapi_json.cpp @ONLY)
+
+add_library(magalign_http STATIC
+  http_api.cpp
+  http_metrics.cpp
+  ${CMAKE_CURRENT_BINARY_DIR}/openapi_json.cpp
+)
+target_link_libraries(magalign_http PUBLIC magalign_jobs PkgConfig::HTTPLIB)
+
+add_executable(magalignd magalignd_main.cpp)
+target_compile_definitions(magalignd PRIVATE MAGALIGN_VERSION="${PROJECT_VERSION}")
+target_link_libraries(magalignd PRIVATE magalign_http)

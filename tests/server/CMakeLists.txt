@@ -28,3 +28,14 @@ if(TARGET magalignd)
   add_dependencies(test_daemon magalignd magalign)
   gtest_discover_tests(test_daemon DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 120)
 endif()
+
+# The daemon's parts without HTTP: store, queue, workers, request bodies and flags.
+find_package(SQLite3 REQUIRED)
+add_executable(test_jobs
+  test_job_store.cpp
+  test_job_queue.cpp
+  test_workers.cpp
+  test_job_submission.cpp
+)
+target_link_libraries(test_jobs PRIVATE magalign_jobs SQLite::SQLite3 GTest::gtest_main)
+gtest_discover_tests(test_jobs PROPERTIES TIMEOUT 120)

@@ -1,0 +1,205 @@
+#include "daemon_config.hpp"
+
+#include <algorithm>
+#include <charconv>
+#include <cmath>
+#include <functional>
+#include <thread>
+
+#include <nlohmann/json.hpp>
+
+#include "result_files.hpp"
+
+namespace magalign {
+
+using nlohmann::json;
+
+const char* const kDaemonUsage = R"(magalignd - the magalign job service (REST API, queue, workers, SQLite store)
+
+Usage: magalignd [options]
+
+Options (each also a key of the --config file, without the dashes and with _ for -):
+  --listen HOST:PORT         address to listen on (default 127.0.0.1:8080); port 0 picks
+                             a free port
+  --port-file PATH           write the port number to PATH once listening
+  --db PATH                  SQLite database, created with its folder (default
+                             ./var/magalign.db)
+  --workers N                worker threads, one job each (default: the number of cores)
+  --web-root DIR             static files served at / when DIR exists (default ./web)
+  --checkpoint-every SECONDS wall time between checkpoints of a running job (default 30)
+  --max-particles N          largest particles.count accepted (default 100000)
+  --max-simulated-us US      largest simulated time accepted, stage 1 estimate plus
+                             alignment.duration_us, in microseconds (default 20000)
+  --max-body-bytes N         largest request body (default 1048576)
+  --max-queued-jobs N        most jobs waiting; more answers 429 (default 1000)
+  --http-threads N           threads answering HTTP; an open event stream holds one
+                             (default 32)
+  --config FILE              a JSON object of the settings above, e.g.
+                             {"listen": "0.0.0.0:8080", "workers": 4, "max_particles": 50000};
+                             options given on the command line win
+  --help                     print this and exit
+  --version                  print the version and exit
+
+Once listening it prints "magalignd listening on http://HOST:PORT" to stdout.
+SIGTERM or SIGINT: running jobs are checkpointed and put back in the queue, then it exits 0;
+the next start resumes them. The API is described in docs/api.md and served as an OpenAPI
+document at /api/v1/openapi.json.
+
+Exit codes: 0 stopped by a signal (or --help/--version), 1 cannot open the database or
+listen, 2 bad options or config file.
+)";
+
+DaemonConfig default_daemon_config() {
+  DaemonConfig c;
+  c.workers = std::max(1u, std::thread::hardware_concurrency());
+  return c;
+}
+
+namespace {
+
+long parse_long(const std::string& flag, const std::string& v, long lo, long hi) {
+  long x = 0;
+  auto [p, ec] = std::from_chars(v.data(), v.data() + v.size(), x);
+  if (ec != std::errc() || p != v.data() + v.size() || x < lo || x > hi)
+    throw ConfigError(flag + " needs an integer in [" + std::to_string(lo) + ", " + std::to_string(hi) + "], got \"" +
+                      v + "\"");
+  return x;
+}
+
+double parse_positive(const std::string& flag, const std::string& v) {
+  std::size_t used = 0;
+  double x = -1;
+  try {
+    x = std::stod(v, &used);
+  } catch (const std::exception&) {
+  }
+  if (used != v.size() || !(x > 0) || !std::isfinite(x))
+    throw ConfigError(flag + " needs a positive number, got \"" + v + "\"");
+  return x;
+}
+
+void parse_listen(DaemonConfig& c, const std::string& flag, const std::string& v) {
+  const auto colon = v.rfind(':');
+  if (colon == std::string::npos || colon == 0)
+    throw ConfigError(flag + " needs HOST:PORT, e.g. 127.0.0.1:8080 (port 0 picks a free one), got \"" + v + "\"");
+  c.host = v.substr(0, colon);
+  if (c.host.size() > 2 && c.host.front() == '[' && c.host.back() == ']') c.host = c.host.substr(1, c.host.size() - 2);
+  c.port = static_cast<int>(parse_long(flag + " port", v.substr(colon + 1), 0, 65535));
+}
+
+struct Option {
+  const char* flag;  // "--listen"; the config key is the same without dashes, '-' -> '_'
+  const char* key;
+  std::function<void(DaemonConfig&, const std::string& flag, const std::string& value)> set;
+};
+
+const std::vector<Option>& options() {
+  static const std::vector<Option> all = {
+      {"--listen", "listen", parse_listen},
+      {"--port-file", "port_file", [](DaemonConfig& c, const std::string&, const std::string& v) { c.port_file = v; }},
+      {"--db", "db", [](DaemonConfig& c, const std::string&, const std::string& v) { c.db = v; }},
+      {"--workers", "workers",
+       [](DaemonConfig& c, const std::string& f, const std::string& v) { c.workers = int(parse_long(f, v, 1, 1024)); }},
+      {"--web-root", "web_root", [](DaemonConfig& c, const std::string&, const std::string& v) { c.web_root = v; }},
+      {"--checkpoint-every", "checkpoint_every_s",
+       [](DaemonConfig& c, const std::string& f, const std::string& v) { c.checkpoint_every_s = parse_positive(f, v); }},
+      {"--max-particles", "max_particles",
+       [](DaemonConfig& c, const std::string& f, const std::string& v) {
+         c.limits.max_particles = int(parse_long(f, v, 1, 2000000));
+       }},
+      {"--max-simulated-us", "max_simulated_us",
+       [](DaemonConfig& c, const std::string& f, const std::string& v) {
+         c.limits.max_simulated_us = parse_positive(f, v);
+       }},
+      {"--max-body-bytes", "max_body_bytes",
+       [](DaemonConfig& c, const std::string& f, const std::string& v) {
+         c.limits.max_body_bytes = std::size_t(parse_long(f, v, 64, 1L << 30));
+       }},
+      {"--max-queued-jobs", "max_queued_jobs",
+       [](DaemonConfig& c, const std::string& f, const std::string& v) {
+         c.limits.max_queued_jobs = std::size_t(parse_long(f, v, 1, 10000000));
+       }},
+      {"--http-threads", "http_threads",
+       [](DaemonConfig& c, const std::string& f, const std::string& v) {
+         c.http_threads = int(parse_long(f, v, 2, 1024));
+       }},
+  };
+  return all;
+}
+
+const Option* find_flag(const std::string& flag) {
+  for (const auto& o : options())
+    if (flag == o.flag) return &o;
+  return nullptr;
+}
+
+std::string known_keys() {
+  std::string s;
+  for (const auto& o : options()) s += (s.empty() ? "" : ", ") + std::string(o.key);
+  return s;
+}
+
+void apply_config_file(DaemonConfig& c, const std::filesystem::path& path) {
+  std::string text;
+  try {
+    text = read_file(path);
+  } catch (const FileError& e) {
+    throw ConfigError(std::string("--config: ") + e.what());
+  }
+  const json j = json::parse(text, nullptr, false);
+  if (j.is_discarded() || !j.is_object())
+    throw ConfigError("--config " + path.string() + ": expected a JSON object of settings, e.g. {\"workers\": 4}");
+  for (const auto& [key, value] : j.items()) {
+    const Option* opt = nullptr;
+    for (const auto& o : options())
+      if (key == o.key) opt = &o;
+    if (!opt) throw ConfigError("--config " + path.string() + ": unknown key \"" + key + "\"; the keys are " + known_keys());
+    if (!value.is_string() && !value.is_number())
+      throw ConfigError("--config " + path.string() + ": \"" + key + "\" must be a string or a number");
+    std::string v = value.is_string() ? value.get<std::string>() : value.dump();
+    if (value.is_number_float() && std::floor(value.get<double>()) == value.get<double>() &&
+        std::abs(value.get<double>()) < 1e15)
+      v = std::to_string(static_cast<long long>(value.get<double>()));  // 4.0 counts as 4
+    opt->set(c, "\"" + key + "\" in " + path.string(), v);
+  }
+}
+
+}  // namespace
+
+DaemonConfig parse_daemon_args(const std::vector<std::string>& args) {
+  DaemonConfig c = default_daemon_config();
+  // flag, value pairs in order; --config is applied first so the command line wins.
+  std::vector<std::pair<std::string, std::string>> given;
+  std::optional<std::string> config;
+  for (std::size_t i = 0; i < args.size(); ++i) {
+    std::string flag = args[i], value;
+    bool has_value = false;
+    if (auto eq = flag.find('='); flag.rfind("--", 0) == 0 && eq != std::string::npos) {
+      value = flag.substr(eq + 1);
+      flag = flag.substr(0, eq);
+      has_value = true;
+    }
+    if (flag == "--help" || flag == "-h") {
+      c.help = true;
+      continue;
+    }
+    if (flag == "--version") {
+      c.version = true;
+      continue;
+    }
+    if (flag != "--config" && !find_flag(flag))
+      throw ConfigError((flag.rfind("-", 0) == 0 ? "unknown option " : "unexpected argument ") + flag +
+                        "; see magalignd --help");
+    if (!has_value) {
+      if (i + 1 >= args.size()) throw ConfigError(flag + " needs a value; see magalignd --help");
+      value = args[++i];
+    }
+    if (flag == "--config") config = value;
+    else given.emplace_back(flag, value);
+  }
+  if (config) apply_config_file(c, *config);
+  for (const auto& [flag, value] : given) find_flag(flag)->set(c, flag, value);
+  return c;
+}
+
+}  // namespace magalign

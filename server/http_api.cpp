@@ -1,0 +1,546 @@
+#include "http_api.hpp"
+
+#include <httplib.h>
+
+#include <algorithm>
+#include <charconv>
+#include <fstream>
+#include <regex>
+#include <sstream>
+
+#include <nlohmann/json.hpp>
+
+#include "job_json.hpp"
+#include "presets.hpp"
+#include "result_files.hpp"
+#include "series_columns.hpp"
+#include "spec_json.hpp"
+
+namespace magalign {
+
+using nlohmann::json;
+using httplib::Request;
+using httplib::Response;
+using Clock = std::chrono::steady_clock;
+
+namespace {
+
+std::string join(const std::vector<std::string>& v, const char* sep) {
+  std::string out;
+  for (const auto& s : v) out += (out.empty() ? "" : sep) + s;
+  return out;
+}
+
+void send_json(Response& res, int status, const json& body) {
+  res.status = status;
+  res.set_content(body.dump() + "\n", "application/json");
+}
+
+void send_error(Response& res, const ApiError& e) { send_json(res, e.status, e.body()); }
+
+void send_error(Response& res, int status, const std::string& message) {
+  send_error(res, ApiError(status, message));
+}
+
+// Positive integer ids; anything else cannot name a job.
+std::int64_t parse_id(const std::string& text) {
+  std::int64_t id = 0;
+  auto [p, ec] = std::from_chars(text.data(), text.data() + text.size(), id);
+  if (ec != std::errc() || p != text.data() + text.size() || id <= 0)
+    throw ApiError(404, "no job \"" + text + "\": job ids are positive integers");
+  return id;
+}
+
+std::string job_not_found(std::int64_t id) { return "no job " + std::to_string(id); }
+
+// An integer query parameter in [lo, hi], or fallback when absent.
+long query_int(const Request& req, const char* name, long fallback, long lo, long hi) {
+  if (!req.has_param(name)) return fallback;
+  const std::string text = req.get_param_value(name);
+  long v = 0;
+  auto [p, ec] = std::from_chars(text.data(), text.data() + text.size(), v);
+  if (ec != std::errc() || p != text.data() + text.size() || v < lo || v > hi) {
+    const std::string msg = "expected an integer in [" + std::to_string(lo) + ", " + std::to_string(hi) + "], got \"" +
+                            text + "\"";
+    throw ApiError(400, std::string("bad query parameter ") + name + ": " + msg,
+                   json::array({{{"path", std::string("/query/") + name}, {"message", msg}}}));
+  }
+  return v;
+}
+
+std::string query_choice(const Request& req, const char* name, const std::string& fallback,
+                         const std::vector<std::string>& choices) {
+  if (!req.has_param(name)) return fallback;
+  const std::string v = req.get_param_value(name);
+  if (std::find(choices.begin(), choices.end(), v) == choices.end()) {
+    const std::string msg = "expected one of " + join(choices, ", ") + ", got \"" + v + "\"";
+    throw ApiError(400, std::string("bad query parameter ") + name + ": " + msg,
+                   json::array({{{"path", std::string("/query/") + name}, {"message", msg}}}));
+  }
+  return v;
+}
+
+void put_number(std::string& out, double x) {
+  if (!std::isfinite(x)) {
+    out += "null";
+    return;
+  }
+  char buf[32];
+  auto r = std::to_chars(buf, buf + sizeof buf, x);
+  out.append(buf, r.ptr);
+}
+
+std::string media_type(const std::string& content_type) {
+  std::string t = content_type.substr(0, content_type.find(';'));
+  t.erase(0, t.find_first_not_of(" \t"));
+  t.erase(t.find_last_not_of(" \t") + 1);
+  std::transform(t.begin(), t.end(), t.begin(), [](unsigned char c) { return std::tolower(c); });
+  return t;
+}
+
+const char* mime_type(const std::filesystem::path& p) {
+  const std::string ext = p.extension().string();
+  if (ext == ".html" || ext == ".htm") return "text/html; charset=utf-8";
+  if (ext == ".js" || ext == ".mjs") return "text/javascript; charset=utf-8";
+  if (ext == ".css") return "text/css; charset=utf-8";
+  if (ext == ".json") return "application/json";
+  if (ext == ".svg") return "image/svg+xml";
+  if (ext == ".png") return "image/png";
+  if (ext == ".jpg" || ext == ".jpeg") return "image/jpeg";
+  if (ext == ".ico") return "image/x-icon";
+  if (ext == ".txt" || ext == ".csv") return "text/plain; charset=utf-8";
+  if (ext == ".wasm") return "application/wasm";
+  return "application/octet-stream";
+}
+
+// Start of the request being answered on this thread, for the latency metric.
+thread_local Clock::time_point t_request_start;
+thread_local bool t_request_timed = false;
+
+std::string sse_event(const JobEvent& e) { return "event: " + e.name + "\ndata: " + e.data + "\n\n"; }
+
+}  // namespace
+
+HttpApi::HttpApi(JobStore& store, JobQueue& queue, WorkerPool& workers, EventHub& hub, ApiOptions options)
+    : store_(store), queue_(queue), workers_(workers), hub_(hub), options_(std::move(options)) {}
+
+struct HttpApi::Impl {
+  using Handler = void (*)(HttpApi&, const Request&, Response&, const std::string& id_text);
+
+  // Every route: its pattern (for metrics and 405 answers), a regex for its path with the
+  // job id as the first group, and a handler per method.
+  struct Route {
+    const char* pattern;
+    std::regex path;
+    std::vector<std::pair<std::string, Handler>> methods;
+  };
+  static const std::vector<Route>& routes();
+
+  static const Route* find_route(const std::string& path, std::string* id_text = nullptr) {
+    std::smatch m;
+    for (const Route& r : routes())
+      if (std::regex_match(path, m, r.path)) {
+        if (id_text) *id_text = m.size() > 1 ? m[1].str() : std::string();
+        return &r;
+      }
+    return nullptr;
+  }
+
+  static std::string allowed(const Route& r) {
+    std::string out;
+    for (const auto& [method, h] : r.methods) out += (out.empty() ? "" : ", ") + method;
+    return out;
+  }
+
+  // The one entry for every request: the route's handler, or 405, static files, 404.
+  // Whatever is thrown becomes a JSON error answer.
+  static void dispatch(HttpApi& api, const Request& req, Response& res) {
+    try {
+      std::string id_text;
+      if (const Route* r = find_route(req.path, &id_text)) {
+        const std::string method = req.method == "HEAD" ? "GET" : req.method;
+        for (const auto& [m, handler] : r->methods)
+          if (m == method) return handler(api, req, res, id_text);
+        res.set_header("Allow", allowed(*r));
+        throw ApiError(405, "method " + req.method + " is not allowed on " + r->pattern + "; allowed: " + allowed(*r));
+      }
+      if ((req.method == "GET" || req.method == "HEAD") && req.path.rfind("/api/", 0) != 0 &&
+          serve_static(api, req, res))
+        return;
+      throw ApiError(404, "no route " + req.method + " " + req.path + "; the API is under /api/v1 (docs/api.md)");
+    } catch (const ApiError& e) {
+      send_error(res, e);
+    } catch (const QueueFull& e) {
+      send_error(res, ApiError(429, e.what()).with_limit("max_queued_jobs", e.limit));
+    } catch (const std::bad_alloc&) {
+      send_error(res, 500, "out of memory while answering");
+    } catch (const std::exception& e) {
+      send_error(res, 500, std::string("internal error: ") + e.what());
+    } catch (...) {
+      send_error(res, 500, "internal error of unknown kind");
+    }
+  }
+
+  static JobRecord must_find(HttpApi& api, std::int64_t id) {
+    auto job = api.store_.job(id);
+    if (!job) throw ApiError(404, job_not_found(id));
+    return *job;
+  }
+
+  // --- jobs ---------------------------------------------------------------------------
+
+  static void submit(HttpApi& api, const Request& req, Response& res, const std::string&) {
+    if (api.shutting_down_) throw ApiError(503, "the daemon is shutting down; submit again once it is back");
+    const std::string type = req.get_header_value("Content-Type");
+    if (media_type(type) != "application/json")
+      throw ApiError(400, "Content-Type must be application/json, got " + (type.empty() ? "none" : "\"" + type + "\""));
+    const auto max = api.options_.limits.max_body_bytes;
+    if (req.body.size() > max)
+      throw ApiError(400, "the body is larger than max_body_bytes = " + std::to_string(max) + " bytes")
+          .with_limit("max_body_bytes", max);
+    json body;
+    try {
+      body = json::parse(req.body);
+    } catch (const json::parse_error& e) {
+      std::string what = e.what();
+      if (auto close = what.find("] "); !what.empty() && what[0] == '[' && close != std::string::npos)
+        what = what.substr(close + 2);
+      throw ApiError(400, "the body is not valid JSON: " + what);
+    }
+    const Submission sub = parse_submission(body, api.options_.limits);
+    const std::int64_t id = api.store_.create_job(sub.spec.name, spec_to_json(sub.spec).dump(), sub.priority,
+                                                  api.options_.limits.max_queued_jobs);
+    api.queue_.push(id, sub.priority);
+    res.set_header("Location", "/api/v1/jobs/" + std::to_string(id));
+    send_json(res, 201, job_to_json(must_find(api, id)));
+  }
+
+  static void list(HttpApi& api, const Request& req, Response& res, const std::string&) {
+    std::optional<JobState> state;
+    if (req.has_param("state")) {
+      std::vector<std::string> names;
+      for (JobState s : kAllJobStates) names.push_back(job_state_name(s));
+      state = parse_job_state(query_choice(req, "state", "", names));
+    }
+    const long limit = query_int(req, "limit", 50, 1, 1000);
+    const long offset = query_int(req, "offset", 0, 0, 1L << 40);
+    const auto page = api.store_.list_jobs(state, static_cast<int>(limit), static_cast<int>(offset));
+    json jobs = json::array();
+    for (const auto& j : page.jobs) jobs.push_back(job_to_json(j));
+    send_json(res, 200, {{"jobs", jobs}, {"total", page.total}, {"limit", limit}, {"offset", offset}});
+  }
+
+  static void get(HttpApi& api, const Request&, Response& res, const std::string& id_text) {
+    send_json(res, 200, job_to_json(must_find(api, parse_id(id_text))));
+  }
+
+  static void cancel(HttpApi& api, const Request&, Response& res, const std::string& id_text) {
+    const std::int64_t id = parse_id(id_text);
+    switch (api.store_.cancel_if_queued(id)) {
+      case JobStore::CancelResult::not_found:
+        throw ApiError(404, job_not_found(id));
+      case JobStore::CancelResult::cancelled:
+        api.queue_.remove(id);
+        break;
+      case JobStore::CancelResult::running:
+        if (api.workers_.cancel(id)) api.workers_.wait_not_running(id, api.options_.cancel_wait);
+        break;
+      case JobStore::CancelResult::already_cancelled:
+        break;
+      case JobStore::CancelResult::finished: {
+        const JobRecord job = must_find(api, id);
+        throw ApiError(409, "job " + std::to_string(id) + " has already " + job_state_name(job.state) +
+                                "; only queued or running jobs can be cancelled");
+      }
+    }
+    send_json(res, 200, job_to_json(must_find(api, id)));
+  }
+
+  static void remove(HttpApi& api, const Request&, Response& res, const std::string& id_text) {
+    const std::int64_t id = parse_id(id_text);
+    switch (api.store_.delete_job(id)) {
+      case JobStore::DeleteResult::not_found:
+        throw ApiError(404, job_not_found(id));
+      case JobStore::DeleteResult::not_finished: {
+        auto job = api.store_.job(id);
+        throw ApiError(409, "job " + std::to_string(id) + " is " + (job ? job_state_name(job->state) : "not finished") +
+                                "; only finished jobs can be deleted (cancel it first)");
+      }
+      case JobStore::DeleteResult::deleted:
+        send_json(res, 200, {{"deleted", id}});
+        return;
+    }
+  }
+
+  static void series(HttpApi& api, const Request& req, Response& res, const std::string& id_text) {
+    const std::int64_t id = parse_id(id_text);
+    const std::string stage_text = query_choice(req, "stage", "alignment", {"alignment", "packing"});
+    const std::string format = query_choice(req, "format", "json", {"json", "csv"});
+    const long offset = query_int(req, "offset", 0, 0, 1L << 40);
+    must_find(api, id);
+    const Stage stage = stage_text == "packing" ? Stage::packing : Stage::alignment;
+    const std::vector<Sample> rows = api.store_.series(id, stage, offset);
+    if (format == "csv") {
+      std::ostringstream os;
+      write_series_csv(os, rows);
+      res.status = 200;
+      res.set_header("Content-Disposition", "inline; filename=\"job-" + std::to_string(id) + "-" +
+                                                (stage == Stage::packing ? "packing_series" : "series") + ".csv\"");
+      res.set_content(os.str(), "text/csv");
+      return;
+    }
+    const long total = api.store_.series_count(id, stage);
+    // Written by hand: a long series as a json tree costs far more than the text.
+    std::string out = "{\"job_id\":" + std::to_string(id) + ",\"stage\":\"" + stage_text + "\",\"columns\":[\"t_s\",\"step\"";
+    for (const auto& c : kSeriesValueColumns) out += std::string(",\"") + c.name + "\"";
+    out += "],\"rows\":[";
+    out.reserve(out.size() + rows.size() * 17 * 24);
+    for (std::size_t i = 0; i < rows.size(); ++i) {
+      const Sample& s = rows[i];
+      out += i ? ",[" : "[";
+      put_number(out, s.t_s);
+      out += ',' + std::to_string(s.step);
+      for (const auto& c : kSeriesValueColumns) {
+        out += ',';
+        put_number(out, s.*(c.member));
+      }
+      out += ']';
+    }
+    out += "],\"offset\":" + std::to_string(offset) + ",\"total\":" + std::to_string(total) + "}\n";
+    res.status = 200;
+    res.set_content(out, "application/json");
+  }
+
+  static void packing(HttpApi& api, const Request&, Response& res, const std::string& id_text) {
+    const std::int64_t id = parse_id(id_text);
+    must_find(api, id);
+    auto blob = api.store_.packing(id);
+    if (!blob) throw ApiError(404, "job " + std::to_string(id) + " has no packing yet: stage 1 has not ended");
+    res.status = 200;
+    res.set_header("Content-Disposition", "attachment; filename=\"job-" + std::to_string(id) + "-packing.bin\"");
+    res.set_content(*blob, "application/octet-stream");
+  }
+
+  static void events(HttpApi& api, const Request&, Response& res, const std::string& id_text) {
+    const std::int64_t id = parse_id(id_text);
+    must_find(api, id);
+    // Subscribe first, then read the job: no change can fall between the two.
+    auto sub = api.hub_.subscribe(id);
+    auto job = api.store_.job(id);
+    if (!job) {
+      api.hub_.unsubscribe(id, sub);
+      throw ApiError(404, job_not_found(id));
+    }
+    struct Stream {
+      std::shared_ptr<EventHub::Subscription> sub;
+      std::string first;
+      bool first_final = false;
+      Clock::time_point last_write = Clock::now();
+    };
+    auto st = std::make_shared<Stream>();
+    st->sub = sub;
+    const Transition last = job->transitions.empty() ? Transition{job->state, job->created_ms, ""} : job->transitions.back();
+    JobRecord now = *job;
+    st->first = sse_event({"state", state_event_json(now, Transition{job->state, last.at_ms, last.note}).dump(), false});
+    st->first_final = is_finished(job->state);
+    const auto keep_alive = api.options_.keep_alive_every;
+    res.status = 200;
+    res.set_header("Cache-Control", "no-cache");
+    res.set_header("X-Accel-Buffering", "no");
+    res.set_chunked_content_provider(
+        "text/event-stream",
+        [st, keep_alive](std::size_t, httplib::DataSink& sink) {
+          auto write = [&](const std::string& text) {
+            st->last_write = Clock::now();
+            return sink.write(text.data(), text.size());
+          };
+          if (!st->first.empty()) {
+            const std::string first = std::move(st->first);
+            st->first.clear();
+            if (!write(first)) return false;
+            if (st->first_final) {
+              sink.done();
+              return true;
+            }
+          }
+          const auto events = st->sub->wait(std::chrono::milliseconds(500));
+          for (const JobEvent& e : events) {
+            if (!write(sse_event(e))) return false;
+            if (e.final) {
+              sink.done();
+              return true;
+            }
+          }
+          if (events.empty() && st->sub->closed()) {
+            sink.done();
+            return true;
+          }
+          if (Clock::now() - st->last_write >= keep_alive && !write(": keep-alive\n\n")) return false;
+          return true;
+        },
+        [&hub = api.hub_, id, st](bool) { hub.unsubscribe(id, st->sub); });
+  }
+
+  // --- the rest -----------------------------------------------------------------------
+
+  static void presets(HttpApi&, const Request&, Response& res, const std::string&) {
+    json list = json::array();
+    for (const Preset& p : magalign::presets())
+      list.push_back({{"name", p.name}, {"description", p.description}, {"spec", spec_to_json(parse_spec(p.overlay))}});
+    send_json(res, 200, {{"presets", list}});
+  }
+
+  static double uptime_s(const HttpApi& api) {
+    return std::chrono::duration<double>(Clock::now() - api.started_).count();
+  }
+
+  static void health(HttpApi& api, const Request&, Response& res, const std::string&) {
+    send_json(res, 200,
+              {{"status", "ok"},
+               {"version", api.options_.version},
+               {"uptime_s", uptime_s(api)},
+               {"queue_depth", api.queue_.size()},
+               {"busy_workers", api.workers_.busy()},
+               {"workers", api.workers_.size()}});
+  }
+
+  static void metrics(HttpApi& api, const Request&, Response& res, const std::string&) {
+    std::ostringstream os;
+    os.precision(9);
+    os << "# HELP magalign_jobs Jobs in the store by state.\n# TYPE magalign_jobs gauge\n";
+    for (const auto& [state, n] : api.store_.count_by_state())
+      os << "magalign_jobs{state=\"" << job_state_name(state) << "\"} " << n << "\n";
+    os << "# HELP magalign_queue_depth Jobs waiting for a worker.\n# TYPE magalign_queue_depth gauge\n"
+       << "magalign_queue_depth " << api.queue_.size() << "\n"
+       << "# HELP magalign_busy_workers Workers running a job.\n# TYPE magalign_busy_workers gauge\n"
+       << "magalign_busy_workers " << api.workers_.busy() << "\n"
+       << "# HELP magalign_workers Worker threads.\n# TYPE magalign_workers gauge\n"
+       << "magalign_workers " << api.workers_.size() << "\n"
+       << "# HELP magalign_particle_steps_per_second Bodies times steps per second of wall time, all workers, "
+          "last 10 s.\n# TYPE magalign_particle_steps_per_second gauge\n"
+       << "magalign_particle_steps_per_second " << api.workers_.particle_steps_per_s() << "\n"
+       << "# HELP magalign_steps_total Simulation steps done since the daemon started.\n"
+       << "# TYPE magalign_steps_total counter\n"
+       << "magalign_steps_total " << api.workers_.steps_total() << "\n"
+       << "# HELP magalign_uptime_seconds Seconds since the daemon started.\n# TYPE magalign_uptime_seconds gauge\n"
+       << "magalign_uptime_seconds " << uptime_s(api) << "\n"
+       << api.metrics_.prometheus_text();
+    res.status = 200;
+    res.set_content(os.str(), "text/plain; version=0.0.4; charset=utf-8");
+  }
+
+  static void openapi(HttpApi&, const Request&, Response& res, const std::string&) {
+    res.status = 200;
+    res.set_content(kOpenApiJson, "application/json");
+  }
+
+  // --- everything that is not a route -------------------------------------------------
+
+  // Static files of the web root; false when there is no such file.
+  static bool serve_static(HttpApi& api, const Request& req, Response& res) {
+    namespace fs = std::filesystem;
+    std::error_code ec;
+    const fs::path root = fs::canonical(api.options_.web_root, ec);
+    if (ec || !fs::is_directory(root, ec)) return false;
+    std::string rel = req.path;
+    if (rel.empty() || rel[0] != '/' || rel.find('\0') != std::string::npos) return false;
+    rel.erase(0, 1);
+    if (rel.empty() || rel.back() == '/') rel += "index.html";
+    const fs::path relative = fs::path(rel).lexically_normal();
+    if (relative.is_absolute() || relative.empty() || *relative.begin() == "..") return false;
+    const fs::path file = fs::canonical(root / relative, ec);  // resolves symbolic links too
+    if (ec) return false;
+    auto [r_end, f_it] = std::mismatch(root.begin(), root.end(), file.begin(), file.end());
+    if (r_end != root.end() || !fs::is_regular_file(file, ec)) return false;
+    std::ifstream in(file, std::ios::binary);
+    if (!in) return false;
+    std::ostringstream body;
+    body << in.rdbuf();
+    res.status = 200;
+    res.set_content(body.str(), mime_type(file));
+    return true;
+  }
+
+  static std::string route_label(const Request& req, const Response& res) {
+    if (const Route* r = find_route(req.path)) return r->pattern;
+    if (res.status == 200 && req.path.rfind("/api/", 0) != 0) return "static";
+    return "other";
+  }
+};
+
+const std::vector<HttpApi::Impl::Route>& HttpApi::Impl::routes() {
+  static const std::vector<Route> all = [] {
+    const std::string id = "/api/v1/jobs/([^/]+)";
+    return std::vector<Route>{
+        {"/api/v1/jobs", std::regex("/api/v1/jobs"), {{"GET", list}, {"POST", submit}}},
+        {"/api/v1/jobs/{id}", std::regex(id), {{"GET", get}, {"DELETE", remove}}},
+        {"/api/v1/jobs/{id}/cancel", std::regex(id + "/cancel"), {{"POST", cancel}}},
+        {"/api/v1/jobs/{id}/series", std::regex(id + "/series"), {{"GET", series}}},
+        {"/api/v1/jobs/{id}/packing", std::regex(id + "/packing"), {{"GET", packing}}},
+        {"/api/v1/jobs/{id}/events", std::regex(id + "/events"), {{"GET", events}}},
+        {"/api/v1/presets", std::regex("/api/v1/presets"), {{"GET", presets}}},
+        {"/api/v1/health", std::regex("/api/v1/health"), {{"GET", health}}},
+        {"/api/v1/metrics", std::regex("/api/v1/metrics"), {{"GET", metrics}}},
+        {"/metrics", std::regex("/metrics"), {{"GET", metrics}}},
+        {"/api/v1/openapi.json", std::regex("/api/v1/openapi\\.json"), {{"GET", openapi}}},
+    };
+  }();
+  return all;
+}
+
+void HttpApi::install(httplib::Server& server) {
+  HttpApi& api = *this;
+  // A request without Content-Length or Transfer-Encoding has no body (RFC 9112 §6.3), but
+  // httplib 0.11 would wait for one until its read timeout: such requests, and every GET,
+  // are answered here, before httplib reads anything.
+  server.set_pre_routing_handler([&api](const Request& req, Response& res) {
+    t_request_start = Clock::now();
+    t_request_timed = true;
+    const bool has_body = req.has_header("Transfer-Encoding") ||
+                          (req.has_header("Content-Length") && req.get_header_value("Content-Length") != "0");
+    if (has_body && req.method != "GET" && req.method != "HEAD") return httplib::Server::HandlerResponse::Unhandled;
+    Impl::dispatch(api, req, res);
+    return httplib::Server::HandlerResponse::Handled;
+  });
+  // Requests with a body arrive here once httplib has read it (within max_body_bytes).
+  const auto with_body = [&api](const Request& req, Response& res) { Impl::dispatch(api, req, res); };
+  server.Post(".*", with_body);
+  server.Put(".*", with_body);
+  server.Patch(".*", with_body);
+  server.Delete(".*", with_body);
+  server.Options(".*", with_body);
+
+  server.set_payload_max_length(options_.limits.max_body_bytes);
+  // httplib's own refusals (a body over the limit, a request it cannot parse) get the
+  // JSON error body too.
+  const std::size_t max_body = options_.limits.max_body_bytes;
+  server.set_error_handler(httplib::Server::HandlerWithResponse([max_body](const Request& req, Response& res) {
+    if (!res.body.empty() || res.is_chunked_content_provider_) return httplib::Server::HandlerResponse::Unhandled;
+    if (res.status == 413) {
+      send_error(res, ApiError(400, "the body is larger than max_body_bytes = " + std::to_string(max_body) + " bytes")
+                          .with_limit("max_body_bytes", max_body));
+    } else if (res.status == 404) {
+      send_error(res, 404, "no route " + req.method + " " + req.path + "; the API is under /api/v1 (docs/api.md)");
+    } else {
+      send_error(res, res.status, "the request was refused (HTTP " + std::to_string(res.status) + "): malformed or unsupported");
+    }
+    return httplib::Server::HandlerResponse::Handled;
+  }));
+  server.set_exception_handler([](const Request&, Response& res, std::exception_ptr ep) {
+    std::string what = "unknown";
+    try {
+      if (ep) std::rethrow_exception(ep);
+    } catch (const std::exception& e) {
+      what = e.what();
+    } catch (...) {
+    }
+    send_error(res, 500, "internal error: " + what);
+  });
+  server.set_logger([this](const Request& req, const Response& res) {
+    const double seconds = t_request_timed ? std::chrono::duration<double>(Clock::now() - t_request_start).count() : 0;
+    t_request_timed = false;
+    metrics_.observe(req.method, Impl::route_label(req, res), res.status, seconds);
+  });
+}
+
+}  // namespace magalign

@@ -1,0 +1,57 @@
+// The REST routes of docs/api.md. Handlers only validate, write a row, enqueue and answer
+// (DESIGN §9); every path catches exceptions and answers JSON. httplib stays out of this
+// header (its <resolv.h> must not meet Eigen).
+#pragma once
+
+#include <atomic>
+#include <chrono>
+#include <filesystem>
+#include <string>
+
+#include "event_hub.hpp"
+#include "http_metrics.hpp"
+#include "job_queue.hpp"
+#include "job_store.hpp"
+#include "job_submission.hpp"
+#include "workers.hpp"
+
+namespace httplib {
+class Server;
+}
+
+namespace magalign {
+
+struct ApiOptions {
+  ApiLimits limits;
+  std::filesystem::path web_root = "web";
+  std::string version = "unknown";
+  std::chrono::milliseconds cancel_wait{2000};       // POST /cancel waits this long for a running job
+  std::chrono::milliseconds keep_alive_every{15000};  // comment line on a silent event stream
+};
+
+// The OpenAPI 3.0 document, embedded from server/openapi.json at build time.
+extern const char* const kOpenApiJson;
+
+class HttpApi {
+ public:
+  HttpApi(JobStore& store, JobQueue& queue, WorkerPool& workers, EventHub& hub, ApiOptions options);
+  // Registers every route, the 404/405 answers, the error and exception handlers, the
+  // body limit, and request metrics on server.
+  void install(httplib::Server& server);
+  // From now on POST /jobs answers 503.
+  void set_shutting_down() { shutting_down_ = true; }
+
+  struct Impl;
+
+ private:
+  JobStore& store_;
+  JobQueue& queue_;
+  WorkerPool& workers_;
+  EventHub& hub_;
+  ApiOptions options_;
+  HttpMetrics metrics_;
+  std::atomic<bool> shutting_down_{false};
+  std::chrono::steady_clock::time_point started_ = std::chrono::steady_clock::now();
+};
+
+}  // namespace magalign

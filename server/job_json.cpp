@@ -1,0 +1,82 @@
+#include "job_json.hpp"
+
+#include <ctime>
+
+namespace magalign {
+
+using nlohmann::json;
+
+namespace {
+
+json opt(const std::optional<double>& v) { return v ? json(*v) : json(nullptr); }
+json opt(const std::optional<std::string>& v) { return v ? json(*v) : json(nullptr); }
+json opt_time(const std::optional<std::int64_t>& v) { return v ? json(iso8601_utc(*v)) : json(nullptr); }
+
+json parse_or_null(const std::optional<std::string>& text) {
+  if (!text) return nullptr;
+  json j = json::parse(*text, nullptr, false);
+  return j.is_discarded() ? json(nullptr) : j;
+}
+
+}  // namespace
+
+std::string iso8601_utc(std::int64_t unix_ms) {
+  const std::time_t secs = static_cast<std::time_t>(unix_ms / 1000);
+  std::tm tm{};
+  gmtime_r(&secs, &tm);
+  char buf[40];
+  const std::size_t n = std::strftime(buf, sizeof buf, "%Y-%m-%dT%H:%M:%S", &tm);
+  std::snprintf(buf + n, sizeof buf - n, ".%03dZ", static_cast<int>(unix_ms % 1000));
+  return buf;
+}
+
+json job_to_json(const JobRecord& r) {
+  json transitions = json::array();
+  for (const Transition& t : r.transitions)
+    transitions.push_back({{"state", job_state_name(t.state)}, {"at", iso8601_utc(t.at_ms)}, {"note", t.note}});
+  json spec = json::parse(r.spec_json, nullptr, false);
+  return {
+      {"id", r.id},
+      {"name", r.name},
+      {"state", job_state_name(r.state)},
+      {"stage", stage_name(r.stage)},
+      {"progress", r.progress},
+      {"alpha", opt(r.alpha)},
+      {"priority", r.priority},
+      {"created_at", iso8601_utc(r.created_ms)},
+      {"started_at", opt_time(r.started_ms)},
+      {"finished_at", opt_time(r.finished_ms)},
+      {"has_packing", r.has_packing},
+      {"spec", spec.is_discarded() ? json(nullptr) : spec},
+      {"summary", r.state == JobState::succeeded ? parse_or_null(r.summary_json) : json(nullptr)},
+      {"error", r.state == JobState::failed ? opt(r.error) : json(nullptr)},
+      {"transitions", transitions},
+  };
+}
+
+json state_event_json(const JobRecord& r, const Transition& t) {
+  return {
+      {"id", r.id},
+      {"state", job_state_name(t.state)},
+      {"stage", stage_name(r.stage)},
+      {"progress", r.progress},
+      {"alpha", opt(r.alpha)},
+      {"error", t.state == JobState::failed ? opt(r.error) : json(nullptr)},
+      {"at", iso8601_utc(t.at_ms)},
+      {"note", t.note},
+  };
+}
+
+json progress_event_json(std::int64_t id, const Progress& p) {
+  return {
+      {"id", id},
+      {"state", "running"},
+      {"stage", stage_name(p.stage)},
+      {"progress", p.fraction},
+      {"alpha", p.stage == Stage::packing ? json(nullptr) : json(p.alpha)},
+      {"t_s", p.t_s},
+      {"step", p.step},
+  };
+}
+
+}  // namespace magalign

@@ -1,0 +1,732 @@
+#include "job_store.hpp"
+
+#include <sqlite3.h>
+
+#include <chrono>
+#include <cmath>
+#include <limits>
+
+#include <nlohmann/json.hpp>
+
+#include "series_columns.hpp"
+
+namespace magalign {
+
+namespace {
+
+// Numbered migrations: entry i takes the schema from version i to i + 1. Never edit one
+// that has shipped; add the next.
+const char* const kMigrations[] = {
+    // 1: the first schema.
+    R"sql(
+CREATE TABLE jobs (
+  id INTEGER PRIMARY KEY AUTOINCREMENT,
+  name TEXT NOT NULL,
+  spec_json TEXT NOT NULL,
+  priority INTEGER NOT NULL DEFAULT 0,
+  state TEXT NOT NULL CHECK (state IN ('queued', 'running', 'succeeded', 'failed', 'cancelled')),
+  stage INTEGER NOT NULL DEFAULT 1,
+  progress REAL NOT NULL DEFAULT 0,
+  alpha REAL,
+  error TEXT,
+  created_ms INTEGER NOT NULL,
+  started_ms INTEGER,
+  finished_ms INTEGER
+);
+CREATE INDEX jobs_by_state ON jobs (state, priority DESC, id);
+CREATE TABLE transitions (
+  id INTEGER PRIMARY KEY AUTOINCREMENT,
+  job_id INTEGER NOT NULL REFERENCES jobs (id) ON DELETE CASCADE,
+  state TEXT NOT NULL,
+  at_ms INTEGER NOT NULL,
+  note TEXT NOT NULL
+);
+CREATE INDEX transitions_by_job ON transitions (job_id, id);
+CREATE TABLE series (
+  job_id INTEGER NOT NULL REFERENCES jobs (id) ON DELETE CASCADE,
+  stage INTEGER NOT NULL,
+  idx INTEGER NOT NULL,
+  t_s REAL,
+  step INTEGER NOT NULL,
+  alpha REAL,
+  p2 REAL,
+  ke_trans_J REAL,
+  ke_rot_J REAL,
+  e_zeeman_J REAL,
+  e_dipolar_J REAL,
+  e_elastic_J REAL,
+  e_gravity_J REAL,
+  coordination REAL,
+  max_overlap_d REAL,
+  sliding_fraction REAL,
+  bed_height_d REAL,
+  packing_fraction REAL,
+  lid_height_d REAL,
+  rms_speed_m_s REAL,
+  PRIMARY KEY (job_id, stage, idx)
+) WITHOUT ROWID;
+CREATE TABLE summaries (
+  job_id INTEGER PRIMARY KEY REFERENCES jobs (id) ON DELETE CASCADE,
+  summary_json TEXT NOT NULL,
+  alpha_final REAL,
+  t90_s REAL,
+  wall_time_s REAL,
+  particle_steps_per_s REAL
+);
+CREATE TABLE packings (
+  job_id INTEGER PRIMARY KEY REFERENCES jobs (id) ON DELETE CASCADE,
+  blob BLOB NOT NULL,
+  created_ms INTEGER NOT NULL
+);
+CREATE TABLE checkpoints (
+  job_id INTEGER PRIMARY KEY REFERENCES jobs (id) ON DELETE CASCADE,
+  stage INTEGER NOT NULL,
+  step INTEGER NOT NULL,
+  wall_s REAL NOT NULL,
+  blob BLOB NOT NULL,
+  created_ms INTEGER NOT NULL
+);
+)sql",
+};
+
+std::string series_insert_sql() {
+  std::string cols = "job_id, stage, idx, t_s, step", marks = "?, ?, ?, ?, ?";
+  for (const auto& c : kSeriesValueColumns) {
+    cols += std::string(", ") + c.name;
+    marks += ", ?";
+  }
+  return "INSERT OR REPLACE INTO series (" + cols + ") VALUES (" + marks + ")";
+}
+
+std::string series_select_sql() {
+  std::string cols = "t_s, step";
+  for (const auto& c : kSeriesValueColumns) cols += std::string(", ") + c.name;
+  return "SELECT " + cols + " FROM series WHERE job_id = ? AND stage = ? AND idx >= ? ORDER BY idx";
+}
+
+}  // namespace
+
+const int JobStore::kSchemaVersion = static_cast<int>(std::size(kMigrations));
+
+const char* job_state_name(JobState s) {
+  switch (s) {
+    case JobState::queued: return "queued";
+    case JobState::running: return "running";
+    case JobState::succeeded: return "succeeded";
+    case JobState::failed: return "failed";
+    case JobState::cancelled: return "cancelled";
+  }
+  return "?";
+}
+
+std::optional<JobState> parse_job_state(std::string_view name) {
+  for (JobState s : kAllJobStates)
+    if (name == job_state_name(s)) return s;
+  return std::nullopt;
+}
+
+std::int64_t now_ms() {
+  using namespace std::chrono;
+  return duration_cast<milliseconds>(system_clock::now().time_since_epoch()).count();
+}
+
+QueueFull::QueueFull(std::size_t limit)
+    : std::runtime_error("the queue is full: max_queued_jobs = " + std::to_string(limit) + " jobs are waiting"),
+      limit(limit) {}
+
+// --- statements and transactions ------------------------------------------------------
+
+class JobStore::Statement {
+ public:
+  Statement(sqlite3* db, const std::string& sql) : db_(db) {
+    if (sqlite3_prepare_v2(db, sql.c_str(), -1, &stmt_, nullptr) != SQLITE_OK)
+      throw StoreError(std::string("cannot prepare a query: ") + sqlite3_errmsg(db) + " (" + sql + ")");
+  }
+  ~Statement() { sqlite3_finalize(stmt_); }
+  Statement(const Statement&) = delete;
+  Statement& operator=(const Statement&) = delete;
+
+  Statement& bind(int i, std::int64_t v) { return check(sqlite3_bind_int64(stmt_, i, v)); }
+  Statement& bind(int i, int v) { return check(sqlite3_bind_int64(stmt_, i, v)); }
+  Statement& bind(int i, long long v) { return check(sqlite3_bind_int64(stmt_, i, v)); }
+  Statement& bind(int i, double v) { return check(sqlite3_bind_double(stmt_, i, v)); }
+  Statement& bind(int i, const std::string& v) {
+    return check(sqlite3_bind_text(stmt_, i, v.data(), static_cast<int>(v.size()), SQLITE_TRANSIENT));
+  }
+  Statement& bind(int i, const char* v) { return bind(i, std::string(v)); }
+  Statement& bind_blob(int i, const std::string& v) {
+    return check(sqlite3_bind_blob64(stmt_, i, v.data(), v.size(), SQLITE_TRANSIENT));
+  }
+  Statement& bind_null(int i) { return check(sqlite3_bind_null(stmt_, i)); }
+  template <class T>
+  Statement& bind(int i, const std::optional<T>& v) {
+    return v ? bind(i, *v) : bind_null(i);
+  }
+
+  // true: a row is ready; false: done.
+  bool step() {
+    const int rc = sqlite3_step(stmt_);
+    if (rc == SQLITE_ROW) return true;
+    if (rc == SQLITE_DONE) return false;
+    throw StoreError(std::string("database error: ") + sqlite3_errmsg(db_));
+  }
+  void run() {
+    while (step()) {
+    }
+  }
+  void reset() {
+    sqlite3_reset(stmt_);
+    sqlite3_clear_bindings(stmt_);
+  }
+
+  bool is_null(int c) const { return sqlite3_column_type(stmt_, c) == SQLITE_NULL; }
+  std::int64_t int64(int c) const { return sqlite3_column_int64(stmt_, c); }
+  // SQLite stores a NaN as NULL; read it back as NaN.
+  double real(int c) const {
+    return is_null(c) ? std::numeric_limits<double>::quiet_NaN() : sqlite3_column_double(stmt_, c);
+  }
+  std::string text(int c) const {
+    const auto* p = reinterpret_cast<const char*>(sqlite3_column_text(stmt_, c));
+    return p ? std::string(p, static_cast<std::size_t>(sqlite3_column_bytes(stmt_, c))) : std::string();
+  }
+  std::string blob(int c) const {
+    const auto* p = static_cast<const char*>(sqlite3_column_blob(stmt_, c));
+    return p ? std::string(p, static_cast<std::size_t>(sqlite3_column_bytes(stmt_, c))) : std::string();
+  }
+  std::optional<std::int64_t> opt_int64(int c) const { return is_null(c) ? std::nullopt : std::optional(int64(c)); }
+  std::optional<double> opt_real(int c) const { return is_null(c) ? std::nullopt : std::optional(real(c)); }
+  std::optional<std::string> opt_text(int c) const { return is_null(c) ? std::nullopt : std::optional(text(c)); }
+
+ private:
+  Statement& check(int rc) {
+    if (rc != SQLITE_OK) throw StoreError(std::string("cannot bind a query value: ") + sqlite3_errmsg(db_));
+    return *this;
+  }
+  sqlite3* db_;
+  sqlite3_stmt* stmt_ = nullptr;
+};
+
+// BEGIN IMMEDIATE takes the write lock up front, so a transaction never fails half way
+// for want of it; rolled back unless committed.
+class JobStore::Transaction {
+ public:
+  explicit Transaction(JobStore& s) : s_(s) { s_.exec("BEGIN IMMEDIATE"); }
+  ~Transaction() {
+    if (!done_) sqlite3_exec(s_.db_, "ROLLBACK", nullptr, nullptr, nullptr);
+  }
+  void commit() {
+    s_.exec("COMMIT");
+    done_ = true;
+  }
+
+ private:
+  JobStore& s_;
+  bool done_ = false;
+};
+
+void JobStore::exec(const char* sql) {
+  char* err = nullptr;
+  if (sqlite3_exec(db_, sql, nullptr, nullptr, &err) != SQLITE_OK) {
+    std::string what = err ? err : sqlite3_errmsg(db_);
+    sqlite3_free(err);
+    throw StoreError(path_.string() + ": " + what);
+  }
+}
+
+// --- opening and migrating ------------------------------------------------------------
+
+JobStore::JobStore(const std::filesystem::path& path) : path_(path) {
+  std::error_code ec;
+  if (path.has_parent_path()) {
+    std::filesystem::create_directories(path.parent_path(), ec);
+    if (ec) throw StoreError(path.parent_path().string() + ": cannot create the database folder: " + ec.message());
+  }
+  if (sqlite3_open_v2(path.string().c_str(), &db_, SQLITE_OPEN_READWRITE | SQLITE_OPEN_CREATE | SQLITE_OPEN_FULLMUTEX,
+                      nullptr) != SQLITE_OK) {
+    std::string what = db_ ? sqlite3_errmsg(db_) : "out of memory";
+    sqlite3_close(db_);
+    db_ = nullptr;
+    throw StoreError(path.string() + ": cannot open the database: " + what);
+  }
+  try {
+    sqlite3_busy_timeout(db_, 5000);  // another process (a backup, the sqlite3 shell) may hold the lock briefly
+    {
+      Statement wal(db_, "PRAGMA journal_mode = WAL");
+      if (!wal.step() || wal.text(0) != "wal")
+        throw StoreError(path.string() + ": cannot switch the database to WAL mode");
+    }
+    // In WAL mode NORMAL survives a crash of the process; only a power cut may lose the
+    // last commits.
+    exec("PRAGMA synchronous = NORMAL");
+    exec("PRAGMA foreign_keys = ON");
+    migrate();
+  } catch (...) {
+    sqlite3_close(db_);
+    db_ = nullptr;
+    throw;
+  }
+}
+
+JobStore::~JobStore() { sqlite3_close(db_); }
+
+void JobStore::migrate() {
+  exec("CREATE TABLE IF NOT EXISTS schema_version (version INTEGER NOT NULL)");
+  int current = schema_version();
+  if (current > kSchemaVersion)
+    throw StoreError(path_.string() + ": the database has schema version " + std::to_string(current) +
+                     ", newer than this magalignd understands (" + std::to_string(kSchemaVersion) +
+                     "); use a newer magalignd or another --db");
+  for (int v = current; v < kSchemaVersion; ++v) {
+    Transaction t(*this);
+    exec(kMigrations[v]);
+    exec("DELETE FROM schema_version");
+    Statement(db_, "INSERT INTO schema_version (version) VALUES (?)").bind(1, v + 1).run();
+    t.commit();
+  }
+}
+
+int JobStore::schema_version() {
+  Statement q(db_, "SELECT MAX(version) FROM schema_version");
+  return q.step() && !q.is_null(0) ? static_cast<int>(q.int64(0)) : 0;
+}
+
+void JobStore::set_transition_listener(TransitionListener listener) {
+  std::lock_guard lock(mutex_);
+  listener_ = std::move(listener);
+}
+
+// --- helpers under the lock -----------------------------------------------------------
+
+std::optional<JobState> JobStore::state_locked(std::int64_t id) {
+  Statement q(db_, "SELECT state FROM jobs WHERE id = ?");
+  q.bind(1, id);
+  if (!q.step()) return std::nullopt;
+  return parse_job_state(q.text(0));
+}
+
+Transition JobStore::transition_locked(std::int64_t id, JobState to, const std::string& note) {
+  Transition t{to, now_ms(), note};
+  Statement(db_, "INSERT INTO transitions (job_id, state, at_ms, note) VALUES (?, ?, ?, ?)")
+      .bind(1, id)
+      .bind(2, job_state_name(to))
+      .bind(3, t.at_ms)
+      .bind(4, note)
+      .run();
+  return t;
+}
+
+JobRecord JobStore::read_job_locked(std::int64_t id, bool with_transitions) {
+  Statement q(db_,
+              "SELECT j.id, j.name, j.spec_json, j.priority, j.state, j.stage, j.progress, j.alpha, j.error, "
+              "j.created_ms, j.started_ms, j.finished_ms, "
+              "EXISTS (SELECT 1 FROM packings p WHERE p.job_id = j.id), "
+              "(SELECT s.summary_json FROM summaries s WHERE s.job_id = j.id) "
+              "FROM jobs j WHERE j.id = ?");
+  q.bind(1, id);
+  if (!q.step()) throw StoreError("job " + std::to_string(id) + " vanished while being read");
+  JobRecord r;
+  r.id = q.int64(0);
+  r.name = q.text(1);
+  r.spec_json = q.text(2);
+  r.priority = static_cast<int>(q.int64(3));
+  r.state = parse_job_state(q.text(4)).value_or(JobState::failed);
+  r.stage = static_cast<Stage>(q.int64(5));
+  r.progress = q.real(6);
+  r.alpha = q.opt_real(7);
+  r.error = q.opt_text(8);
+  r.created_ms = q.int64(9);
+  r.started_ms = q.opt_int64(10);
+  r.finished_ms = q.opt_int64(11);
+  r.has_packing = q.int64(12) != 0;
+  r.summary_json = q.opt_text(13);
+  if (with_transitions) {
+    Statement t(db_, "SELECT state, at_ms, note FROM transitions WHERE job_id = ? ORDER BY id");
+    t.bind(1, id);
+    while (t.step()) r.transitions.push_back({parse_job_state(t.text(0)).value_or(JobState::failed), t.int64(1), t.text(2)});
+  }
+  return r;
+}
+
+void JobStore::notify(std::int64_t id, const Transition& t) {
+  TransitionListener listener;
+  JobRecord r;
+  {
+    std::lock_guard lock(mutex_);
+    if (!listener_) return;
+    listener = listener_;
+    if (!state_locked(id)) return;  // deleted meanwhile
+    r = read_job_locked(id, false);
+  }
+  r.state = t.state;  // the event is about this transition, even if another followed
+  listener(r, t);
+}
+
+// --- jobs -----------------------------------------------------------------------------
+
+std::int64_t JobStore::create_job(const std::string& name, const std::string& spec_json, int priority,
+                                  std::size_t max_queued) {
+  std::int64_t id = 0;
+  Transition t;
+  {
+    std::lock_guard lock(mutex_);
+    Transaction txn(*this);
+    if (max_queued > 0) {
+      Statement q(db_, "SELECT COUNT(*) FROM jobs WHERE state = 'queued'");
+      q.step();
+      if (q.int64(0) >= static_cast<std::int64_t>(max_queued)) throw QueueFull(max_queued);
+    }
+    Statement ins(db_, "INSERT INTO jobs (name, spec_json, priority, state, created_ms) VALUES (?, ?, ?, 'queued', ?)");
+    ins.bind(1, name).bind(2, spec_json).bind(3, priority).bind(4, now_ms()).run();
+    id = sqlite3_last_insert_rowid(db_);
+    t = transition_locked(id, JobState::queued, "submitted");
+    Statement(db_, "UPDATE jobs SET created_ms = ? WHERE id = ?").bind(1, t.at_ms).bind(2, id).run();
+    txn.commit();
+  }
+  notify(id, t);
+  return id;
+}
+
+std::optional<JobRecord> JobStore::job(std::int64_t id) {
+  std::lock_guard lock(mutex_);
+  if (!state_locked(id)) return std::nullopt;
+  return read_job_locked(id, true);
+}
+
+JobStore::JobPage JobStore::list_jobs(std::optional<JobState> state, int limit, int offset) {
+  std::lock_guard lock(mutex_);
+  JobPage page;
+  const std::string where = state ? " WHERE state = ?" : "";
+  {
+    Statement q(db_, "SELECT COUNT(*) FROM jobs" + where);
+    if (state) q.bind(1, job_state_name(*state));
+    q.step();
+    page.total = q.int64(0);
+  }
+  std::vector<std::int64_t> ids;
+  {
+    Statement q(db_, "SELECT id FROM jobs" + where + " ORDER BY id DESC LIMIT ? OFFSET ?");
+    int i = 1;
+    if (state) q.bind(i++, job_state_name(*state));
+    q.bind(i, limit);
+    q.bind(i + 1, offset);
+    while (q.step()) ids.push_back(q.int64(0));
+  }
+  for (auto id : ids) page.jobs.push_back(read_job_locked(id, true));
+  return page;
+}
+
+std::map<JobState, std::int64_t> JobStore::count_by_state() {
+  std::lock_guard lock(mutex_);
+  std::map<JobState, std::int64_t> counts;
+  for (JobState s : kAllJobStates) counts[s] = 0;
+  Statement q(db_, "SELECT state, COUNT(*) FROM jobs GROUP BY state");
+  while (q.step())
+    if (auto s = parse_job_state(q.text(0))) counts[*s] = q.int64(1);
+  return counts;
+}
+
+std::vector<std::pair<std::int64_t, int>> JobStore::queued_jobs() {
+  std::lock_guard lock(mutex_);
+  std::vector<std::pair<std::int64_t, int>> out;
+  Statement q(db_, "SELECT id, priority FROM jobs WHERE state = 'queued' ORDER BY priority DESC, id");
+  while (q.step()) out.emplace_back(q.int64(0), static_cast<int>(q.int64(1)));
+  return out;
+}
+
+bool JobStore::start_job(std::int64_t id, const std::string& note) {
+  Transition t;
+  {
+    std::lock_guard lock(mutex_);
+    Transaction txn(*this);
+    if (state_locked(id) != JobState::queued) return false;
+    t = transition_locked(id, JobState::running, note);
+    Statement(db_, "UPDATE jobs SET state = 'running', started_ms = COALESCE(started_ms, ?) WHERE id = ?")
+        .bind(1, t.at_ms)
+        .bind(2, id)
+        .run();
+    txn.commit();
+  }
+  notify(id, t);
+  return true;
+}
+
+void JobStore::update_progress(std::int64_t id, Stage stage, double progress, std::optional<double> alpha) {
+  std::lock_guard lock(mutex_);
+  Transaction txn(*this);
+  Statement(db_, "UPDATE jobs SET stage = ?, progress = ?, alpha = ? WHERE id = ?")
+      .bind(1, static_cast<int>(stage))
+      .bind(2, progress)
+      .bind(3, alpha)
+      .bind(4, id)
+      .run();
+  txn.commit();
+}
+
+// --- series ---------------------------------------------------------------------------
+
+void JobStore::append_series_locked(std::int64_t id, const std::vector<SeriesRow>& rows) {
+  Statement ins(db_, series_insert_sql());
+  for (const SeriesRow& r : rows) {
+    const Sample& s = r.sample;
+    ins.bind(1, id).bind(2, static_cast<int>(s.stage)).bind(3, r.index).bind(4, s.t_s).bind(5, s.step);
+    int i = 6;
+    for (const auto& c : kSeriesValueColumns) ins.bind(i++, s.*(c.member));
+    ins.run();
+    ins.reset();
+  }
+}
+
+void JobStore::append_series(std::int64_t id, const std::vector<SeriesRow>& rows) {
+  if (rows.empty()) return;
+  std::lock_guard lock(mutex_);
+  Transaction txn(*this);
+  append_series_locked(id, rows);
+  txn.commit();
+}
+
+void JobStore::replace_series(std::int64_t id, const std::vector<Sample>& packing,
+                              const std::vector<Sample>& alignment) {
+  std::vector<SeriesRow> rows;
+  rows.reserve(packing.size() + alignment.size());
+  for (const auto* samples : {&packing, &alignment})
+    for (std::size_t i = 0; i < samples->size(); ++i) rows.push_back({static_cast<long>(i), (*samples)[i]});
+  std::lock_guard lock(mutex_);
+  Transaction txn(*this);
+  Statement(db_, "DELETE FROM series WHERE job_id = ?").bind(1, id).run();
+  append_series_locked(id, rows);
+  txn.commit();
+}
+
+std::vector<Sample> JobStore::series(std::int64_t id, Stage stage, long offset) {
+  std::lock_guard lock(mutex_);
+  Statement q(db_, series_select_sql());
+  q.bind(1, id).bind(2, static_cast<int>(stage)).bind(3, offset);
+  std::vector<Sample> out;
+  while (q.step()) {
+    Sample s;
+    s.stage = stage;
+    s.t_s = q.real(0);
+    s.step = static_cast<long>(q.int64(1));
+    int i = 2;
+    for (const auto& c : kSeriesValueColumns) s.*(c.member) = q.real(i++);
+    out.push_back(s);
+  }
+  return out;
+}
+
+long JobStore::series_count(std::int64_t id, Stage stage) {
+  std::lock_guard lock(mutex_);
+  Statement q(db_, "SELECT COUNT(*) FROM series WHERE job_id = ? AND stage = ?");
+  q.bind(1, id).bind(2, static_cast<int>(stage));
+  q.step();
+  return static_cast<long>(q.int64(0));
+}
+
+void JobStore::reset_run(std::int64_t id) {
+  std::lock_guard lock(mutex_);
+  Transaction txn(*this);
+  for (const char* table : {"series", "packings", "checkpoints"})
+    Statement(db_, std::string("DELETE FROM ") + table + " WHERE job_id = ?").bind(1, id).run();
+  Statement(db_, "UPDATE jobs SET stage = ?, progress = 0, alpha = NULL WHERE id = ?")
+      .bind(1, static_cast<int>(Stage::packing))
+      .bind(2, id)
+      .run();
+  txn.commit();
+}
+
+// --- packings and checkpoints ---------------------------------------------------------
+
+void JobStore::save_packing(std::int64_t id, const std::string& blob) {
+  std::lock_guard lock(mutex_);
+  Transaction txn(*this);
+  Statement(db_, "INSERT OR REPLACE INTO packings (job_id, blob, created_ms) VALUES (?, ?, ?)")
+      .bind(1, id)
+      .bind_blob(2, blob)
+      .bind(3, now_ms())
+      .run();
+  Statement(db_, "UPDATE jobs SET stage = ? WHERE id = ? AND stage < ?")
+      .bind(1, static_cast<int>(Stage::alignment))
+      .bind(2, id)
+      .bind(3, static_cast<int>(Stage::alignment))
+      .run();
+  txn.commit();
+}
+
+std::optional<std::string> JobStore::packing(std::int64_t id) {
+  std::lock_guard lock(mutex_);
+  Statement q(db_, "SELECT blob FROM packings WHERE job_id = ?");
+  q.bind(1, id);
+  if (!q.step()) return std::nullopt;
+  return q.blob(0);
+}
+
+void JobStore::save_checkpoint_locked(std::int64_t id, const StoredCheckpoint& c) {
+  Statement(db_,
+            "INSERT OR REPLACE INTO checkpoints (job_id, stage, step, wall_s, blob, created_ms) "
+            "VALUES (?, ?, ?, ?, ?, ?)")
+      .bind(1, id)
+      .bind(2, static_cast<int>(c.stage))
+      .bind(3, c.step)
+      .bind(4, c.wall_s)
+      .bind_blob(5, c.blob)
+      .bind(6, c.at_ms ? c.at_ms : now_ms())
+      .run();
+}
+
+void JobStore::save_checkpoint(std::int64_t id, const StoredCheckpoint& c) {
+  std::lock_guard lock(mutex_);
+  Transaction txn(*this);
+  save_checkpoint_locked(id, c);
+  txn.commit();
+}
+
+std::optional<StoredCheckpoint> JobStore::checkpoint(std::int64_t id) {
+  std::lock_guard lock(mutex_);
+  Statement q(db_, "SELECT stage, step, wall_s, blob, created_ms FROM checkpoints WHERE job_id = ?");
+  q.bind(1, id);
+  if (!q.step()) return std::nullopt;
+  StoredCheckpoint c;
+  c.stage = static_cast<Stage>(q.int64(0));
+  c.step = static_cast<long>(q.int64(1));
+  c.wall_s = q.real(2);
+  c.blob = q.blob(3);
+  c.at_ms = q.int64(4);
+  return c;
+}
+
+// --- final transitions ----------------------------------------------------------------
+
+void JobStore::finish_succeeded(std::int64_t id, const std::string& summary_json) {
+  const nlohmann::json s = nlohmann::json::parse(summary_json, nullptr, false);
+  auto number = [&](const char* key) -> std::optional<double> {
+    if (s.is_object())
+      if (auto it = s.find(key); it != s.end() && it->is_number()) return it->get<double>();
+    return std::nullopt;
+  };
+  Transition t;
+  {
+    std::lock_guard lock(mutex_);
+    Transaction txn(*this);
+    Statement(db_,
+              "INSERT OR REPLACE INTO summaries (job_id, summary_json, alpha_final, t90_s, wall_time_s, "
+              "particle_steps_per_s) VALUES (?, ?, ?, ?, ?, ?)")
+        .bind(1, id)
+        .bind(2, summary_json)
+        .bind(3, number("alpha_final"))
+        .bind(4, number("t90_s"))
+        .bind(5, number("wall_time_s"))
+        .bind(6, number("particle_steps_per_s"))
+        .run();
+    t = transition_locked(id, JobState::succeeded, "completed");
+    Statement(db_,
+              "UPDATE jobs SET state = 'succeeded', stage = ?, progress = 1, finished_ms = ?, "
+              "alpha = COALESCE(?, alpha), error = NULL WHERE id = ?")
+        .bind(1, static_cast<int>(Stage::done))
+        .bind(2, t.at_ms)
+        .bind(3, number("alpha_final"))
+        .bind(4, id)
+        .run();
+    Statement(db_, "DELETE FROM checkpoints WHERE job_id = ?").bind(1, id).run();
+    txn.commit();
+  }
+  notify(id, t);
+}
+
+void JobStore::finish_failed(std::int64_t id, const std::string& reason) {
+  Transition t;
+  {
+    std::lock_guard lock(mutex_);
+    Transaction txn(*this);
+    t = transition_locked(id, JobState::failed, reason);
+    Statement(db_, "UPDATE jobs SET state = 'failed', finished_ms = ?, error = ? WHERE id = ?")
+        .bind(1, t.at_ms)
+        .bind(2, reason)
+        .bind(3, id)
+        .run();
+    Statement(db_, "DELETE FROM checkpoints WHERE job_id = ?").bind(1, id).run();
+    txn.commit();
+  }
+  notify(id, t);
+}
+
+void JobStore::finish_cancelled(std::int64_t id, const std::string& note) {
+  Transition t;
+  {
+    std::lock_guard lock(mutex_);
+    Transaction txn(*this);
+    t = transition_locked(id, JobState::cancelled, note);
+    Statement(db_, "UPDATE jobs SET state = 'cancelled', finished_ms = ? WHERE id = ?")
+        .bind(1, t.at_ms)
+        .bind(2, id)
+        .run();
+    Statement(db_, "DELETE FROM checkpoints WHERE job_id = ?").bind(1, id).run();
+    txn.commit();
+  }
+  notify(id, t);
+}
+
+void JobStore::requeue(std::int64_t id, const std::string& note, const std::optional<StoredCheckpoint>& checkpoint) {
+  Transition t;
+  {
+    std::lock_guard lock(mutex_);
+    Transaction txn(*this);
+    if (checkpoint) save_checkpoint_locked(id, *checkpoint);
+    t = transition_locked(id, JobState::queued, note);
+    Statement(db_, "UPDATE jobs SET state = 'queued' WHERE id = ?").bind(1, id).run();
+    txn.commit();
+  }
+  notify(id, t);
+}
+
+JobStore::CancelResult JobStore::cancel_if_queued(std::int64_t id) {
+  Transition t;
+  {
+    std::lock_guard lock(mutex_);
+    Transaction txn(*this);
+    const auto state = state_locked(id);
+    if (!state) return CancelResult::not_found;
+    if (*state == JobState::running) return CancelResult::running;
+    if (*state == JobState::cancelled) return CancelResult::already_cancelled;
+    if (*state != JobState::queued) return CancelResult::finished;
+    t = transition_locked(id, JobState::cancelled, "cancelled while queued");
+    Statement(db_, "UPDATE jobs SET state = 'cancelled', finished_ms = ? WHERE id = ?")
+        .bind(1, t.at_ms)
+        .bind(2, id)
+        .run();
+    Statement(db_, "DELETE FROM checkpoints WHERE job_id = ?").bind(1, id).run();
+    txn.commit();
+  }
+  notify(id, t);
+  return CancelResult::cancelled;
+}
+
+JobStore::DeleteResult JobStore::delete_job(std::int64_t id) {
+  std::lock_guard lock(mutex_);
+  Transaction txn(*this);
+  const auto state = state_locked(id);
+  if (!state) return DeleteResult::not_found;
+  if (!is_finished(*state)) return DeleteResult::not_finished;
+  Statement(db_, "DELETE FROM jobs WHERE id = ?").bind(1, id).run();  // the rest cascades
+  txn.commit();
+  return DeleteResult::deleted;
+}
+
+std::vector<std::int64_t> JobStore::recover_running(const std::string& note) {
+  std::vector<std::int64_t> ids;
+  std::vector<Transition> ts;
+  {
+    std::lock_guard lock(mutex_);
+    Transaction txn(*this);
+    Statement q(db_, "SELECT id FROM jobs WHERE state = 'running' ORDER BY id");
+    while (q.step()) ids.push_back(q.int64(0));
+    for (auto id : ids) {
+      ts.push_back(transition_locked(id, JobState::queued, note));
+      Statement(db_, "UPDATE jobs SET state = 'queued' WHERE id = ?").bind(1, id).run();
+    }
+    txn.commit();
+  }
+  for (std::size_t i = 0; i < ids.size(); ++i) notify(ids[i], ts[i]);
+  return ids;
+}
+
+}  // namespace magalign

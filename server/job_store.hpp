@@ -1,0 +1,178 @@
+// The daemon's one SQLite store (DESIGN §9): jobs, their state transitions, the sampled
+// series, summaries, packings and checkpoints. Every write goes through this class, each
+// in one transaction, behind one mutex; reads share the connection and the mutex.
+#pragma once
+
+#include <cstdint>
+#include <filesystem>
+#include <functional>
+#include <map>
+#include <mutex>
+#include <optional>
+#include <stdexcept>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include "simulation.hpp"
+
+struct sqlite3;
+
+namespace magalign {
+
+enum class JobState { queued, running, succeeded, failed, cancelled };
+inline constexpr JobState kAllJobStates[] = {JobState::queued, JobState::running, JobState::succeeded,
+                                             JobState::failed, JobState::cancelled};
+const char* job_state_name(JobState s);
+std::optional<JobState> parse_job_state(std::string_view name);
+inline bool is_finished(JobState s) {
+  return s == JobState::succeeded || s == JobState::failed || s == JobState::cancelled;
+}
+
+struct Transition {
+  JobState state = JobState::queued;
+  std::int64_t at_ms = 0;  // Unix time, milliseconds
+  std::string note;        // why: "submitted", "started", "daemon shutdown", ...
+};
+
+struct JobRecord {
+  std::int64_t id = 0;
+  std::string name;
+  std::string spec_json;  // the full resolved spec (spec_to_json)
+  int priority = 0;
+  JobState state = JobState::queued;
+  Stage stage = Stage::packing;
+  double progress = 0;          // 0..1
+  std::optional<double> alpha;  // unset until stage 2 has begun
+  std::optional<std::string> error;
+  std::int64_t created_ms = 0;
+  std::optional<std::int64_t> started_ms, finished_ms;
+  bool has_packing = false;
+  std::optional<std::string> summary_json;  // only once succeeded
+  std::vector<Transition> transitions;      // oldest first
+};
+
+struct StoredCheckpoint {
+  std::string blob;  // Simulation::checkpoint()
+  Stage stage = Stage::packing;
+  long step = 0;
+  double wall_s = 0;  // wall time the job had run when the checkpoint was taken
+  std::int64_t at_ms = 0;
+};
+
+// One sample with its index in the job's series of that stage (0, 1, ...).
+struct SeriesRow {
+  long index = 0;
+  Sample sample;
+};
+
+// The database could not be opened, migrated or written; the message says which.
+class StoreError : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
+};
+
+// create_job found max_queued jobs already waiting.
+class QueueFull : public std::runtime_error {
+ public:
+  explicit QueueFull(std::size_t limit);
+  std::size_t limit;
+};
+
+class JobStore {
+ public:
+  // The schema this build writes; migrations 1..kSchemaVersion are applied on open.
+  static const int kSchemaVersion;
+
+  // Creates the folder of path and the file when missing, sets WAL mode and a busy
+  // timeout, and migrates. Throws StoreError (also for a database newer than this build).
+  explicit JobStore(const std::filesystem::path& path);
+  ~JobStore();
+  JobStore(const JobStore&) = delete;
+  JobStore& operator=(const JobStore&) = delete;
+
+  int schema_version();
+
+  // Called after every committed state change, outside the store's lock, with the job
+  // as it is after the change (without its transitions list).
+  using TransitionListener = std::function<void(const JobRecord&, const Transition&)>;
+  void set_transition_listener(TransitionListener listener);
+
+  // Inserts a queued job; max_queued > 0 refuses (QueueFull) when that many are queued.
+  std::int64_t create_job(const std::string& name, const std::string& spec_json, int priority,
+                          std::size_t max_queued = 0);
+
+  std::optional<JobRecord> job(std::int64_t id);
+  struct JobPage {
+    std::vector<JobRecord> jobs;  // newest first
+    std::int64_t total = 0;       // all jobs matching the filter
+  };
+  JobPage list_jobs(std::optional<JobState> state, int limit, int offset);
+  std::map<JobState, std::int64_t> count_by_state();
+  // Queued jobs as (id, priority), highest priority first, then oldest first.
+  std::vector<std::pair<std::int64_t, int>> queued_jobs();
+
+  // queued -> running; false (and no change) when the job is not queued any more.
+  bool start_job(std::int64_t id, const std::string& note);
+  void update_progress(std::int64_t id, Stage stage, double progress, std::optional<double> alpha);
+
+  // Rows with an index already stored are replaced, so a repeated batch is harmless.
+  void append_series(std::int64_t id, const std::vector<SeriesRow>& rows);
+  // The job's whole series, both stages, becomes exactly these samples.
+  void replace_series(std::int64_t id, const std::vector<Sample>& packing, const std::vector<Sample>& alignment);
+  std::vector<Sample> series(std::int64_t id, Stage stage, long offset = 0);
+  long series_count(std::int64_t id, Stage stage);
+
+  // A fresh start: drops the job's series, packing and checkpoint and resets its stage,
+  // progress and alpha.
+  void reset_run(std::int64_t id);
+
+  // Stores the packed bed and moves the job's stage to alignment.
+  void save_packing(std::int64_t id, const std::string& blob);
+  std::optional<std::string> packing(std::int64_t id);
+
+  // One checkpoint per job: the latest replaces the one before.
+  void save_checkpoint(std::int64_t id, const StoredCheckpoint& checkpoint);
+  std::optional<StoredCheckpoint> checkpoint(std::int64_t id);
+
+  // Final transitions of a running job. The checkpoint is dropped: nothing to resume.
+  void finish_succeeded(std::int64_t id, const std::string& summary_json);
+  void finish_failed(std::int64_t id, const std::string& reason);
+  void finish_cancelled(std::int64_t id, const std::string& note);
+  // running -> queued, storing the checkpoint in the same transaction when given.
+  void requeue(std::int64_t id, const std::string& note, const std::optional<StoredCheckpoint>& checkpoint);
+
+  enum class CancelResult { not_found, cancelled, running, already_cancelled, finished };
+  // A queued job becomes cancelled here; a running one is reported as running (its worker
+  // stops it); finished ones are left alone.
+  CancelResult cancel_if_queued(std::int64_t id);
+
+  enum class DeleteResult { not_found, deleted, not_finished };
+  // Removes a finished job and everything stored with it.
+  DeleteResult delete_job(std::int64_t id);
+
+  // At start: jobs left running by a crash go back to the queue. Returns their ids.
+  std::vector<std::int64_t> recover_running(const std::string& note);
+
+ private:
+  class Statement;
+  class Transaction;
+  void exec(const char* sql);
+  void migrate();
+  JobRecord read_job_locked(std::int64_t id, bool with_transitions);
+  std::optional<JobState> state_locked(std::int64_t id);
+  Transition transition_locked(std::int64_t id, JobState to, const std::string& note);
+  void notify(std::int64_t id, const Transition& t);
+  void append_series_locked(std::int64_t id, const std::vector<SeriesRow>& rows);
+  void save_checkpoint_locked(std::int64_t id, const StoredCheckpoint& c);
+
+  std::mutex mutex_;
+  sqlite3* db_ = nullptr;
+  std::filesystem::path path_;
+  TransitionListener listener_;
+};
+
+// Unix time now, in milliseconds.
+std::int64_t now_ms();
+
+}  // namespace magalign

@@ -1,0 +1,146 @@
+#include "job_submission.hpp"
+
+#include <cmath>
+
+#include "presets.hpp"
+#include "spec_json.hpp"
+
+namespace magalign {
+
+using nlohmann::json;
+
+ApiError::ApiError(int status, const std::string& message, json details)
+    : std::runtime_error(message), status(status), details(std::move(details)) {}
+
+ApiError& ApiError::with_limit(const std::string& name, json value) {
+  limit = name;
+  limit_value = std::move(value);
+  return *this;
+}
+
+json ApiError::body() const {
+  json b = {{"error", what()}, {"details", details.is_array() ? details : json::array()}};
+  if (limit) {
+    b["limit"] = *limit;
+    b["limit_value"] = limit_value;
+  }
+  return b;
+}
+
+namespace {
+
+// "/" + the key as a JSON Pointer token (~ and / escaped).
+std::string pointer_to(const std::string& prefix, const std::string& key) {
+  std::string out = prefix;
+  for (char c : key) {
+    if (c == '~') out += "~0";
+    else if (c == '/') out += "~1";
+    else out += c;
+  }
+  return out;
+}
+
+std::optional<int> read_priority(const json& body, std::vector<SpecIssue>& issues) {
+  auto it = body.find("priority");
+  if (it == body.end()) return 0;
+  const json& p = *it;
+  std::string range = "[-";
+  range += std::to_string(kMaxPriority) + ", " + std::to_string(kMaxPriority) + "]";
+  if (!p.is_number() || (p.is_number_float() && std::floor(p.get<double>()) != p.get<double>())) {
+    issues.push_back({"/priority", "expected an integer in " + range + ", got " + std::string(p.type_name()) + " " + p.dump()});
+    return std::nullopt;
+  }
+  const double v = p.get<double>();
+  if (v < -kMaxPriority || v > kMaxPriority) {
+    issues.push_back({"/priority", "must be in " + range + ", got " + p.dump()});
+    return std::nullopt;
+  }
+  return static_cast<int>(v);
+}
+
+// {"preset": NAME, "set": {...}, "priority": N} -> the spec JSON; problems into issues.
+json preset_spec_json(const json& body, std::vector<SpecIssue>& issues) {
+  for (const auto& [key, value] : body.items())
+    if (key != "preset" && key != "set" && key != "priority")
+      issues.push_back({pointer_to("/", key),
+                        "unknown key next to \"preset\"; expected preset, set, priority (change spec keys with "
+                        "\"set\": {\"" + key + "\": ...} or send a full spec without \"preset\")"});
+  const json& name = body.at("preset");
+  if (!name.is_string()) {
+    issues.push_back({"/preset", "expected the name of a preset (a string), got " + std::string(name.type_name())});
+    return nullptr;
+  }
+  json spec;
+  try {
+    spec = find_preset(name.get<std::string>()).overlay;
+  } catch (const UnknownPreset& e) {
+    issues.push_back({"/preset", e.what()});
+    return nullptr;
+  }
+  if (auto it = body.find("set"); it != body.end()) {
+    if (!it->is_object()) {
+      issues.push_back({"/set", "expected an object of dotted keys and values, e.g. {\"alignment.field_T\": 0.5}, got " +
+                                    std::string(it->type_name())});
+      return nullptr;
+    }
+    for (const auto& [key, value] : it->items()) {
+      try {
+        set_path(spec, key, value.dump());
+      } catch (const SpecError& e) {
+        for (const auto& i : e.issues()) issues.push_back({pointer_to("/set/", key), i.message});
+      }
+    }
+  }
+  return spec;
+}
+
+void check_limits(const Spec& spec, const ApiLimits& limits) {
+  if (spec.particles.count > limits.max_particles) {
+    const std::string msg = "particles.count is " + std::to_string(spec.particles.count) +
+                            ", over the daemon's limit max_particles = " + std::to_string(limits.max_particles);
+    throw ApiError(400, "over a limit: " + msg, json::array({{{"path", "/particles/count"}, {"message", msg}}}))
+        .with_limit("max_particles", limits.max_particles);
+  }
+  const double stage1_us = spec_figures(spec).packing_time_estimate_us;
+  const double total_us = stage1_us + spec.alignment.duration_us;
+  if (total_us > limits.max_simulated_us) {
+    char msg[400];
+    std::snprintf(msg, sizeof msg,
+                  "the run would simulate up to %.6g us (stage 1 up to %.6g us, stage 2 %.6g us), over the "
+                  "daemon's limit max_simulated_us = %.6g us",
+                  total_us, stage1_us, spec.alignment.duration_us, limits.max_simulated_us);
+    throw ApiError(400, std::string("over a limit: ") + msg,
+                   json::array({{{"path", "/alignment/duration_us"}, {"message", msg}}}))
+        .with_limit("max_simulated_us", limits.max_simulated_us);
+  }
+}
+
+}  // namespace
+
+Submission parse_submission(const json& body, const ApiLimits& limits) {
+  if (!body.is_object())
+    throw ApiError(400, std::string("the body must be a JSON object (a spec, or {\"preset\": NAME}), got ") +
+                            body.type_name());
+  std::vector<SpecIssue> issues;
+  const std::optional<int> priority = read_priority(body, issues);
+  json spec_json;
+  if (body.contains("preset")) {
+    spec_json = preset_spec_json(body, issues);
+  } else {
+    spec_json = body;
+    spec_json.erase("priority");
+  }
+  std::optional<Spec> spec;
+  if (!spec_json.is_null()) {
+    try {
+      spec = parse_spec(spec_json);
+    } catch (const SpecError& e) {
+      issues.insert(issues.end(), e.issues().begin(), e.issues().end());
+    }
+  }
+  if (!issues.empty() || !spec || !priority) throw ApiError(400, "invalid spec", issues_to_json(issues));
+  check_limits(*spec, limits);
+  return {*spec, *priority};
+}
+
+}  // namespace magalign

@@ -1,0 +1,48 @@
+// What POST /jobs accepts (docs/api.md): a spec as the CLI reads it, or a preset with
+// overrides, each with an optional priority; checked against the daemon's limits. No
+// HTTP here: problems come back as ApiError with the status to answer.
+#pragma once
+
+#include <cstddef>
+#include <optional>
+#include <stdexcept>
+#include <string>
+
+#include <nlohmann/json.hpp>
+
+#include "spec.hpp"
+
+namespace magalign {
+
+// An answer with status >= 400: {"error": message, "details": [...]} plus, over a
+// limit, "limit" and "limit_value".
+class ApiError : public std::runtime_error {
+ public:
+  ApiError(int status, const std::string& message, nlohmann::json details = nlohmann::json::array());
+  ApiError& with_limit(const std::string& name, nlohmann::json value);
+  nlohmann::json body() const;
+
+  int status;
+  nlohmann::json details;
+  std::optional<std::string> limit;
+  nlohmann::json limit_value;
+};
+
+struct ApiLimits {
+  int max_particles = 100000;
+  double max_simulated_us = 20000;
+  std::size_t max_body_bytes = 1 << 20;
+  std::size_t max_queued_jobs = 1000;
+};
+
+inline constexpr int kMaxPriority = 1000;
+
+struct Submission {
+  Spec spec;
+  int priority = 0;
+};
+
+// Throws ApiError (400) listing every problem found.
+Submission parse_submission(const nlohmann::json& body, const ApiLimits& limits);
+
+}  // namespace magalign

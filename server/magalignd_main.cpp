@@ -1,0 +1,156 @@
+// magalignd: the job service. Wires the store, queue, workers, event hub and HTTP routes
+// together, handles SIGTERM/SIGINT (checkpoint running jobs, exit 0), and recovers the
+// jobs a crash left running.
+#include <httplib.h>
+#include <pthread.h>
+#include <signal.h>
+
+#include <atomic>
+#include <chrono>
+#include <cstdio>
+#include <iostream>
+#include <mutex>
+#include <thread>
+
+#include "daemon_config.hpp"
+#include "event_hub.hpp"
+#include "http_api.hpp"
+#include "job_json.hpp"
+#include "job_queue.hpp"
+#include "job_store.hpp"
+#include "result_files.hpp"
+#include "workers.hpp"
+
+#ifndef MAGALIGN_VERSION
+#define MAGALIGN_VERSION "unknown"
+#endif
+
+namespace magalign {
+namespace {
+
+std::mutex g_log_mutex;
+
+void log_line(const std::string& line) {
+  std::lock_guard lock(g_log_mutex);
+  std::cerr << iso8601_utc(now_ms()) << " magalignd: " << line << std::endl;
+}
+
+int run_daemon(const DaemonConfig& cfg) {
+  // Every thread started from here on inherits the blocked signals; this thread takes
+  // them with sigwait, so no handler runs in the middle of a job.
+  sigset_t stop_signals;
+  sigemptyset(&stop_signals);
+  sigaddset(&stop_signals, SIGTERM);
+  sigaddset(&stop_signals, SIGINT);
+  pthread_sigmask(SIG_BLOCK, &stop_signals, nullptr);
+  signal(SIGPIPE, SIG_IGN);
+
+  JobStore store(cfg.db);
+  JobQueue queue;
+  EventHub hub;
+  store.set_transition_listener([&hub](const JobRecord& job, const Transition& t) {
+    hub.publish(job.id, {"state", state_event_json(job, t).dump(), is_finished(t.state)});
+  });
+  const auto recovered = store.recover_running("recovered after an unclean shutdown");
+  for (auto id : recovered) log_line("job " + std::to_string(id) + " was running when the daemon died; queued again");
+  const auto queued = store.queued_jobs();
+  for (const auto& [id, priority] : queued) queue.push(id, priority);
+
+  WorkerOptions wopts;
+  wopts.threads = cfg.workers;
+  wopts.checkpoint_every_s = cfg.checkpoint_every_s;
+  WorkerPool workers(store, queue, hub, wopts, log_line);
+
+  ApiOptions aopts;
+  aopts.limits = cfg.limits;
+  aopts.web_root = cfg.web_root;
+  aopts.version = MAGALIGN_VERSION;
+  HttpApi api(store, queue, workers, hub, aopts);
+
+  httplib::Server server;
+  const int http_threads = cfg.http_threads;
+  server.new_task_queue = [http_threads] { return new httplib::ThreadPool(static_cast<std::size_t>(http_threads)); };
+  server.set_keep_alive_timeout(2);  // an idle keep-alive connection delays shutdown by at most this
+  api.install(server);
+
+  int port = cfg.port;
+  if (port == 0) port = server.bind_to_any_port(cfg.host);
+  else if (!server.bind_to_port(cfg.host, port)) port = -1;
+  if (port <= 0) {
+    log_line("cannot listen on " + cfg.host + ":" + std::to_string(cfg.port) +
+             " (in use, or not an address of this machine); choose another with --listen HOST:PORT");
+    return 1;
+  }
+
+  workers.start();
+  std::atomic<bool> listen_failed{false};
+  std::thread http([&] {
+    if (!server.listen_after_bind()) {
+      listen_failed = true;
+      kill(getpid(), SIGTERM);  // wakes the sigwait below
+    }
+  });
+  while (!server.is_running() && !listen_failed) std::this_thread::sleep_for(std::chrono::milliseconds(1));
+
+  if (cfg.port_file) {
+    try {
+      write_file_atomic(*cfg.port_file, std::to_string(port) + "\n");
+    } catch (const FileError& e) {
+      log_line(std::string("cannot write the port file: ") + e.what());
+    }
+  }
+  std::printf("magalignd listening on http://%s:%d\n", cfg.host.find(':') != std::string::npos
+                                                            ? ("[" + cfg.host + "]").c_str()
+                                                            : cfg.host.c_str(),
+              port);
+  std::fflush(stdout);
+  log_line(std::string("version ") + MAGALIGN_VERSION + ", database " + cfg.db.string() + ", " +
+           std::to_string(cfg.workers) + " workers, " + std::to_string(queued.size()) + " jobs queued");
+
+  int sig = 0;
+  sigwait(&stop_signals, &sig);
+  if (!listen_failed) log_line(std::string("received ") + (sig == SIGINT ? "SIGINT" : "SIGTERM") +
+                               ": checkpointing running jobs and stopping");
+  api.set_shutting_down();
+  workers.stop();   // running jobs checkpoint and go back to the queue
+  hub.close_all();  // ends the event streams
+  server.stop();
+  http.join();
+  if (cfg.port_file) {
+    std::error_code ec;
+    std::filesystem::remove(*cfg.port_file, ec);
+  }
+  log_line("stopped");
+  return listen_failed ? 1 : 0;
+}
+
+}  // namespace
+}  // namespace magalign
+
+int main(int argc, char** argv) {
+  using namespace magalign;
+  DaemonConfig cfg;
+  try {
+    cfg = parse_daemon_args(std::vector<std::string>(argv + 1, argv + argc));
+  } catch (const ConfigError& e) {
+    std::cerr << "magalignd: error: " << e.what() << "\n";
+    return 2;
+  }
+  if (cfg.help) {
+    std::cout << kDaemonUsage;
+    return 0;
+  }
+  if (cfg.version) {
+    std::cout << "magalignd " << MAGALIGN_VERSION << "\n";
+    return 0;
+  }
+  try {
+    return run_daemon(cfg);
+  } catch (const StoreError& e) {
+    log_line(std::string("cannot use the database: ") + e.what());
+    return 1;
+  } catch (const std::exception& e) {
+    log_line(std::string("internal error: ") + e.what());
+    return 1;
+  }
+}

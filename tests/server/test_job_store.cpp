@@ -1,0 +1,316 @@
+#include "job_store.hpp"
+
+#include <sqlite3.h>
+#include <unistd.h>
+
+#include <cmath>
+#include <fstream>
+#include <filesystem>
+#include <limits>
+#include <string>
+
+#include <gtest/gtest.h>
+
+namespace magalign {
+namespace {
+
+namespace fs = std::filesystem;
+
+// A fresh folder per test, removed afterwards.
+class JobStoreTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    dir_ = fs::temp_directory_path() /
+           ("magalign-store-" + std::to_string(getpid()) + "-" +
+            ::testing::UnitTest::GetInstance()->current_test_info()->name());
+    fs::remove_all(dir_);
+  }
+  void TearDown() override { fs::remove_all(dir_); }
+  fs::path db() const { return dir_ / "sub" / "jobs.db"; }
+
+  // Runs one statement on its own connection; returns the first column of the first row.
+  std::string raw(const std::string& sql) const {
+    sqlite3* h = nullptr;
+    EXPECT_EQ(sqlite3_open(db().string().c_str(), &h), SQLITE_OK);
+    sqlite3_stmt* st = nullptr;
+    EXPECT_EQ(sqlite3_prepare_v2(h, sql.c_str(), -1, &st, nullptr), SQLITE_OK) << sqlite3_errmsg(h);
+    std::string out;
+    if (sqlite3_step(st) == SQLITE_ROW && sqlite3_column_text(st, 0))
+      out = reinterpret_cast<const char*>(sqlite3_column_text(st, 0));
+    sqlite3_finalize(st);
+    sqlite3_close(h);
+    return out;
+  }
+
+  fs::path dir_;
+};
+
+Sample sample(Stage stage, long step, double alpha) {
+  Sample s;
+  s.stage = stage;
+  s.step = step;
+  s.t_s = step * 1e-11;
+  s.alpha = alpha;
+  s.p2 = alpha / 3;
+  s.ke_trans_J = 1e-12 * step;
+  s.e_gravity_J = 2.3234225257638287e-16;
+  s.rms_speed_m_s = 0.1 + step;
+  return s;
+}
+
+TEST_F(JobStoreTest, MigratesAnEmptyFileAndCreatesItsFolder) {
+  JobStore store(db());
+  EXPECT_TRUE(fs::exists(db()));
+  EXPECT_EQ(store.schema_version(), JobStore::kSchemaVersion);
+  EXPECT_GE(JobStore::kSchemaVersion, 1);
+  EXPECT_EQ(raw("PRAGMA journal_mode"), "wal");
+  for (const char* table : {"jobs", "transitions", "series", "summaries", "packings", "checkpoints", "schema_version"})
+    EXPECT_EQ(raw(std::string("SELECT name FROM sqlite_master WHERE type = 'table' AND name = '") + table + "'"), table);
+  EXPECT_EQ(raw("SELECT COUNT(*) FROM schema_version"), "1");
+}
+
+TEST_F(JobStoreTest, ReopeningDoesNotMigrateAgainAndKeepsData) {
+  std::int64_t id = 0;
+  {
+    JobStore store(db());
+    id = store.create_job("kept", R"({"name":"kept"})", 3);
+    store.append_series(id, {{0, sample(Stage::packing, 0, 0.5)}});
+    store.save_packing(id, std::string("bed\0bytes", 9));
+  }
+  JobStore store(db());
+  EXPECT_EQ(store.schema_version(), JobStore::kSchemaVersion);
+  EXPECT_EQ(raw("SELECT COUNT(*) FROM schema_version"), "1");
+  auto job = store.job(id);
+  ASSERT_TRUE(job);
+  EXPECT_EQ(job->name, "kept");
+  EXPECT_EQ(job->priority, 3);
+  EXPECT_EQ(job->state, JobState::queued);
+  EXPECT_TRUE(job->has_packing);
+  EXPECT_EQ(store.packing(id), std::string("bed\0bytes", 9));
+  EXPECT_EQ(store.series_count(id, Stage::packing), 1);
+}
+
+TEST_F(JobStoreTest, RefusesADatabaseFromANewerVersion) {
+  { JobStore store(db()); }
+  raw("UPDATE schema_version SET version = 99");
+  EXPECT_EQ(raw("SELECT version FROM schema_version"), "99");
+  try {
+    JobStore store(db());
+    FAIL() << "opened a database of schema version 99";
+  } catch (const StoreError& e) {
+    EXPECT_NE(std::string(e.what()).find("schema version 99"), std::string::npos) << e.what();
+  }
+}
+
+TEST_F(JobStoreTest, NotADatabaseIsAStoreError) {
+  fs::create_directories(db().parent_path());
+  { std::ofstream(db()) << "this is not sqlite, just text long enough to be read as a header........"; }
+  EXPECT_THROW(JobStore{db()}, StoreError);
+}
+
+TEST_F(JobStoreTest, SeriesRoundTripsExactlyAndAppendIsIdempotent) {
+  JobStore store(db());
+  const auto id = store.create_job("s", "{}", 0);
+  Sample odd = sample(Stage::alignment, 7, 0.1 + 0.2);  // not representable in few digits
+  odd.e_dipolar_J = std::numeric_limits<double>::quiet_NaN();
+  odd.coordination = -0.0;
+  store.append_series(id, {{0, sample(Stage::alignment, 0, 0.5)}, {1, odd}});
+  store.append_series(id, {{1, odd}});  // a repeated batch replaces, never duplicates
+  EXPECT_EQ(store.series_count(id, Stage::alignment), 2);
+  EXPECT_EQ(store.series_count(id, Stage::packing), 0);
+  const auto rows = store.series(id, Stage::alignment);
+  ASSERT_EQ(rows.size(), 2u);
+  EXPECT_EQ(rows[1].step, 7);
+  EXPECT_EQ(rows[1].alpha, 0.1 + 0.2);
+  EXPECT_EQ(rows[1].t_s, odd.t_s);
+  EXPECT_EQ(rows[1].e_gravity_J, odd.e_gravity_J);
+  EXPECT_EQ(rows[1].rms_speed_m_s, odd.rms_speed_m_s);
+  EXPECT_TRUE(std::isnan(rows[1].e_dipolar_J));
+  EXPECT_EQ(rows[1].stage, Stage::alignment);
+  const auto tail = store.series(id, Stage::alignment, 1);
+  ASSERT_EQ(tail.size(), 1u);
+  EXPECT_EQ(tail[0].step, 7);
+}
+
+TEST_F(JobStoreTest, ReplaceSeriesLeavesExactlyTheGivenSamples) {
+  JobStore store(db());
+  const auto id = store.create_job("r", "{}", 0);
+  const auto other = store.create_job("other", "{}", 0);
+  std::vector<SeriesRow> rows;
+  for (long i = 0; i < 10; ++i) rows.push_back({i, sample(Stage::alignment, i * 10, 0.5 + i * 0.01)});
+  store.append_series(id, rows);
+  store.append_series(id, {{0, sample(Stage::packing, 0, 0.1)}});
+  store.append_series(other, rows);
+  // As after a crash: the checkpoint knew 2 packing and 4 alignment samples.
+  std::vector<Sample> packing = {sample(Stage::packing, 0, 0.1), sample(Stage::packing, 5, 0.2)};
+  std::vector<Sample> alignment;
+  for (long i = 0; i < 4; ++i) alignment.push_back(rows[i].sample);
+  store.replace_series(id, packing, alignment);
+  EXPECT_EQ(store.series_count(id, Stage::packing), 2);
+  EXPECT_EQ(store.series_count(id, Stage::alignment), 4);
+  EXPECT_EQ(store.series(id, Stage::alignment).back().step, 30);
+  EXPECT_EQ(store.series_count(other, Stage::alignment), 10);  // untouched
+  store.reset_run(id);
+  EXPECT_EQ(store.series_count(id, Stage::packing), 0);
+  EXPECT_EQ(store.series_count(id, Stage::alignment), 0);
+}
+
+TEST_F(JobStoreTest, TransitionsAreRecordedInOrderWithTheirNotes) {
+  JobStore store(db());
+  std::vector<std::pair<std::int64_t, JobState>> heard;
+  store.set_transition_listener([&](const JobRecord& j, const Transition& t) {
+    EXPECT_EQ(j.state, t.state);
+    heard.emplace_back(j.id, t.state);
+  });
+  const auto id = store.create_job("t", "{}", 0);
+  EXPECT_TRUE(store.start_job(id, "started"));
+  EXPECT_FALSE(store.start_job(id, "again"));  // only a queued job starts
+  store.update_progress(id, Stage::alignment, 0.5, 0.8);
+  store.requeue(id, "daemon shutdown", StoredCheckpoint{"state", Stage::alignment, 128, 1.5, 0});
+  auto cp = store.checkpoint(id);
+  ASSERT_TRUE(cp);
+  EXPECT_EQ(cp->blob, "state");
+  EXPECT_EQ(cp->step, 128);
+  EXPECT_EQ(cp->stage, Stage::alignment);
+  EXPECT_DOUBLE_EQ(cp->wall_s, 1.5);
+  EXPECT_TRUE(store.start_job(id, "resumed"));
+  store.finish_succeeded(id, R"({"alpha_final": 0.97, "t90_s": null})");
+  EXPECT_FALSE(store.checkpoint(id)) << "a finished job keeps no checkpoint";
+
+  const auto job = store.job(id);
+  ASSERT_TRUE(job);
+  EXPECT_EQ(job->state, JobState::succeeded);
+  EXPECT_EQ(job->stage, Stage::done);
+  EXPECT_EQ(job->progress, 1.0);
+  EXPECT_EQ(job->alpha, 0.97);
+  ASSERT_TRUE(job->summary_json);
+  ASSERT_TRUE(job->started_ms && job->finished_ms);
+  EXPECT_LE(job->created_ms, *job->started_ms);
+  EXPECT_LE(*job->started_ms, *job->finished_ms);
+  std::vector<std::pair<JobState, std::string>> seen;
+  for (const auto& t : job->transitions) seen.emplace_back(t.state, t.note);
+  const std::vector<std::pair<JobState, std::string>> expected = {{JobState::queued, "submitted"},
+                                                                  {JobState::running, "started"},
+                                                                  {JobState::queued, "daemon shutdown"},
+                                                                  {JobState::running, "resumed"},
+                                                                  {JobState::succeeded, "completed"}};
+  EXPECT_EQ(seen, expected);
+  for (std::size_t i = 1; i < job->transitions.size(); ++i)
+    EXPECT_LE(job->transitions[i - 1].at_ms, job->transitions[i].at_ms);
+  ASSERT_EQ(heard.size(), expected.size());
+  for (std::size_t i = 0; i < heard.size(); ++i) EXPECT_EQ(heard[i].second, expected[i].first);
+}
+
+TEST_F(JobStoreTest, FailedJobsKeepTheirReason) {
+  JobStore store(db());
+  const auto id = store.create_job("f", "{}", 0);
+  store.start_job(id, "started");
+  store.save_checkpoint(id, {"x", Stage::packing, 64, 0.1, 0});
+  store.finish_failed(id, "numerical blow-up (packing step 1)");
+  const auto job = store.job(id);
+  EXPECT_EQ(job->state, JobState::failed);
+  EXPECT_EQ(job->error, "numerical blow-up (packing step 1)");
+  EXPECT_FALSE(job->summary_json);
+  EXPECT_FALSE(store.checkpoint(id));
+}
+
+TEST_F(JobStoreTest, CancelDeleteAndRecovery) {
+  JobStore store(db());
+  const auto queued = store.create_job("q", "{}", 0);
+  const auto running = store.create_job("r", "{}", 0);
+  const auto done = store.create_job("d", "{}", 0);
+  store.start_job(running, "started");
+  store.start_job(done, "started");
+  store.finish_succeeded(done, "{}");
+
+  EXPECT_EQ(store.cancel_if_queued(queued), JobStore::CancelResult::cancelled);
+  EXPECT_EQ(store.cancel_if_queued(queued), JobStore::CancelResult::already_cancelled);
+  EXPECT_EQ(store.cancel_if_queued(running), JobStore::CancelResult::running);
+  EXPECT_EQ(store.cancel_if_queued(done), JobStore::CancelResult::finished);
+  EXPECT_EQ(store.cancel_if_queued(999), JobStore::CancelResult::not_found);
+  EXPECT_FALSE(store.start_job(queued, "started")) << "a cancelled job never starts";
+
+  EXPECT_EQ(store.delete_job(running), JobStore::DeleteResult::not_finished);
+  EXPECT_EQ(store.delete_job(999), JobStore::DeleteResult::not_found);
+  store.append_series(done, {{0, sample(Stage::alignment, 0, 0.5)}});
+  store.save_packing(done, "bed");
+  EXPECT_EQ(store.delete_job(done), JobStore::DeleteResult::deleted);
+  EXPECT_FALSE(store.job(done));
+  EXPECT_EQ(raw("SELECT COUNT(*) FROM series WHERE job_id = " + std::to_string(done)), "0");
+  EXPECT_EQ(raw("SELECT COUNT(*) FROM packings WHERE job_id = " + std::to_string(done)), "0");
+  EXPECT_EQ(raw("SELECT COUNT(*) FROM transitions WHERE job_id = " + std::to_string(done)), "0");
+
+  // A crash left `running` behind: the next open puts it back in the queue.
+  const auto recovered = store.recover_running("recovered after an unclean shutdown");
+  EXPECT_EQ(recovered, std::vector<std::int64_t>{running});
+  EXPECT_EQ(store.job(running)->state, JobState::queued);
+  EXPECT_EQ(store.job(running)->transitions.back().note, "recovered after an unclean shutdown");
+  EXPECT_TRUE(store.recover_running("again").empty());
+}
+
+TEST_F(JobStoreTest, ListsNewestFirstWithFilterPagingAndCounts) {
+  JobStore store(db());
+  std::vector<std::int64_t> ids;
+  for (int i = 0; i < 5; ++i) ids.push_back(store.create_job("j" + std::to_string(i), "{}", i % 2 ? 5 : 0));
+  store.start_job(ids[1], "started");
+  auto all = store.list_jobs(std::nullopt, 3, 0);
+  EXPECT_EQ(all.total, 5);
+  ASSERT_EQ(all.jobs.size(), 3u);
+  EXPECT_EQ(all.jobs[0].id, ids[4]);
+  EXPECT_EQ(all.jobs[2].id, ids[2]);
+  auto page2 = store.list_jobs(std::nullopt, 3, 3);
+  ASSERT_EQ(page2.jobs.size(), 2u);
+  EXPECT_EQ(page2.jobs[1].id, ids[0]);
+  auto queued = store.list_jobs(JobState::queued, 50, 0);
+  EXPECT_EQ(queued.total, 4);
+  auto counts = store.count_by_state();
+  EXPECT_EQ(counts[JobState::queued], 4);
+  EXPECT_EQ(counts[JobState::running], 1);
+  EXPECT_EQ(counts[JobState::failed], 0);
+  // Queue order: priority 5 first (ids[3]), then the rest oldest first.
+  const auto order = store.queued_jobs();
+  ASSERT_EQ(order.size(), 4u);
+  EXPECT_EQ(order[0].first, ids[3]);
+  EXPECT_EQ(order[0].second, 5);
+  EXPECT_EQ(order[1].first, ids[0]);
+  EXPECT_EQ(order[3].first, ids[4]);
+}
+
+TEST_F(JobStoreTest, RefusesNewJobsWhenTheQueueIsFull) {
+  JobStore store(db());
+  store.create_job("a", "{}", 0, 2);
+  const auto b = store.create_job("b", "{}", 0, 2);
+  try {
+    store.create_job("c", "{}", 0, 2);
+    FAIL() << "a third queued job was accepted";
+  } catch (const QueueFull& e) {
+    EXPECT_EQ(e.limit, 2u);
+    EXPECT_NE(std::string(e.what()).find("max_queued_jobs = 2"), std::string::npos);
+  }
+  store.start_job(b, "started");  // one fewer waiting
+  EXPECT_NO_THROW(store.create_job("c", "{}", 0, 2));
+}
+
+TEST_F(JobStoreTest, PackingMovesTheStageOnAndCheckpointsAreReplaced) {
+  JobStore store(db());
+  const auto id = store.create_job("p", "{}", 0);
+  EXPECT_FALSE(store.job(id)->has_packing);
+  EXPECT_FALSE(store.packing(id));
+  store.save_packing(id, "bed");
+  EXPECT_TRUE(store.job(id)->has_packing);
+  EXPECT_EQ(store.job(id)->stage, Stage::alignment);
+  store.save_checkpoint(id, {"one", Stage::packing, 64, 1, 0});
+  store.save_checkpoint(id, {"two", Stage::alignment, 128, 2, 0});
+  EXPECT_EQ(store.checkpoint(id)->blob, "two");
+  EXPECT_EQ(raw("SELECT COUNT(*) FROM checkpoints"), "1");
+}
+
+TEST(JobStateNames, RoundTrip) {
+  for (JobState s : kAllJobStates) EXPECT_EQ(parse_job_state(job_state_name(s)), s);
+  EXPECT_FALSE(parse_job_state("done"));
+  EXPECT_TRUE(is_finished(JobState::cancelled));
+  EXPECT_FALSE(is_finished(JobState::queued));
+}
+
+}  // namespace
+}  // namespace magalign

@@ -1,0 +1,134 @@
+// POST /jobs bodies and magalignd's flags, without HTTP.
+#include "job_submission.hpp"
+
+#include <unistd.h>
+
+#include <filesystem>
+#include <fstream>
+
+#include <gtest/gtest.h>
+
+#include "daemon_config.hpp"
+#include "presets.hpp"
+#include "spec_json.hpp"
+
+namespace magalign {
+namespace {
+
+using nlohmann::json;
+
+std::vector<std::string> paths_of(const ApiError& e) {
+  std::vector<std::string> out;
+  for (const auto& d : e.details) out.push_back(d["path"]);
+  return out;
+}
+
+ApiError error_of(const json& body, const ApiLimits& limits = {}) {
+  try {
+    parse_submission(body, limits);
+  } catch (const ApiError& e) {
+    return e;
+  }
+  ADD_FAILURE() << "accepted " << body.dump();
+  return ApiError(0, "");
+}
+
+TEST(Submission, ASpecWithPriority) {
+  const Submission s = parse_submission({{"name", "mine"}, {"alignment", {{"field_T", 0.5}}}, {"priority", 7}}, {});
+  EXPECT_EQ(s.spec.name, "mine");
+  EXPECT_EQ(s.spec.alignment.field_T, 0.5);
+  EXPECT_EQ(s.priority, 7);
+  EXPECT_EQ(parse_submission(json::object(), {}).priority, 0);
+}
+
+TEST(Submission, APresetWithOverrides) {
+  const Submission s = parse_submission(
+      {{"preset", "paper-0.5T"}, {"set", {{"material.friction", 0.2}, {"alignment.dt_s", "auto"}}}, {"priority", -3}}, {});
+  EXPECT_EQ(s.spec.name, "paper-0.5T");
+  EXPECT_EQ(s.spec.alignment.field_T, 0.5);
+  EXPECT_EQ(s.spec.material.friction, 0.2);
+  EXPECT_FALSE(s.spec.alignment.dt_s);
+  EXPECT_EQ(s.priority, -3);
+  EXPECT_EQ(spec_to_json(parse_submission({{"preset", "quick"}}, {}).spec),
+            spec_to_json(parse_spec(find_preset("quick").overlay)));
+}
+
+TEST(Submission, EveryProblemIsReportedWithItsPath) {
+  const ApiError e = error_of({{"preset", "quick"},
+                               {"set", {{"alignment.field_T", -1}, {"a..b", 1}}},
+                               {"priority", 2.5},
+                               {"extra", true}});
+  EXPECT_EQ(e.status, 400);
+  EXPECT_STREQ(e.what(), "invalid spec");
+  const auto paths = paths_of(e);
+  for (const char* p : {"/priority", "/extra", "/set/a..b", "/alignment/field_T"})
+    EXPECT_NE(std::find(paths.begin(), paths.end(), p), paths.end()) << p;
+  EXPECT_EQ(paths_of(error_of({{"preset", "nope"}})), std::vector<std::string>{"/preset"});
+  EXPECT_EQ(paths_of(error_of({{"preset", 3}})), std::vector<std::string>{"/preset"});
+  EXPECT_EQ(paths_of(error_of({{"preset", "quick"}, {"set", 1}})), std::vector<std::string>{"/set"});
+  EXPECT_EQ(paths_of(error_of({{"priority", 5000}})), std::vector<std::string>{"/priority"});
+  EXPECT_EQ(paths_of(error_of({{"alignment", {{"feild_T", 1}}}})), std::vector<std::string>{"/alignment/feild_T"});
+  EXPECT_EQ(error_of(json::array()).status, 400);
+}
+
+TEST(Submission, LimitsAreNamedWithTheirValues) {
+  ApiLimits limits;
+  limits.max_particles = 500;
+  const ApiError many = error_of({{"preset", "paper-1.4T"}}, limits);
+  EXPECT_EQ(many.status, 400);
+  EXPECT_EQ(many.limit, "max_particles");
+  EXPECT_EQ(many.limit_value, 500);
+  EXPECT_EQ(paths_of(many), std::vector<std::string>{"/particles/count"});
+  EXPECT_EQ(many.body()["limit"], "max_particles");
+
+  limits = {};
+  limits.max_simulated_us = 50;
+  const ApiError longer = error_of({{"preset", "quick"}}, limits);  // 100 us of settling
+  EXPECT_EQ(longer.limit, "max_simulated_us");
+  EXPECT_EQ(paths_of(longer), std::vector<std::string>{"/alignment/duration_us"});
+  EXPECT_NE(std::string(longer.what()).find("max_simulated_us = 50"), std::string::npos) << longer.what();
+}
+
+TEST(DaemonConfig, DefaultsFlagsAndConfigFile) {
+  const DaemonConfig d = parse_daemon_args({});
+  EXPECT_EQ(d.host, "127.0.0.1");
+  EXPECT_EQ(d.port, 8080);
+  EXPECT_EQ(d.db, "./var/magalign.db");
+  EXPECT_EQ(d.web_root, "./web");
+  EXPECT_EQ(d.checkpoint_every_s, 30);
+  EXPECT_GE(d.workers, 1);
+
+  const auto file = std::filesystem::temp_directory_path() / ("magalignd-" + std::to_string(getpid()) + ".json");
+  std::ofstream(file) << R"({"listen": "0.0.0.0:9000", "workers": 3, "max_particles": 5000, "db": "/tmp/x.db"})";
+  const DaemonConfig c = parse_daemon_args({"--workers=2", "--config", file.string(), "--listen", "127.0.0.1:0",
+                                            "--max-body-bytes", "4096", "--port-file", "/tmp/p"});
+  std::filesystem::remove(file);
+  EXPECT_EQ(c.host, "127.0.0.1");  // the command line wins over the file
+  EXPECT_EQ(c.port, 0);
+  EXPECT_EQ(c.workers, 2);
+  EXPECT_EQ(c.limits.max_particles, 5000);
+  EXPECT_EQ(c.limits.max_body_bytes, 4096u);
+  EXPECT_EQ(c.db, "/tmp/x.db");
+  EXPECT_EQ(c.port_file, std::filesystem::path("/tmp/p"));
+  EXPECT_TRUE(parse_daemon_args({"--help"}).help);
+}
+
+TEST(DaemonConfig, BadInputNamesTheOption) {
+  auto message = [](std::vector<std::string> args) {
+    try {
+      parse_daemon_args(args);
+    } catch (const ConfigError& e) {
+      return std::string(e.what());
+    }
+    return std::string("accepted");
+  };
+  EXPECT_NE(message({"--listen", "8080"}).find("--listen"), std::string::npos);
+  EXPECT_NE(message({"--workers", "0"}).find("--workers"), std::string::npos);
+  EXPECT_NE(message({"--checkpoint-every", "-1"}).find("--checkpoint-every"), std::string::npos);
+  EXPECT_NE(message({"--bogus"}).find("unknown option --bogus"), std::string::npos);
+  EXPECT_NE(message({"--db"}).find("needs a value"), std::string::npos);
+  EXPECT_NE(message({"--config", "/nonexistent/magalignd.json"}).find("--config"), std::string::npos);
+}
+
+}  // namespace
+}  // namespace magalign
