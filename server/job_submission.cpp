@@ -94,6 +94,27 @@ json preset_spec_json(const json& body, std::vector<SpecIssue>& issues) {
   return spec;
 }
 
+// The "set" key that put an unknown key into the spec (a typo in it), if any: such a
+// problem is reported at /set/KEY, where the user wrote it. A bad value stays at its
+// path in the resolved spec.
+std::optional<std::string> set_key_behind(const json& body, const SpecIssue& issue) {
+  auto set = body.find("set");
+  if (!body.contains("preset") || set == body.end() || !set->is_object()) return std::nullopt;
+  if (issue.message.rfind("unknown key", 0) != 0) return std::nullopt;
+  for (const auto& [key, value] : set->items()) {
+    std::string pointer;
+    std::size_t start = 0;
+    while (true) {
+      const auto dot = key.find('.', start);
+      pointer += pointer_to("/", key.substr(start, dot == std::string::npos ? std::string::npos : dot - start));
+      if (pointer == issue.path) return key;
+      if (dot == std::string::npos) break;
+      start = dot + 1;
+    }
+  }
+  return std::nullopt;
+}
+
 void check_limits(const Spec& spec, const ApiLimits& limits) {
   if (spec.particles.count > limits.max_particles) {
     const std::string msg = "particles.count is " + std::to_string(spec.particles.count) +
@@ -135,7 +156,10 @@ Submission parse_submission(const json& body, const ApiLimits& limits) {
     try {
       spec = parse_spec(spec_json);
     } catch (const SpecError& e) {
-      issues.insert(issues.end(), e.issues().begin(), e.issues().end());
+      for (SpecIssue i : e.issues()) {
+        if (auto key = set_key_behind(body, i)) i.path = pointer_to("/set/", *key);
+        issues.push_back(i);
+      }
     }
   }
   if (!issues.empty() || !spec || !priority) throw ApiError(400, "invalid spec", issues_to_json(issues));

@@ -4,6 +4,7 @@
 #include <httplib.h>
 #include <pthread.h>
 #include <signal.h>
+#include <sys/socket.h>
 
 #include <atomic>
 #include <chrono>
@@ -70,7 +71,13 @@ int run_daemon(const DaemonConfig& cfg) {
   httplib::Server server;
   const int http_threads = cfg.http_threads;
   server.new_task_queue = [http_threads] { return new httplib::ThreadPool(static_cast<std::size_t>(http_threads)); };
-  server.set_keep_alive_timeout(2);  // an idle keep-alive connection delays shutdown by at most this
+  server.set_keep_alive_timeout(2);
+  // httplib's default adds SO_REUSEPORT, which would let a second daemon share a port
+  // that is in use; SO_REUSEADDR alone only allows a quick restart.
+  server.set_socket_options([](int sock) {
+    int yes = 1;
+    setsockopt(sock, SOL_SOCKET, SO_REUSEADDR, &yes, sizeof yes);
+  });  // an idle keep-alive connection delays shutdown by at most this
   api.install(server);
 
   int port = cfg.port;

@@ -22,6 +22,7 @@
 #include <iostream>
 #include <memory>
 #include <optional>
+#include <regex>
 #include <sstream>
 #include <stdexcept>
 #include <string>
@@ -97,6 +98,12 @@ inline std::string describe(const Reply& r) {
     s << "status " << r.status << ", body: " << r.body.substr(0, 600);
   }
   return s.str();
+}
+
+// docs/api.md times: ISO 8601 UTC with milliseconds.
+inline bool is_time(const json& v) {
+  static const std::regex iso(R"(^\d{4}-\d{2}-\d{2}T\d{2}:\d{2}:\d{2}\.\d{3}Z$)");
+  return v.is_string() && std::regex_match(v.get<std::string>(), iso);
 }
 
 // A bounded poll: calls f every interval until it returns true or timeout passes.

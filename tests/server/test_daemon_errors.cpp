@@ -160,6 +160,13 @@ TEST_F(DaemonErrors, StateConflictsAndTheQueueLimit) {
     SCOPED_TRACE("packing before stage 1 has ended");
     EXPECT_TRUE(is_error(d.get(id_path(queued, "/packing")), 404));
   }
+  {
+    SCOPED_TRACE("the series of a queued job: there, but empty");
+    const Reply r = d.get(id_path(queued, "/series"));
+    EXPECT_EQ(r.status, 200) << describe(r);
+    EXPECT_EQ(r.j.value("total", -1), 0);
+    EXPECT_TRUE(r.j["rows"].is_array() && r.j["rows"].empty()) << r.body;
+  }
   EXPECT_EQ(d.job(run).value("state", ""), "running");
   EXPECT_EQ(d.job(queued).value("state", ""), "queued");
 

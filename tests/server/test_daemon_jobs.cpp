@@ -2,8 +2,8 @@
 // priorities, a growing series, the event stream), against docs/api.md.
 #include <algorithm>
 #include <map>
-#include <regex>
 #include <set>
+#include <thread>
 
 #include "daemon_harness.hpp"
 
@@ -14,11 +14,6 @@ const std::vector<std::string> kColumns = {
     "t_s",          "step",         "alpha",         "p2",          "ke_trans_J",    "ke_rot_J",
     "e_zeeman_J",   "e_dipolar_J",  "e_elastic_J",   "e_gravity_J", "coordination",  "max_overlap_d",
     "sliding_fraction", "bed_height_d", "packing_fraction", "lid_height_d", "rms_speed_m_s"};
-
-bool is_time(const json& v) {
-  static const std::regex iso(R"(^\d{4}-\d{2}-\d{2}T\d{2}:\d{2}:\d{2}\.\d{3}Z$)");
-  return v.is_string() && std::regex_match(v.get<std::string>(), iso);
-}
 
 std::string id_path(std::int64_t id, const std::string& rest = "") { return "/jobs/" + std::to_string(id) + rest; }
 
@@ -154,6 +149,16 @@ TEST_F(DaemonJobs, SubmitRunsToSucceededWithSummarySeriesAndPacking) {
     EXPECT_EQ(lines[0], joined(kColumns)) << "CSV header row";
     EXPECT_EQ(static_cast<long>(lines.size()) - 1, total) << "CSV rows vs JSON total";
     csv[stage] = c.body;
+    // The CSV numbers read back to the JSON ones exactly.
+    for (size_t i = 1; i < lines.size() && i - 1 < js.j["rows"].size(); ++i) {
+      std::istringstream cells(lines[i]);
+      std::string cell;
+      for (size_t k = 0; std::getline(cells, cell, ','); ++k) {
+        ASSERT_LT(k, kColumns.size()) << "CSV line " << i << " has too many cells";
+        ASSERT_EQ(std::strtod(cell.c_str(), nullptr), js.j["rows"][i - 1][k].get<double>())
+            << stage << " row " << i - 1 << ", column " << kColumns[k];
+      }
+    }
 
     // Reading in pieces: offset skips rows.
     const Reply tail = d.get(id_path(id, "/series?stage=" + stage + "&offset=" + std::to_string(total - 1)));
@@ -297,13 +302,22 @@ TEST_F(DaemonJobs, CancelQueuedAndRunningJobs) {
   EXPECT_EQ(c2.j["transitions"], c1.j["transitions"]);
   EXPECT_EQ(c2.j["finished_at"], c1.j["finished_at"]);
 
-  // running: stops at its next poll, well within a second.
+  // running: stops at its next poll, well within a second. An event stream open on it
+  // ends with the cancelled state.
   ASSERT_EQ(d.job(run).value("state", ""), "running");
+  SseStream stream;
+  std::thread reader([&] { stream = read_events(d, id_path(run, "/events"), 20s); });
+  std::this_thread::sleep_for(400ms);
   const auto t0 = Clock::now();
   const Reply c3 = d.post_empty(id_path(run, "/cancel"));
   ASSERT_EQ(c3.status, 200) << describe(c3);
   const json j = d.wait_state(run, "cancelled", 5s);
   const double took = seconds_since(t0);
+  reader.join();
+  EXPECT_TRUE(stream.ended_by_server) << "the stream of a cancelled job ends";
+  ASSERT_FALSE(stream.events.empty());
+  EXPECT_EQ(stream.events.back().event, "state");
+  EXPECT_EQ(stream.events.back().j.value("state", ""), "cancelled") << stream.events.back().data;
   EXPECT_LT(took, 1.5) << "the running job took " << took << " s to end cancelled";
   EXPECT_EQ(c3.j.value("state", ""), "cancelled") << "the cancel answer (it may wait 2 s) normally shows cancelled";
   EXPECT_TRUE(j["summary"].is_null());
@@ -389,6 +403,9 @@ TEST_F(DaemonJobs, SeriesGrowsWhileTheJobRuns) {
   EXPECT_EQ(j.value("stage", ""), "alignment");
   EXPECT_TRUE(j["alpha"].is_number()) << "alpha is set once stage 2 has begun";
   EXPECT_TRUE(j.value("has_packing", false));
+  EXPECT_TRUE(is_time(j["started_at"]));
+  EXPECT_TRUE(j["finished_at"].is_null());
+  EXPECT_TRUE(j["summary"].is_null());
   EXPECT_EQ(d.get(id_path(id, "/packing")).status, 200) << "stage 1 has ended: the bed is there";
   ASSERT_EQ(d.post_empty(id_path(id, "/cancel")).status, 200);
   d.wait_state(id, "cancelled", 5s);
@@ -425,6 +442,7 @@ TEST_F(DaemonJobs, EventStreamSendsProgressAndAFinalStateThenCloses) {
     }
   }
   EXPECT_GE(progress, 1) << "a job of about a second sends progress events";
+  EXPECT_LE(progress, 12 * s.closed_at_s + 4) << "about 4 progress events per second, not a flood";
   const auto& last = s.events.back();
   EXPECT_EQ(last.event, "state");
   EXPECT_EQ(last.j.value("state", ""), "succeeded") << last.data;

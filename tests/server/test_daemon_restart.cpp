@@ -16,9 +16,17 @@ std::string id_path(std::int64_t id, const std::string& rest = "") { return "/jo
 // About 3 s of wall time, nearly all in stage 2: room to interrupt it after a second.
 json resume_spec() { return long_spec("resume", 4.0); }
 
-// Waits until the job has spent at least seconds_in_alignment in stage 2 (so periodic
-// checkpoints of stage 2 exist); fails when it ends first.
-json wait_deep_in_alignment(const Daemon& d, std::int64_t id, double seconds_in_alignment) {
+// About 3 s of wall time, most of it in stage 1 (a long settle after the lid stops).
+json long_packing_spec() {
+  json s = small_spec("resume-packing", 0.2);
+  s["packing"]["settle_max_us"] = 800;
+  return s;
+}
+
+// Waits until the job has been running in stage for at least seconds (so periodic
+// checkpoints of that stage exist, when they are due that often); fails when it ends or
+// leaves the stage first.
+json wait_deep_in(const Daemon& d, std::int64_t id, const std::string& stage, double seconds) {
   std::optional<Clock::time_point> since;
   return d.wait_job(
       id,
@@ -26,10 +34,15 @@ json wait_deep_in_alignment(const Daemon& d, std::int64_t id, double seconds_in_
         const std::string s = j.value("state", "");
         if (s != "queued" && s != "running")
           throw std::runtime_error("the job ended (" + s + ") before it could be interrupted; make it longer");
-        if (s == "running" && j.value("stage", "") == "alignment" && !since) since = Clock::now();
-        return since && seconds_since(*since) >= seconds_in_alignment;
+        if (s == "running" && j.value("stage", "") == stage && !since) since = Clock::now();
+        if (since && j.value("stage", "") != stage)
+          throw std::runtime_error("the job left stage " + stage + " before it could be interrupted; make it longer");
+        return since && seconds_since(*since) >= seconds;
       },
-      "running deep in stage 2", 60s);
+      "running deep in stage " + stage, 60s);
+}
+json wait_deep_in_alignment(const Daemon& d, std::int64_t id, double seconds) {
+  return wait_deep_in(d, id, "alignment", seconds);
 }
 
 std::map<std::string, std::string> csv_series(const Daemon& d, std::int64_t id) {
@@ -102,6 +115,45 @@ TEST_F(DaemonRestart, KillNineMidRunThenRestartFinishesWithTheSameSeries) {
   expect_same_run(d, id, ref, ref_id);
 }
 
+TEST_F(DaemonRestart, KillNineInStageOneThenRestartFinishesWithTheSameSeries) {
+  Daemon& ref = start_daemon();
+  Daemon& d = start_daemon(workers(1, 0.3));
+  const auto ref_id = ref.submit(long_packing_spec());
+  const auto id = d.submit(long_packing_spec());
+  const auto behind = d.submit(small_spec("behind"));  // queued at the crash, untouched by it
+
+  const json before = wait_deep_in(d, id, "packing", 1.2);
+  EXPECT_FALSE(before.value("has_packing", true));
+  EXPECT_TRUE(before["alpha"].is_null()) << "alpha is null until stage 2 has begun";
+  d.kill9();
+  d.start();
+  const json after = d.wait_finished(id, 120s);
+  ASSERT_EQ(after.value("state", ""), "succeeded") << after.dump().substr(0, 1500);
+  EXPECT_EQ(transition_states(after), (std::vector<std::string>{"queued", "running", "queued", "running", "succeeded"}))
+      << after["transitions"].dump();
+  const json b = d.wait_finished(behind, 60s);
+  EXPECT_EQ(b.value("state", ""), "succeeded");
+  EXPECT_EQ(transition_states(b), (std::vector<std::string>{"queued", "running", "succeeded"})) << b["transitions"].dump();
+  ref.wait_finished(ref_id, 120s);
+  expect_same_run(d, id, ref, ref_id);
+}
+
+TEST_F(DaemonRestart, KillNineBeforeAnyCheckpointStartsOverToTheSameSeries) {
+  Daemon& ref = start_daemon();
+  Daemon& d = start_daemon(workers(1, 600));  // no periodic checkpoint within this test
+  const auto ref_id = ref.submit(resume_spec());
+  const auto id = d.submit(resume_spec());
+  // Rows of both stages are stored by now; the run starts over and must not keep them twice.
+  wait_deep_in_alignment(d, id, 0.6);
+  ASSERT_GT(d.get(id_path(id, "/series")).j.value("total", 0L), 0);
+  d.kill9();
+  d.start();
+  const json after = d.wait_finished(id, 120s);
+  ASSERT_EQ(after.value("state", ""), "succeeded") << after.dump().substr(0, 1500);
+  ref.wait_finished(ref_id, 120s);
+  expect_same_run(d, id, ref, ref_id);
+}
+
 TEST_F(DaemonRestart, SigtermMidRunRequeuesThenRestartFinishesWithTheSameSeries) {
   Daemon& ref = start_daemon();
   Daemon& d = start_daemon(workers(1));
@@ -162,6 +214,8 @@ TEST_F(DaemonRestart, JobsAndResultsAreAllListedAfterARestart) {
   EXPECT_NE(failed["error"].get<std::string>().find("alignment"), std::string::npos) << "names the stage";
   EXPECT_NE(failed["error"].get<std::string>().find("step"), std::string::npos) << "names the step";
   EXPECT_TRUE(failed["summary"].is_null());
+  EXPECT_EQ(transition_states(failed), (std::vector<std::string>{"queued", "running", "failed"}));
+  EXPECT_TRUE(is_time(failed["finished_at"]));
 
   const Reply list_before = d.get("/jobs");
   ASSERT_EQ(list_before.status, 200);

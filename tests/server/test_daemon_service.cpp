@@ -122,7 +122,12 @@ TEST_F(DaemonService, OpenApiDocumentHasEveryRoute) {
   for (const auto& [p, item] : r.j["paths"].items()) {
     std::string key = std::regex_replace(p, param, "{id}");
     if (key.rfind(kApi, 0) == 0) key.erase(0, kApi.size());
-    for (const auto& [m, op] : item.items()) have[key].insert(m);
+    for (const auto& [m, op] : item.items()) {
+      have[key].insert(m);
+      if (m == "get" || m == "post" || m == "delete") {
+        EXPECT_TRUE(op.is_object() && op.contains("responses")) << m << " " << p << " has no responses";
+      }
+    }
   }
   const std::vector<std::pair<std::string, std::string>> routes = {
       {"/jobs", "post"},          {"/jobs", "get"},          {"/jobs/{id}", "get"},
@@ -169,7 +174,7 @@ TEST_F(DaemonService, CommandLineFlagsAndExitCodes) {
   const fs::path dir = d.dir();
   auto run = [&](std::vector<std::string> args, const std::string& log) {
     args.insert(args.begin(), MAGALIGND_PATH);
-    return run_command(args, dir / log, 10s);
+    return run_command(args, dir / log, 5s);
   };
   const std::vector<std::string> base = {"--listen", "127.0.0.1:0", "--db", (dir / "other.db").string()};
   auto with = [&](std::vector<std::string> extra) {

@@ -68,6 +68,11 @@ TEST(Submission, EveryProblemIsReportedWithItsPath) {
   EXPECT_EQ(paths_of(error_of({{"preset", "quick"}, {"set", 1}})), std::vector<std::string>{"/set"});
   EXPECT_EQ(paths_of(error_of({{"priority", 5000}})), std::vector<std::string>{"/priority"});
   EXPECT_EQ(paths_of(error_of({{"alignment", {{"feild_T", 1}}}})), std::vector<std::string>{"/alignment/feild_T"});
+  // A typo in a set key is shown where it was written; a bad value where it lands.
+  EXPECT_EQ(paths_of(error_of({{"preset", "quick"}, {"set", {{"alignment.feild_T", 1}}}})),
+            std::vector<std::string>{"/set/alignment.feild_T"});
+  EXPECT_EQ(paths_of(error_of({{"preset", "quick"}, {"set", {{"alignment.field_T", -1}}}})),
+            std::vector<std::string>{"/alignment/field_T"});
   EXPECT_EQ(error_of(json::array()).status, 400);
 }
 
