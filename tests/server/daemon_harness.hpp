@@ -277,6 +277,17 @@ class Daemon {
     return WIFEXITED(*st) ? WEXITSTATUS(*st) : -1;
   }
 
+  // When the process has ended on its own (a crash), how; nullopt while it runs. The
+  // daemon then counts as stopped.
+  std::optional<std::string> ended_by_itself() {
+    if (pid_ <= 0) return std::nullopt;
+    int st = 0;
+    if (::waitpid(pid_, &st, WNOHANG) != pid_) return std::nullopt;
+    pid_ = -1;
+    append_line(stderr_path(), "---- harness: the daemon ended by itself, " + describe_wait_status(st));
+    return describe_wait_status(st);
+  }
+
   void kill9() {
     if (pid_ <= 0) return;
     ::kill(pid_, SIGKILL);
@@ -381,6 +392,9 @@ class DaemonTest : public ::testing::Test {
   }
 
   void TearDown() override {
+    for (auto& d : daemons_) {
+      if (const auto how = d->ended_by_itself()) ADD_FAILURE() << "magalignd died during the test: " << *how;
+    }
     for (auto& d : daemons_) {
       if (HasFailure()) {
         std::cerr << "==== magalignd stderr (" << d->dir() << "):\n" << d->stderr_log() << "==== end\n";

@@ -1,5 +1,7 @@
 // magalignd end to end: every kind of bad input answers the status of docs/api.md and a
 // JSON body naming the problem, and the daemon keeps answering afterwards.
+#include <thread>
+
 #include "daemon_harness.hpp"
 
 namespace e2e {
@@ -125,6 +127,49 @@ TEST_F(DaemonErrors, BadSpecsAndBodiesAreRefusedWithTheirPaths) {
     EXPECT_TRUE(names_limit(r, "max_particles", 100));
   }
   // None of them made a job.
+  EXPECT_EQ(d.get("/jobs").j.value("total", -1), 0);
+  expect_still_healthy(d);
+}
+
+// Bodies within the default size limit that are valid JSON in shape but hostile: bad
+// bytes, deep nesting, very many keys. Each is a 400, never a crash or a 500.
+TEST_F(DaemonErrors, HostileBodiesAreRefusedAndTheDaemonRunsOn) {
+  Daemon& d = start_daemon();
+  // Each body on its own: a crash is reported, and the daemon started again for the next.
+  auto probe = [&](const std::string& what, const std::string& body, const std::string& path) {
+    SCOPED_TRACE(what);
+    ASSERT_LT(body.size(), 1048576u) << "the probe must stay under the default max_body_bytes";
+    EXPECT_TRUE(is_error(d.post("/jobs", body, "application/json"), 400, path));
+    std::this_thread::sleep_for(50ms);
+    if (const auto how = d.ended_by_itself()) {
+      ADD_FAILURE() << "magalignd died on this body: " << how.value();
+      d.start();
+    }
+  };
+  probe("a string that is not UTF-8", "{\"name\": \"\xff\xfe\"}", "");
+  {
+    std::string body;
+    for (int i = 0; i < 100000; ++i) body += "{\"a\":";
+    body += "1";
+    body.append(100000, '}');
+    probe("an object nested 100000 deep (600 kB)", body, "");
+  }
+  {
+    std::string body = "{\"particles\": ";
+    body.append(450000, '[');
+    body.append(450000, ']');
+    body += "}";
+    probe("an array nested 450000 deep as a spec value (900 kB)", body, "/particles");
+  }
+  {
+    json s = json::object();
+    for (int i = 0; i < 20000; ++i) {
+      std::string key = "k";
+      key += std::to_string(i);
+      s[key] = i;
+    }
+    probe("20000 unknown keys", s.dump(), "");
+  }
   EXPECT_EQ(d.get("/jobs").j.value("total", -1), 0);
   expect_still_healthy(d);
 }
