@@ -75,14 +75,10 @@ TEST_F(DaemonJobs, SubmitRunsToSucceededWithSummarySeriesAndPacking) {
   ASSERT_GT(id, 0);
   EXPECT_EQ(sub.header("Location"), "/api/v1/jobs/" + std::to_string(id));
   EXPECT_EQ(sub.j.value("name", ""), "t");
-  EXPECT_EQ(sub.j.value("state", ""), "queued");
-  EXPECT_EQ(sub.j.value("stage", ""), "packing");
   EXPECT_EQ(sub.j.value("priority", -99), 0);
   EXPECT_TRUE(sub.j["progress"].is_number());
-  EXPECT_TRUE(sub.j["alpha"].is_null());
   EXPECT_TRUE(is_time(sub.j["created_at"])) << sub.j["created_at"];
   EXPECT_TRUE(sub.j["finished_at"].is_null());
-  EXPECT_EQ(sub.j.value("has_packing", true), false);
   EXPECT_TRUE(sub.j["summary"].is_null());
   EXPECT_TRUE(sub.j["error"].is_null());
   ASSERT_TRUE(sub.j["transitions"].is_array() && !sub.j["transitions"].empty()) << sub.body;
@@ -218,6 +214,32 @@ TEST_F(DaemonJobs, SubmitRunsToSucceededWithSummarySeriesAndPacking) {
   EXPECT_TRUE(is_error(d.get(id_path(id, "/series")), 404));
   EXPECT_TRUE(is_error(d.get(id_path(id, "/packing")), 404));
   EXPECT_EQ(d.get("/jobs").j.value("total", -1), 0);
+}
+
+// docs/api.md: 201 with the job object (state queued), also when an idle worker takes the
+// job at once. The race with the worker is repeated so that an answer read after the
+// start shows up reliably.
+TEST_F(DaemonJobs, SubmitAnswersTheJobAsQueuedToAnIdleWorker) {
+  Daemon& d = start_daemon();
+  int late = 0;
+  for (int round = 0; round < 200; ++round) {
+    SCOPED_TRACE("round " + std::to_string(round));
+    const Reply sub = d.post_json("/jobs", long_spec());
+    ASSERT_EQ(sub.status, 201) << describe(sub);
+    const bool as_submitted = sub.j.value("state", "") == "queued" && sub.j["started_at"].is_null() &&
+                              sub.j["transitions"].size() == 1u;
+    if (!as_submitted && late++ == 0) {
+      ADD_FAILURE() << "the 201 answer is not the job as submitted (state queued, not started): "
+                    << sub.body.substr(0, 400);
+    }
+    EXPECT_EQ(sub.j.value("stage", ""), "packing");
+    EXPECT_TRUE(sub.j["alpha"].is_null());
+    EXPECT_EQ(sub.j.value("has_packing", true), false);
+    const auto id = sub.j.value("id", std::int64_t{0});
+    ASSERT_EQ(d.post_empty(id_path(id, "/cancel")).status, 200);
+    d.wait_finished(id, 10s);
+  }
+  EXPECT_EQ(late, 0) << "of 200 answers, " << late << " showed the job already started";
 }
 
 TEST_F(DaemonJobs, PresetFormWithOverridesAndPriority) {
