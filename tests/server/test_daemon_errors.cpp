@@ -152,7 +152,7 @@ TEST_F(DaemonErrors, HostileBodiesAreRefusedAndTheDaemonRunsOn) {
     for (int i = 0; i < 100000; ++i) body += "{\"a\":";
     body += "1";
     body.append(100000, '}');
-    probe("an object nested 100000 deep (600 kB)", body, "");
+    probe("an object nested 100000 deep (600 kB)", body, "/a");
   }
   {
     std::string body = "{\"particles\": ";

@@ -13,13 +13,14 @@ namespace {
 
 std::string id_path(std::int64_t id, const std::string& rest = "") { return "/jobs/" + std::to_string(id) + rest; }
 
-// About 3 s of wall time, nearly all in stage 2: room to interrupt it after a second.
-json resume_spec() { return long_spec("resume", 4.0); }
+// About 4 s of wall time here, nearly all in stage 2: room to interrupt it after a second
+// also on a machine twice as fast.
+json resume_spec() { return long_spec("resume", 6.0); }
 
-// About 3 s of wall time, most of it in stage 1 (a long settle after the lid stops).
+// About 4 s of wall time here, most of it in stage 1 (a long settle after the lid stops).
 json long_packing_spec() {
   json s = small_spec("resume-packing", 0.2);
-  s["packing"]["settle_max_us"] = 800;
+  s["packing"]["settle_max_us"] = 1000;
   return s;
 }
 
