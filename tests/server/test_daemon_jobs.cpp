@@ -361,6 +361,114 @@ TEST_F(DaemonJobs, CancelQueuedAndRunningJobs) {
   EXPECT_EQ(d.del(id_path(run)).status, 200);
 }
 
+// Cancels that arrive at every moment of a short job's life, also around its end: each
+// answer is 200 or (once it has succeeded) 409, and the job ends in exactly one final state
+// that fits its results.
+TEST_F(DaemonJobs, CancelsRacingTheEndOfAJobLeaveOneConsistentEnd) {
+  Daemon& d = start_daemon();
+  json tiny = small_spec("tiny", 0.1);
+  tiny["packing"]["settle_max_us"] = 5;
+  const auto ref = d.submit(tiny);
+  const json ref_job = d.wait_finished(ref);
+  ASSERT_EQ(ref_job.value("state", ""), "succeeded");
+  const auto ref_rows = d.get(id_path(ref, "/series")).j.value("total", -1L);
+  double run_s = 0;
+  {
+    const auto t0 = Clock::now();
+    d.wait_finished(d.submit(tiny));
+    run_s = seconds_since(t0);
+  }
+  int cancelled = 0, succeeded = 0;
+  for (int i = 0; i < 16; ++i) {
+    SCOPED_TRACE("cancel " + std::to_string(i));
+    const auto id = d.submit(tiny);
+    std::this_thread::sleep_for(std::chrono::duration<double>(run_s * 1.2 * i / 15));
+    const Reply c = d.post_empty(id_path(id, "/cancel"));
+    const json j = d.wait_finished(id, 10s);
+    const std::string state = j.value("state", "");
+    EXPECT_TRUE(c.status == 200 || (c.status == 409 && state == "succeeded")) << describe(c) << "; ended " << state;
+    int finals = 0;
+    for (const auto& t : j["transitions"]) {
+      const std::string ts = t.value("state", "");
+      if (ts == "succeeded" || ts == "failed" || ts == "cancelled") ++finals;
+    }
+    EXPECT_EQ(finals, 1) << j["transitions"].dump();
+    EXPECT_EQ(j["transitions"].back().value("state", ""), state);
+    if (state == "succeeded") {
+      ++succeeded;
+      EXPECT_TRUE(j["summary"].is_object());
+      EXPECT_EQ(j.value("progress", 0.0), 1.0);
+      EXPECT_EQ(d.get(id_path(id, "/series")).j.value("total", -1L), ref_rows);
+      EXPECT_EQ(physics_of_summary(j["summary"]).dump(), physics_of_summary(ref_job["summary"]).dump());
+    } else {
+      ++cancelled;
+      EXPECT_EQ(state, "cancelled");
+      EXPECT_TRUE(j["summary"].is_null());
+    }
+  }
+  EXPECT_GT(cancelled, 0);
+  RecordProperty("cancelled", cancelled);
+  RecordProperty("succeeded", succeeded);
+  EXPECT_TRUE(poll_until([&] { return d.health().value("busy_workers", -1) == 0; }, 5s));
+  EXPECT_EQ(d.wait_finished(d.submit(tiny)).value("state", ""), "succeeded") << "the worker runs on";
+}
+
+// Several clients at once, and event streams open meanwhile: every request is answered.
+TEST_F(DaemonJobs, ManyClientsAtOnceAreAllAnswered) {
+  Daemon& d = start_daemon();
+  const auto blocker = d.submit(long_spec());
+  d.wait_state(blocker, "running");
+  std::vector<SseStream> streams(3);
+  std::vector<std::thread> readers;
+  for (auto& st : streams) readers.emplace_back([&] { st = read_events(d, id_path(blocker, "/events"), 60s); });
+
+  constexpr int kClients = 6, kRounds = 15;
+  std::vector<std::vector<std::int64_t>> ids(kClients);
+  std::vector<std::vector<std::string>> bad(kClients);
+  std::vector<std::thread> clients;
+  for (int c = 0; c < kClients; ++c) {
+    clients.emplace_back([&, c] {
+      for (int r = 0; r < kRounds; ++r) {
+        std::string name = "client-";
+        name += std::to_string(c);
+        name += "-";
+        name += std::to_string(r);
+        const Reply sub = d.post_json("/jobs", small_spec(name));
+        if (sub.status != 201 || !sub.j.is_object()) {
+          bad[c].push_back("submit: " + describe(sub));
+          continue;
+        }
+        const auto id = sub.j.value("id", std::int64_t{0});
+        ids[c].push_back(id);
+        for (const std::string& p : {id_path(id), std::string("/jobs?limit=5"), std::string("/health"),
+                                     id_path(id, "/series"), std::string("/metrics")}) {
+          const Reply r2 = d.get(p);
+          if (r2.status != 200) bad[c].push_back("GET " + p + ": " + describe(r2));
+        }
+      }
+    });
+  }
+  for (auto& t : clients) t.join();
+  std::set<std::int64_t> unique;
+  for (int c = 0; c < kClients; ++c) {
+    for (const auto& b : bad[c]) ADD_FAILURE() << "client " << c << ": " << b;
+    unique.insert(ids[c].begin(), ids[c].end());
+  }
+  EXPECT_EQ(unique.size(), static_cast<size_t>(kClients * kRounds)) << "every submission got its own id";
+  EXPECT_EQ(d.get("/jobs").j.value("total", -1), kClients * kRounds + 1);
+  EXPECT_EQ(d.health().value("queue_depth", -1), kClients * kRounds);
+
+  ASSERT_EQ(d.post_empty(id_path(blocker, "/cancel")).status, 200);
+  for (const auto id : unique) EXPECT_EQ(d.post_empty(id_path(id, "/cancel")).status, 200);
+  for (auto& t : readers) t.join();
+  for (const auto& st : streams) {
+    EXPECT_TRUE(st.ended_by_server);
+    ASSERT_FALSE(st.events.empty());
+    EXPECT_EQ(st.events.back().j.value("state", ""), "cancelled") << st.events.back().data;
+  }
+  EXPECT_EQ(d.get("/jobs?state=cancelled").j.value("total", -1), kClients * kRounds + 1);
+}
+
 TEST_F(DaemonJobs, PrioritiesOrderTheQueue) {
   Daemon& d = start_daemon();
   const auto blocker = d.submit(long_spec());
