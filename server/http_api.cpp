@@ -31,9 +31,43 @@ std::string join(const std::vector<std::string>& v, const char* sep) {
   return out;
 }
 
+// Invalid UTF-8 can only come from a client (echoed in a parse error); it is replaced,
+// never a reason to fail the answer.
 void send_json(Response& res, int status, const json& body) {
   res.status = status;
-  res.set_content(body.dump() + "\n", "application/json");
+  res.set_content(body.dump(-1, ' ', false, json::error_handler_t::replace) + "\n", "application/json");
+}
+
+// No spec nests deeper than 4 levels; far deeper bodies would only cost stack.
+constexpr int kMaxJsonDepth = 32;
+
+// json::parse with a nesting limit: too deep answers 400 naming the top-level key under
+// which it happened, before the deep value is ever built.
+json parse_body(const std::string& text) {
+  std::string top_key;
+  auto guard = [&](int depth, json::parse_event_t event, json& parsed) {
+    if (event == json::parse_event_t::key && depth == 1 && parsed.is_string()) top_key = parsed.get<std::string>();
+    if ((event == json::parse_event_t::object_start || event == json::parse_event_t::array_start) &&
+        depth > kMaxJsonDepth) {
+      std::string path;
+      if (!top_key.empty()) {
+        path = "/";
+        for (char c : top_key) path += c == '~' ? "~0" : c == '/' ? "~1" : std::string(1, c);
+      }
+      const std::string msg = "nested deeper than " + std::to_string(kMaxJsonDepth) + " levels";
+      throw ApiError(400, "the body is " + msg + "; a spec needs at most 4",
+                     json::array({{{"path", path}, {"message", msg}}}));
+    }
+    return true;
+  };
+  try {
+    return json::parse(text, guard);
+  } catch (const json::parse_error& e) {
+    std::string what = e.what();
+    if (auto close = what.find("] "); !what.empty() && what[0] == '[' && close != std::string::npos)
+      what = what.substr(close + 2);
+    throw ApiError(400, "the body is not valid JSON: " + what);
+  }
 }
 
 void send_error(Response& res, const ApiError& e) { send_json(res, e.status, e.body()); }
@@ -198,21 +232,15 @@ struct HttpApi::Impl {
     if (req.body.size() > max)
       throw ApiError(400, "the body is larger than max_body_bytes = " + std::to_string(max) + " bytes")
           .with_limit("max_body_bytes", max);
-    json body;
-    try {
-      body = json::parse(req.body);
-    } catch (const json::parse_error& e) {
-      std::string what = e.what();
-      if (auto close = what.find("] "); !what.empty() && what[0] == '[' && close != std::string::npos)
-        what = what.substr(close + 2);
-      throw ApiError(400, "the body is not valid JSON: " + what);
-    }
+    const json body = parse_body(req.body);
     const Submission sub = parse_submission(body, api.options_.limits);
     const std::int64_t id = api.store_.create_job(sub.spec.name, spec_to_json(sub.spec).dump(), sub.priority,
                                                   api.options_.limits.max_queued_jobs);
+    // Read before a worker can take it: the answer is the job as submitted.
+    const json answer = job_to_json(must_find(api, id));
     api.queue_.push(id, sub.priority);
     res.set_header("Location", "/api/v1/jobs/" + std::to_string(id));
-    send_json(res, 201, job_to_json(must_find(api, id)));
+    send_json(res, 201, answer);
   }
 
   static void list(HttpApi& api, const Request& req, Response& res, const std::string&) {
