@@ -261,11 +261,11 @@ class Daemon {
     }
   }
 
-  // SIGTERM, then waits up to timeout; returns the exit code (-1: did not exit normally).
-  // Kills it when it does not end in time, and throws.
-  int terminate(std::chrono::milliseconds timeout = 30s) {
+  // SIGTERM (or sig), then waits up to timeout; returns the exit code (-1: did not exit
+  // normally). Kills it when it does not end in time, and throws.
+  int terminate(std::chrono::milliseconds timeout = 30s, int sig = SIGTERM) {
     if (pid_ <= 0) throw std::runtime_error("the daemon is not running");
-    ::kill(pid_, SIGTERM);
+    ::kill(pid_, sig);
     const auto st = wait_exit(pid_, timeout);
     if (!st) {
       kill9();
@@ -273,7 +273,7 @@ class Daemon {
                                " ms of SIGTERM");
     }
     pid_ = -1;
-    append_line(stderr_path(), "---- harness: SIGTERM, " + describe_wait_status(*st));
+    append_line(stderr_path(), "---- harness: signal " + std::to_string(sig) + ", " + describe_wait_status(*st));
     return WIFEXITED(*st) ? WEXITSTATUS(*st) : -1;
   }
 

@@ -195,6 +195,30 @@ TEST_F(DaemonRestart, SigtermMidRunRequeuesThenRestartFinishesWithTheSameSeries)
   expect_same_run(d, id, ref, ref_id);
 }
 
+// Two workers busy and a job waiting when SIGTERM comes: both running jobs are put back
+// and resume, the waiting one runs after; the two identical jobs end identical.
+TEST_F(DaemonRestart, SigtermWithTwoBusyWorkersRequeuesBothAndResumesThem) {
+  Daemon& d = start_daemon(workers(2));
+  const auto a = d.submit(resume_spec());
+  const auto b = d.submit(resume_spec());
+  json waiting = small_spec("waiting");
+  waiting["priority"] = 5;
+  const auto c = d.submit(waiting);
+  wait_deep_in_alignment(d, a, 0.8);
+  ASSERT_EQ(d.job(b).value("state", ""), "running");
+  ASSERT_EQ(d.job(c).value("state", ""), "queued");
+  ASSERT_EQ(d.terminate(20s), 0);
+  d.start();
+  for (const auto id : {a, b, c}) EXPECT_EQ(d.wait_finished(id, 120s).value("state", ""), "succeeded") << id;
+  for (const auto id : {a, b}) {
+    EXPECT_EQ(transition_states(d.job(id)),
+              (std::vector<std::string>{"queued", "running", "queued", "running", "succeeded"}))
+        << id;
+  }
+  EXPECT_EQ(transition_states(d.job(c)), (std::vector<std::string>{"queued", "running", "succeeded"}));
+  expect_same_run(d, a, d, b);
+}
+
 TEST_F(DaemonRestart, JobsAndResultsAreAllListedAfterARestart) {
   Daemon& d = start_daemon();
   std::map<std::string, std::int64_t> id;

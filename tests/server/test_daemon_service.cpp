@@ -237,6 +237,14 @@ TEST_F(DaemonService, CommandLineFlagsAndExitCodes) {
     EXPECT_TRUE(names_limit(r, "max_particles", 77)) << "the config's limit applies";
     EXPECT_EQ(c.terminate(), 0);
   }
+  {
+    SCOPED_TRACE("the database folder is created");
+    Daemon& n = make_daemon();
+    n.options().extra_args = {"--db", (n.dir() / "deeper" / "still" / "jobs.db").string()};
+    n.start();
+    EXPECT_TRUE(fs::exists(n.dir() / "deeper" / "still" / "jobs.db"));
+    EXPECT_EQ(n.terminate(30s, SIGINT), 0) << "SIGINT ends the daemon like SIGTERM";
+  }
   EXPECT_EQ(d.terminate(), 0) << "SIGTERM of an idle daemon exits 0";
 }
 
