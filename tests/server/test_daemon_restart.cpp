@@ -201,8 +201,10 @@ TEST_F(DaemonRestart, SigtermWithTwoBusyWorkersRequeuesBothAndResumesThem) {
   Daemon& d = start_daemon(workers(2));
   const auto a = d.submit(resume_spec());
   const auto b = d.submit(resume_spec());
+  d.wait_state(a, "running");
+  d.wait_state(b, "running");
   json waiting = small_spec("waiting");
-  waiting["priority"] = 5;
+  waiting["priority"] = 5;  // after the restart it goes before the two put back
   const auto c = d.submit(waiting);
   wait_deep_in_alignment(d, a, 0.8);
   ASSERT_EQ(d.job(b).value("state", ""), "running");
