@@ -33,9 +33,9 @@ std::string join(const std::vector<std::string>& v, const char* sep) {
 
 // Invalid UTF-8 can only come from a client (echoed in a parse error); it is replaced,
 // never a reason to fail the answer.
-void send_json(Response& res, int status, const json& body) {
+void send_json(Response& res, int status, const json& body, int indent = -1) {
   res.status = status;
-  res.set_content(body.dump(-1, ' ', false, json::error_handler_t::replace) + "\n", "application/json");
+  res.set_content(body.dump(indent, ' ', false, json::error_handler_t::replace) + "\n", "application/json");
 }
 
 // No spec nests deeper than 4 levels; far deeper bodies would only cost stack.
@@ -339,6 +339,18 @@ struct HttpApi::Impl {
     res.set_content(out, "application/json");
   }
 
+  static void summary(HttpApi& api, const Request&, Response& res, const std::string& id_text) {
+    const JobRecord job = must_find(api, parse_id(id_text));
+    if (job.state != JobState::succeeded || !job.summary_json) {
+      const char* why = job.state == JobState::failed      ? "it failed (its error says why)"
+                        : job.state == JobState::cancelled ? "it was cancelled"
+                        : job.state == JobState::running   ? "it is still running"
+                                                           : "it is queued";
+      throw ApiError(404, "job " + std::to_string(job.id) + " has no summary: " + why);
+    }
+    send_json(res, 200, json::parse(*job.summary_json), 2);  // read by people with curl
+  }
+
   static void packing(HttpApi& api, const Request&, Response& res, const std::string& id_text) {
     const std::int64_t id = parse_id(id_text);
     must_find(api, id);
@@ -503,6 +515,7 @@ const std::vector<HttpApi::Impl::Route>& HttpApi::Impl::routes() {
         {"/api/v1/jobs", std::regex("/api/v1/jobs"), {{"GET", list}, {"POST", submit}}},
         {"/api/v1/jobs/{id}", std::regex(id), {{"GET", get}, {"DELETE", remove}}},
         {"/api/v1/jobs/{id}/cancel", std::regex(id + "/cancel"), {{"POST", cancel}}},
+        {"/api/v1/jobs/{id}/summary", std::regex(id + "/summary"), {{"GET", summary}}},
         {"/api/v1/jobs/{id}/series", std::regex(id + "/series"), {{"GET", series}}},
         {"/api/v1/jobs/{id}/packing", std::regex(id + "/packing"), {{"GET", packing}}},
         {"/api/v1/jobs/{id}/events", std::regex(id + "/events"), {{"GET", events}}},
