@@ -84,6 +84,15 @@ TEST_F(DaemonErrors, BadSpecsAndBodiesAreRefusedWithTheirPaths) {
     EXPECT_TRUE(is_error(d.post_json("/jobs", s), 400, "/priority"));
   }
   {
+    SCOPED_TRACE("a body nested deeper than 32 levels");
+    std::string deep;
+    for (int i = 0; i < 40; ++i) deep += "{\"x\":";
+    deep += "1";
+    deep.append(40, '}');
+    const Reply r = d.post("/jobs", "{\"alignment\": " + deep + "}", "application/json");
+    EXPECT_TRUE(is_error(r, 400, "/alignment"));
+  }
+  {
     SCOPED_TRACE("a body over --max-body-bytes");
     json s = small_spec();
     s["name"] = std::string(5000, 'x');
@@ -202,8 +211,10 @@ TEST_F(DaemonErrors, StateConflictsAndTheQueueLimit) {
     EXPECT_TRUE(is_error(d.del(id_path(queued)), 409));
   }
   {
-    SCOPED_TRACE("packing before stage 1 has ended");
+    SCOPED_TRACE("packing before stage 1 has ended, summary before the end");
     EXPECT_TRUE(is_error(d.get(id_path(queued, "/packing")), 404));
+    EXPECT_TRUE(is_error(d.get(id_path(queued, "/summary")), 404));
+    EXPECT_TRUE(is_error(d.get(id_path(run, "/summary")), 404));
   }
   {
     SCOPED_TRACE("the series of a queued job: there, but empty");
@@ -235,6 +246,7 @@ TEST_F(DaemonErrors, UnknownIdsRoutesMethodsAndBadQueries) {
     SCOPED_TRACE("GET " + p);
     EXPECT_TRUE(is_error(d.get(p), 404));
   }
+  EXPECT_TRUE(is_error(d.get("/jobs/987654/summary"), 404));
   {
     SCOPED_TRACE("cancel and delete of an unknown id");
     EXPECT_TRUE(is_error(d.post_empty("/jobs/987654/cancel"), 404));

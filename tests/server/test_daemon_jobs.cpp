@@ -174,6 +174,13 @@ TEST_F(DaemonJobs, SubmitRunsToSucceededWithSummarySeriesAndPacking) {
     EXPECT_EQ(js.j["rows"][0][2].get<double>(), a0);
   }
 
+  // The summary alone.
+  {
+    const Reply r = d.get(id_path(id, "/summary"));
+    ASSERT_EQ(r.status, 200) << describe(r);
+    EXPECT_EQ(r.j, sum);
+  }
+
   const Reply pk = d.get(id_path(id, "/packing"));
   ASSERT_EQ(pk.status, 200) << describe(pk);
   EXPECT_EQ(pk.content_type(), "application/octet-stream");
@@ -213,6 +220,7 @@ TEST_F(DaemonJobs, SubmitRunsToSucceededWithSummarySeriesAndPacking) {
   EXPECT_TRUE(is_error(d.get(id_path(id)), 404));
   EXPECT_TRUE(is_error(d.get(id_path(id, "/series")), 404));
   EXPECT_TRUE(is_error(d.get(id_path(id, "/packing")), 404));
+  EXPECT_TRUE(is_error(d.get(id_path(id, "/summary")), 404));
   EXPECT_EQ(d.get("/jobs").j.value("total", -1), 0);
 }
 
@@ -343,6 +351,7 @@ TEST_F(DaemonJobs, CancelQueuedAndRunningJobs) {
   EXPECT_LT(took, 1.5) << "the running job took " << took << " s to end cancelled";
   EXPECT_EQ(c3.j.value("state", ""), "cancelled") << "the cancel answer (it may wait 2 s) normally shows cancelled";
   EXPECT_TRUE(j["summary"].is_null());
+  EXPECT_TRUE(is_error(d.get(id_path(run, "/summary")), 404)) << "a cancelled job has no summary";
   EXPECT_TRUE(j["error"].is_null());
   EXPECT_TRUE(is_time(j["started_at"]));
   EXPECT_TRUE(is_time(j["finished_at"]));

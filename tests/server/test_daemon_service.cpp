@@ -133,7 +133,8 @@ TEST_F(DaemonService, OpenApiDocumentHasEveryRoute) {
       {"/jobs", "post"},          {"/jobs", "get"},          {"/jobs/{id}", "get"},
       {"/jobs/{id}/cancel", "post"}, {"/jobs/{id}", "delete"}, {"/jobs/{id}/series", "get"},
       {"/jobs/{id}/packing", "get"}, {"/jobs/{id}/events", "get"}, {"/presets", "get"},
-      {"/health", "get"},         {"/metrics", "get"},       {"/openapi.json", "get"}};
+      {"/health", "get"},         {"/metrics", "get"},       {"/openapi.json", "get"},
+      {"/jobs/{id}/summary", "get"}};
   for (const auto& [p, m] : routes) EXPECT_TRUE(have[p].count(m)) << "no " << m << " " << p << " in the OpenAPI paths";
 }
 
