@@ -124,6 +124,7 @@ TEST_F(DaemonRestart, KillNineInStageOneThenRestartFinishesWithTheSameSeries) {
   const auto behind = d.submit(small_spec("behind"));  // queued at the crash, untouched by it
 
   const json before = wait_deep_in(d, id, "packing", 1.2);
+  EXPECT_GT(d.get(id_path(id, "/series?stage=packing")).j.value("total", 0L), 0) << "stage 1 rows grow while it runs";
   EXPECT_FALSE(before.value("has_packing", true));
   EXPECT_TRUE(before["alpha"].is_null()) << "alpha is null until stage 2 has begun";
   d.kill9();
@@ -277,6 +278,17 @@ TEST_F(DaemonRestart, JobsAndResultsAreAllListedAfterARestart) {
     EXPECT_EQ(d.get(id_path(id["ok-1"], "/packing")).status, 200);
     const json h = d.health();
     EXPECT_EQ(h.value("queue_depth", -1), 0);
+    // The gauges come from the store, not from counters of this process.
+    const std::string m = d.raw_get("/metrics").body;
+    EXPECT_NE(m.find("magalign_jobs{state=\"succeeded\"} 2"), std::string::npos) << m.substr(0, 600);
+    EXPECT_NE(m.find("magalign_jobs{state=\"failed\"} 1"), std::string::npos);
+    EXPECT_NE(m.find("magalign_jobs{state=\"cancelled\"} 1"), std::string::npos);
+    // The event stream of a finished job: its final state, then the end.
+    const SseStream s = read_events(d, id_path(id["failed"], "/events"), 20s);
+    EXPECT_TRUE(s.ended_by_server);
+    ASSERT_EQ(s.events.size(), 1u);
+    EXPECT_EQ(s.events[0].j.value("state", ""), "failed");
+    EXPECT_TRUE(s.events[0].j["error"].is_string()) << s.events[0].data;
     if (round == 0) d.kill9();
   }
   // Ids go on after a restart: never reused.
