@@ -418,8 +418,9 @@ inline json small_spec(const std::string& name = "t", double duration_us = 0.2, 
               {"packing", {{"settle_max_us", 20}}},
               {"alignment", {{"field_T", 1.0}, {"duration_us", duration_us}}}};
 }
-// A job that runs for several seconds, to be caught while running.
-inline json long_spec(const std::string& name = "long", double duration_us = 6) {
+// A job that runs for a long while (about 20 s here with the default), to be caught while
+// running and then cancelled: a slow or loaded machine only gives more room.
+inline json long_spec(const std::string& name = "long", double duration_us = 30) {
   return small_spec(name, duration_us);
 }
 
