@@ -1,6 +1,9 @@
 #include "job_store.hpp"
 
+#include <fcntl.h>
 #include <sqlite3.h>
+#include <sys/file.h>
+#include <unistd.h>
 
 #include <chrono>
 #include <cmath>
@@ -249,6 +252,12 @@ JobStore::JobStore(const std::filesystem::path& path) : path_(path) {
     throw StoreError(path.string() + ": cannot open the database: " + what);
   }
   try {
+    // One daemon per database: two would each take the other's running jobs for crashed
+    // ones. The lock goes with the process, also after kill -9.
+    lock_fd_ = ::open(path.string().c_str(), O_RDWR | O_CLOEXEC);
+    if (lock_fd_ < 0 || ::flock(lock_fd_, LOCK_EX | LOCK_NB) != 0)
+      throw StoreError(path.string() + ": the database is in use by another process (another magalignd?); give "
+                       "each daemon its own --db");
     sqlite3_busy_timeout(db_, 5000);  // another process (a backup, the sqlite3 shell) may hold the lock briefly
     {
       Statement wal(db_, "PRAGMA journal_mode = WAL");
@@ -263,11 +272,15 @@ JobStore::JobStore(const std::filesystem::path& path) : path_(path) {
   } catch (...) {
     sqlite3_close(db_);
     db_ = nullptr;
+    if (lock_fd_ >= 0) ::close(lock_fd_);
     throw;
   }
 }
 
-JobStore::~JobStore() { sqlite3_close(db_); }
+JobStore::~JobStore() {
+  sqlite3_close(db_);
+  ::close(lock_fd_);  // releases the lock
+}
 
 void JobStore::migrate() {
   exec("CREATE TABLE IF NOT EXISTS schema_version (version INTEGER NOT NULL)");

@@ -84,8 +84,9 @@ class JobStore {
   // The schema this build writes; migrations 1..kSchemaVersion are applied on open.
   static const int kSchemaVersion;
 
-  // Creates the folder of path and the file when missing, sets WAL mode and a busy
-  // timeout, and migrates. Throws StoreError (also for a database newer than this build).
+  // Creates the folder of path and the file when missing, locks it against a second
+  // store (another daemon), sets WAL mode and a busy timeout, and migrates. Throws
+  // StoreError (also for a database in use, or newer than this build).
   explicit JobStore(const std::filesystem::path& path);
   ~JobStore();
   JobStore(const JobStore&) = delete;
@@ -168,6 +169,7 @@ class JobStore {
 
   std::mutex mutex_;
   sqlite3* db_ = nullptr;
+  int lock_fd_ = -1;  // flock on the database file: one store per file
   std::filesystem::path path_;
   TransitionListener listener_;
 };

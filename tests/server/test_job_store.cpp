@@ -7,6 +7,7 @@
 #include <fstream>
 #include <filesystem>
 #include <limits>
+#include <memory>
 #include <string>
 
 #include <gtest/gtest.h>
@@ -100,6 +101,18 @@ TEST_F(JobStoreTest, RefusesADatabaseFromANewerVersion) {
   } catch (const StoreError& e) {
     EXPECT_NE(std::string(e.what()).find("schema version 99"), std::string::npos) << e.what();
   }
+}
+
+TEST_F(JobStoreTest, ASecondStoreOnTheSameFileIsRefusedUntilTheFirstCloses) {
+  auto first = std::make_unique<JobStore>(db());
+  try {
+    JobStore second(db());
+    FAIL() << "two stores opened one database";
+  } catch (const StoreError& e) {
+    EXPECT_NE(std::string(e.what()).find("in use"), std::string::npos) << e.what();
+  }
+  first.reset();
+  EXPECT_NO_THROW(JobStore{db()});
 }
 
 TEST_F(JobStoreTest, NotADatabaseIsAStoreError) {
