@@ -61,6 +61,7 @@ class Engine {
   std::string compute_forces(double dt, StageTimes& times);
 
   Sample observe(Stage stage) const;
+  Frame frame(Stage stage) const;
   std::vector<double> cos_histogram(int bins) const;
   double rms_speed() const;
   double max_speed() const;

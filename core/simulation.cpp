@@ -139,7 +139,9 @@ struct Simulation::Impl {
   Summary summary;
   std::string packing_blob;
   std::string failure;   // a failure found while setting up a stage
-  long alignment_steps = 0, sample_steps = 1;
+  long alignment_steps = 0, sample_steps = 1, frame_steps = 1;
+  bool frame_due = false;    // a stage 2 frame is to be handed out
+  long last_frame_step = -1; // the stage 2 step of the last frame handed out
   double dt1 = 0;            // current stage 1 step
   double next_sample_t = 0;  // stage 1 samples by time (its step varies)
   double packing_time_estimate = 0;
@@ -267,7 +269,15 @@ struct Simulation::Impl {
     packing_blob = blob;
     failure = engine->compute_forces(model.dt_alignment, summary.time_alignment);
     sample_steps = std::max(1L, std::lround(model.sample_every / model.dt_alignment));
+    frame_steps = snapshot_steps();
+    frame_due = true;
     record(engine->observe(Stage::alignment));
+  }
+
+  long snapshot_steps() const {
+    const double every = spec.output.snapshot_every_us ? *spec.output.snapshot_every_us * 1e-6
+                                                       : model.duration / spec.output.snapshot_count;
+    return std::max(1L, std::lround(every / model.dt_alignment));
   }
 
   void record(const Sample& s) {
@@ -409,6 +419,7 @@ Simulation Simulation::resume(const Spec& spec, const std::string& blob) {
   const bool s2 = I.stage != Stage::packing;
   I.engine = std::make_unique<Engine>(I.model, std::move(s), s2, s2 && I.model.field.norm() > 0);
   if (s2) I.sample_steps = std::max(1L, std::lround(I.model.sample_every / I.model.dt_alignment));
+  if (s2) I.frame_steps = I.snapshot_steps();
   return sim;
 }
 
@@ -437,6 +448,11 @@ RunResult Simulation::run(const Hooks& hooks) {
   auto emit = [&]() {
     if (I.fresh_sample && hooks.on_sample) hooks.on_sample(I.last_sample);
     I.fresh_sample = false;
+    if (I.frame_due && I.stage != Stage::packing && I.engine->state().step != I.last_frame_step) {
+      I.last_frame_step = I.engine->state().step;
+      if (hooks.on_frame) hooks.on_frame(I.engine->frame(Stage::alignment));
+    }
+    I.frame_due = false;
   };
   emit();
 
@@ -454,6 +470,7 @@ RunResult Simulation::run(const Hooks& hooks) {
     }
     const long step = e.state().step;
     if (packing && e.state().lid_z <= I.model.final_height) I.hold_time += dt;
+    if (!packing && step % I.frame_steps == 0) I.frame_due = true;
     if (packing ? e.state().time >= I.next_sample_t : step % I.sample_steps == 0) {
       if (packing) I.next_sample_t += I.model.packing_sample_every;
       auto t0 = Clock::now();
@@ -461,6 +478,7 @@ RunResult Simulation::run(const Hooks& hooks) {
       stage_times().observe_s += std::chrono::duration<double>(Clock::now() - t0).count();
       emit();
     }
+    if (I.frame_due) emit();
     if (packing && step % kPollSteps == 0 && e.state().lid_z <= I.model.final_height &&
         (e.rms_speed() < I.model.settle_rms_speed || I.hold_time >= I.model.settle_max_time)) {
       I.summary.settled = e.rms_speed() < I.model.settle_rms_speed;
@@ -479,6 +497,7 @@ RunResult Simulation::run(const Hooks& hooks) {
     if (!packing) {
       const bool plateau = step % I.sample_steps == 0 && I.plateau_reached();
       if (plateau || step >= I.alignment_steps) {
+        I.frame_due = true;  // the end always has a frame
         I.finish_alignment(plateau);
         emit();
         close_stage_clock();
@@ -516,6 +535,7 @@ RunResult Simulation::run(const Hooks& hooks) {
 }
 
 std::string Simulation::checkpoint() const { return impl_->checkpoint(); }
+Frame Simulation::frame() const { return impl_->engine->frame(impl_->stage == Stage::packing ? Stage::packing : Stage::alignment); }
 std::string Simulation::packing() const {
   if (impl_->packing_blob.empty()) throw std::logic_error("stage 1 has not ended yet");
   return impl_->packing_blob;

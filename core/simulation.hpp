@@ -3,6 +3,7 @@
 // interface the CLI and the daemon use: run with hooks, checkpoint, resume, summary.
 #pragma once
 
+#include <array>
 #include <functional>
 #include <memory>
 #include <string>
@@ -30,6 +31,21 @@ struct Sample {
   double packing_fraction = 0;  // sphere volume / (side^2 x bed height)
   double lid_height_d = 0;
   double rms_speed_m_s = 0;
+};
+
+// Where every sphere is and which way its moment points at one instant: what a picture of
+// the bed needs, and nothing of the engine's internals.
+struct Frame {
+  Stage stage = Stage::alignment;
+  long step = 0;
+  double t_s = 0;  // stage time
+  double alpha = 0;
+  double side_m = 0, lid_m = 0;                    // container [0, side]^2 x [0, lid]
+  std::array<double, 3> field_dir = {0, 0, 1};     // unit
+  std::vector<std::array<double, 3>> centre_m;     // (n_spheres x 3)
+  std::vector<std::array<double, 3>> moment_dir;   // (n_spheres x 3) unit, along +-easy axis
+  std::vector<double> radius_m;                    // (n_spheres)
+  std::vector<int> body;                           // (n_spheres) owning body
 };
 
 struct Progress {
@@ -93,6 +109,7 @@ struct Hooks {
   std::function<bool()> stop_requested;                  // polled every few steps
   std::function<void(const std::string&)> on_packing;    // packing blob, once stage 1 ends
   std::function<void(const std::string&)> on_checkpoint; // every checkpoint_every_s of wall time
+  std::function<void(const Frame&)> on_frame;            // stage 2 start, every snapshot interval, end
   double progress_every_s = 0.25;
   double checkpoint_every_s = 0;  // 0: never
 };
@@ -119,6 +136,7 @@ class Simulation {
 
   std::string checkpoint() const;
   std::string packing() const;  // only valid once stage 1 has ended
+  Frame frame() const;          // the bed as it is now
   Stage stage() const;
   const Summary& summary() const;
   const std::vector<Sample>& series(Stage s) const;

@@ -70,6 +70,8 @@ struct OutputSpec {
   double sample_every_us = 0.01;          // stage 2 series interval
   double packing_sample_every_us = 1.0;   // stage 1 series interval
   int histogram_bins = 20;                // cos(phi) histogram in the summary
+  int snapshot_count = 10;                // stage 2 frames for pictures, evenly spaced, plus t = 0
+  std::optional<double> snapshot_every_us;  // unset ("auto"): duration / snapshot_count
 };
 
 struct Spec {

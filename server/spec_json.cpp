@@ -354,10 +354,14 @@ void read_numerics(Reader& r, const json& j, NumericsSpec& s) {
 
 void read_output(Reader& r, const json& j, OutputSpec& s) {
   const std::string p = "/output";
-  if (!r.object(j, p, {"sample_every_us", "packing_sample_every_us", "histogram_bins"})) return;
+  if (!r.object(j, p, {"sample_every_us", "packing_sample_every_us", "histogram_bins", "snapshot_count",
+                       "snapshot_every_us"}))
+    return;
   r.number(j, p, "sample_every_us", s.sample_every_us, positive());
   r.number(j, p, "packing_sample_every_us", s.packing_sample_every_us, positive());
   r.integer(j, p, "histogram_bins", s.histogram_bins, 1, 1000);
+  r.integer(j, p, "snapshot_count", s.snapshot_count, 1, 1000);
+  r.number_or_word(j, p, "snapshot_every_us", s.snapshot_every_us, positive(), "auto");
 }
 
 void read_top(Reader& r, const json& j, Spec& s) {
@@ -568,6 +572,8 @@ json spec_to_json(const Spec& s) {
       {"sample_every_us", s.output.sample_every_us},
       {"packing_sample_every_us", s.output.packing_sample_every_us},
       {"histogram_bins", s.output.histogram_bins},
+      {"snapshot_count", s.output.snapshot_count},
+      {"snapshot_every_us", opt(s.output.snapshot_every_us, "auto")},
   };
   return j;
 }

@@ -543,3 +543,62 @@ TEST(SimulationSummary, NormalDampingRatioOfTheTableOneContact) {
 
 }  // namespace
 }  // namespace magalign
+
+namespace magalign {
+namespace {
+
+// Frames for pictures: one at t = 0, then every duration / snapshot_count, the last at the
+// end; each matches the series sample of its step; a resumed run hands out the rest.
+TEST(SimulationFrames, StartEveryIntervalAndEnd) {
+  Spec spec = small_spec();
+  spec.output.snapshot_count = 4;
+  Simulation sim(spec);
+  std::vector<Frame> frames;
+  Hooks h;
+  h.on_frame = [&](const Frame& f) { frames.push_back(f); };
+  ASSERT_EQ(sim.run(h).status, RunStatus::completed);
+  const long steps = sim.summary().steps_alignment;
+  ASSERT_EQ(frames.size(), 5u);
+  EXPECT_EQ(frames.front().step, 0);
+  EXPECT_EQ(frames.back().step, steps);
+  for (size_t k = 0; k < frames.size(); ++k) {
+    const Frame& f = frames[k];
+    EXPECT_EQ(f.stage, Stage::alignment);
+    EXPECT_NEAR(double(f.step), double(k) * steps / 4.0, 0.5 * k + 0.5) << k;  // interval rounded to steps
+    ASSERT_EQ(f.centre_m.size(), 60u);
+    ASSERT_EQ(f.moment_dir.size(), 60u);
+    double alpha = 0;
+    for (size_t i = 0; i < f.centre_m.size(); ++i) {
+      const auto& d = f.moment_dir[i];
+      EXPECT_NEAR(d[0] * d[0] + d[1] * d[1] + d[2] * d[2], 1.0, 1e-12);
+      EXPECT_GE(f.centre_m[i][2], 0.0);
+      EXPECT_LE(f.centre_m[i][2], f.lid_m);
+      alpha += d[0] * f.field_dir[0] + d[1] * f.field_dir[1] + d[2] * f.field_dir[2];
+    }
+    EXPECT_NEAR(alpha / 60, f.alpha, 1e-12);
+  }
+  EXPECT_NEAR(frames.front().alpha, sim.series(Stage::alignment).front().alpha, 1e-15);
+  EXPECT_NEAR(frames.back().alpha, sim.summary().alpha_final, 1e-15);
+
+  // Stop after the second frame, resume: the remaining frames are the same.
+  Simulation first(spec);
+  std::vector<Frame> got;
+  Hooks stop;
+  stop.on_frame = [&](const Frame& f) { got.push_back(f); };
+  stop.stop_requested = [&] { return got.size() >= 2; };
+  ASSERT_EQ(first.run(stop).status, RunStatus::cancelled);
+  const size_t before = got.size();
+  Simulation resumed = Simulation::resume(spec, first.checkpoint());
+  Hooks rest;
+  rest.on_frame = [&](const Frame& f) { got.push_back(f); };
+  ASSERT_EQ(resumed.run(rest).status, RunStatus::completed);
+  ASSERT_EQ(got.size(), frames.size()) << before << " before the stop";
+  for (size_t k = 0; k < got.size(); ++k) {
+    EXPECT_EQ(got[k].step, frames[k].step);
+    EXPECT_EQ(got[k].alpha, frames[k].alpha);
+    EXPECT_EQ(got[k].centre_m, frames[k].centre_m);
+  }
+}
+
+}  // namespace
+}  // namespace magalign

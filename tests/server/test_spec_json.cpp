@@ -52,6 +52,8 @@ void expect_same(const Spec& a, const Spec& b) {
   EXPECT_EQ(a.output.sample_every_us, b.output.sample_every_us);
   EXPECT_EQ(a.output.packing_sample_every_us, b.output.packing_sample_every_us);
   EXPECT_EQ(a.output.histogram_bins, b.output.histogram_bins);
+  EXPECT_EQ(a.output.snapshot_count, b.output.snapshot_count);
+  EXPECT_EQ(a.output.snapshot_every_us, b.output.snapshot_every_us);
 }
 
 // The issues parse_spec reports for j; fails the test if it accepts j.
@@ -132,6 +134,8 @@ TEST(ParseSpec, EveryKeyChangedRoundTrips) {
   s.output.sample_every_us = 0.02;
   s.output.packing_sample_every_us = 0.5;
   s.output.histogram_bins = 40;
+  s.output.snapshot_count = 7;
+  s.output.snapshot_every_us = 0.25;
   json j = spec_to_json(s);
   expect_same(parse_spec(j), s);
   // Through text as well, as spec.json is written and read.
@@ -156,7 +160,9 @@ TEST(SpecToJson, WritesEveryKeyAndTheWordsForUnsetOptionals) {
   EXPECT_EQ(j["alignment"].size(), 6u);
   EXPECT_EQ(j["alignment"]["plateau"].size(), 3u);
   EXPECT_EQ(j["numerics"].size(), 3u);
-  EXPECT_EQ(j["output"].size(), 3u);
+  EXPECT_EQ(j["output"].size(), 5u);
+  EXPECT_EQ(j["output"]["snapshot_every_us"], "auto");
+  EXPECT_EQ(j["output"]["snapshot_count"], 10);
 }
 
 TEST(ParseSpec, TopLevelMustBeAnObject) {
@@ -219,6 +225,8 @@ TEST(ParseSpec, OutOfRangeNamesTheRange) {
             "must be >= 0, got -1");
   EXPECT_EQ(only_issue({{"particles", {{"count", 0}}}}, "/particles/count"),
             "must be an integer in [1, 2000000], got 0");
+  EXPECT_NE(only_issue({{"output", {{"snapshot_count", 0}}}}, "/output/snapshot_count"), "");
+  EXPECT_NE(only_issue({{"output", {{"snapshot_every_us", -1}}}}, "/output/snapshot_every_us"), "");
   EXPECT_EQ(only_issue({{"output", {{"histogram_bins", 1001}}}}, "/output/histogram_bins"),
             "must be an integer in [1, 1000], got 1001");
 }
