@@ -535,6 +535,36 @@ RunResult Simulation::run(const Hooks& hooks) {
 }
 
 std::string Simulation::checkpoint() const { return impl_->checkpoint(); }
+Frame Simulation::packing_frame(const std::string& blob) {
+  BlobReader r(blob);
+  if (r.pod<std::uint64_t>() != kPackingMagic) throw std::invalid_argument("not a magalign packing file");
+  if (r.pod<std::uint32_t>() != kFormatVersion) throw std::invalid_argument("packing file of an unsupported version");
+  const int n = r.pod<int>();
+  const double diameter = r.pod<double>();
+  r.pod<double>();  // body mass
+  Frame f;
+  f.stage = Stage::packing;
+  f.side_m = r.pod<double>();
+  r.pod<double>();  // final lid height; the lid as stored follows the arrays
+  if (!r.pod<bool>()) throw std::invalid_argument("packing of clumps: not supported yet");
+  const auto x = r.array<Vec3>();
+  const auto q = r.array<Quat>();
+  r.array<Vec3>(), r.array<std::uint8_t>();  // wall springs
+  f.lid_m = r.pod<double>();
+  if (static_cast<int>(x.size()) != n || static_cast<int>(q.size()) != n)
+    throw std::invalid_argument("packing file is corrupt");
+  const Vec3 axis(0, 0, 1);  // the easy axis in the body frame (Model::easy_axis_body)
+  for (int b = 0; b < n; ++b) {
+    const Vec3 d = q[b] * axis;
+    f.centre_m.push_back({x[b].x(), x[b].y(), x[b].z()});
+    f.moment_dir.push_back({d.x(), d.y(), d.z()});
+    f.radius_m.push_back(0.5 * diameter);
+    f.body.push_back(b);
+    f.alpha += d.z() / n;
+  }
+  return f;
+}
+
 Frame Simulation::frame() const { return impl_->engine->frame(impl_->stage == Stage::packing ? Stage::packing : Stage::alignment); }
 std::string Simulation::packing() const {
   if (impl_->packing_blob.empty()) throw std::logic_error("stage 1 has not ended yet");

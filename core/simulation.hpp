@@ -137,6 +137,9 @@ class Simulation {
   std::string checkpoint() const;
   std::string packing() const;  // only valid once stage 1 has ended
   Frame frame() const;          // the bed as it is now
+  // The bed of a packing blob, without a spec: easy axes as packed (no moments yet: their
+  // direction is +easy axis, alpha its mean z component). Throws std::invalid_argument.
+  static Frame packing_frame(const std::string& packing_blob);
   Stage stage() const;
   const Summary& summary() const;
   const std::vector<Sample>& series(Stage s) const;

@@ -4,6 +4,8 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
+
 #include <bit>
 #include <cstdint>
 #include <cstdio>
@@ -598,6 +600,30 @@ TEST(SimulationFrames, StartEveryIntervalAndEnd) {
     EXPECT_EQ(got[k].alpha, frames[k].alpha);
     EXPECT_EQ(got[k].centre_m, frames[k].centre_m);
   }
+}
+
+}  // namespace
+}  // namespace magalign
+
+namespace magalign {
+namespace {
+
+TEST(SimulationFrames, PackingFrameIsTheBedOfThePackingFile) {
+  const Spec spec = small_spec();
+  Simulation sim(spec);
+  ASSERT_EQ(sim.run().status, RunStatus::completed);
+  const Frame f = Simulation::packing_frame(sim.packing());
+  ASSERT_EQ(f.centre_m.size(), 60u);
+  EXPECT_EQ(f.stage, Stage::packing);
+  EXPECT_DOUBLE_EQ(f.radius_m[0], 0.5e-6);
+  EXPECT_DOUBLE_EQ(f.side_m, 4e-6);
+  EXPECT_NEAR(f.lid_m / 1e-6, sim.summary().lid_height_d, 1e-9);
+  // Stage 2 starts from the same positions (velocities zeroed, axes drawn anew).
+  const Frame s2 = Simulation::from_packing(spec, sim.packing()).frame();
+  std::vector<std::array<double, 3>> a = f.centre_m, b = s2.centre_m;
+  std::sort(a.begin(), a.end()), std::sort(b.begin(), b.end());
+  EXPECT_EQ(a, b);
+  EXPECT_THROW(Simulation::packing_frame("not a packing"), std::invalid_argument);
 }
 
 }  // namespace
