@@ -2,6 +2,7 @@
 // command line (flags, exit codes, the listening line), against docs/api.md.
 #include <regex>
 #include <set>
+#include <thread>
 
 #include "daemon_harness.hpp"
 
@@ -104,6 +105,36 @@ TEST_F(DaemonService, HealthAndMetricsAnswer) {
         3s);
     EXPECT_GE(metric(t, "magalign_http_requests_total", {"route=\"other\"", "status=\"404\""}).value_or(0), 1.0) << t;
   }
+}
+
+// --http-threads 2: an open event stream holds one thread, the other keeps answering; the
+// gauges show the running job.
+TEST_F(DaemonService, AnEventStreamHoldsOneHttpThreadTheRestAnswer) {
+  DaemonOptions o;
+  o.extra_args = {"--http-threads", "2"};
+  Daemon& d = start_daemon(o);
+  const auto id = d.submit(long_spec());
+  d.wait_state(id, "running");
+  SseStream stream;
+  std::thread reader([&] { stream = read_events(d, "/jobs/" + std::to_string(id) + "/events", 60s); });
+  std::this_thread::sleep_for(300ms);
+  const auto t0 = Clock::now();
+  for (int i = 0; i < 20; ++i) EXPECT_EQ(d.get("/health").status, 200) << i;
+  EXPECT_LT(seconds_since(t0), 10.0);
+  std::string m;
+  poll_until(
+      [&] {
+        m = d.raw_get("/metrics").body;
+        return metric(m, "magalign_particle_steps_per_second").value_or(0) > 0;
+      },
+      5s);
+  EXPECT_GT(metric(m, "magalign_particle_steps_per_second").value_or(0), 0.0) << "a job runs: steps per second > 0";
+  EXPECT_EQ(metric(m, "magalign_busy_workers"), 1.0);
+  EXPECT_EQ(metric(m, "magalign_jobs", {"state=\"running\""}), 1.0);
+  EXPECT_EQ(d.post_empty("/jobs/" + std::to_string(id) + "/cancel").status, 200);
+  reader.join();
+  EXPECT_TRUE(stream.ended_by_server);
+  EXPECT_GE(stream.events.size(), 2u);
 }
 
 TEST_F(DaemonService, OpenApiDocumentHasEveryRoute) {
