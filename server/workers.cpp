@@ -150,7 +150,6 @@ void WorkerPool::execute(const JobRecord& job, const std::shared_ptr<std::atomic
   std::optional<Simulation> sim;
   double prior_wall_s = 0;
   std::string note = job.started_ms ? "started over (no checkpoint)" : "started";
-  std::string resume_problem;
   bool resumed = false;
   if (!spec_problem && checkpoint) {
     try {
@@ -160,12 +159,10 @@ void WorkerPool::execute(const JobRecord& job, const std::shared_ptr<std::atomic
       note = "resumed from the checkpoint of " + iso8601_utc(checkpoint->at_ms) + " (" +
              where(checkpoint->stage, checkpoint->step) + ")";
     } catch (const std::exception& e) {
-      resume_problem = e.what();
       note = std::string("started over: the checkpoint could not be used (") + e.what() + ")";
     }
   }
   if (!store_.start_job(id, note)) return;
-  if (!resume_problem.empty()) log_("job " + std::to_string(id) + ": " + note);
   log_("job " + std::to_string(id) + " (" + job.name + "): " + note);
 
   if (spec_problem) {

@@ -195,6 +195,20 @@ TEST_F(WorkersTest, AfterACrashRowsBeyondTheCheckpointAreReplacedNotDuplicated) 
   expect_matches(id, ref);
 }
 
+TEST_F(WorkersTest, ACheckpointThatCannotBeUsedMeansAStartOver) {
+  const Reference ref = run_directly(tiny_spec());
+  JobQueue queue;
+  const auto id = submit(tiny_spec(), queue);
+  store_->save_checkpoint(id, {"not a checkpoint", Stage::alignment, 64, 1.0, 0});
+  store_->append_series(id, {{0, Sample{}}});
+  WorkerPool pool(*store_, queue, hub_, {});
+  pool.start();
+  ASSERT_TRUE(wait_for(id, [](const JobRecord& j) { return is_finished(j.state); }));
+  pool.stop();
+  expect_matches(id, ref);
+  EXPECT_NE(store_->job(id)->transitions[1].note.find("started over"), std::string::npos);
+}
+
 TEST_F(WorkersTest, ACancelledRunningJobStopsWithinASecond) {
   JobQueue queue;
   WorkerPool pool(*store_, queue, hub_, {});
