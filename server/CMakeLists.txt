@@ -9,9 +9,25 @@ add_library(magalign_service STATIC
 target_include_directories(magalign_service PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(magalign_service PUBLIC magalign_core nlohmann_json::nlohmann_json)
 
+# Pictures: frame files, the scene of a frame, the OSMesa renderer and PNG encoding. No
+# Eigen in these headers either (the daemon will render).
+find_package(PkgConfig REQUIRED)
+find_package(PNG REQUIRED)
+pkg_check_modules(OSMESA REQUIRED IMPORTED_TARGET osmesa)
+add_library(magalign_render STATIC
+  frame_file.cpp
+  colour_map.cpp
+  bitmap_font.cpp
+  scene.cpp
+  png_writer.cpp
+  renderer.cpp
+)
+target_include_directories(magalign_render PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(magalign_render PUBLIC magalign_service PRIVATE PkgConfig::OSMESA PNG::PNG)
+
 add_executable(magalign cli_main.cpp)
 target_compile_definitions(magalign PRIVATE MAGALIGN_VERSION="${PROJECT_VERSION}")
-target_link_libraries(magalign PRIVATE magalign_service Threads::Threads)
+target_link_libraries(magalign PRIVATE magalign_service magalign_render Threads::Threads)
 
 # The daemon: jobs (store, queue, workers, events; no HTTP) and the REST layer on top.
 find_package(SQLite3 REQUIRED)

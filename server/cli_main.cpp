@@ -10,13 +10,17 @@
 #include <cstdio>
 #include <filesystem>
 #include <iostream>
+#include <limits>
 #include <optional>
 #include <sstream>
 #include <string>
 #include <vector>
 
+#include "frame_file.hpp"
 #include "presets.hpp"
+#include "renderer.hpp"
 #include "result_files.hpp"
+#include "scene.hpp"
 #include "simulation.hpp"
 #include "spec_json.hpp"
 
@@ -47,12 +51,27 @@ Usage:
       --packing FILE starts stage 2 from a packing.bin of an earlier run (same particles,
       container and filling density) instead of packing anew.
       Writes into DIR: spec.json (the full resolved spec), summary.json, series.csv
-      (stage 2; t_s = 0 when the field switches on), packing_series.csv (stage 1) and
-      packing.bin (the packed bed, reusable with --packing).
+      (stage 2; t_s = 0 when the field switches on), packing_series.csv (stage 1),
+      packing.bin (the packed bed, reusable with --packing) and frames/frame-STEP.bin
+      (the bed at the start of stage 2, every output.snapshot_every_us and at the end,
+      for 'magalign render').
       Ctrl-C stops the run and writes DIR/checkpoint.bin; --checkpoint-every also writes
       it every SECONDS of wall time while running.
   magalign resume DIR [--quiet] [--checkpoint-every SECONDS]
       Continue an interrupted run from DIR/spec.json and DIR/checkpoint.bin.
+  magalign render DIR [--frame N | --t T_US] [--view iso|front|top] [--slab THICKNESS_D]
+                  [--arrows] [--width W] [--height H] --out FILE.png
+  magalign render --packing FILE [--view ...] [--slab ...] [--arrows] [--width W]
+                  [--height H] --out FILE.png
+      Draw a frame of a result folder (default: the last; --frame N: the N-th, 0 the
+      first; --t: the one nearest T_US microseconds of stage 2) or the bed of a packing
+      file, as a PNG: spheres coloured by cos(phi) between moment and field (viridis,
+      -1 dark purple to +1 yellow) with a colour bar, the container and the field.
+      --view: iso (default), front (the field in the image plane) or top (down the z
+      axis). --slab: only the spheres whose centres lie in a slice THICKNESS_D particle
+      diameters thick through the container's centre, square to the view. --arrows: an
+      arrow along each moment. Sizes 64 to 4096 pixels a side, default 1024; give one
+      of --width and --height for a square picture.
   magalign validate [SPEC.json] [--preset NAME] [--set key.path=value]...
       Check a spec and print figures that follow from it, or every problem found.
   magalign presets [NAME]
@@ -64,7 +83,7 @@ Spec keys, units, defaults and ranges: docs/spec.md.
 Exit codes:
   0    done
   1    the run failed (numerical blow-up: the reason and step are printed and stored
-       in DIR/summary.json)
+       in DIR/summary.json), or a picture could not be drawn
   2    bad usage or an invalid spec
   3    a file could not be read or written
   130  interrupted (Ctrl-C or SIGTERM); continue with 'magalign resume DIR'
@@ -101,6 +120,9 @@ struct Args {
   std::vector<std::string> sets;
   bool quiet = false;
   double checkpoint_every_s = 0;
+  // render: checked by cmd_render
+  std::optional<std::string> frame, t_us, view, slab, width, height;
+  bool arrows = false;
 };
 
 // Accepts "--opt value" and "--opt=value". allowed: the options this command takes.
@@ -125,9 +147,9 @@ Args parse_args(const std::vector<std::string>& argv, const std::string& command
     }
     if (!is_allowed(name))
       throw UsageError("unknown option " + name + " for 'magalign " + command + "'; see 'magalign help'");
-    if (name == "--quiet") {
-      if (has_value) throw UsageError("--quiet takes no value");
-      a.quiet = true;
+    if (name == "--quiet" || name == "--arrows") {
+      if (has_value) throw UsageError(name + " takes no value");
+      (name == "--quiet" ? a.quiet : a.arrows) = true;
       continue;
     }
     if (!has_value) {
@@ -143,6 +165,18 @@ Args parse_args(const std::vector<std::string>& argv, const std::string& command
       a.packing = value;
     } else if (name == "--out") {
       a.out = value;
+    } else if (name == "--frame") {
+      a.frame = value;
+    } else if (name == "--t") {
+      a.t_us = value;
+    } else if (name == "--view") {
+      a.view = value;
+    } else if (name == "--slab") {
+      a.slab = value;
+    } else if (name == "--width") {
+      a.width = value;
+    } else if (name == "--height") {
+      a.height = value;
     } else if (name == "--checkpoint-every") {
       std::size_t used = 0;
       double s = -1;
@@ -333,6 +367,13 @@ int drive(Simulation& sim, const RunContext& ctx) {
       hook_error = e;
     }
   };
+  hooks.on_frame = [&](const Frame& f) {
+    try {
+      write_frame_file(ctx.dir / "frames", f);
+    } catch (const FileError& e) {
+      hook_error = e;
+    }
+  };
   if (ctx.checkpoint_every_s > 0) {
     hooks.checkpoint_every_s = ctx.checkpoint_every_s;
     hooks.on_checkpoint = [&](const std::string& blob) {
@@ -427,6 +468,7 @@ int cmd_run(const std::vector<std::string>& argv) {
               << ctx.dir.string() << "' to continue one instead)\n";
   fs::remove(ctx.dir / "checkpoint.bin", ec);
   fs::remove(ctx.dir / "summary.json", ec);
+  remove_frame_files(ctx.dir / "frames");
   write_file_atomic(ctx.dir / "spec.json", spec_to_json(ctx.spec).dump(2) + "\n");
   return drive(*sim, ctx);
 }
@@ -489,6 +531,132 @@ int cmd_validate(const std::vector<std::string>& argv) {
   return kExitDone;
 }
 
+// --- pictures -------------------------------------------------------------------------
+
+// A whole number (all of the text) in [lo, hi], or nullopt.
+std::optional<long> whole_number(const std::string& text, long lo, long hi) {
+  std::size_t used = 0;
+  long v = 0;
+  try {
+    v = std::stol(text, &used);
+  } catch (const std::exception&) {
+    return std::nullopt;
+  }
+  if (used != text.size() || v < lo || v > hi) return std::nullopt;
+  return v;
+}
+
+// A finite number (all of the text) >= lo, or nullopt.
+std::optional<double> number_from(const std::string& text, double lo) {
+  std::size_t used = 0;
+  double v = 0;
+  try {
+    v = std::stod(text, &used);
+  } catch (const std::exception&) {
+    return std::nullopt;
+  }
+  if (used != text.size() || !std::isfinite(v) || v < lo) return std::nullopt;
+  return v;
+}
+
+int image_side(const char* flag, const std::string& value) {
+  auto v = whole_number(value, kMinImageSide, kMaxImageSide);
+  if (!v)
+    throw UsageError(std::string(flag) + " must be a whole number of pixels from " + std::to_string(kMinImageSide) +
+                     " to " + std::to_string(kMaxImageSide) + ", got \"" + value + "\"");
+  return static_cast<int>(*v);
+}
+
+int cmd_render(const std::vector<std::string>& argv) {
+  const Args a = parse_args(argv, "render",
+                            {"--packing", "--frame", "--t", "--view", "--slab", "--arrows", "--width", "--height", "--out"});
+  if (a.packing && !a.positional.empty())
+    throw UsageError("give either a result folder DIR or --packing FILE, not both");
+  if (!a.packing && a.positional.size() != 1)
+    throw UsageError("'magalign render' needs one result folder DIR (the --out of a run) or --packing FILE");
+  if (!a.out) throw UsageError("'magalign render' needs --out FILE.png, the picture to write");
+  if (a.frame && a.t_us) throw UsageError("give --frame N or --t T_US, not both");
+  if (a.packing && (a.frame || a.t_us))
+    throw UsageError(std::string(a.frame ? "--frame" : "--t") +
+                     " picks a frame of a result folder; a packing file holds one bed");
+  RenderOptions o;
+  if (a.view) {
+    const auto v = parse_view(*a.view);
+    if (!v) throw UsageError("--view must be one of " + std::string(kViewNames) + ", got \"" + *a.view + "\"");
+    o.view = *v;
+  }
+  if (a.width) o.width = o.height = image_side("--width", *a.width);
+  if (a.height) {
+    o.height = image_side("--height", *a.height);
+    if (!a.width) o.width = o.height;
+  }
+  if (a.slab) {
+    const auto d = number_from(*a.slab, 0);
+    if (!d || *d <= 0)
+      throw UsageError("--slab must be a positive thickness in particle diameters, e.g. --slab 3, got \"" + *a.slab +
+                       "\"");
+    o.slab_d = *d;
+  }
+  o.arrows = a.arrows;
+  std::optional<long> frame_index;
+  if (a.frame && !(frame_index = whole_number(*a.frame, 0, std::numeric_limits<long>::max())))
+    throw UsageError("--frame must be a whole number, 0 for the first frame, got \"" + *a.frame + "\"");
+  std::optional<double> t_us;
+  if (a.t_us && !(t_us = number_from(*a.t_us, 0)))
+    throw UsageError("--t must be a stage 2 time in microseconds, 0 or more, got \"" + *a.t_us + "\"");
+
+  Frame frame;
+  std::string which;
+  if (a.packing) {
+    const std::string blob = read_file(*a.packing);
+    try {
+      frame = Simulation::packing_frame(blob);
+    } catch (const std::invalid_argument& e) {
+      throw FileError(*a.packing, std::string("cannot use it as a packing: ") + e.what());
+    }
+    which = "the bed of " + *a.packing;
+  } else {
+    const fs::path dir = a.positional[0];
+    if (!fs::is_directory(dir)) throw FileError(dir, "not found; give the --out folder of a run");
+    const std::vector<FrameInfo> frames = list_frame_files(dir / "frames");
+    if (frames.empty())
+      throw FileError(dir / "frames", "holds no frames; 'magalign run' writes them from the start of stage 2 on");
+    std::size_t pick = frames.size() - 1;
+    if (frame_index) {
+      if (*frame_index >= static_cast<long>(frames.size()))
+        throw UsageError("--frame must be from 0 to " + std::to_string(frames.size() - 1) + " (" + dir.string() +
+                         " holds " + std::to_string(frames.size()) + " frames), got " + *a.frame);
+      pick = static_cast<std::size_t>(*frame_index);
+    }
+    if (t_us) {
+      for (std::size_t i = 0; i < frames.size(); ++i)
+        if (std::abs(frames[i].t_s * 1e6 - *t_us) < std::abs(frames[pick].t_s * 1e6 - *t_us)) pick = i;
+    }
+    frame = read_frame_file(frames[pick].path);
+    which = "frame " + std::to_string(pick) + " of " + std::to_string(frames.size()) + " (t = " +
+            g3(frame.t_s * 1e6) + " us)";
+  }
+  const Scene scene = build_scene(frame, o);
+  std::string png;
+  try {
+    Renderer renderer;
+    png = renderer.png(scene);
+  } catch (const RenderError& e) {
+    std::cerr << "error: cannot draw the picture: " << e.what() << "\n";
+    return kExitFailed;
+  }
+  const fs::path out = *a.out;
+  if (out.has_parent_path()) {
+    std::error_code ec;
+    fs::create_directories(out.parent_path(), ec);
+  }
+  write_file_atomic(out, png);
+  std::cout << "wrote " << out.string() << " (" << o.width << " x " << o.height << ", " << view_name(o.view)
+            << " view, " << scene.spheres.size() << " spheres drawn): " << which << ", alpha " << g3(frame.alpha)
+            << "\n";
+  return kExitDone;
+}
+
 int cmd_presets(const std::vector<std::string>& argv) {
   const Args a = parse_args(argv, "presets", {});
   if (a.positional.size() > 1) throw UsageError("'magalign presets' takes at most one NAME");
@@ -522,8 +690,9 @@ int dispatch(const std::vector<std::string>& args) {
   if (cmd == "run") return cmd_run(rest);
   if (cmd == "resume") return cmd_resume(rest);
   if (cmd == "validate") return cmd_validate(rest);
+  if (cmd == "render") return cmd_render(rest);
   if (cmd == "presets") return cmd_presets(rest);
-  throw UsageError("unknown command \"" + cmd + "\"; the commands are run, resume, validate, presets, help");
+  throw UsageError("unknown command \"" + cmd + "\"; the commands are run, resume, render, validate, presets, help");
 }
 
 }  // namespace
