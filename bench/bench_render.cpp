@@ -1,5 +1,6 @@
 // Cost of a picture: build_scene, Renderer::draw (OSMesa llvmpipe) and PNG encoding, for
-// beds of N spheres at 1024 x 1024. Prints a Markdown table (docs/PERFORMANCE.md quotes it).
+// beds of N spheres at 1024 x 1024 (and the largest N at 4096 x 4096, where supersampling
+// drops to 1). Prints a Markdown table (docs/PERFORMANCE.md quotes it).
 //
 //   bench_render [--out DIR] [--supersample S] [N ...]        default: 1000 64000, S = 2
 //
@@ -83,24 +84,28 @@ int main(int argc, char** argv) {
   std::printf("%s; %u hardware threads; %s; supersampling %d x %d; context + shaders %.0f ms\n\n",
               cpu_model().c_str(), std::thread::hardware_concurrency(), renderer.gl_description().c_str(),
               ro.supersample, ro.supersample, context_ms);
-  std::printf("| N | view | options | build scene ms | draw ms | PNG encode ms | total ms | PNG KiB |\n");
-  std::printf("|---|---|---|---|---|---|---|---|\n");
+  std::printf("| N | size | view | options | build scene ms | draw ms | PNG encode ms | total ms | PNG KiB |\n");
+  std::printf("|---|---|---|---|---|---|---|---|---|\n");
 
   struct Case {
     View view;
     bool arrows;
     double slab_d;
+    int side;
   };
-  const Case cases[] = {{View::iso, false, 0}, {View::front, false, 0}, {View::iso, true, 0}, {View::front, false, 4}};
+  const std::vector<Case> cases = {
+      {View::iso, false, 0, 1024}, {View::front, false, 0, 1024}, {View::iso, true, 0, 1024}, {View::front, false, 4, 1024}};
   for (int n : sizes) {
     const Frame frame = bed(n);
-    for (const Case& c : cases) {
+    std::vector<Case> these = cases;
+    if (n == sizes.back()) these.push_back({View::iso, false, 0, 4096});
+    for (const Case& c : these) {
       RenderOptions o;
-      o.width = o.height = 1024;
+      o.width = o.height = c.side;
       o.view = c.view;
       o.arrows = c.arrows;
       o.slab_d = c.slab_d;
-      const int repeats = n > 10000 ? 3 : 7;
+      const int repeats = n > 10000 || c.side > 1024 ? 3 : 7;
       std::vector<double> build, draw, encode, total;
       std::string png;
       for (int r = 0; r <= repeats; ++r) {
@@ -116,11 +121,11 @@ int main(int argc, char** argv) {
         total.push_back(ms(t3 - t0));
       }
       std::string opts = c.arrows ? "arrows" : c.slab_d > 0 ? "slab 4 d" : "-";
-      std::printf("| %d | %s | %s | %.1f | %.0f | %.0f | %.0f | %.0f |\n", n, view_name(c.view), opts.c_str(),
+      std::printf("| %d | %d | %s | %s | %.1f | %.0f | %.0f | %.0f | %.0f |\n", n, c.side, view_name(c.view), opts.c_str(),
                   median(build), median(draw), median(encode), median(total), png.size() / 1024.0);
       std::fflush(stdout);
       if (!out_dir.empty()) {
-        std::string name = out_dir + "/bench-" + std::to_string(n) + "-" + view_name(c.view) +
+        std::string name = out_dir + "/bench-" + std::to_string(n) + "-" + std::to_string(c.side) + "-" + view_name(c.view) +
                            (c.arrows ? "-arrows" : "") + (c.slab_d > 0 ? "-slab" : "") + ".png";
         std::ofstream(name, std::ios::binary) << png;
       }

@@ -114,7 +114,24 @@ Scene build_scene(const Frame& frame, const RenderOptions& o) {
   const V3 centre = {side / 2, side / 2, lid / 2};
   const ViewBasis basis = view_basis(o.view, field);
 
-  // Legend layout: a caption strip on top, the colour bar in a strip on the right.
+  // Spheres, optionally only those in the slab.
+  const double half_slab = o.slab_d / 2;
+  // With arrows, smaller spheres leave the arrow heads in sight.
+  const float sphere_scale = o.arrows ? 0.4f : 1.0f;
+  s.spheres.reserve(n);
+  if (o.arrows) s.arrows.reserve(n + 1);
+  for (std::size_t i = 0; i < n; ++i) {
+    const V3 c = (1 / unit) * V3{frame.centre_m[i][0], frame.centre_m[i][1], frame.centre_m[i][2]};
+    if (o.slab_d > 0 && std::abs(dot(c - centre, basis.back)) > half_slab) continue;
+    const V3 m = unit_or({frame.moment_dir[i][0], frame.moment_dir[i][1], frame.moment_dir[i][2]}, field);
+    const Rgb colour = cos_phi_colour(dot(m, field));
+    const double r = frame.radius_m[i] / unit;
+    s.spheres.push_back({to_f(c), static_cast<float>(r) * sphere_scale, colour});
+    if (o.arrows) s.arrows.push_back({to_f(c - 0.75 * r * m), to_f(m), static_cast<float>(1.7 * r),
+                                      static_cast<float>(0.1 * r), colour});
+  }
+
+  // Legend layout: caption lines on top, the colour bar in a strip on the right.
   const int small_side = std::min(o.width, o.height);
   const bool text = o.legend && small_side >= 200;
   const int ts = std::clamp(static_cast<int>(std::lround(small_side / 340.0)), 1, 8);
@@ -133,21 +150,38 @@ Scene build_scene(const Frame& frame, const RenderOptions& o) {
     bar.ink = kInk;
     bar.text_scale = ts;
     bar.tick_length = std::max(2, bar.width / 2);
-    const int tick = bar.tick_length;
-    const int labels_w = text ? tick + ts * 2 + text_width("+1", ts) : tick;
+    const int labels_w = text ? bar.tick_length + ts * 2 + text_width("+1", ts) : bar.tick_length;
     const int strip = margin + std::max(bar.width + labels_w, text ? text_width(bar.title, ts) : 0) + margin;
     bar.x = o.width - strip + margin;
     bar.y = (o.height - bar.height) / 2;
     s.viewport.width = o.width - strip;
   }
   if (text) {
-    const int caption_h = margin + 2 * line_h + margin / 2;
+    // Caption parts, wrapped at ", " to the image width.
+    std::vector<std::string> parts = {
+        frame.stage == Stage::packing ? format("packed bed, easy axes: \u03b1 = %.3f", frame.alpha)
+                                      : format("t = %.3g \u00b5s   \u03b1 = %.3f", frame.t_s * 1e6, frame.alpha)};
+    std::vector<std::string> second = {std::to_string(n) + " spheres", std::string(view_name(o.view)) + " view"};
+    if (o.slab_d > 0) second.push_back(format("slab %.3g d: %.0f shown", o.slab_d, static_cast<double>(s.spheres.size())));
+    if (o.arrows) second.push_back("moment arrows");
+    const double towards = dot(field, basis.back);  // the field seen end on
+    if (std::abs(towards) > 0.9) second.push_back(towards > 0 ? "B out of the image" : "B into the image");
+    std::string line;
+    for (const std::string& part : second) {
+      const std::string longer = line.empty() ? part : line + ", " + part;
+      if (!line.empty() && text_width(longer, ts) > o.width - 2 * margin) {
+        parts.push_back(line + ",");
+        line = part;
+      } else {
+        line = longer;
+      }
+    }
+    parts.push_back(line);
+    for (std::size_t i = 0; i < parts.size(); ++i)
+      s.texts.push_back({margin, margin + static_cast<int>(i) * line_h, parts[i], kInk, ts});
+    const int caption_h = margin + static_cast<int>(parts.size()) * line_h + margin / 2;
     s.viewport.y = caption_h;
-    s.viewport.height = o.height - caption_h;
-    std::string line1 = frame.stage == Stage::packing
-                            ? format("packed bed, easy axes: \u03b1 = %.3f", frame.alpha)
-                            : format("t = %.3g \u00b5s   \u03b1 = %.3f", frame.t_s * 1e6, frame.alpha);
-    s.texts.push_back({margin, margin, line1, kInk, ts});
+    s.viewport.height = std::max(1, o.height - caption_h);
   }
 
   // Container edges.
@@ -158,32 +192,16 @@ Scene build_scene(const Frame& frame, const RenderOptions& o) {
   for (const auto& e : kEdges) s.lines.push_back({to_f(corner[e[0]]), to_f(corner[e[1]]), kEdge});
   s.line_width_px = std::max(1.0f, std::round(small_side / 512.0f));
 
-  // Spheres, optionally only those in the slab.
-  const double half_slab = o.slab_d / 2;
-  // With arrows, smaller spheres leave the arrow heads in sight.
-  const float sphere_scale = o.arrows ? 0.4f : 1.0f;
-  s.spheres.reserve(n);
-  if (o.arrows) s.arrows.reserve(n + 1);
-  for (std::size_t i = 0; i < n; ++i) {
-    const V3 c = (1 / unit) * V3{frame.centre_m[i][0], frame.centre_m[i][1], frame.centre_m[i][2]};
-    if (o.slab_d > 0 && std::abs(dot(c - centre, basis.back)) > half_slab) continue;
-    const V3 m = unit_or({frame.moment_dir[i][0], frame.moment_dir[i][1], frame.moment_dir[i][2]}, field);
-    const Rgb colour = cos_phi_colour(dot(m, field));
-    const double r = frame.radius_m[i] / unit;
-    s.spheres.push_back({to_f(c), static_cast<float>(r) * sphere_scale, colour});
-    if (o.arrows) s.arrows.push_back({to_f(c - 0.75 * r * m), to_f(m), static_cast<float>(1.7 * r),
-                                      static_cast<float>(0.1 * r), colour});
-  }
-
-  // The field: an arrow beside the container, on its left in the image.
+  // The field: an arrow beside the container, on its left in the image, about half as
+  // long as the container looks high (a flat bed gets a shorter one).
   const double size = std::max({side, lid, 1.0});
-  double extent_right = 0, extent_left = 0;
+  double extent_left = 0, extent_up = 0;
   for (const V3& c : corner) {
-    extent_right = std::max(extent_right, dot(c - centre, basis.right));
     extent_left = std::max(extent_left, -dot(c - centre, basis.right));
+    extent_up = std::max(extent_up, 2 * std::abs(dot(c - centre, basis.up)));
   }
-  const double field_len = 0.45 * size, field_shaft = 0.025 * size;
-  const V3 field_mid = centre - (extent_left + 0.12 * size + 2.2 * field_shaft) * basis.right;
+  const double field_len = 0.45 * std::clamp(extent_up, 0.25 * size, size), field_shaft = 0.055 * field_len;
+  const V3 field_mid = centre - (extent_left + 0.1 * size + 2.2 * field_shaft) * basis.right;
   const V3 field_base = field_mid - (field_len / 2) * field;
   const V3 field_tip = field_mid + (field_len / 2) * field;
   s.arrows.push_back({to_f(field_base), to_f(field), static_cast<float>(field_len), static_cast<float>(field_shaft),
@@ -221,16 +239,6 @@ Scene build_scene(const Frame& frame, const RenderOptions& o) {
     cam.orthographic = true;
     cam.half_height = static_cast<float>(kMargin * std::max(0.5 * (ymax - ymin), 0.5 * (xmax - xmin) / aspect));
     cam.eye = to_f(target + (2 * size + 10) * basis.back);
-  }
-
-  if (text) {
-    std::string line2 = std::to_string(n) + " spheres, " + view_name(o.view) + " view";
-    if (o.slab_d > 0)
-      line2 += format(", slab %.3g d: %.0f shown", o.slab_d, static_cast<double>(s.spheres.size()));
-    if (o.arrows) line2 += ", arrows: moments";
-    const double towards = dot(field, basis.back);  // the field seen end-on
-    if (std::abs(towards) > 0.9) line2 += towards > 0 ? ", B out of the image" : ", B into the image";
-    s.texts.push_back({margin, margin + line_h, line2, kInk, ts});
   }
   return s;
 }
