@@ -113,6 +113,8 @@ void sort_spatially(const Model& m, State& s) {
   permute(s.f, 1), permute(s.tau, 1), permute(s.moment_sign, 1);
   permute(s.wall_history, kWalls), permute(s.wall_touching, 1);
   renumber_touching(s.neighbours, new_index);
+  s.dipole_neighbours = NeighbourList{};  // rebuilt before use
+  s.dipole_neighbours.keeps_history = false;
 }
 
 Quat random_rotation(double u1, double u2, double u3) {
@@ -124,13 +126,14 @@ Quat random_rotation(double u1, double u2, double u3) {
 Engine::Engine(const Model& model, State state, bool dipoles, bool field_on)
     : model_(&model), st_(std::move(state)), dipoles_(dipoles), field_on_(field_on) {
   const Model& m = model;
-  double range = 2 * m.max_radius;
+  contact_cutoff_ = 2 * m.max_radius + m.skin;
+  dipole_cutoff_ = 0;
   if (dipoles_) {
     const double diagonal =
         std::sqrt(2 * m.side * m.side + m.initial_height * m.initial_height);
-    range = std::max(range, m.dipole_cutoff.value_or(2 * diagonal));
+    dipole_cutoff_ = m.dipole_cutoff.value_or(2 * diagonal) + m.skin;
   }
-  list_cutoff_ = range + m.skin;
+  st_.dipole_neighbours.keeps_history = false;
   if (!m.spheres_are_bodies) {
     for (auto* a : {&st_.xs, &st_.vs, &st_.ws, &st_.fs, &st_.ts}) a->assign(m.n_spheres, Vec3::Zero());
   }
@@ -162,8 +165,11 @@ std::string Engine::rebuild_if_needed(StageTimes& times, bool force) {
   const Model& m = *model_;
   auto t0 = Clock::now();
   const Vec3* x = xs();
+  // Both lists are built together from the same positions; the contact list's reference
+  // positions stand for both.
   const bool stale = force || static_cast<int>(st_.neighbours.x_ref.size()) != m.n_spheres ||
-                     st_.neighbours.cutoff != list_cutoff_;
+                     st_.neighbours.cutoff != contact_cutoff_ ||
+                     (dipoles_ && st_.dipole_neighbours.cutoff != dipole_cutoff_);
   const double d2 = stale ? 0 : max_displacement2(st_.neighbours, x, m.n_spheres);
   const double half_skin = 0.5 * m.skin;
   if (!stale && d2 <= half_skin * half_skin) {
@@ -186,8 +192,10 @@ std::string Engine::rebuild_if_needed(StageTimes& times, bool force) {
       return os.str();
     }
   }
-  build_neighbours(st_.neighbours, x, m.n_spheres, m.sphere_body, list_cutoff_, Vec3::Zero(),
-                   Vec3(m.side, m.side, st_.lid_z));
+  const Vec3 hi(m.side, m.side, st_.lid_z);
+  build_neighbours(st_.neighbours, x, m.n_spheres, m.sphere_body, contact_cutoff_, Vec3::Zero(), hi);
+  if (dipoles_)
+    build_neighbours(st_.dipole_neighbours, x, m.n_spheres, m.sphere_body, dipole_cutoff_, Vec3::Zero(), hi);
   times.neighbours_s += seconds_since(t0);
   return {};
 }
@@ -214,10 +222,9 @@ std::string Engine::forces(double dt, StageTimes& times) {
   const double rc2 = dipoles_ && m.dipole_cutoff ? *m.dipole_cutoff * *m.dipole_cutoff
                                                  : std::numeric_limits<double>::infinity();
 
-  // Pairs: contact and dipole share one loop over the neighbour list (Newton's third law
-  // and accumulation written once).
+  // Contacts over the short list with its springs (Newton's third law and accumulation
+  // written once for every pair evaluator)...
   NeighbourList& nl = s.neighbours;
-  DipoleBatch batch;
   for (int i = 0; i < n; ++i) {
     const Vec3 xi = x[i];
     const double ri = m.sphere_radius[i];
@@ -249,17 +256,31 @@ std::string Engine::forces(double dt, StageTimes& times) {
         nl.touching[k] = 0;
         nl.history[k].setZero();
       }
-      if (dipoles_ && r2 < rc2) {
+    }
+    f[i] += fi;
+    t[i] += ti;
+  }
+  // ... and dipoles over the long list, gathered per sphere into a vectorisable batch.
+  if (dipoles_) {
+    const NeighbourList& dl = s.dipole_neighbours;
+    DipoleBatch batch;
+    for (int i = 0; i < n; ++i) {
+      const Vec3 xi = x[i];
+      Vec3 fi = Vec3::Zero(), ti = Vec3::Zero();
+      for (int k = dl.start[i]; k < dl.start[i + 1]; ++k) {
+        const int j = dl.j[k];
+        const Vec3 r = xi - x[j];
+        if (r.squaredNorm() >= rc2) continue;
         const int p = batch.n++;
         batch.j[p] = j;
         batch.rx[p] = r.x(), batch.ry[p] = r.y(), batch.rz[p] = r.z();
         batch.mx[p] = s.ms[j].x(), batch.my[p] = s.ms[j].y(), batch.mz[p] = s.ms[j].z();
         if (batch.n == kBatch) flush_dipoles(batch, s.ms[i], fi, ti, f, t, st.e_dipolar);
       }
+      if (batch.n) flush_dipoles(batch, s.ms[i], fi, ti, f, t, st.e_dipolar);
+      f[i] += fi;
+      t[i] += ti;
     }
-    if (batch.n) flush_dipoles(batch, s.ms[i], fi, ti, f, t, st.e_dipolar);
-    f[i] += fi;
-    t[i] += ti;
   }
   times.pairs_s += seconds_since(t0);
 

@@ -36,7 +36,8 @@ struct State {
   std::vector<Vec3> wall_history;          // (n_spheres*6 x 3)
   std::vector<std::uint8_t> wall_touching; // (n_spheres) bit k set while touching wall k
   double lid_z = 0, lid_vz = 0;
-  NeighbourList neighbours;
+  NeighbourList neighbours;         // contact range (2 R_max + skin), with the springs
+  NeighbourList dipole_neighbours;  // dipole range (r_c + skin) in stage 2; empty otherwise
   ForceStats stats;  // of the last force evaluation
   double time = 0;   // stage time, s
   long step = 0;     // steps in this stage
@@ -74,7 +75,7 @@ class Engine {
   const Model* model_;
   State st_;
   bool dipoles_, field_on_;
-  double list_cutoff_;
+  double contact_cutoff_, dipole_cutoff_;  // list ranges including the skin
   std::vector<double> inv_mass_, inv_inertia_;  // (n_bodies)
 };
 

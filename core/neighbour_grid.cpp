@@ -68,9 +68,11 @@ void build_neighbours(NeighbourList& list, const Vec3* x, int n, const std::vect
     std::sort(list.j.begin() + begin, list.j.end());
     list.start[i + 1] = static_cast<int>(list.j.size());
   }
-  list.history.assign(list.j.size(), Vec3::Zero());
-  list.touching.assign(list.j.size(), 0);
-  if (have_old) {
+  if (list.keeps_history) {
+    list.history.assign(list.j.size(), Vec3::Zero());
+    list.touching.assign(list.j.size(), 0);
+  }
+  if (have_old && list.keeps_history && old.touching.size() == old.j.size()) {
     for (int i = 0; i < n; ++i) {
       int k = list.start[i];
       const int k_end = list.start[i + 1];

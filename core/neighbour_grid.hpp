@@ -11,10 +11,11 @@
 namespace magalign {
 
 struct NeighbourList {
+  bool keeps_history = true;       // contact lists keep springs; the dipole list does not
   std::vector<int> start;          // (n_spheres + 1) CSR offsets into j
   std::vector<int> j;              // (n_pairs) partner of the owning sphere i, j > i
-  std::vector<Vec3> history;       // (n_pairs x 3) tangential spring of the contact, m
-  std::vector<std::uint8_t> touching;  // (n_pairs) 1 while the pair is in contact
+  std::vector<Vec3> history;       // (n_pairs x 3) tangential spring of the contact, m (empty without)
+  std::vector<std::uint8_t> touching;  // (n_pairs) 1 while the pair is in contact (empty without)
   std::vector<Vec3> x_ref;         // (n_spheres x 3) positions at the last build
   double cutoff = 0;               // interaction range + skin
   long builds = 0;

@@ -10,6 +10,8 @@ void write_state(BlobWriter& w, const State& s) {
   const NeighbourList& n = s.neighbours;
   w.array(n.start), w.array(n.j), w.array(n.history), w.array(n.touching), w.array(n.x_ref);
   w.pod(n.cutoff), w.pod(n.builds);
+  const NeighbourList& d = s.dipole_neighbours;
+  w.array(d.start), w.array(d.j), w.array(d.x_ref), w.pod(d.cutoff), w.pod(d.builds);
   w.pod(s.stats), w.pod(s.time), w.pod(s.step);
 }
 
@@ -24,6 +26,10 @@ State read_state(BlobReader& r) {
   n.start = r.array<int>(), n.j = r.array<int>(), n.history = r.array<Vec3>();
   n.touching = r.array<std::uint8_t>(), n.x_ref = r.array<Vec3>();
   n.cutoff = r.pod<double>(), n.builds = r.pod<long>();
+  NeighbourList& d = s.dipole_neighbours;
+  d.keeps_history = false;
+  d.start = r.array<int>(), d.j = r.array<int>(), d.x_ref = r.array<Vec3>();
+  d.cutoff = r.pod<double>(), d.builds = r.pod<long>();
   s.stats = r.pod<ForceStats>(), s.time = r.pod<double>(), s.step = r.pod<long>();
   return s;
 }

@@ -19,7 +19,7 @@ using Clock = std::chrono::steady_clock;
 
 constexpr std::uint64_t kCheckpointMagic = 0x54504b43474c414dULL;  // "MALGCKPT"
 constexpr std::uint64_t kPackingMagic = 0x4b4341504c414d47ULL;     // "GMALPACK"
-constexpr std::uint32_t kFormatVersion = 2;  // 2: one wall-contact mask per sphere
+constexpr std::uint32_t kFormatVersion = 3;  // 2: one wall-contact mask per sphere; 3: a dipole list
 constexpr int kPollSteps = 64;  // stop, progress and settle checks every this many steps
 
 // A portable stream of uniforms in [0, 1): mt19937_64's sequence is fixed by the standard,
@@ -101,6 +101,13 @@ void check_sizes(const Model& m, const State& s, bool dynamics) {
     ok = ok && s.v.size() == nb && s.w.size() == nb && s.f.size() == nb && s.tau.size() == nb &&
          s.moment_sign.size() == nb && (l.x_ref.empty() || l.x_ref.size() == ns);
   for (size_t k = 0; ok && k < l.j.size(); ++k) ok = l.j[k] >= 0 && static_cast<size_t>(l.j[k]) < ns;
+  const NeighbourList& d = s.dipole_neighbours;
+  if (ok && !d.start.empty()) {
+    ok = d.start.size() == ns + 1 && static_cast<size_t>(d.start.back()) == d.j.size() &&
+         d.x_ref.size() == ns;
+    for (size_t k = 0; ok && k < d.j.size(); ++k) ok = d.j[k] >= 0 && static_cast<size_t>(d.j[k]) < ns;
+    for (size_t i = 0; ok && i < ns; ++i) ok = d.start[i] <= d.start[i + 1];
+  }
   for (size_t i = 0; ok && i < ns; ++i) ok = l.start[i] <= l.start[i + 1];
   if (!ok) throw std::invalid_argument("file is corrupt or of another layout");
 }
