@@ -299,6 +299,12 @@ struct Renderer::Impl {
   float max_line_width = 1;
   std::string description;
 
+  // Current on the calling thread only while drawing, so the next draw may come from
+  // another thread.
+  struct Release {
+    ~Release() { OSMesaMakeCurrent(nullptr, nullptr, 0, 0, 0); }
+  };
+
   void make_current(int w, int h) {
     const std::size_t bytes = static_cast<std::size_t>(w) * h * 4;
     if (buffer.size() != bytes) buffer.assign(bytes, 0);
@@ -393,6 +399,7 @@ Renderer::Renderer(Options options) : impl_(std::make_unique<Impl>()) {
   impl_->context = OSMesaCreateContextAttribs(attribs, nullptr);
   if (!impl_->context) throw RenderError("cannot create an OSMesa context (OpenGL 3.3, 24-bit depth)");
   try {
+    Impl::Release release;
     impl_->make_current(kMinImageSide, kMinImageSide);
   } catch (...) {
     OSMesaDestroyContext(impl_->context);
@@ -415,6 +422,7 @@ Image Renderer::draw(const Scene& scene) {
   int ss = std::max(1, I.options.supersample);
   while (ss > 1 && static_cast<long>(scene.width) * scene.height * ss * ss > kMaxSupersampledPixels) --ss;
   const int W = scene.width * ss, H = scene.height * ss;
+  Impl::Release release;
   I.make_current(W, H);
 
   // The 3D viewport, clamped to the image, in GL's bottom-up pixels.

@@ -1,9 +1,9 @@
 // Draws a Scene off-screen with OSMesa (software llvmpipe: no display, no GPU) and encodes
 // PNG. It reads nothing but the Scene.
 //
-// A Renderer owns one OSMesa context and its buffers. Use it from one thread at a time (it
-// makes its context current on the calling thread at each draw); for parallel rendering
-// give each render thread its own Renderer.
+// A Renderer owns one OSMesa context and its buffers. Use it from one thread at a time: its
+// context is current on the calling thread during a draw only. For parallel rendering give
+// each render thread its own Renderer.
 #pragma once
 
 #include <memory>
