@@ -646,31 +646,28 @@ void JobStore::finish_succeeded(std::int64_t id, const std::string& summary_json
 }
 
 void JobStore::finish_failed(std::int64_t id, const std::string& reason) {
-  Transition t;
-  {
-    std::lock_guard lock(mutex_);
-    Transaction txn(*this);
-    t = transition_locked(id, JobState::failed, reason);
-    Statement(db_, "UPDATE jobs SET state = 'failed', finished_ms = ?, error = ? WHERE id = ?")
-        .bind(1, t.at_ms)
-        .bind(2, reason)
-        .bind(3, id)
-        .run();
-    Statement(db_, "DELETE FROM checkpoints WHERE job_id = ?").bind(1, id).run();
-    txn.commit();
-  }
-  notify(id, t);
+  end_job(id, JobState::failed, reason, true);
 }
 
 void JobStore::finish_cancelled(std::int64_t id, const std::string& note) {
+  end_job(id, JobState::cancelled, note, false);
+}
+
+// A job ends failed or cancelled: its transition, its row (the note as its error when
+// set_error), and its checkpoint gone, in one transaction.
+void JobStore::end_job(std::int64_t id, JobState state, const std::string& note, bool set_error) {
   Transition t;
   {
     std::lock_guard lock(mutex_);
     Transaction txn(*this);
-    t = transition_locked(id, JobState::cancelled, note);
-    Statement(db_, "UPDATE jobs SET state = 'cancelled', finished_ms = ? WHERE id = ?")
-        .bind(1, t.at_ms)
-        .bind(2, id)
+    t = transition_locked(id, state, note);
+    Statement(db_, "UPDATE jobs SET state = ?, finished_ms = ?, error = CASE WHEN ? THEN ? ELSE error END "
+                   "WHERE id = ?")
+        .bind(1, std::string(job_state_name(state)))
+        .bind(2, t.at_ms)
+        .bind(3, static_cast<std::int64_t>(set_error))
+        .bind(4, note)
+        .bind(5, id)
         .run();
     Statement(db_, "DELETE FROM checkpoints WHERE job_id = ?").bind(1, id).run();
     txn.commit();

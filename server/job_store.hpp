@@ -166,6 +166,7 @@ class JobStore {
   void notify(std::int64_t id, const Transition& t);
   void append_series_locked(std::int64_t id, const std::vector<SeriesRow>& rows);
   void save_checkpoint_locked(std::int64_t id, const StoredCheckpoint& c);
+  void end_job(std::int64_t id, JobState state, const std::string& note, bool set_error);
 
   std::mutex mutex_;
   sqlite3* db_ = nullptr;
