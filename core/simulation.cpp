@@ -287,6 +287,17 @@ struct Simulation::Impl {
     return std::max(1L, std::lround(every / model.dt_alignment));
   }
 
+  // A stage 2 step that gets a frame: the k-th of snapshot_count evenly spaced ones (rounded
+  // to steps, so the last is the end), or multiples of snapshot_every_us when that is set.
+  bool frame_step(long step) const {
+    if (spec.output.snapshot_every_us) return step % frame_steps == 0;
+    const long count = spec.output.snapshot_count;
+    const long k = std::lround(double(step) * count / alignment_steps);
+    for (long c = std::max(0L, k - 1); c <= k + 1; ++c)
+      if (std::lround(double(c) * alignment_steps / count) == step) return true;
+    return false;
+  }
+
   void record(const Sample& s) {
     (s.stage == Stage::packing ? series_packing : series_alignment).push_back(s);
     last_sample = s;
@@ -477,7 +488,7 @@ RunResult Simulation::run(const Hooks& hooks) {
     }
     const long step = e.state().step;
     if (packing && e.state().lid_z <= I.model.final_height) I.hold_time += dt;
-    if (!packing && step % I.frame_steps == 0) I.frame_due = true;
+    if (!packing && I.frame_step(step)) I.frame_due = true;
     if (packing ? e.state().time >= I.next_sample_t : step % I.sample_steps == 0) {
       if (packing) I.next_sample_t += I.model.packing_sample_every;
       auto t0 = Clock::now();

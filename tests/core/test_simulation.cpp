@@ -566,7 +566,7 @@ TEST(SimulationFrames, StartEveryIntervalAndEnd) {
   for (size_t k = 0; k < frames.size(); ++k) {
     const Frame& f = frames[k];
     EXPECT_EQ(f.stage, Stage::alignment);
-    EXPECT_NEAR(double(f.step), double(k) * steps / 4.0, 0.5 * k + 0.5) << k;  // interval rounded to steps
+    EXPECT_EQ(f.step, std::lround(double(k) * steps / 4.0)) << k;
     ASSERT_EQ(f.centre_m.size(), 60u);
     ASSERT_EQ(f.moment_dir.size(), 60u);
     double alpha = 0;
