@@ -411,20 +411,23 @@ Frame Engine::frame(Stage stage) const {
   fr.stage = stage;
   fr.step = st_.step;
   fr.t_s = st_.time;
-  fr.alpha = observe(stage).alpha;
   fr.side_m = m.side;
   fr.lid_m = st_.lid_z;
   const Vec3 bhat = m.field.norm() > 0 ? Vec3(m.field.normalized()) : Vec3(0, 0, 1);
   fr.field_dir = {bhat.x(), bhat.y(), bhat.z()};
   const Vec3* x = xs();
+  double weighted = 0, total = 0;  // alpha as Engine::observe defines it
   for (int i = 0; i < m.n_spheres; ++i) {
     const int b = m.sphere_body[i];
     const Vec3 d = st_.moment_sign[b] * (st_.q[b] * m.easy_axis_body);
+    weighted += m.sphere_moment[i] * d.dot(bhat);
+    total += m.sphere_moment[i];
     fr.centre_m.push_back({x[i].x(), x[i].y(), x[i].z()});
     fr.moment_dir.push_back({d.x(), d.y(), d.z()});
     fr.radius_m.push_back(m.sphere_radius[i]);
     fr.body.push_back(b);
   }
+  fr.alpha = total > 0 ? weighted / total : 0;
   return fr;
 }
 

@@ -88,8 +88,8 @@ Model build_model(const Spec& s) {
   // release (Zeeman |m|B plus a head-to-tail contact 2 mu0 m^2 / (4 pi d^3)) into relative
   // motion; the field rotation period must also be resolved by 100 steps.
   const double e_mag = moment * s.alignment.field_T + 2.0 * kMu0Over4Pi * moment * moment / (d * d * d);
-  m.magnetic_speed = std::max(std::sqrt(2.0 * e_mag / (mass / 2)), 1e-3);
-  m.contact_time_alignment = shortest_contact(m.magnetic_speed);
+  const double magnetic_speed = std::max(std::sqrt(2.0 * e_mag / (mass / 2)), 1e-3);
+  m.contact_time_alignment = shortest_contact(magnetic_speed);
   const double omega = std::sqrt(e_mag / m.body_inertia[0]);
   const double dt_rot = omega > 0 ? 2.0 * std::numbers::pi / omega / 100.0 : m.dt_packing;
   m.dt_alignment =

@@ -57,7 +57,6 @@ struct Model {
   double dt_alignment = 0;
   double sample_every = 0;
   double contact_time_alignment = 0;     // tau_c at the magnetic speed scale
-  double magnetic_speed = 0;             // m/s, the speed scale behind auto dt
 
   double skin = 0;
   double max_overlap = 0;
