@@ -112,6 +112,38 @@ void check_sizes(const Model& m, const State& s, bool dynamics) {
   if (!ok) throw std::invalid_argument("file is corrupt or of another layout");
 }
 
+// A packing file as stored (Impl::make_packing writes it): the bed's header, its arrays,
+// and the stage 1 figures.
+struct PackedBed {
+  int n_bodies = 0;
+  double diameter = 0, body_mass = 0, side = 0, final_height = 0;
+  bool one_sphere_per_body = true;
+  std::vector<Vec3> x, wall_history;
+  std::vector<Quat> q;
+  std::vector<std::uint8_t> wall_touching;
+  double lid_z = 0;
+  NeighbourList contacts;
+  Summary figures;
+};
+
+PackedBed read_packing(const std::string& blob) {
+  BlobReader r(blob);
+  if (r.pod<std::uint64_t>() != kPackingMagic) throw std::invalid_argument("not a magalign packing file");
+  if (r.pod<std::uint32_t>() != kFormatVersion) throw std::invalid_argument("packing file of an unsupported version");
+  PackedBed p;
+  p.n_bodies = r.pod<int>(), p.diameter = r.pod<double>(), p.body_mass = r.pod<double>();
+  p.side = r.pod<double>(), p.final_height = r.pod<double>(), p.one_sphere_per_body = r.pod<bool>();
+  p.x = r.array<Vec3>(), p.q = r.array<Quat>();
+  p.wall_history = r.array<Vec3>(), p.wall_touching = r.array<std::uint8_t>();
+  p.lid_z = r.pod<double>();
+  p.contacts.start = r.array<int>(), p.contacts.j = r.array<int>();
+  p.contacts.history = r.array<Vec3>(), p.contacts.touching = r.array<std::uint8_t>();
+  p.figures = read_summary(r);
+  if (!r.at_end() || static_cast<int>(p.x.size()) != p.n_bodies || p.q.size() != p.x.size())
+    throw std::invalid_argument("packing file is corrupt");
+  return p;
+}
+
 }  // namespace
 
 const char* stage_name(Stage s) {
@@ -229,23 +261,18 @@ struct Simulation::Impl {
   // Stage 2 from a packed bed at rest (SPEC §5), from a blob in both the straight-through and
   // the reuse case, so that the two cannot differ.
   void start_alignment(const std::string& blob) {
-    BlobReader r(blob);
-    if (r.pod<std::uint64_t>() != kPackingMagic) throw std::invalid_argument("not a magalign packing file");
-    if (r.pod<std::uint32_t>() != kFormatVersion) throw std::invalid_argument("packing file of an unsupported version");
-    check_same("bodies", "particles.count", r.pod<int>(), model.n_bodies);
-    check_same("diameter in m", "particles.diameter_um", r.pod<double>(), model.diameter);
-    check_same("body mass in kg", "particles.density_g_cm3", r.pod<double>(), model.body_mass[0]);
-    check_same("container side in m", "container.side_d", r.pod<double>(), model.side);
-    check_same("lid height in m", "packing.filling_density_g_cm3", r.pod<double>(), model.final_height);
-    check_same("one sphere per body", "particles.shape", r.pod<bool>(), model.spheres_are_bodies);
-    std::vector<Vec3> x = r.array<Vec3>();
-    State s = state_at_rest(model, std::move(x), r.array<Quat>());
-    s.wall_history = r.array<Vec3>(), s.wall_touching = r.array<std::uint8_t>();
-    s.lid_z = r.pod<double>();
-    s.neighbours.start = r.array<int>(), s.neighbours.j = r.array<int>();
-    s.neighbours.history = r.array<Vec3>(), s.neighbours.touching = r.array<std::uint8_t>();
-    const Summary packed = read_summary(r);
-    if (!r.at_end()) throw std::invalid_argument("packing file is corrupt");
+    PackedBed p = read_packing(blob);
+    check_same("bodies", "particles.count", p.n_bodies, model.n_bodies);
+    check_same("diameter in m", "particles.diameter_um", p.diameter, model.diameter);
+    check_same("body mass in kg", "particles.density_g_cm3", p.body_mass, model.body_mass[0]);
+    check_same("container side in m", "container.side_d", p.side, model.side);
+    check_same("lid height in m", "packing.filling_density_g_cm3", p.final_height, model.final_height);
+    check_same("one sphere per body", "particles.shape", p.one_sphere_per_body, model.spheres_are_bodies);
+    State s = state_at_rest(model, std::move(p.x), std::move(p.q));
+    s.wall_history = std::move(p.wall_history), s.wall_touching = std::move(p.wall_touching);
+    s.lid_z = p.lid_z;
+    s.neighbours = std::move(p.contacts);
+    const Summary& packed = p.figures;
     check_sizes(model, s, false);
 
     const int n = model.n_bodies;
@@ -554,31 +581,20 @@ RunResult Simulation::run(const Hooks& hooks) {
 
 std::string Simulation::checkpoint() const { return impl_->checkpoint(); }
 Frame Simulation::packing_frame(const std::string& blob) {
-  BlobReader r(blob);
-  if (r.pod<std::uint64_t>() != kPackingMagic) throw std::invalid_argument("not a magalign packing file");
-  if (r.pod<std::uint32_t>() != kFormatVersion) throw std::invalid_argument("packing file of an unsupported version");
-  const int n = r.pod<int>();
-  const double diameter = r.pod<double>();
-  r.pod<double>();  // body mass
+  const PackedBed p = read_packing(blob);
+  if (!p.one_sphere_per_body) throw std::invalid_argument("packing of clumps: not supported yet");
   Frame f;
   f.stage = Stage::packing;
-  f.side_m = r.pod<double>();
-  r.pod<double>();  // final lid height; the lid as stored follows the arrays
-  if (!r.pod<bool>()) throw std::invalid_argument("packing of clumps: not supported yet");
-  const auto x = r.array<Vec3>();
-  const auto q = r.array<Quat>();
-  r.array<Vec3>(), r.array<std::uint8_t>();  // wall springs
-  f.lid_m = r.pod<double>();
-  if (static_cast<int>(x.size()) != n || static_cast<int>(q.size()) != n)
-    throw std::invalid_argument("packing file is corrupt");
+  f.side_m = p.side;
+  f.lid_m = p.lid_z;
   const Vec3 axis(0, 0, 1);  // the easy axis in the body frame (Model::easy_axis_body)
-  for (int b = 0; b < n; ++b) {
-    const Vec3 d = q[b] * axis;
-    f.centre_m.push_back({x[b].x(), x[b].y(), x[b].z()});
+  for (int b = 0; b < p.n_bodies; ++b) {
+    const Vec3 d = p.q[b] * axis;
+    f.centre_m.push_back({p.x[b].x(), p.x[b].y(), p.x[b].z()});
     f.moment_dir.push_back({d.x(), d.y(), d.z()});
-    f.radius_m.push_back(0.5 * diameter);
+    f.radius_m.push_back(0.5 * p.diameter);
     f.body.push_back(b);
-    f.alpha += d.z() / n;
+    f.alpha += d.z() / p.n_bodies;
   }
   return f;
 }
