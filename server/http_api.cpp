@@ -12,6 +12,7 @@
 
 #include "job_json.hpp"
 #include "presets.hpp"
+#include "renderer.hpp"
 #include "result_files.hpp"
 #include "series_columns.hpp"
 #include "spec_json.hpp"
@@ -114,6 +115,31 @@ std::string query_choice(const Request& req, const char* name, const std::string
   return v;
 }
 
+// A number query parameter in [lo, hi], or fallback when absent.
+double query_number(const Request& req, const char* name, double fallback, double lo, double hi) {
+  if (!req.has_param(name)) return fallback;
+  const std::string text = req.get_param_value(name);
+  double v = 0;
+  auto [p, ec] = std::from_chars(text.data(), text.data() + text.size(), v);
+  if (ec != std::errc() || p != text.data() + text.size() || !(v >= lo && v <= hi)) {
+    std::ostringstream msg;
+    msg << "expected a number in [" << lo << ", " << hi << "], got \"" << text << "\"";
+    throw ApiError(400, std::string("bad query parameter ") + name + ": " + msg.str(),
+                   json::array({{{"path", std::string("/query/") + name}, {"message", msg.str()}}}));
+  }
+  return v;
+}
+
+// Every query parameter must be one of known: a misspelt one is an error, not ignored.
+void check_query_names(const Request& req, const std::vector<std::string>& known) {
+  for (const auto& [name, value] : req.params)
+    if (std::find(known.begin(), known.end(), name) == known.end()) {
+      const std::string msg = "unknown query parameter; known: " + join(known, ", ");
+      throw ApiError(400, "bad query parameter " + name + ": " + msg,
+                     json::array({{{"path", "/query/" + name}, {"message", msg}}}));
+    }
+}
+
 void put_number(std::string& out, double x) {
   if (!std::isfinite(x)) {
     out += "null";
@@ -155,8 +181,9 @@ std::string sse_event(const JobEvent& e) { return "event: " + e.name + "\ndata: 
 
 }  // namespace
 
-HttpApi::HttpApi(JobStore& store, JobQueue& queue, WorkerPool& workers, EventHub& hub, ApiOptions options)
-    : store_(store), queue_(queue), workers_(workers), hub_(hub), options_(std::move(options)) {}
+HttpApi::HttpApi(JobStore& store, JobQueue& queue, WorkerPool& workers, EventHub& hub, RenderService& render,
+                 ApiOptions options)
+    : store_(store), queue_(queue), workers_(workers), hub_(hub), render_(render), options_(std::move(options)) {}
 
 struct HttpApi::Impl {
   using Handler = void (*)(HttpApi&, const Request&, Response&, const std::string& id_text);
@@ -361,6 +388,95 @@ struct HttpApi::Impl {
     res.set_content(*blob, "application/octet-stream");
   }
 
+  // --- frames and pictures -------------------------------------------------------------
+
+  static void snapshots(HttpApi& api, const Request&, Response& res, const std::string& id_text) {
+    const std::int64_t id = parse_id(id_text);
+    must_find(api, id);
+    json list = json::array();
+    const auto frames = api.store_.frames(id);
+    for (std::size_t i = 0; i < frames.size(); ++i) list.push_back(snapshot_json(id, i, frames[i]));
+    send_json(res, 200, {{"job_id", id}, {"snapshots", list}});
+  }
+
+  // Waits for the render thread (the handler never draws).
+  static std::string wait_picture(std::future<std::string> picture) {
+    if (picture.wait_for(std::chrono::seconds(60)) != std::future_status::ready)
+      throw ApiError(503, "the picture is not drawn yet: the renderer is busy; ask again later");
+    try {
+      return picture.get();
+    } catch (const FrameGone& e) {
+      throw ApiError(404, std::string(e.what()) + " (the job was deleted or started over)");
+    } catch (const std::invalid_argument& e) {
+      throw ApiError(400, e.what());
+    } catch (const RenderError& e) {
+      throw ApiError(500, std::string("cannot draw the picture: ") + e.what());
+    }
+  }
+
+  static std::future<std::string> ask_render(HttpApi& api, std::int64_t id, long step, const RenderOptions& o,
+                                             bool store) {
+    try {
+      return api.render_.render(id, step, o, store);
+    } catch (const RenderBusy& e) {
+      throw ApiError(503, std::string("the renderer is busy: ") + e.what() + "; ask again in a moment");
+    }
+  }
+
+  static void send_png(Response& res, std::string png) {
+    res.status = 200;
+    res.set_header("Cache-Control", "no-cache");
+    res.set_content(std::move(png), "image/png");
+  }
+
+  static void snapshot_png(HttpApi& api, const Request& req, Response& res, const std::string& id_text) {
+    const std::int64_t id = parse_id(id_text);
+    static const std::regex index_re("/api/v1/jobs/[^/]+/snapshots/([^/]+)\\.png");
+    std::smatch m;
+    std::regex_match(req.path, m, index_re);
+    must_find(api, id);
+    const auto frames = api.store_.frames(id);
+    std::size_t index = 0;
+    const std::string text = m[1].str();
+    auto [p, ec] = std::from_chars(text.data(), text.data() + text.size(), index);
+    if (ec != std::errc() || p != text.data() + text.size() || index >= frames.size())
+      throw ApiError(404, "job " + std::to_string(id) + " has no snapshot \"" + text + "\": it has " +
+                              std::to_string(frames.size()) + (frames.empty() ? " (they begin with stage 2)" :
+                              ", numbered 0 to " + std::to_string(frames.size() - 1)));
+    const long step = frames[index].step;
+    std::optional<std::string> png = api.store_.frame_png(id, step);
+    // Not drawn yet (the job is young): drawn now, ahead of the background work, and kept.
+    if (!png) png = wait_picture(ask_render(api, id, step, snapshot_render_options(), true));
+    send_png(res, std::move(*png));
+  }
+
+  static void render_png(HttpApi& api, const Request& req, Response& res, const std::string& id_text) {
+    const std::int64_t id = parse_id(id_text);
+    check_query_names(req, {"t", "view", "width", "height", "slab", "arrows", "legend"});
+    RenderOptions o;
+    std::vector<std::string> views;
+    for (View v : {View::iso, View::front, View::top}) views.push_back(view_name(v));
+    o.view = *parse_view(query_choice(req, "view", "iso", views));
+    o.width = static_cast<int>(query_int(req, "width", 1024, kMinImageSide, kMaxImageSide));
+    o.height = static_cast<int>(query_int(req, "height", 1024, kMinImageSide, kMaxImageSide));
+    o.slab_d = query_number(req, "slab", 0, 0, 1e6);
+    o.arrows = query_choice(req, "arrows", "0", {"0", "1"}) == "1";
+    o.legend = query_choice(req, "legend", "1", {"0", "1"}) == "1";
+    const double t = query_number(req, "t", std::numeric_limits<double>::infinity(), 0,
+                                  std::numeric_limits<double>::infinity());
+    must_find(api, id);
+    const auto frames = api.store_.frames(id);
+    if (frames.empty())
+      throw ApiError(404, "job " + std::to_string(id) + " has no frames yet: they begin with stage 2");
+    // The nearest frame in time; without t, the latest.
+    auto nearest = frames.begin();
+    for (auto f = frames.begin(); f != frames.end(); ++f)
+      if (std::abs(f->t_s - t) < std::abs(nearest->t_s - t) || std::isinf(t)) nearest = f;
+    res.set_header("X-Frame-Step", std::to_string(nearest->step));
+    res.set_header("X-Frame-Time-S", std::to_string(nearest->t_s));
+    send_png(res, wait_picture(ask_render(api, id, nearest->step, o, false)));
+  }
+
   static void events(HttpApi& api, const Request&, Response& res, const std::string& id_text) {
     const std::int64_t id = parse_id(id_text);
     must_find(api, id);
@@ -462,6 +578,11 @@ struct HttpApi::Impl {
        << "# HELP magalign_steps_total Simulation steps done since the daemon started.\n"
        << "# TYPE magalign_steps_total counter\n"
        << "magalign_steps_total " << api.workers_.steps_total() << "\n"
+       << "# HELP magalign_render_queue_depth Pictures waiting for the render thread.\n"
+       << "# TYPE magalign_render_queue_depth gauge\n"
+       << "magalign_render_queue_depth " << api.render_.depth() << "\n"
+       << "# HELP magalign_renders_total Pictures drawn since the daemon started.\n# TYPE magalign_renders_total counter\n"
+       << "magalign_renders_total " << api.render_.rendered_total() << "\n"
        << "# HELP magalign_uptime_seconds Seconds since the daemon started.\n# TYPE magalign_uptime_seconds gauge\n"
        << "magalign_uptime_seconds " << uptime_s(api) << "\n"
        << api.metrics_.prometheus_text();
@@ -519,6 +640,9 @@ const std::vector<HttpApi::Impl::Route>& HttpApi::Impl::routes() {
         {"/api/v1/jobs/{id}/series", std::regex(id + "/series"), {{"GET", series}}},
         {"/api/v1/jobs/{id}/packing", std::regex(id + "/packing"), {{"GET", packing}}},
         {"/api/v1/jobs/{id}/events", std::regex(id + "/events"), {{"GET", events}}},
+        {"/api/v1/jobs/{id}/snapshots", std::regex(id + "/snapshots"), {{"GET", snapshots}}},
+        {"/api/v1/jobs/{id}/snapshots/{n}.png", std::regex(id + "/snapshots/[^/]+\\.png"), {{"GET", snapshot_png}}},
+        {"/api/v1/jobs/{id}/render.png", std::regex(id + "/render\\.png"), {{"GET", render_png}}},
         {"/api/v1/presets", std::regex("/api/v1/presets"), {{"GET", presets}}},
         {"/api/v1/health", std::regex("/api/v1/health"), {{"GET", health}}},
         {"/api/v1/metrics", std::regex("/api/v1/metrics"), {{"GET", metrics}}},

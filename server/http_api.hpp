@@ -13,6 +13,7 @@
 #include "job_queue.hpp"
 #include "job_store.hpp"
 #include "job_submission.hpp"
+#include "render_service.hpp"
 #include "workers.hpp"
 
 namespace httplib {
@@ -34,7 +35,8 @@ extern const char* const kOpenApiJson;
 
 class HttpApi {
  public:
-  HttpApi(JobStore& store, JobQueue& queue, WorkerPool& workers, EventHub& hub, ApiOptions options);
+  HttpApi(JobStore& store, JobQueue& queue, WorkerPool& workers, EventHub& hub, RenderService& render,
+          ApiOptions options);
   // Registers every route, the 404/405 answers, the error and exception handlers, the
   // body limit, and request metrics on server.
   void install(httplib::Server& server);
@@ -48,6 +50,7 @@ class HttpApi {
   JobQueue& queue_;
   WorkerPool& workers_;
   EventHub& hub_;
+  RenderService& render_;
   ApiOptions options_;
   HttpMetrics metrics_;
   std::atomic<bool> shutting_down_{false};

@@ -79,4 +79,16 @@ json progress_event_json(std::int64_t id, const Progress& p) {
   };
 }
 
+json snapshot_json(std::int64_t id, std::size_t index, const StoredFrame& frame) {
+  return {
+      {"job_id", id},
+      {"index", index},
+      {"step", frame.step},
+      {"t_s", frame.t_s},
+      {"alpha", frame.alpha},
+      {"rendered", frame.has_png},
+      {"url", "/api/v1/jobs/" + std::to_string(id) + "/snapshots/" + std::to_string(index) + ".png"},
+  };
+}
+
 }  // namespace magalign

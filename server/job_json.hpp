@@ -22,4 +22,8 @@ nlohmann::json state_event_json(const JobRecord& job, const Transition& t);
 // {"id", "state", "stage", "progress", "alpha", "t_s", "step"}
 nlohmann::json progress_event_json(std::int64_t id, const Progress& p);
 
+// One snapshot of a job, in the list of GET /jobs/{id}/snapshots and as the data of a
+// "snapshot" event: {"job_id", "index", "step", "t_s", "alpha", "rendered", "url"}
+nlohmann::json snapshot_json(std::int64_t id, std::size_t index, const StoredFrame& frame);
+
 }  // namespace magalign

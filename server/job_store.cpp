@@ -90,6 +90,20 @@ CREATE TABLE checkpoints (
   created_ms INTEGER NOT NULL
 );
 )sql",
+    // 2: frames of stage 2 (positions and moment directions, Frame's binary encoding) and
+    // their pictures.
+    R"sql(
+CREATE TABLE frames (
+  job_id INTEGER NOT NULL REFERENCES jobs (id) ON DELETE CASCADE,
+  step INTEGER NOT NULL,
+  t_s REAL NOT NULL,
+  alpha REAL NOT NULL,
+  blob BLOB NOT NULL,
+  png BLOB,
+  created_ms INTEGER NOT NULL,
+  UNIQUE (job_id, step)
+);
+)sql",
 };
 
 std::string series_insert_sql() {
@@ -538,13 +552,63 @@ long JobStore::series_count(std::int64_t id, Stage stage) {
 void JobStore::reset_run(std::int64_t id) {
   std::lock_guard lock(mutex_);
   Transaction txn(*this);
-  for (const char* table : {"series", "packings", "checkpoints"})
+  for (const char* table : {"series", "packings", "checkpoints", "frames"})
     Statement(db_, std::string("DELETE FROM ") + table + " WHERE job_id = ?").bind(1, id).run();
   Statement(db_, "UPDATE jobs SET stage = ?, progress = 0, alpha = NULL WHERE id = ?")
       .bind(1, static_cast<int>(Stage::packing))
       .bind(2, id)
       .run();
   txn.commit();
+}
+
+// --- frames --------------------------------------------------------------------------
+
+void JobStore::save_frame(std::int64_t id, const StoredFrame& frame, const std::string& blob) {
+  std::lock_guard lock(mutex_);
+  Statement(db_,
+            "INSERT INTO frames (job_id, step, t_s, alpha, blob, created_ms) VALUES (?, ?, ?, ?, ?, ?) "
+            "ON CONFLICT (job_id, step) DO NOTHING")
+      .bind(1, id)
+      .bind(2, frame.step)
+      .bind(3, frame.t_s)
+      .bind(4, frame.alpha)
+      .bind_blob(5, blob)
+      .bind(6, now_ms())
+      .run();
+}
+
+std::vector<StoredFrame> JobStore::frames(std::int64_t id) {
+  std::lock_guard lock(mutex_);
+  Statement q(db_, "SELECT step, t_s, alpha, png IS NOT NULL FROM frames WHERE job_id = ? ORDER BY step");
+  q.bind(1, id);
+  std::vector<StoredFrame> out;
+  while (q.step()) out.push_back({q.int64(0), q.real(1), q.real(2), q.int64(3) != 0});
+  return out;
+}
+
+std::optional<std::string> JobStore::frame_column(std::int64_t id, long step, const char* column) {
+  std::lock_guard lock(mutex_);
+  Statement q(db_, std::string("SELECT ") + column + " FROM frames WHERE job_id = ? AND step = ?");
+  q.bind(1, id).bind(2, step);
+  if (!q.step() || q.is_null(0)) return std::nullopt;
+  return q.blob(0);
+}
+
+std::optional<std::string> JobStore::frame_blob(std::int64_t id, long step) { return frame_column(id, step, "blob"); }
+
+std::optional<std::string> JobStore::frame_png(std::int64_t id, long step) { return frame_column(id, step, "png"); }
+
+void JobStore::save_frame_png(std::int64_t id, long step, const std::string& png) {
+  std::lock_guard lock(mutex_);
+  Statement(db_, "UPDATE frames SET png = ? WHERE job_id = ? AND step = ?").bind_blob(1, png).bind(2, id).bind(3, step).run();
+}
+
+std::vector<std::pair<std::int64_t, long>> JobStore::frames_without_png() {
+  std::lock_guard lock(mutex_);
+  Statement q(db_, "SELECT job_id, step FROM frames WHERE png IS NULL ORDER BY job_id, step");
+  std::vector<std::pair<std::int64_t, long>> out;
+  while (q.step()) out.emplace_back(q.int64(0), static_cast<long>(q.int64(1)));
+  return out;
 }
 
 // --- packings and checkpoints ---------------------------------------------------------

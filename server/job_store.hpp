@@ -1,6 +1,7 @@
 // The daemon's one SQLite store (DESIGN §9): jobs, their state transitions, the sampled
-// series, summaries, packings and checkpoints. Every write goes through this class, each
-// in one transaction, behind one mutex; reads share the connection and the mutex.
+// series, summaries, packings, checkpoints, and frames with their pictures. Every write
+// goes through this class, each in one transaction, behind one mutex; reads share the
+// connection and the mutex.
 #pragma once
 
 #include <cstdint>
@@ -66,6 +67,13 @@ struct SeriesRow {
   Sample sample;
 };
 
+// A stored frame of stage 2, without its arrays.
+struct StoredFrame {
+  long step = 0;  // stage 2 step
+  double t_s = 0, alpha = 0;
+  bool has_png = false;  // its snapshot picture is stored
+};
+
 // The database could not be opened, migrated or written; the message says which.
 class StoreError : public std::runtime_error {
  public:
@@ -124,13 +132,24 @@ class JobStore {
   std::vector<Sample> series(std::int64_t id, Stage stage, long offset = 0);
   long series_count(std::int64_t id, Stage stage);
 
-  // A fresh start: drops the job's series, packing and checkpoint and resets its stage,
+  // A fresh start: drops the job's series, packing, checkpoint and frames, resets its stage,
   // progress and alpha.
   void reset_run(std::int64_t id);
 
   // Stores the packed bed and moves the job's stage to alignment.
   void save_packing(std::int64_t id, const std::string& blob);
   std::optional<std::string> packing(std::int64_t id);
+
+  // Frames (encode_frame blobs) by stage 2 step. A frame already stored at that step is
+  // kept, with its picture: a resumed run emits the same frames again.
+  void save_frame(std::int64_t id, const StoredFrame& frame, const std::string& blob);
+  std::vector<StoredFrame> frames(std::int64_t id);  // by step
+  std::optional<std::string> frame_blob(std::int64_t id, long step);
+  std::optional<std::string> frame_png(std::int64_t id, long step);
+  // Nothing happens when the frame is gone (its job deleted or started over).
+  void save_frame_png(std::int64_t id, long step, const std::string& png);
+  // (job, step) of every frame still without a picture, e.g. after a crash.
+  std::vector<std::pair<std::int64_t, long>> frames_without_png();
 
   // One checkpoint per job: the latest replaces the one before.
   void save_checkpoint(std::int64_t id, const StoredCheckpoint& checkpoint);
@@ -165,6 +184,7 @@ class JobStore {
   Transition transition_locked(std::int64_t id, JobState to, const std::string& note);
   void notify(std::int64_t id, const Transition& t);
   void append_series_locked(std::int64_t id, const std::vector<SeriesRow>& rows);
+  std::optional<std::string> frame_column(std::int64_t id, long step, const char* column);
   void save_checkpoint_locked(std::int64_t id, const StoredCheckpoint& c);
   void end_job(std::int64_t id, JobState state, const std::string& note, bool set_error);
 

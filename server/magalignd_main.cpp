@@ -19,6 +19,7 @@
 #include "job_json.hpp"
 #include "job_queue.hpp"
 #include "job_store.hpp"
+#include "render_service.hpp"
 #include "result_files.hpp"
 #include "workers.hpp"
 
@@ -62,11 +63,23 @@ int run_daemon(const DaemonConfig& cfg) {
   wopts.checkpoint_every_s = cfg.checkpoint_every_s;
   WorkerPool workers(store, queue, hub, wopts, log_line);
 
+  // Snapshot pictures are drawn on the render thread as frames arrive (and, after a crash,
+  // for the frames stored without one); each stored picture is announced on the job's
+  // event stream.
+  RenderService render(store, 16, log_line);
+  render.set_snapshot_listener([&store, &hub](std::int64_t job, long step) {
+    const auto frames = store.frames(job);
+    for (std::size_t i = 0; i < frames.size(); ++i)
+      if (frames[i].step == step) hub.publish(job, {"snapshot", snapshot_json(job, i, frames[i]).dump(), false});
+  });
+  workers.set_frame_listener([&render](std::int64_t job, long step) { render.enqueue_snapshot(job, step); });
+  for (const auto& [job, step] : store.frames_without_png()) render.enqueue_snapshot(job, step);
+
   ApiOptions aopts;
   aopts.limits = cfg.limits;
   aopts.web_root = cfg.web_root;
   aopts.version = MAGALIGN_VERSION;
-  HttpApi api(store, queue, workers, hub, aopts);
+  HttpApi api(store, queue, workers, hub, render, aopts);
 
   httplib::Server server;
   const int http_threads = cfg.http_threads;
@@ -89,6 +102,7 @@ int run_daemon(const DaemonConfig& cfg) {
     return 1;
   }
 
+  render.start();
   workers.start();
   std::atomic<bool> listen_failed{false};
   std::thread http([&] {
@@ -120,6 +134,7 @@ int run_daemon(const DaemonConfig& cfg) {
                                ": checkpointing running jobs and stopping");
   api.set_shutting_down();
   workers.stop();   // running jobs checkpoint and go back to the queue
+  render.stop();    // frames without a picture get one at the next start
   hub.close_all();  // ends the event streams
   server.stop();
   http.join();

@@ -4,6 +4,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "frame_file.hpp"
 #include "job_json.hpp"
 #include "result_files.hpp"
 #include "spec_json.hpp"
@@ -225,6 +226,10 @@ void WorkerPool::execute(const JobRecord& job, const std::shared_ptr<std::atomic
   hooks.on_packing = [&](const std::string& blob) {
     flush();
     store_.save_packing(id, blob);
+  };
+  hooks.on_frame = [&](const Frame& f) {
+    store_.save_frame(id, {f.step, f.t_s, f.alpha, false}, encode_frame(f));
+    if (on_frame_) on_frame_(id, f.step);
   };
   hooks.on_checkpoint = [&](const std::string& blob) {
     flush();

@@ -1,5 +1,5 @@
 // The worker threads (DESIGN §9): each takes a job id from the queue and runs it with the
-// core, streaming samples, progress, packing and checkpoints into the store. A job's
+// core, streaming samples, progress, packing, frames and checkpoints into the store. A job's
 // cancel flag or the pool's stop ends a run at the core's next poll; a stopped (not
 // cancelled) job is checkpointed and put back in the queue. Workers never parse HTTP.
 #pragma once
@@ -56,6 +56,10 @@ class WorkerPool {
   WorkerPool(const WorkerPool&) = delete;
   WorkerPool& operator=(const WorkerPool&) = delete;
 
+  // Called on a worker thread after a frame of stage 2 is stored.
+  using FrameListener = std::function<void(std::int64_t job, long step)>;
+  void set_frame_listener(FrameListener listener) { on_frame_ = std::move(listener); }
+
   void start();
   // Running jobs checkpoint and go back to the queue; returns once every thread ended.
   void stop();
@@ -80,6 +84,7 @@ class WorkerPool {
   EventHub& hub_;
   WorkerOptions options_;
   Log log_;
+  FrameListener on_frame_;
   std::vector<std::jthread> threads_;
   mutable std::mutex mutex_;
   std::condition_variable changed_;

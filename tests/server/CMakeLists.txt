@@ -19,11 +19,13 @@ if(TARGET magalignd)
     test_daemon_errors.cpp
     test_daemon_restart.cpp
     test_daemon_service.cpp
+    test_daemon_snapshots.cpp
   )
   target_compile_definitions(test_daemon PRIVATE
     MAGALIGND_PATH="$<TARGET_FILE:magalignd>"
     MAGALIGN_CLI_PATH="$<TARGET_FILE:magalign>")
-  target_link_libraries(test_daemon PRIVATE PkgConfig::E2E_HTTPLIB nlohmann_json::nlohmann_json
+  find_package(PNG REQUIRED)
+  target_link_libraries(test_daemon PRIVATE PkgConfig::E2E_HTTPLIB nlohmann_json::nlohmann_json PNG::PNG
                         GTest::gtest_main Threads::Threads)
   add_dependencies(test_daemon magalignd magalign)
   gtest_discover_tests(test_daemon DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 120)
@@ -36,8 +38,10 @@ add_executable(test_jobs
   test_job_queue.cpp
   test_workers.cpp
   test_job_submission.cpp
+  test_render_service.cpp
 )
-target_link_libraries(test_jobs PRIVATE magalign_jobs SQLite::SQLite3 GTest::gtest_main)
+find_package(PNG REQUIRED)
+target_link_libraries(test_jobs PRIVATE magalign_jobs SQLite::SQLite3 PNG::PNG GTest::gtest_main)
 gtest_discover_tests(test_jobs PROPERTIES TIMEOUT 120)
 
 # Pictures: colour map, font, frame files, scenes, the OSMesa renderer and PNG; then

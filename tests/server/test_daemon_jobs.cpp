@@ -566,8 +566,12 @@ TEST_F(DaemonJobs, EventStreamSendsProgressAndAFinalStateThenCloses) {
   for (const auto& e : s.events) {
     SCOPED_TRACE(e.event + ": " + e.data);
     ASSERT_TRUE(e.j.is_object()) << "data is one JSON object";
+    ASSERT_TRUE(e.event == "state" || e.event == "progress" || e.event == "snapshot");
+    if (e.event == "snapshot") {  // a picture stored (test_daemon_snapshots.cpp)
+      EXPECT_EQ(e.j.value("job_id", std::int64_t{0}), id);
+      continue;
+    }
     EXPECT_EQ(e.j.value("id", std::int64_t{0}), id);
-    ASSERT_TRUE(e.event == "state" || e.event == "progress");
     for (const char* k : {"state", "stage", "progress", "alpha"}) EXPECT_TRUE(e.j.contains(k)) << k;
     if (e.event == "progress") {
       ++progress;

@@ -83,6 +83,17 @@ void expect_same_run(const Daemon& d, std::int64_t id, const Daemon& ref, std::i
   EXPECT_EQ(physics_of_summary(a["summary"]), physics_of_summary(b["summary"]));
   EXPECT_EQ(a["alpha"], b["alpha"]);
   EXPECT_EQ(d.get(id_path(id, "/packing")).body, ref.get(id_path(ref_id, "/packing")).body);
+  // The frames too: a resumed run emits those after its checkpoint again, stored once.
+  auto frames = [](const Daemon& daemon, std::int64_t job) {
+    json out = json::array();
+    const Reply list = daemon.get(id_path(job, "/snapshots"));
+    for (const auto& f : list.j["snapshots"])
+      out.push_back({f["step"], f["t_s"], f["alpha"]});
+    return out;
+  };
+  const json fa = frames(d, id);
+  EXPECT_GE(fa.size(), 2u);
+  EXPECT_EQ(fa, frames(ref, ref_id));
 }
 
 // The states of the transitions list, oldest first.

@@ -65,7 +65,8 @@ TEST_F(JobStoreTest, MigratesAnEmptyFileAndCreatesItsFolder) {
   EXPECT_EQ(store.schema_version(), JobStore::kSchemaVersion);
   EXPECT_GE(JobStore::kSchemaVersion, 1);
   EXPECT_EQ(raw("PRAGMA journal_mode"), "wal");
-  for (const char* table : {"jobs", "transitions", "series", "summaries", "packings", "checkpoints", "schema_version"})
+  for (const char* table :
+       {"jobs", "transitions", "series", "summaries", "packings", "checkpoints", "frames", "schema_version"})
     EXPECT_EQ(raw(std::string("SELECT name FROM sqlite_master WHERE type = 'table' AND name = '") + table + "'"), table);
   EXPECT_EQ(raw("SELECT COUNT(*) FROM schema_version"), "1");
 }
@@ -316,6 +317,43 @@ TEST_F(JobStoreTest, PackingMovesTheStageOnAndCheckpointsAreReplaced) {
   store.save_checkpoint(id, {"two", Stage::alignment, 128, 2, 0});
   EXPECT_EQ(store.checkpoint(id)->blob, "two");
   EXPECT_EQ(raw("SELECT COUNT(*) FROM checkpoints"), "1");
+}
+
+TEST_F(JobStoreTest, FramesAreKeptOncePerStepWithTheirPicturesAndGoWithTheRun) {
+  JobStore store(db());
+  const auto id = store.create_job("f", "{}", 0);
+  const auto other = store.create_job("g", "{}", 0);
+  store.save_frame(id, {100, 2e-9, 0.75, true}, "frame at 100");
+  store.save_frame(id, {0, 0, 0.5, true}, "frame at 0");  // has_png is not taken from here
+  store.save_frame(other, {0, 0, 0.1, false}, "other");
+  auto frames = store.frames(id);
+  ASSERT_EQ(frames.size(), 2u);
+  EXPECT_EQ(frames[0].step, 0);
+  EXPECT_EQ(frames[1].step, 100);
+  EXPECT_EQ(frames[1].t_s, 2e-9);
+  EXPECT_EQ(frames[1].alpha, 0.75);
+  EXPECT_FALSE(frames[0].has_png);
+  EXPECT_EQ(store.frame_blob(id, 100), "frame at 100");
+  EXPECT_FALSE(store.frame_blob(id, 50));
+  EXPECT_FALSE(store.frame_png(id, 100));
+
+  store.save_frame_png(id, 100, "png of 100");
+  EXPECT_EQ(store.frame_png(id, 100), "png of 100");
+  EXPECT_TRUE(store.frames(id)[1].has_png);
+  // A resumed run emits the frame again: the stored one stays, with its picture.
+  store.save_frame(id, {100, 2e-9, 0.75, false}, "frame at 100");
+  EXPECT_EQ(store.frame_png(id, 100), "png of 100");
+  EXPECT_EQ(store.frames(id).size(), 2u);
+  EXPECT_EQ(store.frames_without_png(), (std::vector<std::pair<std::int64_t, long>>{{id, 0}, {other, 0}}));
+  store.save_frame_png(id, 7, "no such frame");  // nothing happens
+  EXPECT_EQ(raw("SELECT COUNT(*) FROM frames"), "3");
+
+  store.reset_run(id);  // a fresh start drops them
+  EXPECT_TRUE(store.frames(id).empty());
+  store.start_job(other, "started");
+  store.finish_cancelled(other, "cancelled");
+  ASSERT_EQ(store.delete_job(other), JobStore::DeleteResult::deleted);
+  EXPECT_EQ(raw("SELECT COUNT(*) FROM frames"), "0");
 }
 
 TEST(JobStateNames, RoundTrip) {
