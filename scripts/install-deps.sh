@@ -4,7 +4,11 @@
 set -euo pipefail
 packages=(build-essential cmake pkg-config libeigen3-dev nlohmann-json3-dev
           libcpp-httplib-dev libsqlite3-dev libosmesa6-dev libpng-dev
-          googletest libgtest-dev libbenchmark-dev)
+          googletest libgtest-dev libbenchmark-dev chromium)
+# node 18 or later builds the dashboard's assets and drives the browser tests; Debian's
+# nodejs and npm only when there is no node yet.
+command -v node >/dev/null || packages+=(nodejs)
+command -v npm >/dev/null || packages+=(npm)
 missing=()
 for p in "${packages[@]}"; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")

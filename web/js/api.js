@@ -1,0 +1,96 @@
+// Every call to the daemon goes through api(): it sends the session's bearer token, shows
+// the login page on a 401 and tells the app whether the server could be reached.
+
+const TOKEN_KEY = 'magalign.token';
+
+export const token = {
+  get: () => sessionStorage.getItem(TOKEN_KEY),
+  set: (t) => sessionStorage.setItem(TOKEN_KEY, t),
+  clear: () => sessionStorage.removeItem(TOKEN_KEY),
+};
+
+// An answer with status >= 400 (its JSON error body, docs/api.md) or no answer (status 0).
+export class ApiError extends Error {
+  constructor(status, body, message) {
+    super(message || body?.error || `HTTP ${status}`);
+    this.status = status;
+    this.details = body?.details || [];
+  }
+}
+
+const hooks = { unauthorized: () => {}, reachable: () => {} };
+export function onApi(h) { Object.assign(hooks, h); }
+
+export async function api(path, options = {}) {
+  const headers = new Headers(options.headers);
+  const t = token.get();
+  if (t) headers.set('Authorization', `Bearer ${t}`);
+  let res;
+  try {
+    res = await fetch(path, { ...options, headers });
+  } catch (e) {
+    if (options.signal?.aborted) throw e;
+    hooks.reachable(false);
+    throw new ApiError(0, null, 'the server cannot be reached');
+  }
+  hooks.reachable(true);
+  if (res.status === 401) {
+    hooks.unauthorized();
+    throw new ApiError(401, await res.json().catch(() => null));
+  }
+  if (!res.ok) throw new ApiError(res.status, await res.json().catch(() => null));
+  return res;
+}
+
+export async function apiJson(path, options) {
+  return (await api(path, options)).json();
+}
+
+export function postJson(path, body) {
+  return apiJson(path, { method: 'POST', headers: { 'Content-Type': 'application/json' }, body: JSON.stringify(body) });
+}
+
+// A blob: URL for an image or download behind the token (an <img src> cannot send it).
+export async function blobUrl(path, signal) {
+  return URL.createObjectURL(await (await api(path, { signal })).blob());
+}
+
+export async function download(path, filename) {
+  const url = await blobUrl(path);
+  const a = Object.assign(document.createElement('a'), { href: url, download: filename });
+  document.body.append(a);
+  a.click();
+  a.remove();
+  setTimeout(() => URL.revokeObjectURL(url), 10000);
+}
+
+// Server-sent events read through fetch (EventSource cannot send a token): calls
+// onEvent(name, data) per event until the server ends the stream or signal aborts.
+export async function streamEvents(path, onEvent, signal) {
+  const res = await api(path, { signal, headers: { Accept: 'text/event-stream' } });
+  const reader = res.body.pipeThrough(new TextDecoderStream()).getReader();
+  let buf = '';
+  try {
+    for (;;) {
+      const { value, done } = await reader.read();
+      if (done) return;
+      buf += value;
+      let end;
+      while ((end = buf.indexOf('\n\n')) >= 0) {
+        const block = buf.slice(0, end);
+        buf = buf.slice(end + 2);
+        let name = 'message';
+        let data = '';
+        for (const line of block.split('\n')) {
+          if (line.startsWith('event:')) name = line.slice(6).trim();
+          else if (line.startsWith('data:')) data += line.slice(5).trim();
+        }
+        if (data) onEvent(name, JSON.parse(data));
+      }
+    }
+  } catch (e) {
+    if (signal?.aborted) return;
+    hooks.reachable(false);
+    throw new ApiError(0, null, 'the event stream broke off');
+  }
+}

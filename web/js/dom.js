@@ -1,0 +1,57 @@
+// Building elements and formatting values for the views.
+
+// h('a.button', {href: '#/x'}, 'text', child, ...): a tag with optional classes, attributes
+// (on* are listeners, hidden/disabled/checked/value are properties) and children.
+export function h(tag, attrs = {}, ...children) {
+  const [name, ...classes] = tag.split('.');
+  const el = document.createElement(name);
+  if (classes.length) el.className = classes.join(' ');
+  for (const [k, v] of Object.entries(attrs)) {
+    if (v === undefined || v === null || v === false) continue;
+    if (k.startsWith('on')) el.addEventListener(k.slice(2), v);
+    else if (['hidden', 'disabled', 'checked', 'value'].includes(k)) el[k] = v;
+    else el.setAttribute(k, v === true ? '' : v);
+  }
+  el.append(...children.flat().filter((c) => c !== null && c !== undefined && c !== false));
+  return el;
+}
+
+export function fmtNumber(x, digits = 4) {
+  if (x === null || x === undefined) return '–';
+  if (typeof x !== 'number') return String(x);
+  if (Number.isInteger(x)) return String(x);
+  const a = Math.abs(x);
+  return a !== 0 && (a < 1e-3 || a >= 1e6) ? x.toExponential(3) : String(Number(x.toPrecision(digits)));
+}
+
+export function fmtTime(iso) {
+  if (!iso) return '–';
+  const d = new Date(iso);
+  return d.toLocaleString(undefined, { month: 'short', day: 'numeric', hour: '2-digit', minute: '2-digit', second: '2-digit' });
+}
+
+export function fmtDuration(startIso, endIso) {
+  if (!startIso) return '–';
+  const s = Math.max(0, ((endIso ? new Date(endIso) : new Date()) - new Date(startIso)) / 1000);
+  if (s < 60) return `${s.toFixed(1)} s`;
+  if (s < 3600) return `${Math.floor(s / 60)} min ${Math.round(s % 60)} s`;
+  return `${Math.floor(s / 3600)} h ${Math.round((s % 3600) / 60)} min`;
+}
+
+export const stateBadge = (state) => h(`span.badge.state-${state}`, {}, state);
+
+export function progressBar(job) {
+  const pct = Math.round((job.progress || 0) * 100);
+  return h('progress', { max: 100, value: pct, 'aria-label': `progress of job ${job.id}`, title: `${pct} %` });
+}
+
+// Says text to screen readers through the page's polite live region.
+export function announce(text) {
+  document.getElementById('status').textContent = text;
+}
+
+// Nested objects as [dotted.key, value] pairs (arrays stay values).
+export function flatten(obj, prefix = '') {
+  return Object.entries(obj).flatMap(([k, v]) =>
+    v && typeof v === 'object' && !Array.isArray(v) ? flatten(v, `${prefix}${k}.`) : [[prefix + k, v]]);
+}

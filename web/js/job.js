@@ -1,0 +1,165 @@
+// One job: its state live from its event stream, the stage 2 series growing as rows arrive,
+// the summary and histogram once it has succeeded, the snapshot gallery, downloads, cancel.
+import { apiJson, blobUrl, download, streamEvents } from './api.js';
+import { announce, flatten, fmtDuration, fmtNumber, fmtTime, h, progressBar, stateBadge } from './dom.js';
+import { histogramPlot, linePlot } from './plots.js';
+
+const FINAL = ['succeeded', 'failed', 'cancelled'];
+const ENERGIES = ['ke_trans_J', 'ke_rot_J', 'e_zeeman_J', 'e_dipolar_J', 'e_elastic_J'];
+const REFRESH_MS = 1000;  // series and snapshots are read again at most this often while running
+
+export async function jobView(main, route, signal) {
+  const id = route.id;
+  const base = `/api/v1/jobs/${id}`;
+  main.setAttribute('aria-busy', 'true');
+  let job;
+  try {
+    job = await apiJson(base, { signal });
+  } finally {
+    main.removeAttribute('aria-busy');
+  }
+
+  const title = h('h1');
+  const facts = h('dl.facts');
+  const errorBox = h('p.error', { role: 'alert', hidden: true });
+  const cancel = h('button.danger', { type: 'button', onclick: async () => {
+    cancel.disabled = true;
+    try {
+      update(await apiJson(`${base}/cancel`, { method: 'POST' }));
+    } finally {
+      cancel.disabled = false;
+    }
+  } }, 'Cancel job');
+  const downloads = {
+    series: h('button', { type: 'button', onclick: () => download(`${base}/series?format=csv`, `job-${id}-series.csv`) }, 'Series CSV'),
+    summary: h('button', { type: 'button', onclick: () => download(`${base}/summary`, `job-${id}-summary.json`) }, 'Summary JSON'),
+    packing: h('button', { type: 'button', onclick: () => download(`${base}/packing`, `job-${id}-packing.bin`) }, 'Packing'),
+  };
+  const waiting = h('p.muted', {}, 'The plots begin when stage 2 starts (the field switches on at t = 0).');
+  const plots = h('div.plots');
+  const alphaPlot = linePlot(plots, { title: 'Alignment α(t)', x: 't (µs)', y: 'α = ⟨cos φ⟩', labels: ['α'] });
+  const energyPlot = linePlot(plots, { title: 'Energies', x: 't (µs)', y: 'J', labels: ENERGIES });
+  const coordPlot = linePlot(plots, { title: 'Coordination', x: 't (µs)', y: 'contacts per body', labels: ['coordination'] });
+  const histogram = h('div', {}, h('p.muted', {}, 'The final cos φ histogram comes with the summary.'));
+  const summary = h('div.table-wrap', {}, h('p.muted', {}, 'The summary is ready when the job has succeeded.'));
+  const gallery = h('div.gallery', { 'aria-live': 'polite' });
+  const galleryNote = h('p.muted', {}, 'Snapshots appear once stage 2 has begun.');
+
+  main.append(
+    h('div.view-head', {}, title, h('div.tools', {}, cancel)),
+    facts, errorBox,
+    h('section', { 'aria-labelledby': 'h-downloads' }, h('h2', { id: 'h-downloads' }, 'Downloads'),
+      h('div.actions', {}, Object.values(downloads))),
+    h('section', { 'aria-labelledby': 'h-series' }, h('h2', { id: 'h-series' }, 'Stage 2'), waiting, plots),
+    h('div.columns', {},
+      h('section', { 'aria-labelledby': 'h-hist' }, h('h2', { id: 'h-hist' }, 'cos φ at the end'), histogram),
+      h('section', { 'aria-labelledby': 'h-summary' }, h('h2', { id: 'h-summary' }, 'Summary'), summary)),
+    h('section', { 'aria-labelledby': 'h-snap' }, h('h2', { id: 'h-snap' }, 'Snapshots'), galleryNote, gallery),
+    h('section', { 'aria-labelledby': 'h-spec' }, h('h2', { id: 'h-spec' }, 'Spec'),
+      h('details', {}, h('summary', {}, 'The full resolved spec'), h('pre', {}, JSON.stringify(job.spec, null, 2)))));
+
+  function update(next) {
+    const ended = !FINAL.includes(job.state) && FINAL.includes(next.state);
+    job = { ...job, ...next };
+    title.replaceChildren(`Job #${id} ${job.name || ''} `, stateBadge(job.state));
+    const rows = [['State', job.state], ['Stage', job.stage], ['Progress', progressBar(job)], ['α', fmtNumber(job.alpha)],
+      ['Created', fmtTime(job.created_at)], ['Started', fmtTime(job.started_at)], ['Finished', fmtTime(job.finished_at)],
+      ['Duration', fmtDuration(job.started_at, job.finished_at)]];
+    facts.replaceChildren(...rows.map(([k, v]) => h('div', {}, h('dt', {}, k), h('dd', {}, v))));
+    errorBox.hidden = !job.error;
+    errorBox.textContent = job.error ? `Failed: ${job.error}` : '';
+    cancel.hidden = FINAL.includes(job.state);
+    downloads.summary.disabled = job.state !== 'succeeded';
+    downloads.packing.disabled = !job.has_packing;
+    if (ended) {
+      announce(`Job ${id} ${job.state}`);
+      finish();
+    }
+  }
+
+  // --- the series, read in pieces from where the last read ended -----------------------
+  const series = { columns: null, rows: [], busy: false, again: false, last: 0 };
+  async function readSeries() {
+    if (series.busy) {
+      series.again = true;
+      return;
+    }
+    series.busy = true;
+    try {
+      const s = await apiJson(`${base}/series?offset=${series.rows.length}`, { signal });
+      series.columns = s.columns;
+      series.rows.push(...s.rows);
+      drawSeries();
+    } finally {
+      series.busy = false;
+      series.last = Date.now();
+    }
+    if (series.again) {
+      series.again = false;
+      await readSeries();
+    }
+  }
+  function drawSeries() {
+    if (!series.rows.length) return;
+    waiting.hidden = true;
+    const col = (name) => series.rows.map((r) => r[series.columns.indexOf(name)]);
+    const t = col('t_s').map((x) => x * 1e6);
+    alphaPlot.setData([t, col('alpha')]);
+    energyPlot.setData([t, ...ENERGIES.map(col)]);
+    coordPlot.setData([t, col('coordination')]);
+  }
+
+  // --- snapshots: new frames added as they appear -------------------------------------
+  const shown = new Set();
+  const urls = [];
+  signal.addEventListener('abort', () => urls.forEach((u) => URL.revokeObjectURL(u)));
+  async function readSnapshots() {
+    const { snapshots } = await apiJson(`${base}/snapshots`, { signal });
+    if (snapshots.length) galleryNote.hidden = true;
+    for (const s of snapshots) {
+      if (shown.has(s.index)) continue;
+      shown.add(s.index);
+      const caption = `t = ${fmtNumber(s.t_s * 1e6)} µs, α = ${fmtNumber(s.alpha)}`;
+      const img = h('img', { alt: `the bed at ${caption}`, width: 512, height: 512 });
+      gallery.append(h('figure', {}, img, h('figcaption', {}, caption)));
+      const url = await blobUrl(s.url, signal);
+      urls.push(url);
+      img.src = url;
+    }
+  }
+
+  function showSummary(s) {
+    const { lo, hi, counts } = s.cos_histogram;
+    histogram.replaceChildren();
+    histogramPlot(histogram, { title: `cos φ, ${counts.length} bins`, x: 'cos φ', lo, hi, counts });
+    summary.replaceChildren(h('table.kv', {}, h('caption.visually-hidden', {}, 'Summary'), h('tbody', {},
+      flatten(s).filter(([k]) => !k.startsWith('cos_histogram')).map(([k, v]) =>
+        h('tr', {}, h('th', { scope: 'row' }, k), h('td', {}, fmtNumber(v)))))));
+  }
+
+  function finish() {
+    readSeries().catch(() => {});
+    readSnapshots().catch(() => {});
+    apiJson(base, { signal }).then((j) => {
+      update(j);
+      if (j.summary) showSummary(j.summary);
+    }).catch(() => {});
+  }
+
+  update(job);
+  await Promise.allSettled([readSeries(), readSnapshots()]);
+  if (job.summary) showSummary(job.summary);
+  if (FINAL.includes(job.state)) return;
+  // Live: the header from every event; series and snapshots at most once a second.
+  let stage = job.stage;
+  streamEvents(`${base}/events`, (name, data) => {
+    update({ state: data.state, stage: data.stage, progress: data.progress, alpha: data.alpha, error: data.error ?? job.error });
+    if (name === 'progress' && Date.now() - series.last > REFRESH_MS && !series.busy) {
+      readSeries().catch(() => {});
+      readSnapshots().catch(() => {});
+    }
+    // started_at, has_packing: only in the job itself
+    if ((name === 'state' && !FINAL.includes(data.state)) || data.stage !== stage) apiJson(base, { signal }).then(update).catch(() => {});
+    stage = data.stage;
+  }, signal).catch(() => {});
+}

@@ -1,0 +1,80 @@
+// The jobs table: filter by state; running jobs follow their event streams, and the list is
+// read again on every state change and every few seconds (new jobs, queued ones starting).
+import { apiJson, streamEvents } from './api.js';
+import { announce, fmtDuration, fmtNumber, fmtTime, h, progressBar, stateBadge } from './dom.js';
+
+export const STATES = ['queued', 'running', 'succeeded', 'failed', 'cancelled'];
+const FINAL = ['succeeded', 'failed', 'cancelled'];
+const MAX_STREAMS = 4;  // a browser opens at most 6 connections to one host
+const LIMIT = 100;
+
+export async function jobsView(main, route, signal) {
+  const state = STATES.includes(route.params.get('state')) ? route.params.get('state') : '';
+  const filter = h('select', { id: 'state-filter', onchange: (e) => { location.hash = e.target.value ? `#/jobs?state=${e.target.value}` : '#/jobs'; } },
+    h('option', { value: '' }, 'all'), STATES.map((s) => h('option', { value: s }, s)));
+  filter.value = state;
+  const body = h('div.table-wrap', { 'aria-busy': 'true' }, h('p.muted', {}, 'Loading jobs…'));
+  main.append(h('div.view-head', {}, h('h1', {}, 'Jobs'),
+    h('div.tools', {}, h('label', { for: 'state-filter' }, 'State'), filter, h('a.button', { href: '#/submit' }, 'Submit a job'))), body);
+
+  const jobs = new Map();  // id -> the job as last seen
+  const rows = new Map();  // id -> its <tr>
+  const streams = new Set();
+  const tbody = h('tbody');
+  const note = h('p.muted');
+  const table = h('table.jobs', {},
+    h('caption.visually-hidden', {}, 'Jobs, newest first'),
+    h('thead', {}, h('tr', {}, ['Job', 'State', 'Stage', 'Progress', 'α', 'Created', 'Started', 'Finished', 'Duration']
+      .map((c) => h('th', { scope: 'col' }, c)))),
+    tbody);
+
+  function fill(job) {
+    let tr = rows.get(job.id);
+    if (!tr) {
+      tr = h('tr', { 'data-id': job.id }, h('td', {}, h('a', { href: `#/jobs/${job.id}` }, `#${job.id} ${job.name || '(no name)'}`)),
+        ...Array.from({ length: 8 }, () => h('td')));
+      rows.set(job.id, tr);
+    }
+    const values = [stateBadge(job.state), job.stage, progressBar(job), fmtNumber(job.alpha), fmtTime(job.created_at),
+      fmtTime(job.started_at), fmtTime(job.finished_at), fmtDuration(job.started_at, job.finished_at)];
+    values.forEach((v, i) => tr.cells[i + 1].replaceChildren(v));
+    return tr;
+  }
+
+  function follow(id) {
+    if (streams.has(id) || streams.size >= MAX_STREAMS) return;
+    streams.add(id);
+    streamEvents(`/api/v1/jobs/${id}/events`, (name, data) => {
+      const job = jobs.get(id);
+      if (!job) return;
+      Object.assign(job, { state: data.state, stage: data.stage, progress: data.progress, alpha: data.alpha });
+      fill(job);
+      if (name === 'state') {
+        if (FINAL.includes(data.state)) announce(`Job ${id} ${data.state}`);
+        refresh();
+      }
+    }, signal).catch(() => {}).finally(() => streams.delete(id));
+  }
+
+  async function refresh() {
+    const list = await apiJson(`/api/v1/jobs?limit=${LIMIT}${state ? `&state=${state}` : ''}`, { signal });
+    body.removeAttribute('aria-busy');
+    if (list.total === 0) {
+      body.replaceChildren(h('p.empty', {}, state ? `No ${state} jobs. ` : 'No jobs yet. ', h('a', { href: '#/submit' }, 'Submit one')));
+      return;
+    }
+    jobs.clear();
+    for (const j of list.jobs) jobs.set(j.id, j);
+    for (const id of rows.keys()) if (!jobs.has(id)) rows.delete(id);
+    // Rows are moved only when the order changed: a focused link keeps its focus.
+    const order = list.jobs.map(fill);
+    if (order.length !== tbody.rows.length || order.some((tr, i) => tbody.rows[i] !== tr)) tbody.replaceChildren(...order);
+    if (!body.contains(table)) body.replaceChildren(table, note);
+    note.textContent = list.total > list.jobs.length ? `The newest ${list.jobs.length} of ${list.total}.` : '';
+    for (const j of list.jobs) if (j.state === 'running') follow(j.id);
+  }
+
+  await refresh();
+  const timer = setInterval(() => refresh().catch(() => {}), 5000);
+  signal.addEventListener('abort', () => clearInterval(timer));
+}
