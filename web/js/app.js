@@ -33,13 +33,13 @@ function signedIn() {
 function show(route) {
   route.signedIn = signedIn;
   current?.abort();
-  current = new AbortController();
+  const view = (current = new AbortController());
   for (const a of document.querySelectorAll('nav a'))
     a.toggleAttribute('aria-current', a.dataset.view === route.view && !route.id);
   logout.hidden = !token.get();
   main.replaceChildren();
-  route.render(main, route, current.signal).catch((e) => {
-    if (current.signal.aborted || e.status === 401 || e.status === 0) return;
+  route.render(main, route, view.signal).catch((e) => {
+    if (view.signal.aborted || e.status === 401 || e.status === 0) return;
     main.replaceChildren(h('h1', {}, 'Something went wrong'), h('p.error', {}, e.message));
   });
 }

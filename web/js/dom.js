@@ -16,18 +16,18 @@ export function h(tag, attrs = {}, ...children) {
   return el;
 }
 
-export function fmtNumber(x, digits = 4) {
+export function fmtNumber(x) {
   if (x === null || x === undefined) return '–';
-  if (typeof x !== 'number') return String(x);
-  if (Number.isInteger(x)) return String(x);
-  const a = Math.abs(x);
-  return a !== 0 && (a < 1e-3 || a >= 1e6) ? x.toExponential(3) : String(Number(x.toPrecision(digits)));
+  if (typeof x !== 'number' || Number.isInteger(x)) return String(x);
+  return String(Number(x.toPrecision(4)));  // 0.9771, 5e-7
 }
 
+// Local time as 2024-05-01 09:30:12: short, and sorts as it reads.
 export function fmtTime(iso) {
   if (!iso) return '–';
   const d = new Date(iso);
-  return d.toLocaleString(undefined, { month: 'short', day: 'numeric', hour: '2-digit', minute: '2-digit', second: '2-digit' });
+  const p = (n) => String(n).padStart(2, '0');
+  return `${d.getFullYear()}-${p(d.getMonth() + 1)}-${p(d.getDate())} ${p(d.getHours())}:${p(d.getMinutes())}:${p(d.getSeconds())}`;
 }
 
 export function fmtDuration(startIso, endIso) {

@@ -5,7 +5,8 @@ import { announce, flatten, fmtDuration, fmtNumber, fmtTime, h, progressBar, sta
 import { histogramPlot, linePlot } from './plots.js';
 
 const FINAL = ['succeeded', 'failed', 'cancelled'];
-const ENERGIES = ['ke_trans_J', 'ke_rot_J', 'e_zeeman_J', 'e_dipolar_J', 'e_elastic_J'];
+const ENERGIES = { ke_trans_J: 'kinetic, translation', ke_rot_J: 'kinetic, rotation', e_zeeman_J: 'Zeeman',
+  e_dipolar_J: 'dipolar', e_elastic_J: 'elastic' };
 const REFRESH_MS = 1000;  // series and snapshots are read again at most this often while running
 
 export async function jobView(main, route, signal) {
@@ -38,7 +39,7 @@ export async function jobView(main, route, signal) {
   const waiting = h('p.muted', {}, 'The plots begin when stage 2 starts (the field switches on at t = 0).');
   const plots = h('div.plots');
   const alphaPlot = linePlot(plots, { title: 'Alignment α(t)', x: 't (µs)', y: 'α = ⟨cos φ⟩', labels: ['α'] });
-  const energyPlot = linePlot(plots, { title: 'Energies', x: 't (µs)', y: 'J', labels: ENERGIES });
+  const energyPlot = linePlot(plots, { title: 'Energies', x: 't (µs)', y: 'J', labels: Object.values(ENERGIES) });
   const coordPlot = linePlot(plots, { title: 'Coordination', x: 't (µs)', y: 'contacts per body', labels: ['coordination'] });
   const histogram = h('div', {}, h('p.muted', {}, 'The final cos φ histogram comes with the summary.'));
   const summary = h('div.table-wrap', {}, h('p.muted', {}, 'The summary is ready when the job has succeeded.'));
@@ -105,7 +106,7 @@ export async function jobView(main, route, signal) {
     const col = (name) => series.rows.map((r) => r[series.columns.indexOf(name)]);
     const t = col('t_s').map((x) => x * 1e6);
     alphaPlot.setData([t, col('alpha')]);
-    energyPlot.setData([t, ...ENERGIES.map(col)]);
+    energyPlot.setData([t, ...Object.keys(ENERGIES).map(col)]);
     coordPlot.setData([t, col('coordination')]);
   }
 
