@@ -4,6 +4,7 @@
 import { spawn } from 'node:child_process';
 import { existsSync, mkdirSync, mkdtempSync, readFileSync, rmSync } from 'node:fs';
 import { tmpdir } from 'node:os';
+import { after, before } from 'node:test';
 import { join } from 'node:path';
 import { chromium } from 'playwright-core';
 
@@ -106,4 +107,18 @@ export function countColour(page, selector, [r, g, b]) {
       if (Math.abs(d[i] - r) < 40 && Math.abs(d[i + 1] - g) < 40 && Math.abs(d[i + 2] - b) < 40 && d[i + 3] > 200) n++;
     return n;
   }, [r, g, b]);
+}
+
+// The daemon and browser page of one test file: started before its tests, gone after.
+export function dashboard() {
+  const t = { d: new Daemon() };
+  before(async () => {
+    await t.d.start();
+    Object.assign(t, await openBrowser());
+  });
+  after(async () => {
+    await t.browser?.close();
+    await t.d.cleanup();
+  });
+  return t;
 }

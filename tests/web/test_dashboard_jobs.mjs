@@ -3,69 +3,58 @@
 // fields, compare. Screenshots of each view go to ARTIFACTS.
 import assert from 'node:assert/strict';
 import { readFileSync } from 'node:fs';
-import { after, before, test } from 'node:test';
-import { countColour, Daemon, openBrowser, screenshot, SMALL, waitFor } from './harness.mjs';
+import { test } from 'node:test';
+import { countColour, dashboard, screenshot, SMALL, waitFor } from './harness.mjs';
 
 const BLUE = [31, 119, 180];  // the first colour of web/js/plots.js
 const RED = [214, 39, 40];    // the second
-const d = new Daemon();
-let browser;
-let page;
-
-before(async () => {
-  await d.start();
-  ({ browser, page } = await openBrowser());
-});
-after(async () => {
-  await browser?.close();
-  await d.cleanup();
-});
+const t = dashboard();
 
 test('a job submitted through the form lands on its page and is followed until it succeeds', async () => {
-  await page.goto(`${d.url}/#/jobs`);
-  await page.getByText('No jobs yet').waitFor();
-  await page.getByRole('link', { name: 'Submit a job' }).click();
-  await page.getByLabel('Preset').selectOption('quick');
-  await page.getByLabel('Name').fill('from-the-form');
-  await page.getByLabel('Particles N').fill('100');
-  await page.getByLabel('Stage 2 duration').fill('0.5');
-  await page.getByLabel('Seed').fill('7');
-  await screenshot(page, 'submit');
-  await page.getByRole('button', { name: 'Submit' }).click();
-  await page.waitForURL(/#\/jobs\/1$/);
-  await page.locator('h1 .badge', { hasText: 'succeeded' }).waitFor({ timeout: 60000 });
+  await t.page.goto(`${t.d.url}/#/jobs`);
+  await t.page.getByText('No jobs yet').waitFor();
+  await t.page.getByRole('link', { name: 'Submit a job' }).click();
+  await t.page.getByLabel('Preset').selectOption('quick');
+  await t.page.getByLabel('Name').fill('from-the-form');
+  await t.page.getByLabel('Particles N').fill('100');
+  await t.page.getByLabel('Stage 2 duration').fill('0.5');
+  await t.page.getByLabel('Seed').fill('7');
+  await screenshot(t.page, 'submit');
+  await t.page.getByRole('button', { name: 'Submit' }).click();
+  await t.page.waitForURL(/#\/jobs\/1$/);
+  await t.page.locator('h1 .badge', { hasText: 'succeeded' }).waitFor({ timeout: 60000 });
 
-  const job = (await d.api('/api/v1/jobs/1')).body;
+  const job = (await t.d.api('/api/v1/jobs/1')).body;
   assert.equal(job.name, 'from-the-form');
   assert.equal(job.spec.particles.count, 100);
   assert.equal(job.spec.alignment.duration_us, 0.5);
   assert.equal(job.spec.seed, 7);
 
   // The α curve is on its canvas, the summary and the histogram are shown.
-  await waitFor(async () => (await countColour(page, 'figure[aria-label="Alignment α(t)"] canvas', BLUE)) > 100, 5000, 'the α curve');
-  await page.locator('table.kv th', { hasText: 'alpha_final' }).waitFor();
-  await page.locator('figure[aria-label^="cos φ"] canvas').waitFor();
-  await page.getByRole('button', { name: 'Cancel job' }).waitFor({ state: 'hidden' });
-  await screenshot(page, 'job');
+  await waitFor(async () => (await countColour(t.page, 'figure[aria-label="Alignment α(t)"] canvas', BLUE)) > 100, 5000, 'the α curve');
+  await t.page.locator('table.kv th', { hasText: 'alpha_final' }).waitFor();
+  await t.page.locator('figure[aria-label^="cos φ"] canvas').waitFor();
+  await t.page.getByRole('button', { name: 'Cancel job' }).waitFor({ state: 'hidden' });
+  await screenshot(t.page, 'job');
 
-  const downloaded = page.waitForEvent('download');
-  await page.getByRole('button', { name: 'Series CSV' }).click();
+  const downloaded = t.page.waitForEvent('download');
+  await t.page.getByRole('button', { name: 'Series CSV' }).click();
   const csv = await downloaded;
   assert.equal(csv.suggestedFilename(), 'job-1-series.csv');
   assert.match(readFileSync(await csv.path(), 'utf8'), /^t_s,step,alpha,/);
-  const summary = page.waitForEvent('download');
-  await page.getByRole('button', { name: 'Summary JSON' }).click();
+  const summary = t.page.waitForEvent('download');
+  await t.page.getByRole('button', { name: 'Summary JSON' }).click();
   assert.equal(JSON.parse(readFileSync(await (await summary).path(), 'utf8')).alpha_final, job.summary.alpha_final);
-  assert.deepEqual(page.errors, []);
+  assert.deepEqual(t.page.errors, []);
 });
 
 test('the jobs table follows running jobs live, without a reload', async () => {
-  const a = await d.submit({ ...SMALL, set: { ...SMALL.set, 'alignment.field_T': 0.5, name: 'half-tesla' } });
-  const b = await d.submit({ ...SMALL, set: { ...SMALL.set, name: 'one-tesla' } });
-  await d.waitState(a.id, 'running');
-  await page.goto(`${d.url}/#/jobs`);
-  await page.evaluate(() => { window.notReloaded = true; });
-  const row = page.locator(`tr[data-id="${b.id}"]`);
+  const a = await t.d.submit({ ...SMALL, set: { ...SMALL.set, 'alignment.field_T': 0.5, name: 'half-tesla' } });
+  const b = await t.d.submit({ ...SMALL, set: { ...SMALL.set, name: 'one-tesla' } });
+  await t.d.waitState(a.id, 'running');
+  await t.page.goto(`${t.d.url}/#/jobs`);
+  await t.page.evaluate(() => { window.notReloaded = true; });
+  const row = t.page.locator(`tr[data-id="${b.id}"]`);
   await row.locator('.badge', { hasText: 'queued' }).waitFor();
 
   // b starts when a ends; its progress bar moves while it runs.
@@ -76,78 +65,78 @@ test('the jobs table follows running jobs live, without a reload', async () => {
     if (state === 'running') {
       seen.add(await row.locator('progress').getAttribute('value'));
       if (!shot && seen.size > 1) {
-        await screenshot(page, 'jobs');
+        await screenshot(t.page, 'jobs');
         shot = true;
       }
     }
     return state === 'succeeded';
   }, 60000, `job ${b.id} succeeded in the table`);
   assert.ok(seen.size >= 2, `progress values seen while running: ${[...seen]}`);
-  assert.equal(await row.locator('td').nth(4).textContent(), String(Number((await d.api(`/api/v1/jobs/${b.id}`)).body.alpha.toPrecision(4))));
-  await page.locator(`tr[data-id="${a.id}"] .badge`, { hasText: 'succeeded' }).waitFor();
+  assert.equal(await row.locator('td').nth(4).textContent(), String(Number((await t.d.api(`/api/v1/jobs/${b.id}`)).body.alpha.toPrecision(4))));
+  await t.page.locator(`tr[data-id="${a.id}"] .badge`, { hasText: 'succeeded' }).waitFor();
 
   // A job submitted elsewhere shows up by itself; the filter narrows the table.
-  const c = await d.submit({ ...SMALL, set: { ...SMALL.set, 'alignment.duration_us': 100, name: 'to-cancel' } });
-  await page.locator(`tr[data-id="${c.id}"]`).waitFor({ timeout: 10000 });
-  await page.getByLabel('State').selectOption('succeeded');
-  await page.waitForURL(/#\/jobs\?state=succeeded$/);
-  await waitFor(async () => (await page.locator('tbody tr').count()) === 3, 5000, 'the 3 succeeded jobs');
-  assert.equal(await page.locator(`tr[data-id="${c.id}"]`).count(), 0);
-  await page.getByLabel('State').selectOption('failed');
-  await page.getByText('No failed jobs.').waitFor();
-  assert.equal(await page.evaluate(() => window.notReloaded), true);
+  const c = await t.d.submit({ ...SMALL, set: { ...SMALL.set, 'alignment.duration_us': 100, name: 'to-cancel' } });
+  await t.page.locator(`tr[data-id="${c.id}"]`).waitFor({ timeout: 10000 });
+  await t.page.getByLabel('State').selectOption('succeeded');
+  await t.page.waitForURL(/#\/jobs\?state=succeeded$/);
+  await waitFor(async () => (await t.page.locator('tbody tr').count()) === 3, 5000, 'the 3 succeeded jobs');
+  assert.equal(await t.page.locator(`tr[data-id="${c.id}"]`).count(), 0);
+  await t.page.getByLabel('State').selectOption('failed');
+  await t.page.getByText('No failed jobs.').waitFor();
+  assert.equal(await t.page.evaluate(() => window.notReloaded), true);
 
-  // Cancel from the job's page.
-  await page.goto(`${d.url}/#/jobs/${c.id}`);
-  await page.getByRole('button', { name: 'Cancel job' }).click();
-  await page.locator('h1 .badge', { hasText: 'cancelled' }).waitFor();
-  assert.equal((await d.api(`/api/v1/jobs/${c.id}`)).body.state, 'cancelled');
-  assert.deepEqual(page.errors, []);
+  // Cancel from the job's t.page.
+  await t.page.goto(`${t.d.url}/#/jobs/${c.id}`);
+  await t.page.getByRole('button', { name: 'Cancel job' }).click();
+  await t.page.locator('h1 .badge', { hasText: 'cancelled' }).waitFor();
+  assert.equal((await t.d.api(`/api/v1/jobs/${c.id}`)).body.state, 'cancelled');
+  assert.deepEqual(t.page.errors, []);
 });
 
 test('validation errors appear at the fields their paths name', async () => {
-  await page.goto(`${d.url}/#/submit`);
-  await page.getByLabel('Field B').fill('-1');
-  await page.getByLabel('Particles N').fill('0');
-  await page.getByRole('button', { name: 'Submit' }).click();
-  const fieldError = page.locator('#f-alignment-field_T-error');
+  await t.page.goto(`${t.d.url}/#/submit`);
+  await t.page.getByLabel('Field B').fill('-1');
+  await t.page.getByLabel('Particles N').fill('0');
+  await t.page.getByRole('button', { name: 'Submit' }).click();
+  const fieldError = t.page.locator('#f-alignment-field_T-error');
   await fieldError.filter({ hasText: 'must be in [0, 100]' }).waitFor();
-  assert.equal(await page.getByLabel('Field B').getAttribute('aria-invalid'), 'true');
-  assert.match(await page.locator('#f-particles-count-error').textContent(), /1/);
-  assert.equal(await page.getByLabel('Friction μ').getAttribute('aria-invalid'), null);
-  await screenshot(page, 'submit-error');
+  assert.equal(await t.page.getByLabel('Field B').getAttribute('aria-invalid'), 'true');
+  assert.match(await t.page.locator('#f-particles-count-error').textContent(), /1/);
+  assert.equal(await t.page.getByLabel('Friction μ').getAttribute('aria-invalid'), null);
+  await screenshot(t.page, 'submit-error');
 
   // The full JSON keeps the edits; errors there are listed under it with their paths.
-  await page.getByRole('button', { name: 'Full JSON' }).click();
-  const editor = page.getByLabel('Full spec');
+  await t.page.getByRole('button', { name: 'Full JSON' }).click();
+  const editor = t.page.getByLabel('Full spec');
   const spec = JSON.parse(await editor.inputValue());
   assert.equal(spec.alignment.field_T, -1);
   spec.alignment.field_T = 1;
   spec.particles.count = 100;
   spec.material.friction = 2;
   await editor.fill(JSON.stringify(spec, null, 2));
-  await page.getByRole('button', { name: 'Submit' }).click();
-  await page.locator('#spec-json-error li', { hasText: '/material/friction' }).waitFor();
-  assert.equal((await d.api('/api/v1/jobs')).body.total, 4, 'nothing was submitted');
-  assert.deepEqual(page.errors, []);
+  await t.page.getByRole('button', { name: 'Submit' }).click();
+  await t.page.locator('#spec-json-error li', { hasText: '/material/friction' }).waitFor();
+  assert.equal((await t.d.api('/api/v1/jobs')).body.total, 4, 'nothing was submitted');
+  assert.deepEqual(t.page.errors, []);
 });
 
 test('two jobs compared: their α(t) overlaid and the parameters that differ highlighted', async () => {
-  await page.goto(`${d.url}/#/compare`);
-  await page.getByLabel('#2 half-tesla').check();
-  await page.getByLabel('#3 one-tesla').check();
-  await page.waitForURL(/#\/compare\?ids=2,3$/);
+  await t.page.goto(`${t.d.url}/#/compare`);
+  await t.page.getByLabel('#2 half-tesla').check();
+  await t.page.getByLabel('#3 one-tesla').check();
+  await t.page.waitForURL(/#\/compare\?ids=2,3$/);
   const plot = 'figure[aria-label="α(t)"] canvas';
-  await page.locator(plot).waitFor();
-  await waitFor(async () => (await countColour(page, plot, BLUE)) > 100 && (await countColour(page, plot, RED)) > 100, 5000, 'two curves');
-  const field = page.locator('table.params tr', { has: page.locator('th', { hasText: /^alignment\.field_T/ }) });
+  await t.page.locator(plot).waitFor();
+  await waitFor(async () => (await countColour(t.page, plot, BLUE)) > 100 && (await countColour(t.page, plot, RED)) > 100, 5000, 'two curves');
+  const field = t.page.locator('table.params tr', { has: t.page.locator('th', { hasText: /^alignment\.field_T/ }) });
   assert.match(await field.getAttribute('class'), /differs/);
   assert.deepEqual(await field.locator('td').allTextContents(), ['0.5', '1']);
-  const friction = page.locator('table.params tr', { has: page.locator('th', { hasText: /^material\.friction$/ }) });
+  const friction = t.page.locator('table.params tr', { has: t.page.locator('th', { hasText: /^material\.friction$/ }) });
   assert.equal(await friction.getAttribute('class'), null);
-  await screenshot(page, 'compare');
-  await page.getByLabel('Only parameters that differ').check();
+  await screenshot(t.page, 'compare');
+  await t.page.getByLabel('Only parameters that differ').check();
   await friction.waitFor({ state: 'detached' });
   assert.ok(await field.isVisible());
-  assert.deepEqual(page.errors, []);
+  assert.deepEqual(t.page.errors, []);
 });
