@@ -10,7 +10,7 @@ export const token = {
 };
 
 // An answer with status >= 400 (its JSON error body, docs/api.md) or no answer (status 0).
-export class ApiError extends Error {
+class ApiError extends Error {
   constructor(status, body, message) {
     super(message || body?.error || `HTTP ${status}`);
     this.status = status;

@@ -1,7 +1,7 @@
 // Compare: pick jobs, overlay their α(t), and their parameters side by side with the rows
 // that differ highlighted. The picked ids live in the address (#/compare?ids=1,2).
 import { apiJson } from './api.js';
-import { flatten, fmtNumber, h, stateBadge } from './dom.js';
+import { flatten, fmtNumber, h, isFinal, stateBadge } from './dom.js';
 import { joinSeries, linePlot } from './plots.js';
 
 const RESULTS = ['alpha_final', 't90_s', 'alpha_max', 'packing_fraction_bed', 'coordination_final'];
@@ -37,7 +37,7 @@ export async function compareView(main, route, signal) {
       const s = await apiJson(`/api/v1/jobs/${id}/series`, { signal });
       const ti = s.columns.indexOf('t_s');
       const ai = s.columns.indexOf('alpha');
-      const final = ['succeeded', 'failed', 'cancelled'].includes(byId.get(id).state);
+      const final = isFinal(byId.get(id).state);
       const table = [s.rows.map((r) => r[ti] * 1e6), s.rows.map((r) => r[ai])];
       if (!final) return table;  // still growing: read again next time
       seriesCache.set(id, table);

@@ -38,6 +38,9 @@ export function fmtDuration(startIso, endIso) {
   return `${Math.floor(s / 3600)} h ${Math.round((s % 3600) / 60)} min`;
 }
 
+// succeeded, failed and cancelled are final (docs/api.md, job states).
+export const isFinal = (state) => ['succeeded', 'failed', 'cancelled'].includes(state);
+
 export const stateBadge = (state) => h(`span.badge.state-${state}`, {}, state);
 
 export function progressBar(job) {

@@ -1,10 +1,9 @@
 // One job: its state live from its event stream, the stage 2 series growing as rows arrive,
 // the summary and histogram once it has succeeded, the snapshot gallery, downloads, cancel.
 import { apiJson, blobUrl, download, streamEvents } from './api.js';
-import { announce, flatten, fmtDuration, fmtNumber, fmtTime, h, progressBar, stateBadge } from './dom.js';
+import { announce, isFinal, flatten, fmtDuration, fmtNumber, fmtTime, h, progressBar, stateBadge } from './dom.js';
 import { histogramPlot, linePlot } from './plots.js';
 
-const FINAL = ['succeeded', 'failed', 'cancelled'];
 const ENERGIES = { ke_trans_J: 'kinetic, translation', ke_rot_J: 'kinetic, rotation', e_zeeman_J: 'Zeeman',
   e_dipolar_J: 'dipolar', e_elastic_J: 'elastic' };
 const REFRESH_MS = 1000;  // series and snapshots are read again at most this often while running
@@ -60,7 +59,7 @@ export async function jobView(main, route, signal) {
       h('details', {}, h('summary', {}, 'The full resolved spec'), h('pre', {}, JSON.stringify(job.spec, null, 2)))));
 
   function update(next) {
-    const ended = !FINAL.includes(job.state) && FINAL.includes(next.state);
+    const ended = !isFinal(job.state) && isFinal(next.state);
     job = { ...job, ...next };
     title.replaceChildren(`Job #${id} ${job.name || ''} `, stateBadge(job.state));
     const rows = [['State', job.state], ['Stage', job.stage], ['Progress', progressBar(job)], ['α', fmtNumber(job.alpha)],
@@ -69,7 +68,7 @@ export async function jobView(main, route, signal) {
     facts.replaceChildren(...rows.map(([k, v]) => h('div', {}, h('dt', {}, k), h('dd', {}, v))));
     errorBox.hidden = !job.error;
     errorBox.textContent = job.error ? `Failed: ${job.error}` : '';
-    cancel.hidden = FINAL.includes(job.state);
+    cancel.hidden = isFinal(job.state);
     downloads.summary.disabled = job.state !== 'succeeded';
     downloads.packing.disabled = !job.has_packing;
     if (ended) {
@@ -150,7 +149,7 @@ export async function jobView(main, route, signal) {
   update(job);
   await Promise.allSettled([readSeries(), readSnapshots()]);
   if (job.summary) showSummary(job.summary);
-  if (FINAL.includes(job.state)) return;
+  if (isFinal(job.state)) return;
   // Live: the header from every event; series and snapshots at most once a second.
   let stage = job.stage;
   streamEvents(`${base}/events`, (name, data) => {
@@ -160,7 +159,7 @@ export async function jobView(main, route, signal) {
       readSnapshots().catch(() => {});
     }
     // started_at, has_packing: only in the job itself
-    if ((name === 'state' && !FINAL.includes(data.state)) || data.stage !== stage) apiJson(base, { signal }).then(update).catch(() => {});
+    if ((name === 'state' && !isFinal(data.state)) || data.stage !== stage) apiJson(base, { signal }).then(update).catch(() => {});
     stage = data.stage;
   }, signal).catch(() => {});
 }

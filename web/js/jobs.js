@@ -1,10 +1,9 @@
 // The jobs table: filter by state; running jobs follow their event streams, and the list is
 // read again on every state change and every few seconds (new jobs, queued ones starting).
 import { apiJson, streamEvents } from './api.js';
-import { announce, fmtDuration, fmtNumber, fmtTime, h, progressBar, stateBadge } from './dom.js';
+import { announce, isFinal, fmtDuration, fmtNumber, fmtTime, h, progressBar, stateBadge } from './dom.js';
 
-export const STATES = ['queued', 'running', 'succeeded', 'failed', 'cancelled'];
-const FINAL = ['succeeded', 'failed', 'cancelled'];
+const STATES = ['queued', 'running', 'succeeded', 'failed', 'cancelled'];
 const MAX_STREAMS = 4;  // a browser opens at most 6 connections to one host
 const LIMIT = 100;
 
@@ -50,7 +49,7 @@ export async function jobsView(main, route, signal) {
       Object.assign(job, { state: data.state, stage: data.stage, progress: data.progress, alpha: data.alpha });
       fill(job);
       if (name === 'state') {
-        if (FINAL.includes(data.state)) announce(`Job ${id} ${data.state}`);
+        if (isFinal(data.state)) announce(`Job ${id} ${data.state}`);
         refresh();
       }
     }, signal).catch(() => {}).finally(() => streams.delete(id));

@@ -2,7 +2,7 @@
 import uPlot from '../vendor/uPlot.esm.js';
 import { h } from './dom.js';
 
-export const palette = ['#1f77b4', '#d62728', '#2ca02c', '#9467bd', '#ff7f0e', '#17becf', '#8c564b', '#e377c2'];
+const palette = ['#1f77b4', '#d62728', '#2ca02c', '#9467bd', '#ff7f0e', '#17becf', '#8c564b', '#e377c2'];
 
 const HEIGHT = 240;
 const ticks = (u, values) => values.map((v) => String(Number(v.toPrecision(3))));  // 2e-13, 0.25
