@@ -35,6 +35,12 @@ test('a job submitted through the form lands on its page and is followed until i
   await t.page.locator('table.kv th', { hasText: 'alpha_final' }).waitFor();
   await t.page.locator('figure[aria-label^="cos φ"] canvas').waitFor();
   await t.page.getByRole('button', { name: 'Cancel job' }).waitFor({ state: 'hidden' });
+  // Every snapshot in the gallery, its picture loaded, with its t and α.
+  const { snapshots } = (await t.d.api('/api/v1/jobs/1/snapshots')).body;
+  assert.ok(snapshots.length >= 2, `${snapshots.length} snapshots`);
+  await waitFor(() => t.page.$$eval('.gallery img', (imgs, n) => imgs.length === n && imgs.every((i) => i.complete && i.naturalWidth === 512),
+    snapshots.length), 10000, 'the snapshot pictures');
+  assert.equal(await t.page.locator('.gallery figcaption').first().textContent(), `t = 0 µs, α = ${Number(snapshots[0].alpha.toPrecision(4))}`);
   await screenshot(t.page, 'job');
 
   const downloaded = t.page.waitForEvent('download');

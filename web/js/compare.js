@@ -54,7 +54,13 @@ export async function compareView(main, route, signal) {
       return;
     }
     out.setAttribute('aria-busy', 'true');
-    const tables = await Promise.all(ids.map(alphaOf));
+    let tables;
+    try {
+      tables = await Promise.all(ids.map(alphaOf));
+    } catch (e) {
+      if (!signal.aborted) out.replaceChildren(h('p.error', {}, e.message));
+      return;
+    }
     if (mine !== drawing) return;
     out.removeAttribute('aria-busy');
     out.replaceChildren();

@@ -6,7 +6,7 @@ import { histogramPlot, linePlot } from './plots.js';
 
 const ENERGIES = { ke_trans_J: 'kinetic, translation', ke_rot_J: 'kinetic, rotation', e_zeeman_J: 'Zeeman',
   e_dipolar_J: 'dipolar', e_elastic_J: 'elastic' };
-const REFRESH_MS = 1000;  // series and snapshots are read again at most this often while running
+const REFRESH_MS = 1000;  // the series is read again at most this often while running
 
 export async function jobView(main, route, signal) {
   const id = route.id;
@@ -22,18 +22,23 @@ export async function jobView(main, route, signal) {
   const title = h('h1');
   const facts = h('dl.facts');
   const errorBox = h('p.error', { role: 'alert', hidden: true });
-  const cancel = h('button.danger', { type: 'button', onclick: async () => {
+  const notice = h('p.error', { role: 'alert' });  // a cancel or download that went wrong
+  const act = (f) => () => {
+    notice.textContent = '';
+    return f().catch((e) => { notice.textContent = e.message; });
+  };
+  const cancel = h('button.danger', { type: 'button', onclick: act(async () => {
     cancel.disabled = true;
     try {
       update(await apiJson(`${base}/cancel`, { method: 'POST' }));
     } finally {
       cancel.disabled = false;
     }
-  } }, 'Cancel job');
+  }) }, 'Cancel job');
   const downloads = {
-    series: h('button', { type: 'button', onclick: () => download(`${base}/series?format=csv`, `job-${id}-series.csv`) }, 'Series CSV'),
-    summary: h('button', { type: 'button', onclick: () => download(`${base}/summary`, `job-${id}-summary.json`) }, 'Summary JSON'),
-    packing: h('button', { type: 'button', onclick: () => download(`${base}/packing`, `job-${id}-packing.bin`) }, 'Packing'),
+    series: h('button', { type: 'button', onclick: act(() => download(`${base}/series?format=csv`, `job-${id}-series.csv`)) }, 'Series CSV'),
+    summary: h('button', { type: 'button', onclick: act(() => download(`${base}/summary`, `job-${id}-summary.json`)) }, 'Summary JSON'),
+    packing: h('button', { type: 'button', onclick: act(() => download(`${base}/packing`, `job-${id}-packing.bin`)) }, 'Packing'),
   };
   const waiting = h('p.muted', {}, 'The plots begin when stage 2 starts (the field switches on at t = 0).');
   const plots = h('div.plots');
@@ -47,7 +52,7 @@ export async function jobView(main, route, signal) {
 
   main.append(
     h('div.view-head', {}, title, h('div.tools', {}, cancel)),
-    facts, errorBox,
+    facts, errorBox, notice,
     h('section', { 'aria-labelledby': 'h-downloads' }, h('h2', { id: 'h-downloads' }, 'Downloads'),
       h('div.actions', {}, Object.values(downloads))),
     h('section', { 'aria-labelledby': 'h-series' }, h('h2', { id: 'h-series' }, 'Stage 2'), waiting, plots),
@@ -109,23 +114,24 @@ export async function jobView(main, route, signal) {
     coordPlot.setData([t, col('coordination')]);
   }
 
-  // --- snapshots: new frames added as they appear -------------------------------------
+  // --- snapshots: the list, then one more per snapshot event -------------------------
   const shown = new Set();
   const urls = [];
   signal.addEventListener('abort', () => urls.forEach((u) => URL.revokeObjectURL(u)));
+  async function addSnapshot(s) {
+    if (shown.has(s.index)) return;
+    shown.add(s.index);
+    galleryNote.hidden = true;
+    const caption = `t = ${Number((s.t_s * 1e6).toPrecision(3))} µs, α = ${fmtNumber(s.alpha)}`;
+    const img = h('img', { alt: `the bed at ${caption}`, width: 512, height: 512 });
+    gallery.append(h('figure', { 'data-index': s.index }, img, h('figcaption', {}, caption)));
+    const url = await blobUrl(s.url, signal);
+    urls.push(url);
+    img.src = url;
+  }
   async function readSnapshots() {
     const { snapshots } = await apiJson(`${base}/snapshots`, { signal });
-    if (snapshots.length) galleryNote.hidden = true;
-    for (const s of snapshots) {
-      if (shown.has(s.index)) continue;
-      shown.add(s.index);
-      const caption = `t = ${fmtNumber(s.t_s * 1e6)} µs, α = ${fmtNumber(s.alpha)}`;
-      const img = h('img', { alt: `the bed at ${caption}`, width: 512, height: 512 });
-      gallery.append(h('figure', {}, img, h('figcaption', {}, caption)));
-      const url = await blobUrl(s.url, signal);
-      urls.push(url);
-      img.src = url;
-    }
+    await Promise.all(snapshots.map(addSnapshot));
   }
 
   function showSummary(s) {
@@ -150,14 +156,15 @@ export async function jobView(main, route, signal) {
   await Promise.allSettled([readSeries(), readSnapshots()]);
   if (job.summary) showSummary(job.summary);
   if (isFinal(job.state)) return;
-  // Live: the header from every event; series and snapshots at most once a second.
+  // Live: the header from every state and progress event, the series at most once a second.
   let stage = job.stage;
   streamEvents(`${base}/events`, (name, data) => {
-    update({ state: data.state, stage: data.stage, progress: data.progress, alpha: data.alpha, error: data.error ?? job.error });
-    if (name === 'progress' && Date.now() - series.last > REFRESH_MS && !series.busy) {
-      readSeries().catch(() => {});
-      readSnapshots().catch(() => {});
+    if (name === 'snapshot') {
+      addSnapshot(data).catch(() => {});
+      return;
     }
+    update({ state: data.state, stage: data.stage, progress: data.progress, alpha: data.alpha, error: data.error ?? job.error });
+    if (name === 'progress' && Date.now() - series.last > REFRESH_MS && !series.busy) readSeries().catch(() => {});
     // started_at, has_packing: only in the job itself
     if ((name === 'state' && !isFinal(data.state)) || data.stage !== stage) apiJson(base, { signal }).then(update).catch(() => {});
     stage = data.stage;

@@ -45,12 +45,12 @@ export async function jobsView(main, route, signal) {
     streams.add(id);
     streamEvents(`/api/v1/jobs/${id}/events`, (name, data) => {
       const job = jobs.get(id);
-      if (!job) return;
+      if (!job || (name !== 'state' && name !== 'progress')) return;
       Object.assign(job, { state: data.state, stage: data.stage, progress: data.progress, alpha: data.alpha });
       fill(job);
       if (name === 'state') {
         if (isFinal(data.state)) announce(`Job ${id} ${data.state}`);
-        refresh();
+        refresh().catch(() => {});
       }
     }, signal).catch(() => {}).finally(() => streams.delete(id));
   }
