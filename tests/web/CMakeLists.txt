@@ -1,5 +1,5 @@
 # Browser tests of the dashboard (web/): Debian's chromium driven by playwright-core (from
-# node_modules, installed by scripts/build.sh) against the real magalignd on loopback.
+# node_modules, installed by the web_assets target) against the real magalignd on loopback.
 # Screenshots of every view land in build/test-artifacts/web/.
 find_program(NODE_EXECUTABLE node REQUIRED)
 foreach(name dashboard_jobs dashboard_session)

@@ -15,7 +15,7 @@ const env = (name) => {
 export const WEB_ROOT = env('WEB_ROOT');
 const ARTIFACTS = env('ARTIFACTS');
 if (!existsSync(join(WEB_ROOT, 'vendor', 'uPlot.esm.js')))
-  throw new Error(`${WEB_ROOT}/vendor is missing: scripts/build.sh copies it from node_modules`);
+  throw new Error(`${WEB_ROOT}/vendor is missing: the build (target web_assets) copies it from node_modules`);
 
 // A small job: about 2 s of one core.
 export const SMALL = { preset: 'quick', set: { 'particles.count': 100, 'alignment.duration_us': 0.5 } };
