@@ -43,6 +43,22 @@ test('a job submitted through the form lands on its page and is followed until i
   assert.equal(await t.page.locator('.gallery figcaption').first().textContent(), `t = 0 µs, α = ${Number(snapshots[0].alpha.toPrecision(4))}`);
   await screenshot(t.page, 'job');
 
+  // A snapshot drawn again, larger and from the top; a bad slab is refused by name.
+  await t.page.locator('.gallery .thumb').first().click();
+  const dialog = t.page.getByRole('dialog');
+  const big = dialog.locator('img');
+  const loaded = () => big.evaluate((i) => i.complete && i.naturalWidth === 800);
+  await waitFor(loaded, 10000, 'the frame drawn at 800 px');
+  const iso = await big.getAttribute('src');
+  await dialog.getByLabel('View').selectOption('top');
+  await waitFor(async () => (await big.getAttribute('src')) !== iso && loaded(), 10000, 'the top view');
+  await screenshot(t.page, 'frame');
+  await dialog.getByLabel('Slab').fill('-1');
+  await dialog.getByLabel('Slab').press('Tab');
+  await dialog.locator('#frame-error', { hasText: 'slab' }).waitFor();
+  await t.page.keyboard.press('Escape');
+  await dialog.waitFor({ state: 'detached' });
+
   const downloaded = t.page.waitForEvent('download');
   await t.page.getByRole('button', { name: 'Series CSV' }).click();
   const csv = await downloaded;

@@ -2,6 +2,7 @@
 // the summary and histogram once it has succeeded, the snapshot gallery, downloads, cancel.
 import { apiJson, blobUrl, download, streamEvents } from './api.js';
 import { announce, isFinal, flatten, fmtDuration, fmtNumber, fmtTime, h, progressBar, stateBadge } from './dom.js';
+import { showFrame } from './frame.js';
 import { histogramPlot, linePlot } from './plots.js';
 
 const ENERGIES = { ke_trans_J: 'kinetic, translation', ke_rot_J: 'kinetic, rotation', e_zeeman_J: 'Zeeman',
@@ -124,7 +125,9 @@ export async function jobView(main, route, signal) {
     galleryNote.hidden = true;
     const caption = `t = ${Number((s.t_s * 1e6).toPrecision(3))} µs, α = ${fmtNumber(s.alpha)}`;
     const img = h('img', { alt: `the bed at ${caption}`, width: 512, height: 512 });
-    gallery.append(h('figure', { 'data-index': s.index }, img, h('figcaption', {}, caption)));
+    gallery.append(h('figure', { 'data-index': s.index },
+      h('button.thumb', { type: 'button', title: 'larger, other views', onclick: () => showFrame(base, s, caption) }, img),
+      h('figcaption', {}, caption)));
     const url = await blobUrl(s.url, signal);
     urls.push(url);
     img.src = url;
