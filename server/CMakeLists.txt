@@ -41,6 +41,7 @@ add_library(magalign_jobs STATIC
   workers.cpp
   job_json.cpp
   job_submission.cpp
+  sweep.cpp
   daemon_config.cpp
   render_service.cpp
 )

@@ -16,6 +16,7 @@
 #include "result_files.hpp"
 #include "series_columns.hpp"
 #include "spec_json.hpp"
+#include "sweep.hpp"
 
 namespace magalign {
 
@@ -252,14 +253,7 @@ struct HttpApi::Impl {
 
   static void submit(HttpApi& api, const Request& req, Response& res, const std::string&) {
     if (api.shutting_down_) throw ApiError(503, "the daemon is shutting down; submit again once it is back");
-    const std::string type = req.get_header_value("Content-Type");
-    if (media_type(type) != "application/json")
-      throw ApiError(400, "Content-Type must be application/json, got " + (type.empty() ? "none" : "\"" + type + "\""));
-    const auto max = api.options_.limits.max_body_bytes;
-    if (req.body.size() > max)
-      throw ApiError(400, "the body is larger than max_body_bytes = " + std::to_string(max) + " bytes")
-          .with_limit("max_body_bytes", max);
-    const json body = parse_body(req.body);
+    const json body = json_body(api, req);
     const Submission sub = parse_submission(body, api.options_.limits);
     const std::int64_t id = api.store_.create_job(sub.spec.name, spec_to_json(sub.spec).dump(), sub.priority,
                                                   api.options_.limits.max_queued_jobs);
@@ -268,6 +262,18 @@ struct HttpApi::Impl {
     api.queue_.push(id, sub.priority);
     res.set_header("Location", "/api/v1/jobs/" + std::to_string(id));
     send_json(res, 201, answer);
+  }
+
+  // A JSON body within max_body_bytes, or ApiError.
+  static json json_body(HttpApi& api, const Request& req) {
+    const std::string type = req.get_header_value("Content-Type");
+    if (media_type(type) != "application/json")
+      throw ApiError(400, "Content-Type must be application/json, got " + (type.empty() ? "none" : "\"" + type + "\""));
+    const auto max = api.options_.limits.max_body_bytes;
+    if (req.body.size() > max)
+      throw ApiError(400, "the body is larger than max_body_bytes = " + std::to_string(max) + " bytes")
+          .with_limit("max_body_bytes", max);
+    return parse_body(req.body);
   }
 
   static void list(HttpApi& api, const Request& req, Response& res, const std::string&) {
@@ -386,6 +392,78 @@ struct HttpApi::Impl {
     res.status = 200;
     res.set_header("Content-Disposition", "attachment; filename=\"job-" + std::to_string(id) + "-packing.bin\"");
     res.set_content(*blob, "application/octet-stream");
+  }
+
+  // --- sweeps -------------------------------------------------------------------------
+
+  static std::int64_t parse_sweep_id(const std::string& text) {
+    std::int64_t id = 0;
+    auto [p, ec] = std::from_chars(text.data(), text.data() + text.size(), id);
+    if (ec != std::errc() || p != text.data() + text.size() || id <= 0)
+      throw ApiError(404, "no sweep \"" + text + "\": sweep ids are positive integers");
+    return id;
+  }
+
+  static SweepRecord must_find_sweep(HttpApi& api, std::int64_t id) {
+    auto s = api.store_.sweep(id);
+    if (!s) throw ApiError(404, "no sweep " + std::to_string(id));
+    return *s;
+  }
+
+  static void submit_sweep(HttpApi& api, const Request& req, Response& res, const std::string&) {
+    if (api.shutting_down_) throw ApiError(503, "the daemon is shutting down; submit again once it is back");
+    const SweepRequest sweep = parse_sweep(json_body(api, req), api.options_.limits);
+    NewSweep rows{sweep.name, sweep.definition.dump(), sweep.packings, sweep.priority, {}};
+    for (const SweepPoint& p : sweep.points)
+      rows.jobs.push_back({p.spec.name, spec_to_json(p.spec).dump(), p.values.dump(), p.packing_from});
+    const CreatedSweep created = api.store_.create_sweep(rows, api.options_.limits.max_queued_jobs);
+    const json answer = sweep_to_json(must_find_sweep(api, created.id));
+    // The jobs that pack their own bed start now; the others once that bed is stored.
+    for (std::size_t i = 0; i < sweep.points.size(); ++i)
+      if (!sweep.points[i].packing_from) api.queue_.push(created.job_ids[i], sweep.priority);
+    res.set_header("Location", "/api/v1/sweeps/" + std::to_string(created.id));
+    send_json(res, 201, answer);
+  }
+
+  static void list_sweeps(HttpApi& api, const Request& req, Response& res, const std::string&) {
+    const long limit = query_int(req, "limit", 20, 1, 200);
+    const long offset = query_int(req, "offset", 0, 0, 1L << 40);
+    json sweeps = json::array();
+    for (const auto& s : api.store_.list_sweeps(static_cast<int>(limit), static_cast<int>(offset)))
+      sweeps.push_back(sweep_to_json(s));
+    send_json(res, 200, {{"sweeps", sweeps}, {"limit", limit}, {"offset", offset}});
+  }
+
+  static void get_sweep(HttpApi& api, const Request& req, Response& res, const std::string& id_text) {
+    const std::int64_t id = parse_sweep_id(id_text);
+    const std::string format = query_choice(req, "format", "json", {"json", "csv"});
+    const json sweep = sweep_to_json(must_find_sweep(api, id));
+    if (format == "json") return send_json(res, 200, sweep);
+    std::vector<SweepAxis> axes;
+    for (const auto& a : sweep["axes"]) axes.push_back({a.value("path", ""), a["values"].get<std::vector<json>>()});
+    std::vector<SweepRow> rows;
+    for (const auto& r : sweep["table"]) {
+      SweepRow row{r["values"], r["job_ids"].get<std::vector<std::int64_t>>(), r["alpha_final"].get<std::vector<double>>(),
+                   r.value("n_finished", 0), std::nullopt, std::nullopt};
+      if (r["alpha_final_mean"].is_number()) row.mean = r["alpha_final_mean"].get<double>();
+      if (r["alpha_final_std"].is_number()) row.std_dev = r["alpha_final_std"].get<double>();
+      rows.push_back(std::move(row));
+    }
+    std::ostringstream os;
+    write_sweep_csv(os, axes, rows);
+    res.status = 200;
+    res.set_header("Content-Disposition", "inline; filename=\"sweep-" + std::to_string(id) + ".csv\"");
+    res.set_content(os.str(), "text/csv");
+  }
+
+  static void cancel_sweep(HttpApi& api, const Request&, Response& res, const std::string& id_text) {
+    const std::int64_t id = parse_sweep_id(id_text);
+    for (const SweepJob& j : must_find_sweep(api, id).jobs) {
+      if (is_finished(j.state)) continue;
+      if (api.store_.cancel_if_queued(j.id) == JobStore::CancelResult::cancelled) api.queue_.remove(j.id);
+      else if (api.workers_.cancel(j.id)) api.workers_.wait_not_running(j.id, api.options_.cancel_wait);
+    }
+    send_json(res, 200, sweep_to_json(must_find_sweep(api, id)));
   }
 
   // --- frames and pictures -------------------------------------------------------------
@@ -643,6 +721,9 @@ const std::vector<HttpApi::Impl::Route>& HttpApi::Impl::routes() {
         {"/api/v1/jobs/{id}/snapshots", std::regex(id + "/snapshots"), {{"GET", snapshots}}},
         {"/api/v1/jobs/{id}/snapshots/{n}.png", std::regex(id + "/snapshots/[^/]+\\.png"), {{"GET", snapshot_png}}},
         {"/api/v1/jobs/{id}/render.png", std::regex(id + "/render\\.png"), {{"GET", render_png}}},
+        {"/api/v1/sweeps", std::regex("/api/v1/sweeps"), {{"GET", list_sweeps}, {"POST", submit_sweep}}},
+        {"/api/v1/sweeps/{id}", std::regex("/api/v1/sweeps/([^/]+)"), {{"GET", get_sweep}}},
+        {"/api/v1/sweeps/{id}/cancel", std::regex("/api/v1/sweeps/([^/]+)/cancel"), {{"POST", cancel_sweep}}},
         {"/api/v1/presets", std::regex("/api/v1/presets"), {{"GET", presets}}},
         {"/api/v1/health", std::regex("/api/v1/health"), {{"GET", health}}},
         {"/api/v1/metrics", std::regex("/api/v1/metrics"), {{"GET", metrics}}},

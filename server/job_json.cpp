@@ -1,6 +1,9 @@
 #include "job_json.hpp"
 
 #include <ctime>
+#include <map>
+
+#include "sweep.hpp"
 
 namespace magalign {
 
@@ -8,8 +11,10 @@ using nlohmann::json;
 
 namespace {
 
-json opt(const std::optional<double>& v) { return v ? json(*v) : json(nullptr); }
-json opt(const std::optional<std::string>& v) { return v ? json(*v) : json(nullptr); }
+template <class T>
+json opt(const std::optional<T>& v) {
+  return v ? json(*v) : json(nullptr);
+}
 json opt_time(const std::optional<std::int64_t>& v) { return v ? json(iso8601_utc(*v)) : json(nullptr); }
 
 json parse_or_null(const std::optional<std::string>& text) {
@@ -47,6 +52,8 @@ json job_to_json(const JobRecord& r) {
       {"started_at", opt_time(r.started_ms)},
       {"finished_at", opt_time(r.finished_ms)},
       {"has_packing", r.has_packing},
+      {"sweep_id", opt(r.sweep_id)},
+      {"packing_from", opt(r.packing_from)},
       {"spec", spec.is_discarded() ? json(nullptr) : spec},
       {"summary", r.state == JobState::succeeded ? parse_or_null(r.summary_json) : json(nullptr)},
       {"error", r.state == JobState::failed ? opt(r.error) : json(nullptr)},
@@ -88,6 +95,48 @@ json snapshot_json(std::int64_t id, std::size_t index, const StoredFrame& frame)
       {"alpha", frame.alpha},
       {"rendered", frame.has_png},
       {"url", "/api/v1/jobs/" + std::to_string(id) + "/snapshots/" + std::to_string(index) + ".png"},
+  };
+}
+
+json sweep_to_json(const SweepRecord& s) {
+  const json def = json::parse(s.definition_json, nullptr, false);
+  std::vector<SweepAxis> axes;
+  if (def.is_object())
+    for (const auto& a : def.value("axes", json::array()))
+      axes.push_back({a.value("path", ""), a.value("values", json::array()).get<std::vector<json>>()});
+  json jobs = json::array();
+  std::vector<SweepRun> runs;
+  std::map<std::string, int> counts;
+  for (JobState st : kAllJobStates) counts[job_state_name(st)] = 0;
+  std::size_t packed = 0;
+  double progress = 0;
+  for (const SweepJob& j : s.jobs) {
+    const json values = json::parse(j.values_json, nullptr, false);
+    jobs.push_back({{"id", j.id},
+                    {"state", job_state_name(j.state)},
+                    {"progress", j.progress},
+                    {"values", values},
+                    {"packing_from", opt(j.packing_from)},
+                    {"alpha_final", opt(j.alpha_final)}});
+    runs.push_back({values, j.id, job_state_name(j.state), j.alpha_final});
+    ++counts[job_state_name(j.state)];
+    if (j.has_packing && !j.packing_from) ++packed;
+    progress += j.progress;
+  }
+  const int unfinished = counts["queued"] + counts["running"];
+  return {
+      {"id", s.id},
+      {"name", s.name},
+      {"created_at", iso8601_utc(s.created_ms)},
+      {"state", unfinished == 0 ? "finished" : counts["running"] > 0 || unfinished < static_cast<int>(s.jobs.size())
+                                                   ? "running" : "queued"},
+      {"progress", s.jobs.empty() ? 0.0 : progress / static_cast<double>(s.jobs.size())},
+      {"axes", def.is_object() ? def.value("axes", json::array()) : json::array()},
+      {"base", def.is_object() ? def.value("base", json()) : json()},
+      {"counts", counts},
+      {"packings", {{"planned", s.packings_planned}, {"run", packed}}},
+      {"jobs", jobs},
+      {"table", sweep_table_json(sweep_table(axes, runs))},
   };
 }
 

@@ -26,4 +26,8 @@ nlohmann::json progress_event_json(std::int64_t id, const Progress& p);
 // "snapshot" event: {"job_id", "index", "step", "t_s", "alpha", "rendered", "url"}
 nlohmann::json snapshot_json(std::int64_t id, std::size_t index, const StoredFrame& frame);
 
+// GET /sweeps/{id}: the sweep, its jobs with their axis values, how many packings it ran,
+// and the alpha_final table (sweep_table).
+nlohmann::json sweep_to_json(const SweepRecord& sweep);
+
 }  // namespace magalign

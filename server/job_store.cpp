@@ -104,6 +104,21 @@ CREATE TABLE frames (
   UNIQUE (job_id, step)
 );
 )sql",
+    // 3: sweeps; a job's place in its sweep, and the job whose packing it starts from.
+    R"sql(
+CREATE TABLE sweeps (
+  id INTEGER PRIMARY KEY AUTOINCREMENT,
+  name TEXT NOT NULL,
+  definition_json TEXT NOT NULL,
+  packings INTEGER NOT NULL,
+  created_ms INTEGER NOT NULL
+);
+ALTER TABLE jobs ADD COLUMN sweep_id INTEGER REFERENCES sweeps (id);
+ALTER TABLE jobs ADD COLUMN sweep_values TEXT;
+ALTER TABLE jobs ADD COLUMN packing_from INTEGER REFERENCES jobs (id) ON DELETE SET NULL;
+CREATE INDEX jobs_by_sweep ON jobs (sweep_id, id);
+CREATE INDEX jobs_by_packing_from ON jobs (packing_from);
+)sql",
 };
 
 std::string series_insert_sql() {
@@ -347,7 +362,7 @@ JobRecord JobStore::read_job_locked(std::int64_t id, bool with_transitions) {
               "SELECT j.id, j.name, j.spec_json, j.priority, j.state, j.stage, j.progress, j.alpha, j.error, "
               "j.created_ms, j.started_ms, j.finished_ms, "
               "EXISTS (SELECT 1 FROM packings p WHERE p.job_id = j.id), "
-              "(SELECT s.summary_json FROM summaries s WHERE s.job_id = j.id) "
+              "(SELECT s.summary_json FROM summaries s WHERE s.job_id = j.id), j.sweep_id, j.packing_from "
               "FROM jobs j WHERE j.id = ?");
   q.bind(1, id);
   if (!q.step()) throw StoreError("job " + std::to_string(id) + " vanished while being read");
@@ -366,6 +381,8 @@ JobRecord JobStore::read_job_locked(std::int64_t id, bool with_transitions) {
   r.finished_ms = q.opt_int64(11);
   r.has_packing = q.int64(12) != 0;
   r.summary_json = q.opt_text(13);
+  r.sweep_id = q.opt_int64(14);
+  r.packing_from = q.opt_int64(15);
   if (with_transitions) {
     Statement t(db_, "SELECT state, at_ms, note FROM transitions WHERE job_id = ? ORDER BY id");
     t.bind(1, id);
@@ -390,27 +407,129 @@ void JobStore::notify(std::int64_t id, const Transition& t) {
 
 // --- jobs -----------------------------------------------------------------------------
 
+void JobStore::check_room_locked(std::size_t adding, std::size_t max_queued) {
+  if (max_queued == 0) return;
+  Statement q(db_, "SELECT COUNT(*) FROM jobs WHERE state = 'queued'");
+  q.step();
+  if (q.int64(0) + static_cast<std::int64_t>(adding) > static_cast<std::int64_t>(max_queued)) throw QueueFull(max_queued);
+}
+
+std::pair<std::int64_t, Transition> JobStore::insert_job_locked(const std::string& name, const std::string& spec_json,
+                                                                int priority) {
+  Statement ins(db_, "INSERT INTO jobs (name, spec_json, priority, state, created_ms) VALUES (?, ?, ?, 'queued', ?)");
+  ins.bind(1, name).bind(2, spec_json).bind(3, priority).bind(4, now_ms()).run();
+  const std::int64_t id = sqlite3_last_insert_rowid(db_);
+  const Transition t = transition_locked(id, JobState::queued, "submitted");
+  Statement(db_, "UPDATE jobs SET created_ms = ? WHERE id = ?").bind(1, t.at_ms).bind(2, id).run();
+  return {id, t};
+}
+
 std::int64_t JobStore::create_job(const std::string& name, const std::string& spec_json, int priority,
                                   std::size_t max_queued) {
-  std::int64_t id = 0;
-  Transition t;
+  std::pair<std::int64_t, Transition> job;
   {
     std::lock_guard lock(mutex_);
     Transaction txn(*this);
-    if (max_queued > 0) {
-      Statement q(db_, "SELECT COUNT(*) FROM jobs WHERE state = 'queued'");
-      q.step();
-      if (q.int64(0) >= static_cast<std::int64_t>(max_queued)) throw QueueFull(max_queued);
-    }
-    Statement ins(db_, "INSERT INTO jobs (name, spec_json, priority, state, created_ms) VALUES (?, ?, ?, 'queued', ?)");
-    ins.bind(1, name).bind(2, spec_json).bind(3, priority).bind(4, now_ms()).run();
-    id = sqlite3_last_insert_rowid(db_);
-    t = transition_locked(id, JobState::queued, "submitted");
-    Statement(db_, "UPDATE jobs SET created_ms = ? WHERE id = ?").bind(1, t.at_ms).bind(2, id).run();
+    check_room_locked(1, max_queued);
+    job = insert_job_locked(name, spec_json, priority);
     txn.commit();
   }
-  notify(id, t);
-  return id;
+  notify(job.first, job.second);
+  return job.first;
+}
+
+// --- sweeps ---------------------------------------------------------------------------
+
+CreatedSweep JobStore::create_sweep(const NewSweep& sweep, std::size_t max_queued) {
+  CreatedSweep out;
+  std::vector<Transition> transitions;
+  {
+    std::lock_guard lock(mutex_);
+    Transaction txn(*this);
+    check_room_locked(sweep.jobs.size(), max_queued);
+    Statement(db_, "INSERT INTO sweeps (name, definition_json, packings, created_ms) VALUES (?, ?, ?, ?)")
+        .bind(1, sweep.name)
+        .bind(2, sweep.definition_json)
+        .bind(3, static_cast<std::int64_t>(sweep.packings))
+        .bind(4, now_ms())
+        .run();
+    out.id = sqlite3_last_insert_rowid(db_);
+    for (const NewSweepJob& j : sweep.jobs) {
+      const auto [id, t] = insert_job_locked(j.name, j.spec_json, sweep.priority);
+      Statement set(db_, "UPDATE jobs SET sweep_id = ?, sweep_values = ?, packing_from = ? WHERE id = ?");
+      set.bind(1, out.id).bind(2, j.values_json);
+      if (j.packing_from) set.bind(3, out.job_ids.at(*j.packing_from));
+      else set.bind_null(3);
+      set.bind(4, id).run();
+      out.job_ids.push_back(id);
+      transitions.push_back(t);
+    }
+    txn.commit();
+  }
+  for (std::size_t i = 0; i < out.job_ids.size(); ++i) notify(out.job_ids[i], transitions[i]);
+  return out;
+}
+
+std::optional<SweepRecord> JobStore::sweep(std::int64_t id) {
+  std::lock_guard lock(mutex_);
+  auto list = read_sweeps_locked("WHERE id = ?", id, 1, 0);
+  if (list.empty()) return std::nullopt;
+  return std::move(list.front());
+}
+
+std::vector<SweepRecord> JobStore::list_sweeps(int limit, int offset) {
+  std::lock_guard lock(mutex_);
+  return read_sweeps_locked("", 0, limit, offset);
+}
+
+std::vector<SweepRecord> JobStore::read_sweeps_locked(const std::string& where, std::int64_t id, int limit, int offset) {
+  Statement q(db_, "SELECT id, name, definition_json, packings, created_ms FROM sweeps " + where +
+                       " ORDER BY id DESC LIMIT ? OFFSET ?");
+  const int first = where.empty() ? 1 : 2;
+  if (!where.empty()) q.bind(1, id);
+  q.bind(first, limit).bind(first + 1, offset);
+  std::vector<SweepRecord> out;
+  while (q.step()) out.push_back({q.int64(0), q.text(1), q.text(2), static_cast<std::size_t>(q.int64(3)), q.int64(4), {}});
+  for (SweepRecord& s : out) {
+    Statement j(db_,
+                "SELECT j.id, j.state, j.progress, j.sweep_values, j.packing_from, "
+                "EXISTS (SELECT 1 FROM packings p WHERE p.job_id = j.id), "
+                "(SELECT m.alpha_final FROM summaries m WHERE m.job_id = j.id) "
+                "FROM jobs j WHERE j.sweep_id = ? ORDER BY j.id");
+    j.bind(1, s.id);
+    while (j.step())
+      s.jobs.push_back({j.int64(0), parse_job_state(j.text(1)).value_or(JobState::failed), j.real(2), j.text(3),
+                        j.opt_int64(4), j.int64(5) != 0, j.opt_real(6)});
+  }
+  return out;
+}
+
+// --- shared packings ------------------------------------------------------------------
+
+std::vector<std::pair<std::int64_t, int>> JobStore::followers_ready(std::int64_t source) {
+  std::lock_guard lock(mutex_);
+  Statement q(db_, "SELECT id, priority FROM jobs WHERE packing_from = ? AND state = 'queued' ORDER BY id");
+  q.bind(1, source);
+  std::vector<std::pair<std::int64_t, int>> out;
+  while (q.step()) out.emplace_back(q.int64(0), static_cast<int>(q.int64(1)));
+  return out;
+}
+
+std::vector<std::pair<std::int64_t, int>> JobStore::release_followers(std::optional<std::int64_t> source) {
+  std::lock_guard lock(mutex_);
+  Transaction txn(*this);
+  // Waiting for a packing that will not come: the source ended without one.
+  const std::string stranded =
+      "state = 'queued' AND packing_from IS NOT NULL AND NOT EXISTS (SELECT 1 FROM packings p WHERE p.job_id = "
+      "jobs.packing_from) AND (SELECT s.state FROM jobs s WHERE s.id = jobs.packing_from) IN ('succeeded', 'failed', "
+      "'cancelled')" + std::string(source ? " AND packing_from = ?" : "");
+  Statement q(db_, "SELECT id, priority FROM jobs WHERE " + stranded + " ORDER BY id");
+  if (source) q.bind(1, *source);
+  std::vector<std::pair<std::int64_t, int>> out;
+  while (q.step()) out.emplace_back(q.int64(0), static_cast<int>(q.int64(1)));
+  for (const auto& [id, priority] : out) Statement(db_, "UPDATE jobs SET packing_from = NULL WHERE id = ?").bind(1, id).run();
+  txn.commit();
+  return out;
 }
 
 std::optional<JobRecord> JobStore::job(std::int64_t id) {
@@ -455,7 +574,9 @@ std::map<JobState, std::int64_t> JobStore::count_by_state() {
 std::vector<std::pair<std::int64_t, int>> JobStore::queued_jobs() {
   std::lock_guard lock(mutex_);
   std::vector<std::pair<std::int64_t, int>> out;
-  Statement q(db_, "SELECT id, priority FROM jobs WHERE state = 'queued' ORDER BY priority DESC, id");
+  Statement q(db_,
+              "SELECT id, priority FROM jobs j WHERE state = 'queued' AND (packing_from IS NULL OR EXISTS "
+              "(SELECT 1 FROM packings p WHERE p.job_id = j.packing_from)) ORDER BY priority DESC, id");
   while (q.step()) out.emplace_back(q.int64(0), static_cast<int>(q.int64(1)));
   return out;
 }

@@ -50,6 +50,8 @@ struct JobRecord {
   std::optional<std::int64_t> started_ms, finished_ms;
   bool has_packing = false;
   std::optional<std::string> summary_json;  // only once succeeded
+  std::optional<std::int64_t> sweep_id;
+  std::optional<std::int64_t> packing_from;  // stage 2 starts from this job's packing
   std::vector<Transition> transitions;      // oldest first
 };
 
@@ -72,6 +74,39 @@ struct StoredFrame {
   long step = 0;  // stage 2 step
   double t_s = 0, alpha = 0;
   bool has_png = false;  // its snapshot picture is stored
+};
+
+// A sweep's jobs as create_sweep takes them: one per point, in order.
+struct NewSweepJob {
+  std::string name, spec_json;
+  std::string values_json;                   // the point's axis values, a JSON array
+  std::optional<std::size_t> packing_from;   // index of an earlier job of the sweep
+};
+struct NewSweep {
+  std::string name, definition_json;
+  std::size_t packings = 0;  // jobs that pack their own bed
+  int priority = 0;
+  std::vector<NewSweepJob> jobs;
+};
+struct CreatedSweep {
+  std::int64_t id = 0;
+  std::vector<std::int64_t> job_ids;  // in the order of NewSweep::jobs
+};
+struct SweepJob {
+  std::int64_t id = 0;
+  JobState state = JobState::queued;
+  double progress = 0;
+  std::string values_json;
+  std::optional<std::int64_t> packing_from;
+  bool has_packing = false;
+  std::optional<double> alpha_final;  // once succeeded
+};
+struct SweepRecord {
+  std::int64_t id = 0;
+  std::string name, definition_json;
+  std::size_t packings_planned = 0;
+  std::int64_t created_ms = 0;
+  std::vector<SweepJob> jobs;  // by id
 };
 
 // The database could not be opened, migrated or written; the message says which.
@@ -111,6 +146,19 @@ class JobStore {
   std::int64_t create_job(const std::string& name, const std::string& spec_json, int priority,
                           std::size_t max_queued = 0);
 
+  // A sweep's jobs, all queued in one transaction (all or none; QueueFull as create_job).
+  // A job with packing_from waits (queued_jobs leaves it out) until that job's packing is
+  // stored.
+  CreatedSweep create_sweep(const NewSweep& sweep, std::size_t max_queued = 0);
+  std::optional<SweepRecord> sweep(std::int64_t id);
+  std::vector<SweepRecord> list_sweeps(int limit, int offset);  // newest first
+  // Queued jobs that start from source's packing, to be queued once it is stored.
+  std::vector<std::pair<std::int64_t, int>> followers_ready(std::int64_t source);
+  // Queued jobs waiting for the packing of a job (source; none: any job) that ended without
+  // one: they now pack their own bed. Returns them as (id, priority). (A deleted source
+  // sets packing_from to NULL; its followers had been queued when its packing was stored.)
+  std::vector<std::pair<std::int64_t, int>> release_followers(std::optional<std::int64_t> source);
+
   std::optional<JobRecord> job(std::int64_t id);
   struct JobPage {
     std::vector<JobRecord> jobs;  // newest first
@@ -118,7 +166,8 @@ class JobStore {
   };
   JobPage list_jobs(std::optional<JobState> state, int limit, int offset);
   std::map<JobState, std::int64_t> count_by_state();
-  // Queued jobs as (id, priority), highest priority first, then oldest first.
+  // Queued jobs ready to run as (id, priority), highest priority first, then oldest first;
+  // not those waiting for another job's packing.
   std::vector<std::pair<std::int64_t, int>> queued_jobs();
 
   // queued -> running; false (and no change) when the job is not queued any more.
@@ -180,6 +229,10 @@ class JobStore {
   void exec(const char* sql);
   void migrate();
   JobRecord read_job_locked(std::int64_t id, bool with_transitions);
+  void check_room_locked(std::size_t adding, std::size_t max_queued);
+  std::pair<std::int64_t, Transition> insert_job_locked(const std::string& name, const std::string& spec_json,
+                                                        int priority);
+  std::vector<SweepRecord> read_sweeps_locked(const std::string& where, std::int64_t id, int limit, int offset);
   std::optional<JobState> state_locked(std::int64_t id);
   Transition transition_locked(std::int64_t id, JobState to, const std::string& note);
   void notify(std::int64_t id, const Transition& t);

@@ -115,6 +115,8 @@ std::optional<std::string> set_key_behind(const json& body, const SpecIssue& iss
   return std::nullopt;
 }
 
+}  // namespace
+
 void check_limits(const Spec& spec, const ApiLimits& limits) {
   if (spec.particles.count > limits.max_particles) {
     const std::string msg = "particles.count is " + std::to_string(spec.particles.count) +
@@ -135,8 +137,6 @@ void check_limits(const Spec& spec, const ApiLimits& limits) {
         .with_limit("max_simulated_us", limits.max_simulated_us);
   }
 }
-
-}  // namespace
 
 Submission parse_submission(const json& body, const ApiLimits& limits) {
   if (!body.is_object())

@@ -45,4 +45,7 @@ struct Submission {
 // Throws ApiError (400) listing every problem found.
 Submission parse_submission(const nlohmann::json& body, const ApiLimits& limits);
 
+// Throws ApiError (400, with the limit named) when the spec is over one of limits.
+void check_limits(const Spec& spec, const ApiLimits& limits);
+
 }  // namespace magalign

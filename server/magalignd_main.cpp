@@ -50,11 +50,15 @@ int run_daemon(const DaemonConfig& cfg) {
   JobStore store(cfg.db);
   JobQueue queue;
   EventHub hub;
-  store.set_transition_listener([&hub](const JobRecord& job, const Transition& t) {
+  // A job that ended without a packing releases the jobs waiting for it (they pack their own).
+  store.set_transition_listener([&hub, &store, &queue](const JobRecord& job, const Transition& t) {
     hub.publish(job.id, {"state", state_event_json(job, t).dump(), is_finished(t.state)});
+    if (is_finished(t.state))
+      for (const auto& [id, priority] : store.release_followers(job.id)) queue.push(id, priority);
   });
   const auto recovered = store.recover_running("recovered after an unclean shutdown");
   for (auto id : recovered) log_line("job " + std::to_string(id) + " was running when the daemon died; queued again");
+  store.release_followers(std::nullopt);
   const auto queued = store.queued_jobs();
   for (const auto& [id, priority] : queued) queue.push(id, priority);
 
@@ -71,6 +75,9 @@ int run_daemon(const DaemonConfig& cfg) {
     const auto frames = store.frames(job);
     for (std::size_t i = 0; i < frames.size(); ++i)
       if (frames[i].step == step) hub.publish(job, {"snapshot", snapshot_json(job, i, frames[i]).dump(), false});
+  });
+  workers.set_packing_listener([&store, &queue](std::int64_t job) {
+    for (const auto& [id, priority] : store.followers_ready(job)) queue.push(id, priority);
   });
   workers.set_frame_listener([&render](std::int64_t job, long step) { render.enqueue_snapshot(job, step); });
   for (const auto& [job, step] : store.frames_without_png()) render.enqueue_snapshot(job, step);

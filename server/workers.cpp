@@ -163,6 +163,13 @@ void WorkerPool::execute(const JobRecord& job, const std::shared_ptr<std::atomic
       note = std::string("started over: the checkpoint could not be used (") + e.what() + ")";
     }
   }
+  // A job of a sweep may start from the packing of another with the same stage 1; if that
+  // packing is gone it packs its own.
+  std::optional<std::string> shared_packing;
+  if (!spec_problem && !resumed && job.packing_from) {
+    shared_packing = store_.packing(*job.packing_from);
+    if (shared_packing) note = "started from the packing of job " + std::to_string(*job.packing_from);
+  }
   if (!store_.start_job(id, note)) return;
   log_("job " + std::to_string(id) + " (" + job.name + "): " + note);
 
@@ -177,7 +184,12 @@ void WorkerPool::execute(const JobRecord& job, const std::shared_ptr<std::atomic
   } else {
     store_.reset_run(id);
     try {
-      sim.emplace(spec);
+      if (shared_packing) {
+        sim.emplace(Simulation::from_packing(spec, *shared_packing));
+        store_.save_packing(id, *shared_packing);  // every job keeps the bed it aligned
+      } else {
+        sim.emplace(spec);
+      }
     } catch (const std::exception& e) {
       store_.finish_failed(id, std::string("cannot set up the run: ") + e.what());
       log_("job " + std::to_string(id) + " failed: cannot set up the run: " + e.what());
@@ -226,6 +238,7 @@ void WorkerPool::execute(const JobRecord& job, const std::shared_ptr<std::atomic
   hooks.on_packing = [&](const std::string& blob) {
     flush();
     store_.save_packing(id, blob);
+    if (on_packing_) on_packing_(id);
   };
   hooks.on_frame = [&](const Frame& f) {
     store_.save_frame(id, {f.step, f.t_s, f.alpha, false}, encode_frame(f));

@@ -59,6 +59,9 @@ class WorkerPool {
   // Called on a worker thread after a frame of stage 2 is stored.
   using FrameListener = std::function<void(std::int64_t job, long step)>;
   void set_frame_listener(FrameListener listener) { on_frame_ = std::move(listener); }
+  // Called on a worker thread after a job's packing is stored (its stage 1 ended).
+  using PackingListener = std::function<void(std::int64_t job)>;
+  void set_packing_listener(PackingListener listener) { on_packing_ = std::move(listener); }
 
   void start();
   // Running jobs checkpoint and go back to the queue; returns once every thread ended.
@@ -85,6 +88,7 @@ class WorkerPool {
   WorkerOptions options_;
   Log log_;
   FrameListener on_frame_;
+  PackingListener on_packing_;
   std::vector<std::jthread> threads_;
   mutable std::mutex mutex_;
   std::condition_variable changed_;

@@ -20,6 +20,7 @@ if(TARGET magalignd)
     test_daemon_restart.cpp
     test_daemon_service.cpp
     test_daemon_snapshots.cpp
+    test_daemon_sweeps.cpp
   )
   target_compile_definitions(test_daemon PRIVATE
     MAGALIGND_PATH="$<TARGET_FILE:magalignd>"
@@ -39,6 +40,7 @@ add_executable(test_jobs
   test_workers.cpp
   test_job_submission.cpp
   test_render_service.cpp
+  test_sweep.cpp
 )
 find_package(PNG REQUIRED)
 target_link_libraries(test_jobs PRIVATE magalign_jobs SQLite::SQLite3 PNG::PNG GTest::gtest_main)

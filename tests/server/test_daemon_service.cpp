@@ -166,7 +166,8 @@ TEST_F(DaemonService, OpenApiDocumentHasEveryRoute) {
       {"/jobs/{id}/packing", "get"}, {"/jobs/{id}/events", "get"}, {"/presets", "get"},
       {"/health", "get"},         {"/metrics", "get"},       {"/openapi.json", "get"},
       {"/jobs/{id}/summary", "get"}, {"/jobs/{id}/snapshots", "get"}, {"/jobs/{id}/snapshots/{id}.png", "get"},
-      {"/jobs/{id}/render.png", "get"}};
+      {"/jobs/{id}/render.png", "get"}, {"/sweeps", "get"}, {"/sweeps", "post"}, {"/sweeps/{id}", "get"},
+      {"/sweeps/{id}/cancel", "post"}};
   for (const auto& [p, m] : routes) EXPECT_TRUE(have[p].count(m)) << "no " << m << " " << p << " in the OpenAPI paths";
 }
 

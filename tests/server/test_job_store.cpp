@@ -66,7 +66,7 @@ TEST_F(JobStoreTest, MigratesAnEmptyFileAndCreatesItsFolder) {
   EXPECT_GE(JobStore::kSchemaVersion, 1);
   EXPECT_EQ(raw("PRAGMA journal_mode"), "wal");
   for (const char* table :
-       {"jobs", "transitions", "series", "summaries", "packings", "checkpoints", "frames", "schema_version"})
+       {"jobs", "transitions", "series", "summaries", "packings", "checkpoints", "frames", "sweeps", "schema_version"})
     EXPECT_EQ(raw(std::string("SELECT name FROM sqlite_master WHERE type = 'table' AND name = '") + table + "'"), table);
   EXPECT_EQ(raw("SELECT COUNT(*) FROM schema_version"), "1");
 }
@@ -354,6 +354,44 @@ TEST_F(JobStoreTest, FramesAreKeptOncePerStepWithTheirPicturesAndGoWithTheRun) {
   store.finish_cancelled(other, "cancelled");
   ASSERT_EQ(store.delete_job(other), JobStore::DeleteResult::deleted);
   EXPECT_EQ(raw("SELECT COUNT(*) FROM frames"), "0");
+}
+
+TEST_F(JobStoreTest, ASweepsFollowersWaitForTheirPackingOrAreReleasedWhenItWillNotCome) {
+  JobStore store(db());
+  NewSweep n{"s", R"({"axes":[]})", 2, 5, {}};
+  n.jobs = {{"a", "{}", "[1]", std::nullopt}, {"b", "{}", "[2]", std::nullopt}, {"c", "{}", "[3]", 0u}, {"d", "{}", "[4]", 1u}};
+  const CreatedSweep c = store.create_sweep(n);
+  ASSERT_EQ(c.job_ids.size(), 4u);
+  const auto a = c.job_ids[0], b = c.job_ids[1], cc = c.job_ids[2], d = c.job_ids[3];
+  EXPECT_EQ(store.job(cc)->packing_from, a);
+  EXPECT_EQ(store.job(cc)->sweep_id, c.id);
+  EXPECT_EQ(store.job(cc)->priority, 5);
+  // Only the two that pack their own bed are ready.
+  EXPECT_EQ(store.queued_jobs(), (std::vector<std::pair<std::int64_t, int>>{{a, 5}, {b, 5}}));
+  EXPECT_THROW(store.create_sweep(n, 7), QueueFull) << "4 queued + 4 new > 7";
+  EXPECT_EQ(store.list_sweeps(10, 0).size(), 1u) << "all or nothing";
+
+  store.start_job(a, "started");
+  store.save_packing(a, "bed a");
+  EXPECT_EQ(store.followers_ready(a), (std::vector<std::pair<std::int64_t, int>>{{cc, 5}}));
+  EXPECT_EQ(store.release_followers(a).size(), 0u) << "a has its packing: c starts from it";
+  EXPECT_EQ(store.queued_jobs().size(), 2u);  // b and c
+
+  store.start_job(b, "started");
+  EXPECT_EQ(store.release_followers(b).size(), 0u) << "b is still running";
+  store.finish_failed(b, "blew up in stage 1");
+  EXPECT_EQ(store.release_followers(std::nullopt), (std::vector<std::pair<std::int64_t, int>>{{d, 5}}));
+  EXPECT_FALSE(store.job(d)->packing_from) << "d packs its own bed now";
+
+  const auto sweep = store.sweep(c.id);
+  ASSERT_TRUE(sweep);
+  EXPECT_EQ(sweep->name, "s");
+  EXPECT_EQ(sweep->packings_planned, 2u);
+  ASSERT_EQ(sweep->jobs.size(), 4u);
+  EXPECT_EQ(sweep->jobs[0].values_json, "[1]");
+  EXPECT_TRUE(sweep->jobs[0].has_packing);
+  EXPECT_EQ(sweep->jobs[1].state, JobState::failed);
+  EXPECT_FALSE(store.sweep(c.id + 1));
 }
 
 TEST(JobStateNames, RoundTrip) {
