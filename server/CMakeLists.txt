@@ -1,10 +1,13 @@
-# The service layer around the engine: job-spec JSON, presets, result files. Shared by the
+# The service layer around the engine: job-spec JSON, presets, result files, job and sweep
+# submissions. Shared by the
 # command-line tool and the daemon. No Eigen in these headers (cpp-httplib's _res macro
 # clashes with it in the daemon).
 add_library(magalign_service STATIC
   spec_json.cpp
   presets.cpp
   result_files.cpp
+  job_submission.cpp
+  sweep.cpp
 )
 target_include_directories(magalign_service PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(magalign_service PUBLIC magalign_core nlohmann_json::nlohmann_json)
@@ -40,8 +43,6 @@ add_library(magalign_jobs STATIC
   event_hub.cpp
   workers.cpp
   job_json.cpp
-  job_submission.cpp
-  sweep.cpp
   daemon_config.cpp
   render_service.cpp
 )

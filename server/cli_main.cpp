@@ -12,8 +12,10 @@
 #include <iostream>
 #include <limits>
 #include <optional>
+#include <mutex>
 #include <sstream>
 #include <string>
+#include <thread>
 #include <vector>
 
 #include "frame_file.hpp"
@@ -23,6 +25,7 @@
 #include "scene.hpp"
 #include "simulation.hpp"
 #include "spec_json.hpp"
+#include "sweep.hpp"
 
 #ifndef MAGALIGN_VERSION
 #define MAGALIGN_VERSION "unknown"
@@ -72,6 +75,16 @@ Usage:
       diameters thick through the container's centre, square to the view. --arrows: an
       arrow along each moment. Sizes 64 to 4096 pixels a side, default 1024; give one
       of --width and --height for a square picture.
+  magalign sweep SWEEP.json --out DIR [--jobs N] [--quiet]
+      Run a parameter sweep: SWEEP.json is {"name", "base": a spec or {"preset", "set"},
+      "axes": [{"path": "alignment.field_T", "values": [0.1, 0.5]}, ...]}, as POST
+      /api/v1/sweeps takes it (docs/api.md). Every point of the product of the axes runs
+      into DIR/point-NNN (as 'magalign run' writes), N at a time (default 1); points that
+      differ only in stage 2 start from the packing.bin of the first such point. Writes
+      DIR/sweep.json (the sweep, every point's result and the table) and DIR/sweep.csv
+      (alpha_final per point of the non-seed axes: mean and standard deviation over
+      seeds), and prints the table. Run the same command again after an interruption:
+      finished points are kept, interrupted ones resume.
   magalign validate [SPEC.json] [--preset NAME] [--set key.path=value]...
       Check a spec and print figures that follow from it, or every problem found.
   magalign presets [NAME]
@@ -122,6 +135,7 @@ struct Args {
   double checkpoint_every_s = 0;
   // render: checked by cmd_render
   std::optional<std::string> frame, t_us, view, slab, width, height;
+  std::optional<std::string> jobs;  // sweep
   bool arrows = false;
 };
 
@@ -177,6 +191,8 @@ Args parse_args(const std::vector<std::string>& argv, const std::string& command
       a.width = value;
     } else if (name == "--height") {
       a.height = value;
+    } else if (name == "--jobs") {
+      a.jobs = value;
     } else if (name == "--checkpoint-every") {
       std::size_t used = 0;
       double s = -1;
@@ -657,6 +673,161 @@ int cmd_render(const std::vector<std::string>& argv) {
   return kExitDone;
 }
 
+// --- sweeps ---------------------------------------------------------------------------
+
+// A point's result folder holds a finished run of exactly this spec.
+bool finished_run_of(const fs::path& dir, const Spec& spec) {
+  std::error_code ec;
+  if (!fs::exists(dir / "summary.json", ec) || !fs::exists(dir / "spec.json", ec)) return false;
+  const json stored = json::parse(read_file(dir / "spec.json"), nullptr, false);
+  const json summary = json::parse(read_file(dir / "summary.json"), nullptr, false);
+  return stored == spec_to_json(spec) && summary.is_object() && summary.value("status", "") == "completed";
+}
+
+int cmd_sweep(const std::vector<std::string>& argv) {
+  const Args a = parse_args(argv, "sweep", {"--out", "--jobs", "--quiet"});
+  if (a.positional.size() != 1) throw UsageError("'magalign sweep' takes one SWEEP.json");
+  if (!a.out) throw UsageError("'magalign sweep' needs --out DIR, the folder for the results");
+  const auto threads = a.jobs ? whole_number(*a.jobs, 1, 256) : std::optional<long>(1);
+  if (!threads) throw UsageError("--jobs needs a whole number from 1 to 256, got \"" + *a.jobs + "\"");
+  SweepRequest sweep;
+  try {
+    ApiLimits none;  // the command line runs what it is given
+    none.max_particles = std::numeric_limits<int>::max();
+    none.max_simulated_us = std::numeric_limits<double>::infinity();
+    sweep = parse_sweep(read_json_file(a.positional[0]), none);
+  } catch (const ApiError& e) {
+    std::vector<SpecIssue> issues;
+    for (const auto& d : e.details) issues.push_back({d.value("path", ""), d.value("message", "")});
+    if (issues.empty()) issues.push_back({"", e.what()});
+    throw InvalidSpec(a.positional[0], issues);
+  }
+  const fs::path out = *a.out;
+  std::error_code ec;
+  fs::create_directories(out, ec);
+  if (ec) throw FileError(out, "cannot create the output folder: " + ec.message());
+  const std::size_t n = sweep.points.size();
+  auto point_dir = [&](std::size_t i) {
+    char name[32];
+    std::snprintf(name, sizeof name, "point-%03zu", i);
+    return out / name;
+  };
+  if (!a.quiet)
+    std::cerr << "sweep \"" << sweep.name << "\": " << n << " points, " << sweep.packings << " packings, "
+              << *threads << " at a time, into " << out.string() << "\n";
+
+  // The points that pack their own bed first, then those that start from one; each phase
+  // on `threads` threads. A point whose packing source failed packs its own.
+  std::vector<int> codes(n, kExitDone);
+  std::vector<std::optional<FileError>> file_errors(n);
+  std::atomic<std::size_t> done{0};
+  std::mutex print;
+  auto run_point = [&](std::size_t i) {
+    const SweepPoint& p = sweep.points[i];
+    const fs::path dir = point_dir(i);
+    const auto t0 = std::chrono::steady_clock::now();
+    std::string how = "kept";
+    try {
+      if (!finished_run_of(dir, p.spec)) {
+        RunContext ctx;
+        ctx.spec = p.spec;
+        ctx.dir = dir;
+        ctx.quiet = true;
+        std::optional<Simulation> sim;
+        std::error_code e;
+        if (fs::exists(dir / "checkpoint.bin", e) && fs::exists(dir / "spec.json", e) &&
+            json::parse(read_file(dir / "spec.json"), nullptr, false) == spec_to_json(p.spec)) {
+          sim.emplace(Simulation::resume(p.spec, read_file(dir / "checkpoint.bin")));
+          how = "resumed";
+        } else {
+          fs::create_directories(dir);
+          remove_frame_files(dir / "frames");
+          write_file_atomic(dir / "spec.json", spec_to_json(p.spec).dump(2) + "\n");
+          const fs::path shared = p.packing_from ? point_dir(*p.packing_from) / "packing.bin" : fs::path();
+          if (p.packing_from && fs::exists(shared, e)) {
+            ctx.packing_source = fs::absolute(shared).lexically_normal().string();
+            sim.emplace(Simulation::from_packing(p.spec, read_file(shared)));
+            write_file_atomic(dir / "packing.bin", read_file(shared));
+            how = "from the packing of point " + std::to_string(*p.packing_from);
+          } else {
+            sim.emplace(p.spec);
+            how = "packed";
+          }
+        }
+        codes[i] = drive(*sim, ctx);
+      }
+    } catch (const FileError& e) {
+      file_errors[i] = e;
+      codes[i] = kExitFile;
+    } catch (const std::invalid_argument& e) {
+      std::lock_guard lock(print);
+      std::cerr << "point " << i << ": cannot set up the run: " << e.what() << "\n";
+      codes[i] = kExitFailed;
+    }
+    const std::size_t k = ++done;
+    if (a.quiet) return;
+    std::lock_guard lock(print);
+    std::cerr << "[" << k << "/" << n << "] point " << i << " (" << p.spec.name << "): ";
+    if (codes[i] == kExitDone) {
+      const json s = json::parse(read_file(dir / "summary.json"), nullptr, false);
+      std::cerr << "alpha_final " << g3(s.value("alpha_final", 0.0)) << ", " << how << ", "
+                << clock_text(std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count()) << "\n";
+    } else {
+      std::cerr << (codes[i] == kExitInterrupted ? "interrupted" : codes[i] == kExitFile ? "file error" : "failed")
+                << "\n";
+    }
+  };
+  for (const bool followers : {false, true}) {
+    std::vector<std::size_t> todo;
+    for (std::size_t i = 0; i < n; ++i)
+      if (sweep.points[i].packing_from.has_value() == followers) todo.push_back(i);
+    std::atomic<std::size_t> next{0};
+    std::vector<std::jthread> pool;
+    for (long t = 0; t < std::min<long>(*threads, static_cast<long>(todo.size())); ++t)
+      pool.emplace_back([&] {
+        for (std::size_t k; (k = next++) < todo.size() && !g_stop_requested;) run_point(todo[k]);
+      });
+  }
+  for (const auto& e : file_errors)
+    if (e) throw *e;
+
+  // The table, from what every point's folder holds now.
+  json points = json::array();
+  std::vector<SweepRun> runs;
+  for (std::size_t i = 0; i < n; ++i) {
+    const fs::path dir = point_dir(i);
+    const bool finished = finished_run_of(dir, sweep.points[i].spec);
+    std::optional<double> alpha;
+    if (finished) alpha = json::parse(read_file(dir / "summary.json")).value("alpha_final", 0.0);
+    const char* state = finished ? "succeeded" : codes[i] == kExitFailed ? "failed" : "queued";
+    runs.push_back({sweep.points[i].values, static_cast<std::int64_t>(i), state, alpha});
+    points.push_back({{"index", i},
+                      {"folder", dir.filename().string()},
+                      {"values", sweep.points[i].values},
+                      {"packing_from", sweep.points[i].packing_from ? json(*sweep.points[i].packing_from) : json()},
+                      {"state", state},
+                      {"alpha_final", alpha ? json(*alpha) : json()}});
+  }
+  const auto rows = sweep_table(sweep.axes, runs);
+  json doc = sweep.definition;
+  doc["packings"] = sweep.packings;
+  doc["points"] = points;
+  doc["table"] = sweep_table_json(rows);
+  write_file_atomic(out / "sweep.json", doc.dump(2) + "\n");
+  std::ostringstream csv;
+  write_sweep_csv(csv, sweep.axes, rows);
+  write_file_atomic(out / "sweep.csv", csv.str());
+  if (!a.quiet) std::cout << csv.str();
+  for (int c : codes)
+    if (c == kExitInterrupted) {
+      std::cerr << "interrupted; run the same command again to finish the sweep\n";
+      return kExitInterrupted;
+    }
+  for (int c : codes)
+    if (c != kExitDone) return c;
+  return kExitDone;
+}
+
 int cmd_presets(const std::vector<std::string>& argv) {
   const Args a = parse_args(argv, "presets", {});
   if (a.positional.size() > 1) throw UsageError("'magalign presets' takes at most one NAME");
@@ -692,7 +863,9 @@ int dispatch(const std::vector<std::string>& args) {
   if (cmd == "validate") return cmd_validate(rest);
   if (cmd == "render") return cmd_render(rest);
   if (cmd == "presets") return cmd_presets(rest);
-  throw UsageError("unknown command \"" + cmd + "\"; the commands are run, resume, render, validate, presets, help");
+  if (cmd == "sweep") return cmd_sweep(rest);
+  throw UsageError("unknown command \"" + cmd +
+                   "\"; the commands are run, resume, sweep, render, validate, presets, help");
 }
 
 }  // namespace

@@ -107,6 +107,30 @@ says "the run failed"
 grep -q '"status": "failed"' "$B/summary.json" || fail "failed run summary status"
 grep -q '"reason": "..*"' "$B/summary.json" || fail "failed run summary has no reason"
 
+# A sweep: every point into its folder, the second field from the first's packing, the
+# same result as a plain run of that point, a table; running it again keeps the points.
+S="$WORK/sweep"
+cat >"$WORK/sweep.json" <<'JSON'
+{"name": "s", "base": {"preset": "quick", "set": {"particles.count": 60, "container.initial_height_d": 10,
+  "packing.settle_max_us": 5, "alignment.duration_us": 0.05}},
+ "axes": [{"path": "alignment.field_T", "values": [0.2, 1.0]}, {"path": "seed", "values": [1, 2]}]}
+JSON
+expect 0 "$M" sweep "$WORK/sweep.json" --out "$S" --jobs 2
+says "4 points, 2 packings"; says "from the packing of point 0"
+says "alignment.field_T,n_jobs,n_succeeded,alpha_final_mean,alpha_final_std"
+[ "$(wc -l <"$S/sweep.csv")" -eq 3 ] || fail "sweep.csv should have a header and two rows"
+grep -q '^1.0,2,2,0\.' "$S/sweep.csv" || fail "sweep.csv lacks the 1.0 T row with two seeds"
+cmp -s "$S/point-000/packing.bin" "$S/point-002/packing.bin" || fail "point 2 did not reuse point 0's packing"
+expect 0 "$M" run "${TINY[@]}" --set alignment.field_T=1.0 --set seed=1 --set name="s field_T=1.0 seed=1" \
+  --out "$WORK/alone" --quiet
+cmp -s "$WORK/alone/series.csv" "$S/point-002/series.csv" || fail "a point from a shared packing differs from a plain run"
+expect 0 "$M" sweep "$WORK/sweep.json" --out "$S"
+says "kept"
+expect 2 "$M" sweep "$WORK/sweep.json";  says "needs --out DIR"
+expect 2 "$M" sweep "$WORK/sweep.json" --out "$S" --jobs 0;  says "--jobs needs a whole number"
+echo '{"base": {"preset": "quick"}, "axes": [{"path": "alignment.field_T", "values": [-1]}]}' >"$WORK/bad-sweep.json"
+expect 2 "$M" sweep "$WORK/bad-sweep.json" --out "$S";  says "/axes/0/values/0"
+
 if [ "$failures" -gt 0 ]; then
   echo "$failures check(s) failed"
   exit 1
