@@ -2,6 +2,7 @@ add_library(magalign_core STATIC
   simulation.cpp
   engine.cpp
   model.cpp
+  clump.cpp
   neighbour_grid.cpp
   serialize.cpp
 )

@@ -42,6 +42,26 @@ Quat rotate(const Quat& q, const Vec3& w, double dt) {
   return r;
 }
 
+// Free rotation of a rigid body for dt (Dullweber, Reich & Leimkuhler 1997): the
+// Hamiltonian sum_k L_k^2 / (2 I_k) split by body axis, each part an exact rotation about
+// its axis, composed as 1(dt/2) 2(dt/2) 3(dt) 2(dt/2) 1(dt/2). Symplectic, time-reversible,
+// second order; keeps |L| and the world-frame L exactly. lb: angular momentum in the
+// body frame, q: body to world.
+void free_rotation(Quat& q, Vec3& lb, const Vec3& inv_inertia, double dt) {
+  auto about = [&](int k, double h) {
+    const double phi = h * lb[k] * inv_inertia[k];
+    const int a = (k + 1) % 3, b = (k + 2) % 3;
+    const double c = std::cos(phi), s = std::sin(phi), la = lb[a], lbb = lb[b];
+    lb[a] = c * la + s * lbb;  // L_body turns by -phi about axis k ...
+    lb[b] = c * lbb - s * la;
+    Vec3 axis = Vec3::Zero();  // ... as the body turns by +phi
+    axis[k] = std::sin(0.5 * phi);
+    q = q * Quat(std::cos(0.5 * phi), axis.x(), axis.y(), axis.z());
+  };
+  about(0, 0.5 * dt), about(1, 0.5 * dt), about(2, dt), about(1, 0.5 * dt), about(0, 0.5 * dt);
+  q.normalize();
+}
+
 constexpr int kWalls = 6;
 
 // Dipole partners of one sphere, gathered into plain arrays so that the kernel vectorises.
@@ -85,14 +105,14 @@ State state_at_rest(const Model& m, std::vector<Vec3> x, std::vector<Quat> q) {
   s.x = std::move(x);
   s.q = std::move(q);
   for (auto* a : {&s.v, &s.w, &s.f, &s.tau}) a->assign(n, Vec3::Zero());
+  if (!m.spheres_are_bodies) s.lb.assign(n, Vec3::Zero());
   s.moment_sign.assign(n, 1.0);
   s.lid_z = m.initial_height;
   return s;
 }
 
 void sort_spatially(const Model& m, State& s) {
-  assert(m.spheres_are_bodies);
-  const int n = m.n_bodies;
+  const int n = m.n_bodies, per = m.spheres_per_body;
   auto cell = [&](double v) { return static_cast<long>(std::floor(v / m.diameter)); };
   const long nx = cell(m.side) + 3, ny = nx;
   std::vector<std::pair<long, int>> key(n);
@@ -101,18 +121,19 @@ void sort_spatially(const Model& m, State& s) {
     key[b] = {((cell(p.z()) + 1) * ny + cell(p.y()) + 1) * nx + cell(p.x()) + 1, b};
   }
   std::sort(key.begin(), key.end());
-  std::vector<int> new_index(n);
+  std::vector<int> new_index(n), new_sphere(m.n_spheres);
   for (int k = 0; k < n; ++k) new_index[key[k].second] = k;
+  for (int i = 0; i < m.n_spheres; ++i) new_sphere[i] = new_index[i / per] * per + i % per;
   auto permute = [&](auto& a, int per_body) {
     if (a.empty()) return;
     auto old = a;
     for (int b = 0; b < n; ++b)
       for (int k = 0; k < per_body; ++k) a[static_cast<size_t>(new_index[b]) * per_body + k] = old[static_cast<size_t>(b) * per_body + k];
   };
-  permute(s.x, 1), permute(s.v, 1), permute(s.q, 1), permute(s.w, 1);
+  permute(s.x, 1), permute(s.v, 1), permute(s.q, 1), permute(s.w, 1), permute(s.lb, 1);
   permute(s.f, 1), permute(s.tau, 1), permute(s.moment_sign, 1);
-  permute(s.wall_history, kWalls), permute(s.wall_touching, 1);
-  renumber_touching(s.neighbours, new_index);
+  permute(s.wall_history, kWalls * per), permute(s.wall_touching, per);
+  renumber_touching(s.neighbours, new_sphere);
   s.dipole_neighbours = NeighbourList{};  // rebuilt before use
   s.dipole_neighbours.keeps_history = false;
 }
@@ -142,7 +163,7 @@ Engine::Engine(const Model& model, State state, bool dipoles, bool field_on)
   st_.wall_touching.resize(m.n_spheres, 0);
   for (int b = 0; b < m.n_bodies; ++b) {
     inv_mass_.push_back(1.0 / m.body_mass[b]);
-    inv_inertia_.push_back(1.0 / m.body_inertia[b]);
+    inv_inertia_.push_back(m.body_inertia[b].cwiseInverse());
   }
   sync_spheres();
 }
@@ -358,9 +379,19 @@ std::string Engine::step(double dt, StageTimes& times) {
   const double half = 0.5 * dt;
   for (int b = 0; b < m.n_bodies; ++b) {
     s.v[b] += (half * inv_mass_[b]) * s.f[b];
-    s.w[b] += (half * inv_inertia_[b]) * s.tau[b];
     s.x[b] += dt * s.v[b];
-    s.q[b] = rotate(s.q[b], s.w[b], dt);
+  }
+  if (m.spheres_are_bodies) {
+    for (int b = 0; b < m.n_bodies; ++b) {
+      s.w[b] += (half * inv_inertia_[b].x()) * s.tau[b];
+      s.q[b] = rotate(s.q[b], s.w[b], dt);
+    }
+  } else {
+    for (int b = 0; b < m.n_bodies; ++b) {
+      s.lb[b] += half * (s.q[b].conjugate() * s.tau[b]);
+      free_rotation(s.q[b], s.lb[b], inv_inertia_[b], dt);
+      s.w[b] = s.q[b] * inv_inertia_[b].cwiseProduct(s.lb[b]);
+    }
   }
   s.lid_z += dt * s.lid_vz;
   if (!m.spheres_are_bodies || dipoles_ || field_on_) sync_spheres();
@@ -372,7 +403,12 @@ std::string Engine::step(double dt, StageTimes& times) {
   t0 = Clock::now();
   for (int b = 0; b < m.n_bodies; ++b) {
     s.v[b] += (half * inv_mass_[b]) * s.f[b];
-    s.w[b] += (half * inv_inertia_[b]) * s.tau[b];
+    if (m.spheres_are_bodies) {
+      s.w[b] += (half * inv_inertia_[b].x()) * s.tau[b];
+    } else {
+      s.lb[b] += half * (s.q[b].conjugate() * s.tau[b]);
+      s.w[b] = s.q[b] * inv_inertia_[b].cwiseProduct(s.lb[b]);
+    }
   }
   s.time += dt;
   ++s.step;
@@ -387,9 +423,10 @@ double Engine::rms_speed() const {
   return st_.v.empty() ? 0 : std::sqrt(sum / st_.v.size());
 }
 
+// Of the spheres: a turning clump's spheres outrun its centre.
 double Engine::max_speed() const {
   double m = 0;
-  for (const Vec3& v : st_.v) m = std::max(m, v.squaredNorm());
+  for (const Vec3& v : model_->spheres_are_bodies ? st_.v : st_.vs) m = std::max(m, v.squaredNorm());
   return std::sqrt(m);
 }
 
@@ -452,7 +489,8 @@ Sample Engine::observe(Stage stage) const {
   o.p2 = msum > 0 ? p2 / msum : 0;
   for (int b = 0; b < m.n_bodies; ++b) {
     o.ke_trans_J += 0.5 * m.body_mass[b] * s.v[b].squaredNorm();
-    o.ke_rot_J += 0.5 * m.body_inertia[b] * s.w[b].squaredNorm();
+    o.ke_rot_J += m.spheres_are_bodies ? 0.5 * m.body_inertia[b].x() * s.w[b].squaredNorm()
+                                       : 0.5 * s.lb[b].dot(inv_inertia_[b].cwiseProduct(s.lb[b]));
     o.e_gravity_J -= m.body_mass[b] * m.gravity.dot(s.x[b]);
   }
   o.e_zeeman_J = st_.stats.e_zeeman;
@@ -463,11 +501,8 @@ Sample Engine::observe(Stage stage) const {
   o.max_overlap_d = st_.stats.max_overlap / m.diameter;
   const Vec3* x = xs();
   double top = 0, volume = 0;
-  for (int i = 0; i < m.n_spheres; ++i) {
-    const double r = m.sphere_radius[i];
-    top = std::max(top, x[i].z() + r);
-    volume += 4.0 / 3.0 * std::numbers::pi * r * r * r;
-  }
+  for (int i = 0; i < m.n_spheres; ++i) top = std::max(top, x[i].z() + m.sphere_radius[i]);
+  for (int b = 0; b < m.n_bodies; ++b) volume += m.body_volume[b];
   o.bed_height_d = top / m.diameter;
   o.packing_fraction = top > 0 ? volume / (m.side * m.side * top) : 0;
   o.lid_height_d = s.lid_z / m.diameter;

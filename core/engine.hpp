@@ -26,6 +26,7 @@ struct State {
   std::vector<Vec3> v;      // (n_bodies x 3) m/s
   std::vector<Quat> q;      // (n_bodies) body-to-world rotation
   std::vector<Vec3> w;      // (n_bodies x 3) angular velocity, rad/s
+  std::vector<Vec3> lb;     // (n_bodies x 3) clumps: angular momentum in the body frame, kg m^2/s (empty for spheres)
   std::vector<Vec3> f;      // (n_bodies x 3) force of the last evaluation, N
   std::vector<Vec3> tau;    // (n_bodies x 3) torque about the centre of mass, N m
   std::vector<double> moment_sign;  // (n_bodies) +1/-1: which way along the easy axis m points
@@ -76,7 +77,8 @@ class Engine {
   State st_;
   bool dipoles_, field_on_;
   double contact_cutoff_, dipole_cutoff_;  // list ranges including the skin
-  std::vector<double> inv_mass_, inv_inertia_;  // (n_bodies)
+  std::vector<double> inv_mass_;    // (n_bodies)
+  std::vector<Vec3> inv_inertia_;   // (n_bodies x 3) principal, body frame
 };
 
 // Bodies at rest at x with orientations q (n_bodies each), moments along +ê, the lid at the
@@ -84,7 +86,7 @@ class Engine {
 State state_at_rest(const Model& m, std::vector<Vec3> x, std::vector<Quat> q);
 
 // Renumbers the bodies in the order of a grid of one-diameter cells (z, then y, then x), so
-// that neighbours sit close in memory; for one-sphere bodies.
+// that neighbours sit close in memory; a body's spheres move with it.
 void sort_spatially(const Model& m, State& s);
 
 // A uniformly random rotation from three uniforms in [0, 1) (Shoemake).

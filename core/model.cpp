@@ -4,6 +4,8 @@
 #include <cmath>
 #include <numbers>
 
+#include "clump.hpp"
+
 namespace magalign {
 
 Model build_model(const Spec& s) {
@@ -11,21 +13,55 @@ Model build_model(const Spec& s) {
   const double d = s.particles.diameter_um * 1e-6;
   const double R = 0.5 * d;
   const double rho = s.particles.density_g_cm3 * 1e3;
-  const double mass = rho * std::numbers::pi / 6.0 * d * d * d;
-  const double moment = s.particles.specific_magnetization_Am2_kg * mass;
 
   m.n_bodies = s.particles.count;
-  m.n_spheres = s.particles.count;
-  m.sphere_body.resize(m.n_spheres);
-  for (int i = 0; i < m.n_spheres; ++i) m.sphere_body[i] = i;
-  m.sphere_offset.assign(m.n_spheres, Vec3::Zero());
-  m.sphere_radius.assign(m.n_spheres, R);
-  m.sphere_moment.assign(m.n_spheres, moment);
-  m.body_mass.assign(m.n_bodies, mass);
-  m.body_inertia.assign(m.n_bodies, 0.4 * mass * R * R);
-  m.spheres_are_bodies = true;
+  m.shape = s.particles.shape;
   m.diameter = d;
-  m.max_radius = R;
+  double mass = 0;
+  if (s.particles.shape == "sphere") {
+    mass = rho * std::numbers::pi / 6.0 * d * d * d;
+    m.n_spheres = s.particles.count;
+    m.sphere_body.resize(m.n_spheres);
+    for (int i = 0; i < m.n_spheres; ++i) m.sphere_body[i] = i;
+    m.sphere_offset.assign(m.n_spheres, Vec3::Zero());
+    m.sphere_radius.assign(m.n_spheres, R);
+    m.sphere_moment.assign(m.n_spheres, s.particles.specific_magnetization_Am2_kg * mass);
+    m.body_inertia.assign(m.n_bodies, Vec3::Constant(0.4 * mass * R * R));
+    m.body_volume.assign(m.n_bodies, 4.0 / 3.0 * std::numbers::pi * R * R * R);
+    m.max_radius = m.contact_radius = R;
+    m.contact_mass = mass;
+  } else {
+    // A clump (docs/model.md): each sphere carries sigma x its share of the mass, shared by
+    // volume, so that the body's moment is sigma M also where spheres overlap.
+    const ClumpShape k = clump_shape(s.particles);
+    const int per = static_cast<int>(k.offset.size());
+    mass = rho * k.volume * d * d * d;
+    double sum_v = 0;
+    for (double r : k.radius) sum_v += r * r * r;
+    m.spheres_are_bodies = false;
+    m.spheres_per_body = per;
+    m.n_spheres = m.n_bodies * per;
+    const Vec3 inertia = rho * std::pow(d, 5) * k.inertia;
+    double lever2 = 0;
+    m.contact_radius = INFINITY;
+    for (int i = 0; i < m.n_spheres; ++i) {
+      const int j = i % per;
+      m.sphere_body.push_back(i / per);
+      m.sphere_offset.push_back(d * k.offset[j]);
+      m.sphere_radius.push_back(d * k.radius[j]);
+      m.sphere_moment.push_back(s.particles.specific_magnetization_Am2_kg * mass * k.radius[j] *
+                                k.radius[j] * k.radius[j] / sum_v);
+      m.max_radius = std::max(m.max_radius, d * k.radius[j]);
+      m.contact_radius = std::min(m.contact_radius, d * k.radius[j]);
+      lever2 = std::max(lever2, m.sphere_offset.back().squaredNorm());
+    }
+    m.body_inertia.assign(m.n_bodies, inertia);
+    m.body_volume.assign(m.n_bodies, k.volume * d * d * d);
+    m.easy_axis_body = k.easy_axis;
+    m.contact_mass = 1.0 / (1.0 / mass + lever2 / inertia.minCoeff());
+  }
+  m.body_mass.assign(m.n_bodies, mass);
+  const double moment = s.particles.specific_magnetization_Am2_kg * mass;
 
   const double E = s.material.youngs_modulus_GPa * 1e9;
   m.contact.kn = s.material.kn_over_E * E;
@@ -65,21 +101,19 @@ Model build_model(const Spec& s) {
   // auto dt: the shortest Hertz contact (particle-particle or wall) at the stage's impact
   // speed lasts at least contact_steps steps (SPEC §5).
   const double steps = s.numerics.contact_steps;
-  auto shortest_contact = [&](double v) {
-    return std::min(HertzContact::contact_time(m.contact.kn, R / 2, mass / 2, v),
-                    HertzContact::contact_time(m.contact.kn, R, mass, v));
-  };
+  const double rc = m.contact_radius, mc = m.contact_mass;
   // Stage 1, resting-contact rule: a contact at the bottom of the bed, loaded by the weight
-  // of the column above it (final height / d bodies), oscillates with the linearised Hertz
+  // of the column above it (final height / d spheres), oscillates with the linearised Hertz
   // stiffness k = 1.5 k_n sqrt(R_eff delta); its half period pi sqrt(m_eff / k) lasts
   // contact_steps steps. Without gravity, the impact rule at the slow lid speed stands in.
   m.packing_impact_steps = s.packing.impact_steps;
-  const double weight = std::max(1.0, m.final_height / d) * mass * s.packing.gravity_m_s2;
-  double dt_rest = shortest_contact(2.0 * m.lid_slow_speed) / m.packing_impact_steps;
+  const double weight =
+      std::max(1.0, m.final_height / d) * (mass / m.spheres_per_body) * s.packing.gravity_m_s2;
+  double dt_rest = m.shortest_contact_time(2.0 * m.lid_slow_speed) / m.packing_impact_steps;
   if (weight > 0) {
-    const double delta = std::pow(weight / (m.contact.kn * std::sqrt(R / 2)), 2.0 / 3.0);
-    const double k_lin = 1.5 * m.contact.kn * std::sqrt(R / 2 * delta);
-    dt_rest = std::numbers::pi * std::sqrt(mass / 2 / k_lin) / steps;
+    const double delta = std::pow(weight / (m.contact.kn * std::sqrt(rc / 2)), 2.0 / 3.0);
+    const double k_lin = 1.5 * m.contact.kn * std::sqrt(rc / 2 * delta);
+    dt_rest = std::numbers::pi * std::sqrt(mc / 2 / k_lin) / steps;
   }
   m.dt_packing_fixed = s.packing.dt_s.has_value();
   m.dt_packing = s.packing.dt_s.value_or(dt_rest);
@@ -88,13 +122,18 @@ Model build_model(const Spec& s) {
   // release (Zeeman |m|B plus a head-to-tail contact 2 mu0 m^2 / (4 pi d^3)) into relative
   // motion; the field rotation period must also be resolved by 100 steps.
   const double e_mag = moment * s.alignment.field_T + 2.0 * kMu0Over4Pi * moment * moment / (d * d * d);
-  const double magnetic_speed = std::max(std::sqrt(2.0 * e_mag / (mass / 2)), 1e-3);
-  m.contact_time_alignment = shortest_contact(magnetic_speed);
-  const double omega = std::sqrt(e_mag / m.body_inertia[0]);
+  const double magnetic_speed = std::max(std::sqrt(2.0 * e_mag / (mc / 2)), 1e-3);
+  m.contact_time_alignment = m.shortest_contact_time(magnetic_speed);
+  const double omega = std::sqrt(e_mag / m.body_inertia[0].minCoeff());
   const double dt_rot = omega > 0 ? 2.0 * std::numbers::pi / omega / 100.0 : m.dt_packing;
   m.dt_alignment =
       s.alignment.dt_s.value_or(std::min(m.contact_time_alignment / steps, dt_rot));
   return m;
+}
+
+double Model::shortest_contact_time(double v) const {
+  return std::min(HertzContact::contact_time(contact.kn, contact_radius / 2, contact_mass / 2, v),
+                  HertzContact::contact_time(contact.kn, contact_radius, contact_mass, v));
 }
 
 }  // namespace magalign

@@ -3,6 +3,7 @@
 #pragma once
 
 #include <optional>
+#include <string>
 #include <vector>
 
 #include "dipole_dipole.hpp"
@@ -22,12 +23,21 @@ struct Model {
   std::vector<double> sphere_radius; // (n_spheres) m
   std::vector<double> sphere_moment; // (n_spheres) |m| in A m^2, along the body's easy axis
   std::vector<double> body_mass;     // (n_bodies) kg
-  std::vector<double> body_inertia;  // (n_bodies) kg m^2, isotropic (spheres)
+  std::vector<Vec3> body_inertia;    // (n_bodies x 3) kg m^2, principal moments (body frame)
+  std::vector<double> body_volume;   // (n_bodies) m^3, of the union of its spheres
   Vec3 easy_axis_body{0, 0, 1};      // unit, body frame
   bool spheres_are_bodies = true;    // every body is one sphere at its centre of mass
+  std::string shape = "sphere";      // particles.shape; the spheres of body b are
+  int spheres_per_body = 1;          // b * spheres_per_body ... + spheres_per_body - 1
 
   double diameter = 0;  // m, the length unit of the spec
   double max_radius = 0;
+  // What the auto time steps take for the fastest contact of a body's sphere: its smallest
+  // radius, and the smallest mass the contact can feel, 1 / (1/M + |r|^2 / I_min) at the
+  // sphere farthest from the centre of mass (M itself for a sphere).
+  double contact_radius = 0, contact_mass = 0;
+  // Duration of the shortest Hertz impact (particle-particle or wall) at relative speed v.
+  double shortest_contact_time(double v) const;
 
   HertzContact::Params contact;       // particle-particle
   HertzContact::Params wall_contact;  // particle-wall (wall friction)

@@ -4,7 +4,7 @@ namespace magalign {
 
 void write_state(BlobWriter& w, const State& s) {
   w.array(s.x), w.array(s.v), w.array(s.q), w.array(s.w), w.array(s.f), w.array(s.tau);
-  w.array(s.moment_sign);
+  w.array(s.lb), w.array(s.moment_sign);
   w.array(s.wall_history), w.array(s.wall_touching);
   w.pod(s.lid_z), w.pod(s.lid_vz);
   const NeighbourList& n = s.neighbours;
@@ -19,7 +19,7 @@ State read_state(BlobReader& r) {
   State s;
   s.x = r.array<Vec3>(), s.v = r.array<Vec3>(), s.q = r.array<Quat>(), s.w = r.array<Vec3>();
   s.f = r.array<Vec3>(), s.tau = r.array<Vec3>();
-  s.moment_sign = r.array<double>();
+  s.lb = r.array<Vec3>(), s.moment_sign = r.array<double>();
   s.wall_history = r.array<Vec3>(), s.wall_touching = r.array<std::uint8_t>();
   s.lid_z = r.pod<double>(), s.lid_vz = r.pod<double>();
   NeighbourList& n = s.neighbours;

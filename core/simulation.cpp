@@ -19,7 +19,8 @@ using Clock = std::chrono::steady_clock;
 
 constexpr std::uint64_t kCheckpointMagic = 0x54504b43474c414dULL;  // "MALGCKPT"
 constexpr std::uint64_t kPackingMagic = 0x4b4341504c414d47ULL;     // "GMALPACK"
-constexpr std::uint32_t kFormatVersion = 3;  // 2: one wall-contact mask per sphere; 3: a dipole list
+// 2: one wall-contact mask per sphere; 3: a dipole list; 4: clumps (shape in packings, body angular momentum)
+constexpr std::uint32_t kFormatVersion = 4;
 constexpr int kPollSteps = 64;  // stop, progress and settle checks every this many steps
 
 // A portable stream of uniforms in [0, 1): mt19937_64's sequence is fixed by the standard,
@@ -33,15 +34,17 @@ class Uniform {
   std::mt19937_64 rng_;
 };
 
-// Random sequential addition: bodies at random, no two closer than 1.05 d, all clear of the
-// walls (SPEC §5 "placed sparsely at random, without overlap").
+// Random sequential addition: bodies at random, each clump in a random orientation, no two
+// spheres of different bodies closer than 2 R_max + 0.05 d, every sphere clear of the walls
+// (SPEC §5 "placed sparsely at random, without overlap").
 State place_bodies(const Model& m) {
-  std::vector<Vec3> x;
-  const int n = m.n_bodies;
+  std::vector<Vec3> x, xs;  // bodies, spheres placed
+  std::vector<Quat> q;
+  const int n = m.n_bodies, per = m.spheres_per_body;
   const double r = m.max_radius, gap = 0.05 * m.diameter, min_dist = 2 * r + gap;
   const Vec3 lo(r + gap, r + gap, r + gap);
   const Vec3 hi(m.side - r - gap, m.side - r - gap, m.initial_height - r - gap);
-  Uniform u(m.seed, 1);
+  Uniform u(m.seed, 1), turn(m.seed, 3);
   // Hash grid of cells min_dist wide.
   int dims[3];
   for (int a = 0; a < 3; ++a) dims[a] = std::max(1, static_cast<int>((hi[a] - lo[a]) / min_dist));
@@ -49,8 +52,22 @@ State place_bodies(const Model& m) {
   auto cell = [&](const Vec3& p, int a) {
     return std::clamp(static_cast<int>((p[a] - lo[a]) / (hi[a] - lo[a]) * dims[a]), 0, dims[a] - 1);
   };
+  auto cell_of = [&](const Vec3& p) -> std::vector<int>& {
+    return cells[(static_cast<size_t>(cell(p, 2)) * dims[1] + cell(p, 1)) * dims[0] + cell(p, 0)];
+  };
+  auto free_at = [&](const Vec3& p) {
+    if ((p - lo).minCoeff() < 0 || (hi - p).minCoeff() < 0) return false;
+    const int cx = cell(p, 0), cy = cell(p, 1), cz = cell(p, 2);
+    for (int z = std::max(cz - 1, 0); z <= std::min(cz + 1, dims[2] - 1); ++z)
+      for (int y = std::max(cy - 1, 0); y <= std::min(cy + 1, dims[1] - 1); ++y)
+        for (int c = std::max(cx - 1, 0); c <= std::min(cx + 1, dims[0] - 1); ++c)
+          for (int k : cells[(static_cast<size_t>(z) * dims[1] + y) * dims[0] + c])
+            if ((xs[k] - p).squaredNorm() < min_dist * min_dist) return false;
+    return true;
+  };
   const long max_attempts = 2000L * n + 10000;
   long attempts = 0;
+  std::vector<Vec3> spheres(per);
   while (static_cast<int>(x.size()) < n) {
     if (++attempts > max_attempts) {
       std::ostringstream os;
@@ -60,21 +77,23 @@ State place_bodies(const Model& m) {
     }
     const Vec3 p(lo.x() + u() * (hi.x() - lo.x()), lo.y() + u() * (hi.y() - lo.y()),
                  lo.z() + u() * (hi.z() - lo.z()));
-    const int cx = cell(p, 0), cy = cell(p, 1), cz = cell(p, 2);
+    Quat qb = Quat::Identity();
+    if (!m.spheres_are_bodies) {
+      const double u1 = turn(), u2 = turn(), u3 = turn();
+      qb = random_rotation(u1, u2, u3);
+    }
     bool free = true;
-    for (int z = std::max(cz - 1, 0); free && z <= std::min(cz + 1, dims[2] - 1); ++z)
-      for (int y = std::max(cy - 1, 0); free && y <= std::min(cy + 1, dims[1] - 1); ++y)
-        for (int c = std::max(cx - 1, 0); free && c <= std::min(cx + 1, dims[0] - 1); ++c)
-          for (int k : cells[(static_cast<size_t>(z) * dims[1] + y) * dims[0] + c])
-            if ((x[k] - p).squaredNorm() < min_dist * min_dist) free = false;
+    for (int k = 0; free && k < per; ++k) free = free_at(spheres[k] = p + qb * m.sphere_offset[k]);
     if (!free) continue;
-    cells[(static_cast<size_t>(cz) * dims[1] + cy) * dims[0] + cx].push_back(static_cast<int>(x.size()));
+    for (const Vec3& c : spheres) cell_of(c).push_back(static_cast<int>(xs.size())), xs.push_back(c);
     x.push_back(p);
+    q.push_back(qb);
   }
-  std::vector<Quat> q;
-  for (int b = 0; b < n; ++b) {
-    const double u1 = u(), u2 = u(), u3 = u();
-    q.push_back(random_rotation(u1, u2, u3));
+  if (m.spheres_are_bodies) {  // a sphere's orientation plays no part in placing it
+    for (int b = 0; b < n; ++b) {
+      const double u1 = u(), u2 = u(), u3 = u();
+      q[b] = random_rotation(u1, u2, u3);
+    }
   }
   State s = state_at_rest(m, std::move(x), std::move(q));
   sort_spatially(m, s);
@@ -99,7 +118,8 @@ void check_sizes(const Model& m, const State& s, bool dynamics) {
             static_cast<size_t>(l.start.back()) == l.j.size() && l.start.front() == 0;
   if (dynamics)
     ok = ok && s.v.size() == nb && s.w.size() == nb && s.f.size() == nb && s.tau.size() == nb &&
-         s.moment_sign.size() == nb && (l.x_ref.empty() || l.x_ref.size() == ns);
+         s.moment_sign.size() == nb && s.lb.size() == (m.spheres_are_bodies ? 0 : nb) &&
+         (l.x_ref.empty() || l.x_ref.size() == ns);
   for (size_t k = 0; ok && k < l.j.size(); ++k) ok = l.j[k] >= 0 && static_cast<size_t>(l.j[k]) < ns;
   const NeighbourList& d = s.dipole_neighbours;
   if (ok && !d.start.empty()) {
@@ -117,7 +137,10 @@ void check_sizes(const Model& m, const State& s, bool dynamics) {
 struct PackedBed {
   int n_bodies = 0;
   double diameter = 0, body_mass = 0, side = 0, final_height = 0;
-  bool one_sphere_per_body = true;
+  std::string shape;                     // particles.shape
+  std::vector<Vec3> offset;              // (spheres per body x 3) body frame, m
+  std::vector<double> radius;            // (spheres per body) m
+  Vec3 easy_axis = Vec3::UnitZ();        // body frame, as packed
   std::vector<Vec3> x, wall_history;
   std::vector<Quat> q;
   std::vector<std::uint8_t> wall_touching;
@@ -132,16 +155,37 @@ PackedBed read_packing(const std::string& blob) {
   if (r.pod<std::uint32_t>() != kFormatVersion) throw std::invalid_argument("packing file of an unsupported version");
   PackedBed p;
   p.n_bodies = r.pod<int>(), p.diameter = r.pod<double>(), p.body_mass = r.pod<double>();
-  p.side = r.pod<double>(), p.final_height = r.pod<double>(), p.one_sphere_per_body = r.pod<bool>();
+  p.side = r.pod<double>(), p.final_height = r.pod<double>();
+  p.shape = r.str(), p.offset = r.array<Vec3>(), p.radius = r.array<double>();
+  const auto e = r.pod<std::array<double, 3>>();
+  p.easy_axis = Vec3(e[0], e[1], e[2]);
   p.x = r.array<Vec3>(), p.q = r.array<Quat>();
   p.wall_history = r.array<Vec3>(), p.wall_touching = r.array<std::uint8_t>();
   p.lid_z = r.pod<double>();
   p.contacts.start = r.array<int>(), p.contacts.j = r.array<int>();
   p.contacts.history = r.array<Vec3>(), p.contacts.touching = r.array<std::uint8_t>();
   p.figures = read_summary(r);
-  if (!r.at_end() || static_cast<int>(p.x.size()) != p.n_bodies || p.q.size() != p.x.size())
+  if (!r.at_end() || static_cast<int>(p.x.size()) != p.n_bodies || p.q.size() != p.x.size() ||
+      p.offset.empty() || p.offset.size() != p.radius.size())
     throw std::invalid_argument("packing file is corrupt");
   return p;
+}
+
+// The clumps of a packing must be those of the spec: its shape and its spheres (the easy
+// axis may differ: stage 1 has no magnetics).
+void check_shape(const PackedBed& p, const Model& m) {
+  if (p.shape != m.shape)
+    throw std::invalid_argument("the packing does not match the spec: particles.shape is \"" + m.shape +
+                                "\" but the packing was made with \"" + p.shape + "\"");
+  const auto per = static_cast<size_t>(m.spheres_per_body);
+  bool same = p.offset.size() == per;
+  for (size_t k = 0; same && k < per; ++k)
+    same = (p.offset[k] - m.sphere_offset[k]).norm() <= 1e-12 * m.diameter &&
+           std::abs(p.radius[k] - m.sphere_radius[k]) <= 1e-12 * m.diameter;
+  if (!same)
+    throw std::invalid_argument("the packing does not match the spec: its " + m.shape +
+                                " clumps have other spheres (particles.spacing_d, particles.rod_spheres, "
+                                "particles.plate_kind or particles.custom_spheres differ)");
 }
 
 }  // namespace
@@ -233,10 +277,7 @@ struct Simulation::Impl {
     const double v = 2.0 * std::max(engine->max_speed(), lid);
     double dt = model.dt_packing;
     if (v > 0) {
-      const double R = model.max_radius, mass = model.body_mass[0];
-      const double tc = std::min(HertzContact::contact_time(model.contact.kn, R / 2, mass / 2, v),
-                                 HertzContact::contact_time(model.contact.kn, R, mass, v));
-      dt = std::min(dt, tc / model.packing_impact_steps);
+      dt = std::min(dt, model.shortest_contact_time(v) / model.packing_impact_steps);
     }
     summary.dt_packing_min_s = std::min(summary.dt_packing_min_s, dt);
     return dt;
@@ -247,7 +288,12 @@ struct Simulation::Impl {
     BlobWriter w;
     w.pod(kPackingMagic), w.pod(kFormatVersion);
     w.pod(model.n_bodies), w.pod(model.diameter), w.pod(model.body_mass[0]);
-    w.pod(model.side), w.pod(model.final_height), w.pod(model.spheres_are_bodies);
+    w.pod(model.side), w.pod(model.final_height);
+    const auto per = model.sphere_offset.begin() + model.spheres_per_body;
+    w.str(model.shape), w.array(std::vector<Vec3>(model.sphere_offset.begin(), per));
+    w.array(std::vector<double>(model.sphere_radius.begin(), model.sphere_radius.begin() + model.spheres_per_body));
+    const Vec3& e = model.easy_axis_body;
+    w.pod(std::array<double, 3>{e.x(), e.y(), e.z()});
     w.array(s.x), w.array(s.q), w.array(s.wall_history), w.array(s.wall_touching);
     w.pod(s.lid_z);
     w.array(s.neighbours.start), w.array(s.neighbours.j), w.array(s.neighbours.history);
@@ -263,11 +309,11 @@ struct Simulation::Impl {
   void start_alignment(const std::string& blob) {
     PackedBed p = read_packing(blob);
     check_same("bodies", "particles.count", p.n_bodies, model.n_bodies);
+    check_shape(p, model);
     check_same("diameter in m", "particles.diameter_um", p.diameter, model.diameter);
     check_same("body mass in kg", "particles.density_g_cm3", p.body_mass, model.body_mass[0]);
     check_same("container side in m", "container.side_d", p.side, model.side);
     check_same("lid height in m", "packing.filling_density_g_cm3", p.final_height, model.final_height);
-    check_same("one sphere per body", "particles.shape", p.one_sphere_per_body, model.spheres_are_bodies);
     State s = state_at_rest(model, std::move(p.x), std::move(p.q));
     s.wall_history = std::move(p.wall_history), s.wall_touching = std::move(p.wall_touching);
     s.lid_z = p.lid_z;
@@ -582,18 +628,19 @@ RunResult Simulation::run(const Hooks& hooks) {
 std::string Simulation::checkpoint() const { return impl_->checkpoint(); }
 Frame Simulation::packing_frame(const std::string& blob) {
   const PackedBed p = read_packing(blob);
-  if (!p.one_sphere_per_body) throw std::invalid_argument("packing of clumps: not supported yet");
   Frame f;
   f.stage = Stage::packing;
   f.side_m = p.side;
   f.lid_m = p.lid_z;
-  const Vec3 axis(0, 0, 1);  // the easy axis in the body frame (Model::easy_axis_body)
   for (int b = 0; b < p.n_bodies; ++b) {
-    const Vec3 d = p.q[b] * axis;
-    f.centre_m.push_back({p.x[b].x(), p.x[b].y(), p.x[b].z()});
-    f.moment_dir.push_back({d.x(), d.y(), d.z()});
-    f.radius_m.push_back(0.5 * p.diameter);
-    f.body.push_back(b);
+    const Vec3 d = p.q[b] * p.easy_axis;
+    for (size_t k = 0; k < p.offset.size(); ++k) {
+      const Vec3 c = p.x[b] + p.q[b] * p.offset[k];
+      f.centre_m.push_back({c.x(), c.y(), c.z()});
+      f.moment_dir.push_back({d.x(), d.y(), d.z()});
+      f.radius_m.push_back(p.radius[k]);
+      f.body.push_back(b);
+    }
     f.alpha += d.z() / p.n_bodies;
   }
   return f;

@@ -7,15 +7,29 @@
 #include <cstdint>
 #include <optional>
 #include <string>
+#include <vector>
 
 namespace magalign {
+
+// One sphere of a custom clump, in units of the diameter d.
+struct CustomSphere {
+  std::array<double, 3> offset_d = {0.0, 0.0, 0.0};
+  double radius_d = 0.5;
+  bool operator==(const CustomSphere&) const = default;
+};
 
 struct ParticlesSpec {
   int count = 1000;
   double diameter_um = 1.0;
   double density_g_cm3 = 7.5;                   // Table 1: sintered Nd-Fe-B
   double specific_magnetization_Am2_kg = 148.6;  // Table 1: sigma
-  std::string shape = "sphere";                 // only "sphere" for now (clumps: issue 6)
+  // A body is a sphere of diameter d or a rigid clump of spheres (docs/model.md, Clumps).
+  std::string shape = "sphere";                 // sphere, dimer, rod, plate or custom
+  double spacing_d = 1.0;                       // dimer, rod, plate: centre distance of neighbours
+  int rod_spheres = 3;                          // rod: spheres in the line
+  std::string plate_kind = "hexagon";           // plate: triangle (3 spheres) or hexagon (7)
+  std::vector<CustomSphere> custom_spheres;     // custom: the spheres, shape frame
+  std::array<double, 3> easy_axis_body = {0.0, 0.0, 1.0};  // shape frame, unit (the parser normalises)
 };
 
 struct MaterialSpec {

@@ -72,7 +72,7 @@ struct Momenta {
 Momenta momenta(const Model& m, const State& s) {
   Momenta r{Vec3::Zero(), Vec3::Zero(), 0, 0};
   for (int b = 0; b < m.n_bodies; ++b) {
-    const double mass = m.body_mass[b], inertia = m.body_inertia[b];
+    const double mass = m.body_mass[b], inertia = m.body_inertia[b].x();
     const Vec3 arm = s.x[b] - kCentre;
     r.p += mass * s.v[b];
     r.l += mass * arm.cross(s.v[b]) + inertia * s.w[b];
@@ -221,7 +221,7 @@ TEST(EngineField, SmallAngleOscillationPeriod) {
   const double theta0 = 2.0 * std::numbers::pi / 180;
   s.q[0] = Quat(Eigen::AngleAxisd(theta0, Vec3::UnitY()));
   Engine e(m, s, false, true);
-  const double omega = std::sqrt(m.sphere_moment[0] * B / m.body_inertia[0]);
+  const double omega = std::sqrt(m.sphere_moment[0] * B / m.body_inertia[0].x());
   const double period = 2 * std::numbers::pi / omega;
   const double dt = period / 2000;
   StageTimes times;

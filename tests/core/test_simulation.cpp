@@ -302,9 +302,11 @@ TEST(SimulationPacking, PackingWithTheOldWallFlagLayoutIsRefused) {
   ASSERT_EQ(ref.result.status, RunStatus::completed) << ref.result.reason;
   const std::string blob = ref.sim.packing();
   const size_t n = spec.particles.count;
-  // magic, version, n_bodies, diameter, mass, side, final height, one-sphere flag; x, q and
-  // wall_history arrays (length-prefixed); then wall_touching.
-  const size_t at = 8 + 4 + 4 + 4 * 8 + 1 + (8 + n * sizeof(Vec3)) + (8 + n * sizeof(Quat)) +
+  // magic, version, n_bodies, diameter, mass, side, final height; the shape ("sphere", its
+  // one offset and radius, the easy axis); x, q and wall_history arrays (length-prefixed);
+  // then wall_touching.
+  const size_t shape = (8 + 6) + (8 + sizeof(Vec3)) + (8 + 8) + 3 * 8;
+  const size_t at = 8 + 4 + 4 + 4 * 8 + shape + (8 + n * sizeof(Vec3)) + (8 + n * sizeof(Quat)) +
                     (8 + 6 * n * sizeof(Vec3));
   std::uint64_t len = 0;
   ASSERT_LE(at + 8 + n, blob.size());
