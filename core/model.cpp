@@ -4,6 +4,8 @@
 #include <cmath>
 #include <numbers>
 
+#include <Eigen/Eigenvalues>
+
 #include "clump.hpp"
 
 namespace magalign {
@@ -42,7 +44,9 @@ Model build_model(const Spec& s) {
     m.spheres_per_body = per;
     m.n_spheres = m.n_bodies * per;
     const Vec3 inertia = rho * std::pow(d, 5) * k.inertia;
-    double lever2 = 0;
+    // A push n on a sphere at r moves it as a point of mass 1 / (1/M + (r x n)^T I^-1 (r x n));
+    // the largest term over n is the top eigenvalue of S^T I^-1 S, S = [r]_x.
+    double lever = 0;
     m.contact_radius = INFINITY;
     for (int i = 0; i < m.n_spheres; ++i) {
       const int j = i % per;
@@ -53,12 +57,16 @@ Model build_model(const Spec& s) {
                                 k.radius[j] * k.radius[j] / sum_v);
       m.max_radius = std::max(m.max_radius, d * k.radius[j]);
       m.contact_radius = std::min(m.contact_radius, d * k.radius[j]);
-      lever2 = std::max(lever2, m.sphere_offset.back().squaredNorm());
+      const Vec3& r = m.sphere_offset.back();
+      Eigen::Matrix3d S;
+      S << 0, -r.z(), r.y(), r.z(), 0, -r.x(), -r.y(), r.x(), 0;
+      const Eigen::Matrix3d A = S.transpose() * inertia.cwiseInverse().asDiagonal() * S;
+      lever = std::max(lever, Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>(A).eigenvalues().maxCoeff());
     }
     m.body_inertia.assign(m.n_bodies, inertia);
     m.body_volume.assign(m.n_bodies, k.volume * d * d * d);
     m.easy_axis_body = k.easy_axis;
-    m.contact_mass = 1.0 / (1.0 / mass + lever2 / inertia.minCoeff());
+    m.contact_mass = 1.0 / (1.0 / mass + lever);
   }
   m.body_mass.assign(m.n_bodies, mass);
   const double moment = s.particles.specific_magnetization_Am2_kg * mass;

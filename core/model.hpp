@@ -32,9 +32,9 @@ struct Model {
 
   double diameter = 0;  // m, the length unit of the spec
   double max_radius = 0;
-  // What the auto time steps take for the fastest contact of a body's sphere: its smallest
-  // radius, and the smallest mass the contact can feel, 1 / (1/M + |r|^2 / I_min) at the
-  // sphere farthest from the centre of mass (M itself for a sphere).
+  // What the auto time steps take for the fastest contact of a body's sphere: the smallest
+  // radius, and the smallest mass a contact on any of its spheres can feel (docs/model.md;
+  // M itself for a sphere).
   double contact_radius = 0, contact_mass = 0;
   // Duration of the shortest Hertz impact (particle-particle or wall) at relative speed v.
   double shortest_contact_time(double v) const;

@@ -536,12 +536,13 @@ int cmd_validate(const std::vector<std::string>& argv) {
   std::snprintf(buf, sizeof buf,
                 "ok\n"
                 "  final lid height    %.4g d = %.4g um\n"
+                "  body                %s, %.4g d^3\n"
                 "  body mass           %.4g kg\n"
                 "  moment |m|          %.4g A m^2\n"
                 "  filling fraction    %.1f %% (packing.filling_density_g_cm3 / particles.density_g_cm3)\n"
                 "  sparse start        %.1f %% of the container volume\n"
                 "  stage 1 at most     about %.4g us (lid travel and settle_max_us)\n",
-                f.lid_height_d, f.lid_height_um, f.body_mass_kg, f.moment_Am2, f.filling_fraction * 100,
+                f.lid_height_d, f.lid_height_um, spec.particles.shape.c_str(), f.body_volume_d3, f.body_mass_kg, f.moment_Am2, f.filling_fraction * 100,
                 f.start_volume_fraction * 100, f.packing_time_estimate_us);
   std::cout << buf;
   return kExitDone;

@@ -20,6 +20,15 @@ json quick_overlay() {
   };
 }
 
+// quick with clumps: rods of three touching spheres, as many spheres as quick (so about as
+// fast and as high a bed); the rods' easy axis lies along them.
+json quick_rod_overlay() {
+  json j = quick_overlay();
+  j["name"] = "quick-rod";
+  j["particles"] = {{"count", 100}, {"shape", "rod"}, {"rod_spheres", 3}, {"spacing_d", 1.0}};
+  return j;
+}
+
 // The paper's Fig. 2 runs (SPEC §7): 1000 spheres of 1 µm, rho_f = 3.4 g/cm3, mu = 0.3.
 // The values that are also defaults are written out so a preset does not drift when a
 // default changes.
@@ -37,6 +46,8 @@ json paper_overlay(const std::string& name, double field_T) {
 std::vector<Preset> make_presets() {
   return {
       {"quick", "demo: 300 spheres in a 6 d box, 0.1 ms of settling, 1 T for 1 us; checks an install end to end", quick_overlay()},
+      {"quick-rod", "demo with clumps: quick's 300 spheres as 100 rods of 3, easy axis along the rods",
+       quick_rod_overlay()},
       {"paper-0.1T", "the paper's Fig. 2 run at 0.1 T: 1000 spheres, mu = 0.3, 3 us",
        paper_overlay("paper-0.1T", 0.1)},
       {"paper-0.5T", "the paper's Fig. 2 run at 0.5 T: 1000 spheres, mu = 0.3, 3 us",

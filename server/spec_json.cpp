@@ -1,5 +1,7 @@
 #include "spec_json.hpp"
 
+#include "clump.hpp"  // core: no HTTP headers in this file, so Eigen is safe here
+
 #include <algorithm>
 #include <charconv>
 #include <cmath>
@@ -220,6 +222,50 @@ class Reader {
     std::string expected = std::string("\"") + word + "\" or a number";
     if (auto x = checked_number(*v, p, r, expected.c_str())) out = *x;
   }
+  // A direction [x, y, z] of non-zero length, normalised; example names one for the message.
+  void direction(const json& obj, const std::string& path, std::string_view key, std::array<double, 3>& out,
+                 const char* example) {
+    const json* v = find(obj, key);
+    if (!v) return;
+    const std::string q = path + "/" + std::string(key);
+    if (!v->is_array() || v->size() != 3) {
+      add(q, std::string("expected an array of 3 numbers [x, y, z], ") +
+                 (v->is_array() ? "got " + std::to_string(v->size()) + " elements" : got(*v)));
+      return;
+    }
+    std::array<double, 3> d{};
+    bool ok = true;
+    for (std::size_t i = 0; i < 3; ++i) {
+      auto x = checked_number((*v)[i], q + "/" + std::to_string(i), {-inf, inf, true, true});
+      ok = ok && x.has_value();
+      if (x) d[i] = *x;
+    }
+    if (!ok) return;
+    const double n2 = d[0] * d[0] + d[1] * d[1] + d[2] * d[2];
+    if (!(n2 > 0 && std::isfinite(n2))) {
+      add(q, std::string("must have non-zero (finite) length, e.g. ") + example);
+      return;
+    }
+    // Leave an already-unit vector alone so that spec_to_json -> parse_spec is exact.
+    if (std::abs(n2 - 1.0) > 4 * std::numeric_limits<double>::epsilon()) {
+      const double n = std::sqrt(n2);
+      for (double& c : d) c /= n;
+    }
+    out = d;
+  }
+
+  // One of a list of words.
+  void word(const json& obj, const std::string& path, std::string_view key, std::string& out,
+            const std::vector<std::string_view>& words) {
+    const json* v = find(obj, key);
+    if (!v) return;
+    std::string list;
+    for (auto w : words) list += (list.empty() ? "\"" : ", \"") + std::string(w) + "\"";
+    if (v->is_string() && std::find(words.begin(), words.end(), v->get<std::string>()) != words.end())
+      out = v->get<std::string>();
+    else
+      add(path + "/" + std::string(key), "expected one of " + list + ", " + got(*v));
+  }
 };
 
 std::size_t utf8_length(const std::string& s) {
@@ -238,20 +284,49 @@ bool valid_utf8(const std::string& s) {
 
 void read_particles(Reader& r, const json& j, ParticlesSpec& s) {
   const std::string p = "/particles";
-  if (!r.object(j, p, {"count", "diameter_um", "density_g_cm3", "specific_magnetization_Am2_kg", "shape"}))
+  if (!r.object(j, p, {"count", "diameter_um", "density_g_cm3", "specific_magnetization_Am2_kg", "shape",
+                       "spacing_d", "rod_spheres", "plate_kind", "custom_spheres", "easy_axis_body"}))
     return;
   r.integer(j, p, "count", s.count, 1, 2'000'000);
   r.number(j, p, "diameter_um", s.diameter_um, left_open(0, 1000));
   r.number(j, p, "density_g_cm3", s.density_g_cm3, left_open(0, 30));
   r.number(j, p, "specific_magnetization_Am2_kg", s.specific_magnetization_Am2_kg, closed(0, 1000));
-  if (const json* v = Reader::find(j, "shape")) {
-    if (!v->is_string()) {
-      r.add(p + "/shape", std::string("expected a string, ") + got(*v));
-    } else if (v->get<std::string>() != "sphere") {
-      r.add(p + "/shape", "only \"sphere\" is supported so far; clumps are planned");
+  r.word(j, p, "shape", s.shape, {"sphere", "dimer", "rod", "plate", "custom"});
+  r.number(j, p, "spacing_d", s.spacing_d, left_open(0, 1));
+  r.integer(j, p, "rod_spheres", s.rod_spheres, 2, 100);
+  r.word(j, p, "plate_kind", s.plate_kind, {"triangle", "hexagon"});
+  if (const json* v = Reader::find(j, "custom_spheres")) {
+    const std::string q = p + "/custom_spheres";
+    if (!v->is_array() || v->size() > 100) {
+      r.add(q, std::string("expected an array of at most 100 spheres {\"offset_d\": [x, y, z], \"radius_d\": r}, ") +
+                   (v->is_array() ? "got " + std::to_string(v->size()) + " elements" : got(*v)));
     } else {
-      s.shape = "sphere";
+      const std::size_t before = r.issues.size();
+      std::vector<CustomSphere> spheres(v->size());
+      for (std::size_t i = 0; i < v->size(); ++i) {
+        const std::string e = q + "/" + std::to_string(i);
+        if (!r.object((*v)[i], e, {"offset_d", "radius_d"})) continue;
+        if (!Reader::find((*v)[i], "offset_d")) r.add(e, "needs \"offset_d\": [x, y, z] (in d)");
+        if (const json* o = Reader::find((*v)[i], "offset_d")) {
+          if (!o->is_array() || o->size() != 3) {
+            r.add(e + "/offset_d", "expected an array of 3 numbers [x, y, z], " + got(*o));
+          } else {
+            for (std::size_t k = 0; k < 3; ++k)
+              if (auto x = r.checked_number((*o)[k], e + "/offset_d/" + std::to_string(k), closed(-100, 100)))
+                spheres[i].offset_d[k] = *x;
+          }
+        }
+        r.number((*v)[i], e, "radius_d", spheres[i].radius_d, left_open(0, 5));
+      }
+      if (r.issues.size() == before) s.custom_spheres = std::move(spheres);
     }
+  }
+  r.direction(j, p, "easy_axis_body", s.easy_axis_body, "[0, 0, 1] along a rod");
+  if (s.shape == "custom" && s.custom_spheres.empty()) {
+    if (!r.bad(p + "/custom_spheres", r.issues.size()))
+      r.add(p + "/custom_spheres", "particles.shape \"custom\" needs its spheres here, e.g. "
+                                   "[{\"offset_d\": [0, 0, 0], \"radius_d\": 0.5}]");
+    s.shape = ParticlesSpec{}.shape;  // the later checks see a body they can measure
   }
 }
 
@@ -305,32 +380,7 @@ void read_alignment(Reader& r, const json& j, AlignmentSpec& s) {
   if (!r.object(j, p, {"field_T", "field_direction", "duration_us", "plateau", "dt_s", "dipole_cutoff_d"}))
     return;
   r.number(j, p, "field_T", s.field_T, closed(0, 100));
-  if (const json* v = Reader::find(j, "field_direction")) {
-    const std::string q = p + "/field_direction";
-    if (!v->is_array() || v->size() != 3) {
-      r.add(q, std::string("expected an array of 3 numbers [x, y, z], ") +
-                   (v->is_array() ? "got " + std::to_string(v->size()) + " elements" : got(*v)));
-    } else {
-      std::array<double, 3> d{};
-      bool ok = true;
-      for (std::size_t i = 0; i < 3; ++i) {
-        auto x = r.checked_number((*v)[i], q + "/" + std::to_string(i), {-inf, inf, true, true});
-        ok = ok && x.has_value();
-        if (x) d[i] = *x;
-      }
-      double n2 = d[0] * d[0] + d[1] * d[1] + d[2] * d[2];
-      if (ok && !(n2 > 0 && std::isfinite(n2))) {
-        r.add(q, "must have non-zero (finite) length, e.g. [0, 0, 1] for +z");
-      } else if (ok) {
-        // Leave an already-unit vector alone so that spec_to_json -> parse_spec is exact.
-        if (std::abs(n2 - 1.0) > 4 * std::numeric_limits<double>::epsilon()) {
-          double n = std::sqrt(n2);
-          for (double& c : d) c /= n;
-        }
-        s.field_direction = d;
-      }
-    }
-  }
+  r.direction(j, p, "field_direction", s.field_direction, "[0, 0, 1] for +z");
   r.number(j, p, "duration_us", s.duration_us, left_open(0, 1e5));
   if (const json* v = Reader::find(j, "plateau")) {
     const std::string q = p + "/plateau";
@@ -441,10 +491,10 @@ void cross_check(Reader& r, const Spec& s) {
   }
   if (clean({"/particles/count", "/container/side_d", "/container/initial_height_d"}) &&
       f.start_volume_fraction > kMaxStartVolumeFraction) {
-    const double need = s.particles.count * (std::numbers::pi / 6) /
+    const double need = s.particles.count * f.body_volume_d3 /
                         (kMaxStartVolumeFraction * s.container.side_d * s.container.side_d);
     r.add("/container/initial_height_d",
-          "too low for a sparse start: " + std::to_string(s.particles.count) + " spheres would fill " +
+          "too low for a sparse start: " + std::to_string(s.particles.count) + " bodies would fill " +
               num(std::round(f.start_volume_fraction * 1000) / 10) + " % of the container (at most " +
               num(kMaxStartVolumeFraction * 100) + " %); needs at least " + num(std::ceil(need * 10) / 10) +
               " d for container.side_d = " + num(s.container.side_d) + ", got " + num(s.container.initial_height_d));
@@ -487,15 +537,16 @@ SpecFigures spec_figures(const Spec& s) {
   SpecFigures f;
   const double pi = std::numbers::pi;
   const double side2 = s.container.side_d * s.container.side_d;
-  f.lid_height_d = s.particles.count * pi * s.particles.density_g_cm3 /
-                   (6 * s.packing.filling_density_g_cm3 * side2);
+  f.body_volume_d3 = s.particles.shape == "sphere" ? pi / 6 : clump_shape(s.particles).volume;
+  f.lid_height_d = s.particles.count * f.body_volume_d3 * s.particles.density_g_cm3 /
+                   (s.packing.filling_density_g_cm3 * side2);
   f.lid_height_um = f.lid_height_d * s.particles.diameter_um;
   const double d_m = s.particles.diameter_um * 1e-6;
   const double rho_kg_m3 = s.particles.density_g_cm3 * 1e3;
-  f.body_mass_kg = rho_kg_m3 * pi * d_m * d_m * d_m / 6;
+  f.body_mass_kg = rho_kg_m3 * f.body_volume_d3 * d_m * d_m * d_m;
   f.moment_Am2 = s.particles.specific_magnetization_Am2_kg * f.body_mass_kg;
   f.filling_fraction = s.packing.filling_density_g_cm3 / s.particles.density_g_cm3;
-  f.start_volume_fraction = s.particles.count * (pi / 6) / (side2 * s.container.initial_height_d);
+  f.start_volume_fraction = s.particles.count * f.body_volume_d3 / (side2 * s.container.initial_height_d);
   // Lid travel at the fast speed, then the slow zone, then the longest settling time.
   const double slow_d = std::min(s.packing.slow_zone_d, std::max(0.0, s.container.initial_height_d - f.lid_height_d));
   const double fast_d = std::max(0.0, s.container.initial_height_d - f.lid_height_d - slow_d);
@@ -527,7 +578,14 @@ json spec_to_json(const Spec& s) {
       {"density_g_cm3", s.particles.density_g_cm3},
       {"specific_magnetization_Am2_kg", s.particles.specific_magnetization_Am2_kg},
       {"shape", s.particles.shape},
+      {"spacing_d", s.particles.spacing_d},
+      {"rod_spheres", s.particles.rod_spheres},
+      {"plate_kind", s.particles.plate_kind},
+      {"custom_spheres", json::array()},
+      {"easy_axis_body", s.particles.easy_axis_body},
   };
+  for (const CustomSphere& c : s.particles.custom_spheres)
+    j["particles"]["custom_spheres"].push_back({{"offset_d", c.offset_d}, {"radius_d", c.radius_d}});
   j["material"] = {
       {"youngs_modulus_GPa", s.material.youngs_modulus_GPa},
       {"kn_over_E", s.material.kn_over_E},

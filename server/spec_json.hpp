@@ -46,7 +46,8 @@ void set_path(nlohmann::json& j, const std::string& dotted, const std::string& v
 struct SpecFigures {
   double lid_height_d = 0;           // final lid height h = N m / (rho_f side^2), SPEC §5
   double lid_height_um = 0;
-  double body_mass_kg = 0;           // one sphere
+  double body_volume_d3 = 0;         // one body (the union of a clump's spheres), in d^3
+  double body_mass_kg = 0;           // one body
   double moment_Am2 = 0;             // |m| = sigma * mass, SPEC §1
   double filling_fraction = 0;       // rho_f / rho: volume fraction under the lid at the end
   double start_volume_fraction = 0;  // sphere volume / container volume at the sparse start

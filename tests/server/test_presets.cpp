@@ -16,7 +16,7 @@ TEST(Presets, NamesAreUniqueAndDescribed) {
     EXPECT_FALSE(p.description.empty()) << p.name;
     EXPECT_EQ(p.description.find('\n'), std::string::npos) << p.name;
   }
-  EXPECT_EQ(names, (std::set<std::string>{"quick", "paper-0.1T", "paper-0.5T", "paper-1.4T"}));
+  EXPECT_EQ(names, (std::set<std::string>{"quick", "quick-rod", "paper-0.1T", "paper-0.5T", "paper-1.4T"}));
 }
 
 TEST(Presets, EveryPresetParsesAndRoundTrips) {
@@ -43,6 +43,20 @@ TEST(Presets, QuickIsTheSmallDemo) {
   EXPECT_EQ(s.output.sample_every_us, 0.01);
 }
 
+// quick-rod is quick with its spheres grouped three to a rod: the same spheres, bed and run.
+TEST(Presets, QuickRodIsQuickWithRodsOfThree) {
+  Spec s = parse_spec(find_preset("quick-rod").overlay);
+  EXPECT_EQ(s.particles.shape, "rod");
+  EXPECT_EQ(s.particles.count * s.particles.rod_spheres, 300);
+  EXPECT_EQ(s.particles.spacing_d, 1.0);
+  auto j = spec_to_json(s);
+  auto quick = spec_to_json(parse_spec(find_preset("quick").overlay));
+  j["particles"] = quick["particles"];
+  j["name"] = quick["name"];
+  EXPECT_EQ(j, quick);
+  EXPECT_NEAR(spec_figures(s).lid_height_d, spec_figures(parse_spec(quick)).lid_height_d, 1e-12);
+}
+
 TEST(Presets, PaperRunsDifferOnlyInFieldAndName) {
   for (auto [name, field] : {std::pair{"paper-0.1T", 0.1}, {"paper-0.5T", 0.5}, {"paper-1.4T", 1.4}}) {
     SCOPED_TRACE(name);
@@ -66,7 +80,7 @@ TEST(Presets, UnknownNameListsTheValidOnes) {
     FAIL() << "no error";
   } catch (const UnknownPreset& e) {
     EXPECT_EQ(std::string(e.what()),
-              "unknown preset \"paper-2T\"; valid presets: quick, paper-0.1T, paper-0.5T, paper-1.4T");
+              "unknown preset \"paper-2T\"; valid presets: quick, quick-rod, paper-0.1T, paper-0.5T, paper-1.4T");
     EXPECT_EQ(e.names().size(), presets().size());
   }
 }

@@ -1,6 +1,7 @@
 #include "spec_json.hpp"
 
 #include <cmath>
+#include <map>
 #include <numbers>
 
 #include <gtest/gtest.h>
@@ -20,6 +21,11 @@ void expect_same(const Spec& a, const Spec& b) {
   EXPECT_EQ(a.particles.density_g_cm3, b.particles.density_g_cm3);
   EXPECT_EQ(a.particles.specific_magnetization_Am2_kg, b.particles.specific_magnetization_Am2_kg);
   EXPECT_EQ(a.particles.shape, b.particles.shape);
+  EXPECT_EQ(a.particles.spacing_d, b.particles.spacing_d);
+  EXPECT_EQ(a.particles.rod_spheres, b.particles.rod_spheres);
+  EXPECT_EQ(a.particles.plate_kind, b.particles.plate_kind);
+  EXPECT_EQ(a.particles.custom_spheres, b.particles.custom_spheres);
+  EXPECT_EQ(a.particles.easy_axis_body, b.particles.easy_axis_body);
   EXPECT_EQ(a.material.youngs_modulus_GPa, b.material.youngs_modulus_GPa);
   EXPECT_EQ(a.material.kn_over_E, b.material.kn_over_E);
   EXPECT_EQ(a.material.kt_over_kn, b.material.kt_over_kn);
@@ -104,6 +110,12 @@ TEST(ParseSpec, EveryKeyChangedRoundTrips) {
   s.particles.diameter_um = 2.5;
   s.particles.density_g_cm3 = 7.6;
   s.particles.specific_magnetization_Am2_kg = 150.1;
+  s.particles.shape = "custom";
+  s.particles.spacing_d = 0.7;
+  s.particles.rod_spheres = 5;
+  s.particles.plate_kind = "triangle";
+  s.particles.custom_spheres = {{{0.0, 0.0, 0.0}, 0.5}, {{0.1 + 0.2, -0.6, 0.0}, 0.4}};
+  s.particles.easy_axis_body = {0.0, 1.0, 0.0};
   s.material.youngs_modulus_GPa = 160;
   s.material.kn_over_E = 0.7;
   s.material.kt_over_kn = 0.6;
@@ -153,7 +165,8 @@ TEST(SpecToJson, WritesEveryKeyAndTheWordsForUnsetOptionals) {
   s.alignment.dipole_cutoff_d.reset();
   EXPECT_EQ(spec_to_json(s)["alignment"]["dipole_cutoff_d"], "none");
   EXPECT_EQ(j.size(), 9u);
-  EXPECT_EQ(j["particles"].size(), 5u);
+  EXPECT_EQ(j["particles"].size(), 10u);
+  EXPECT_EQ(j["particles"]["custom_spheres"], json::array());
   EXPECT_EQ(j["material"].size(), 7u);
   EXPECT_EQ(j["container"].size(), 2u);
   EXPECT_EQ(j["packing"].size(), 9u);
@@ -206,7 +219,8 @@ TEST(ParseSpec, WrongTypes) {
   EXPECT_EQ(only_issue({{"alignment", {{"plateau", {{"enabled", 1}}}}}}, "/alignment/plateau/enabled"),
             "expected true or false, got 1");
   EXPECT_EQ(only_issue({{"name", 5}}, "/name"), "expected a string, got 5");
-  EXPECT_EQ(only_issue({{"particles", {{"shape", nullptr}}}}, "/particles/shape"), "expected a string, got null");
+  EXPECT_EQ(only_issue({{"particles", {{"shape", nullptr}}}}, "/particles/shape"),
+            "expected one of \"sphere\", \"dimer\", \"rod\", \"plate\", \"custom\", got null");
   EXPECT_EQ(only_issue({{"container", {{"side_d", json::array()}}}}, "/container/side_d"),
             "expected a number, got array");
 }
@@ -270,10 +284,66 @@ TEST(ParseSpec, Name) {
   EXPECT_EQ(only_issue({{"name", std::string("bad \xff byte")}}, "/name"), "is not valid UTF-8");
 }
 
-TEST(ParseSpec, ShapeOnlySphere) {
-  EXPECT_EQ(parse_spec({{"particles", {{"shape", "sphere"}}}}).particles.shape, "sphere");
-  EXPECT_EQ(only_issue({{"particles", {{"shape", "clump"}}}}, "/particles/shape"),
-            "only \"sphere\" is supported so far; clumps are planned");
+TEST(ParseSpec, ShapesAndTheirKeys) {
+  for (const char* shape : {"sphere", "dimer", "rod", "plate"})
+    EXPECT_EQ(parse_spec({{"particles", {{"shape", shape}}}}).particles.shape, shape);
+  Spec s = parse_spec({{"particles",
+                        {{"shape", "rod"}, {"rod_spheres", 4}, {"spacing_d", 0.5}, {"easy_axis_body", {2, 0, 0}}}}});
+  EXPECT_EQ(s.particles.rod_spheres, 4);
+  EXPECT_EQ(s.particles.spacing_d, 0.5);
+  EXPECT_EQ(s.particles.easy_axis_body, (std::array<double, 3>{1, 0, 0}));
+  EXPECT_EQ(parse_spec({{"particles", {{"shape", "plate"}, {"plate_kind", "triangle"}}}}).particles.plate_kind,
+            "triangle");
+  s = parse_spec({{"particles",
+                   {{"shape", "custom"},
+                    {"custom_spheres", {{{"offset_d", {0, 0, 0}}}, {{"offset_d", {0.8, 0, 0}}, {"radius_d", 0.3}}}}}}});
+  ASSERT_EQ(s.particles.custom_spheres.size(), 2u);
+  EXPECT_EQ(s.particles.custom_spheres[0].radius_d, 0.5);  // default: a sphere of diameter d
+  EXPECT_EQ(s.particles.custom_spheres[1].offset_d, (std::array<double, 3>{0.8, 0, 0}));
+  EXPECT_EQ(s.particles.custom_spheres[1].radius_d, 0.3);
+}
+
+// A rod of 3 touching spheres has 3 times a sphere's volume: the lid stops 3 times higher
+// for the same count, and the body is 3 times as heavy.
+TEST(SpecFigures, ClumpsCountTheirVolume) {
+  Spec s;
+  const SpecFigures sphere = spec_figures(s);
+  s.particles.shape = "rod";
+  const SpecFigures rod = spec_figures(s);
+  EXPECT_NEAR(rod.body_volume_d3, 3 * std::numbers::pi / 6, 1e-14);
+  EXPECT_NEAR(rod.lid_height_d / sphere.lid_height_d, 3, 1e-12);
+  EXPECT_NEAR(rod.body_mass_kg / sphere.body_mass_kg, 3, 1e-12);
+}
+
+TEST(ParseSpec, ShapeProblemsAllAtOnce) {
+  auto issues = issues_of({{"particles",
+                            {{"shape", "clump"},
+                             {"spacing_d", 1.5},
+                             {"rod_spheres", 1},
+                             {"plate_kind", "square"},
+                             {"easy_axis_body", {0, 0, 0}},
+                             {"custom_spheres", {{{"offset_d", {0, "x", 0}}, {"radius_d", 0}, {"size", 1}}, 3}}}}});
+  std::map<std::string, std::string> by_path;
+  for (const auto& i : issues) by_path[i.path] = i.message;
+  EXPECT_EQ(by_path["/particles/shape"],
+            "expected one of \"sphere\", \"dimer\", \"rod\", \"plate\", \"custom\", got string \"clump\"");
+  EXPECT_EQ(by_path["/particles/spacing_d"], "must be in (0, 1], got 1.5");
+  EXPECT_EQ(by_path["/particles/rod_spheres"], "must be an integer in [2, 100], got 1");
+  EXPECT_EQ(by_path["/particles/plate_kind"], "expected one of \"triangle\", \"hexagon\", got string \"square\"");
+  EXPECT_TRUE(contains(by_path["/particles/easy_axis_body"], "non-zero")) << by_path["/particles/easy_axis_body"];
+  EXPECT_EQ(by_path["/particles/custom_spheres/0/offset_d/1"], "expected a number, got string \"x\"");
+  EXPECT_EQ(by_path["/particles/custom_spheres/0/radius_d"], "must be in (0, 5], got 0");
+  EXPECT_TRUE(contains(by_path["/particles/custom_spheres/0/size"], "unknown key"));
+  EXPECT_EQ(by_path["/particles/custom_spheres/1"], "expected an object, got 3");
+  EXPECT_EQ(issues.size(), 9u);
+}
+
+TEST(ParseSpec, CustomShapeNeedsItsSpheres) {
+  EXPECT_TRUE(contains(only_issue({{"particles", {{"shape", "custom"}}}}, "/particles/custom_spheres"),
+                       "needs its spheres"));
+  EXPECT_EQ(only_issue({{"particles", {{"shape", "custom"}, {"custom_spheres", {{{"radius_d", 0.5}}}}}}},
+                       "/particles/custom_spheres/0"),
+            "needs \"offset_d\": [x, y, z] (in d)");
 }
 
 TEST(ParseSpec, WallFrictionNullOrNumber) {
@@ -427,7 +497,7 @@ TEST(SpecFigures, PaperNumbers) {
   SpecFigures f = spec_figures(Spec{});
   EXPECT_NEAR(f.lid_height_d, 1000 * std::numbers::pi * 7.5 / (6 * 3.4 * 100), 1e-12);
   EXPECT_NEAR(f.lid_height_um, f.lid_height_d, 1e-12);
-  EXPECT_NEAR(f.body_mass_kg, 7500 * std::numbers::pi / 6 * 1e-18, 1e-30);
+  EXPECT_NEAR(f.body_mass_kg / (7500 * std::numbers::pi / 6 * 1e-18), 1, 1e-15);
   EXPECT_NEAR(f.moment_Am2, 5.84e-13, 0.01e-13);  // SPEC §1
   EXPECT_NEAR(f.filling_fraction, 3.4 / 7.5, 1e-15);
   EXPECT_NEAR(f.start_volume_fraction, 1000 * std::numbers::pi / 6 / 20000, 1e-15);
