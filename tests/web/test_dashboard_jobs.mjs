@@ -124,6 +124,7 @@ test('validation errors appear at the fields their paths name', async () => {
   const fieldError = t.page.locator('#f-alignment-field_T-error');
   await fieldError.filter({ hasText: 'must be in [0, 100]' }).waitFor();
   assert.equal(await t.page.getByLabel('Field B').getAttribute('aria-invalid'), 'true');
+  assert.equal(await t.page.evaluate(() => document.activeElement.id), 'f-alignment-field_T', 'focus on the first bad field');
   assert.match(await t.page.locator('#f-particles-count-error').textContent(), /1/);
   assert.equal(await t.page.getByLabel('Friction μ').getAttribute('aria-invalid'), null);
   await screenshot(t.page, 'submit-error');

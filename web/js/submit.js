@@ -94,19 +94,18 @@ export async function submitView(main, route, signal) {
     }
     json.removeAttribute('aria-invalid');
   }
-  // Each detail at the field its path names (a preset's "set" path counts too), the rest
-  // in a list under the summary; in JSON mode all of them under the editor.
+  // Each detail at the field its path names, the rest in a list under the summary; in JSON
+  // mode all of them under the editor.
   function showErrors(err) {
     const unplaced = [];
-    let first = null;
     for (const d of err.details) {
       const key = mode === 'form' ? Object.keys(inputs).find((k) => d.path === pointer(k)) : null;
       if (key) {
         errors[key].textContent = d.message;
         inputs[key].setAttribute('aria-invalid', 'true');
-        first ??= inputs[key];
       } else unplaced.push(d);
     }
+    let first = Object.values(inputs).find((i) => i.hasAttribute('aria-invalid'));  // in the form's order
     general.append(h('p', {}, h('strong', {}, 'Not submitted: '), err.message));
     if (unplaced.length) {
       const list = h('ul', {}, unplaced.map((d) => h('li', {}, h('code', {}, d.path || '(body)'), ' ', d.message)));
