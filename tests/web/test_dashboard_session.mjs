@@ -47,7 +47,12 @@ test('a pasted token goes with every API call; a 401 shows the login page; log o
 
 test('a banner says when the server cannot be reached, and goes when it is back', async () => {
   await t.page.goto(`${t.d.url}/#/jobs`);
+  await t.page.reload();
   await t.page.getByText('No jobs yet').waitFor();
+  // From the keyboard: the skip link leads into the view, which stays.
+  await t.page.keyboard.press('Tab');
+  await t.page.keyboard.press('Enter');
+  assert.equal(await t.page.evaluate(() => [document.activeElement.id, location.hash].join(' ')), 'main #/jobs');
   await t.d.stop();
   await t.page.getByRole('link', { name: 'Submit', exact: true }).click();
   const banner = t.page.getByRole('alert').filter({ hasText: 'The server cannot be reached' });

@@ -80,5 +80,10 @@ logout.addEventListener('click', () => {
   if (parseRoute().view === 'login') render();
   else location.hash = '#/login';
 });
+// The address's hash is the route: the skip link moves the focus without changing it.
+document.querySelector('.skip').addEventListener('click', (e) => {
+  e.preventDefault();
+  main.focus();
+});
 window.addEventListener('hashchange', render);
-render();
+show(parseRoute());  // the focus stays at the start of the page: the skip link comes first
