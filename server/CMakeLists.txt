@@ -21,6 +21,8 @@ add_library(magalign_render STATIC
   frame_file.cpp
   colour_map.cpp
   bitmap_font.cpp
+  canvas.cpp
+  plot.cpp
   scene.cpp
   png_writer.cpp
   renderer.cpp

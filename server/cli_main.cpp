@@ -11,6 +11,7 @@
 #include <filesystem>
 #include <iostream>
 #include <limits>
+#include <map>
 #include <optional>
 #include <mutex>
 #include <sstream>
@@ -19,6 +20,7 @@
 #include <vector>
 
 #include "frame_file.hpp"
+#include "plot.hpp"
 #include "presets.hpp"
 #include "renderer.hpp"
 #include "result_files.hpp"
@@ -85,6 +87,18 @@ Usage:
       (alpha_final per point of the non-seed axes: mean and standard deviation over
       seeds), and prints the table. Run the same command again after an interruption:
       finished points are kept, interrupted ones resume.
+  magalign plot FILE.csv... --out FIGURE.png --y COLUMN [--x COLUMN] [--err COLUMN]
+               [--group COLUMN] [--where COLUMN=VALUE]... [--x-scale F] [--logx]
+               [--ymin Y] [--ymax Y] [--title T] [--xlabel T] [--ylabel T]
+               [--width W] [--height H]
+      Draw curves from CSV files with a header row (series.csv of a run, sweep.csv of a
+      sweep, the API's ?format=csv answers) as a PNG line plot. Each FILE gives a curve
+      of COLUMN --y against --x (default t_s), labelled by its folder's name, or by
+      LABEL when given as LABEL=FILE. --group splits a file into one curve per value of
+      a column (e.g. particles.shape); --where keeps only rows whose COLUMN is VALUE;
+      --err draws error bars of that half-length (e.g. alpha_final_std); --x-scale
+      multiplies x (1e6 for microseconds); --logx a logarithmic x axis. Default size
+      1200 x 800.
   magalign validate [SPEC.json] [--preset NAME] [--set key.path=value]...
       Check a spec and print figures that follow from it, or every problem found.
   magalign presets [NAME]
@@ -136,7 +150,10 @@ struct Args {
   // render: checked by cmd_render
   std::optional<std::string> frame, t_us, view, slab, width, height;
   std::optional<std::string> jobs;  // sweep
-  bool arrows = false;
+  // plot: checked by cmd_plot
+  std::optional<std::string> x, y, err, group, x_scale, title, x_label, y_label, y_min, y_max;
+  std::vector<std::string> where;
+  bool arrows = false, log_x = false;
 };
 
 // Accepts "--opt value" and "--opt=value". allowed: the options this command takes.
@@ -161,9 +178,9 @@ Args parse_args(const std::vector<std::string>& argv, const std::string& command
     }
     if (!is_allowed(name))
       throw UsageError("unknown option " + name + " for 'magalign " + command + "'; see 'magalign help'");
-    if (name == "--quiet" || name == "--arrows") {
+    if (name == "--quiet" || name == "--arrows" || name == "--logx") {
       if (has_value) throw UsageError(name + " takes no value");
-      (name == "--quiet" ? a.quiet : a.arrows) = true;
+      (name == "--quiet" ? a.quiet : name == "--arrows" ? a.arrows : a.log_x) = true;
       continue;
     }
     if (!has_value) {
@@ -193,6 +210,14 @@ Args parse_args(const std::vector<std::string>& argv, const std::string& command
       a.height = value;
     } else if (name == "--jobs") {
       a.jobs = value;
+    } else if (name == "--where") {
+      a.where.push_back(value);
+    } else if (auto* field = name == "--x" ? &a.x : name == "--y" ? &a.y : name == "--err" ? &a.err
+                             : name == "--group" ? &a.group : name == "--x-scale" ? &a.x_scale
+                             : name == "--title" ? &a.title : name == "--xlabel" ? &a.x_label
+                             : name == "--ylabel" ? &a.y_label : name == "--ymin" ? &a.y_min
+                             : name == "--ymax" ? &a.y_max : nullptr) {
+      *field = value;
     } else if (name == "--checkpoint-every") {
       std::size_t used = 0;
       double s = -1;
@@ -829,6 +854,156 @@ int cmd_sweep(const std::vector<std::string>& argv) {
   return kExitDone;
 }
 
+// --- plots ----------------------------------------------------------------------------
+
+// A CSV file with a header row, cells as text (the project's files quote nothing).
+struct CsvTable {
+  std::vector<std::string> columns;
+  std::vector<std::vector<std::string>> rows;
+
+  std::size_t column(const std::string& name, const fs::path& file) const {
+    const auto it = std::find(columns.begin(), columns.end(), name);
+    if (it != columns.end()) return static_cast<std::size_t>(it - columns.begin());
+    std::string have;
+    for (const auto& c : columns) have += (have.empty() ? "" : ", ") + c;
+    throw UsageError(file.string() + " has no column \"" + name + "\"; its columns are " + have);
+  }
+};
+
+std::vector<std::string> split_csv_line(const std::string& line) {
+  std::vector<std::string> cells;
+  std::size_t start = 0;
+  for (;;) {
+    const std::size_t comma = line.find(',', start);
+    cells.push_back(line.substr(start, comma - start));
+    if (comma == std::string::npos) break;
+    start = comma + 1;
+  }
+  return cells;
+}
+
+CsvTable read_csv(const fs::path& file) {
+  std::istringstream in(read_file(file));
+  CsvTable t;
+  std::string line;
+  for (long n = 1; std::getline(in, line); ++n) {
+    if (!line.empty() && line.back() == '\r') line.pop_back();
+    if (line.empty()) continue;
+    std::vector<std::string> cells = split_csv_line(line);
+    if (t.columns.empty()) {
+      t.columns = std::move(cells);
+      continue;
+    }
+    if (cells.size() != t.columns.size())
+      throw FileError(file, "line " + std::to_string(n) + " has " + std::to_string(cells.size()) + " cells, the header " +
+                                std::to_string(t.columns.size()));
+    t.rows.push_back(std::move(cells));
+  }
+  if (t.columns.empty()) throw FileError(file, "is empty; a CSV file with a header row is needed");
+  return t;
+}
+
+// A cell as a number; an empty cell is a gap.
+double cell_number(const std::string& cell, const fs::path& file, const std::string& column) {
+  if (cell.empty()) return std::numeric_limits<double>::quiet_NaN();
+  char* end = nullptr;
+  const double v = std::strtod(cell.c_str(), &end);
+  if (end != cell.c_str() + cell.size())
+    throw UsageError(file.string() + ": column \"" + column + "\" holds \"" + cell + "\", not a number");
+  return v;
+}
+
+std::optional<double> plot_number(const char* flag, const std::optional<std::string>& text) {
+  if (!text) return std::nullopt;
+  char* end = nullptr;
+  const double v = std::strtod(text->c_str(), &end);
+  if (text->empty() || end != text->c_str() + text->size() || !std::isfinite(v))
+    throw UsageError(std::string(flag) + " needs a number, got \"" + *text + "\"");
+  return v;
+}
+
+int cmd_plot(const std::vector<std::string>& argv) {
+  const Args a = parse_args(argv, "plot",
+                            {"--out", "--x", "--y", "--err", "--group", "--where", "--x-scale", "--logx", "--ymin",
+                             "--ymax", "--title", "--xlabel", "--ylabel", "--width", "--height"});
+  if (a.positional.empty()) throw UsageError("'magalign plot' needs at least one FILE.csv");
+  if (!a.out) throw UsageError("'magalign plot' needs --out FIGURE.png, the picture to write");
+  if (!a.y) throw UsageError("'magalign plot' needs --y COLUMN, e.g. --y alpha or --y alpha_final_mean");
+  const std::string x_col = a.x.value_or("t_s");
+  const double x_scale = plot_number("--x-scale", a.x_scale).value_or(1);
+  if (!(x_scale != 0)) throw UsageError("--x-scale must not be 0");
+  std::vector<std::pair<std::string, std::string>> where;
+  for (const std::string& w : a.where) {
+    const auto eq = w.find('=');
+    if (eq == std::string::npos || eq == 0) throw UsageError("--where needs COLUMN=VALUE, got \"" + w + "\"");
+    where.emplace_back(w.substr(0, eq), w.substr(eq + 1));
+  }
+  PlotOptions o;
+  o.log_x = a.log_x;
+  o.y_min = plot_number("--ymin", a.y_min);
+  o.y_max = plot_number("--ymax", a.y_max);
+  o.title = a.title.value_or("");
+  o.x_label = a.x_label.value_or(x_col);
+  o.y_label = a.y_label.value_or(*a.y);
+  auto side = [](const char* flag, const std::optional<std::string>& v, int fallback) {
+    if (!v) return fallback;
+    const auto n = whole_number(*v, 320, 4096);
+    if (!n) throw UsageError(std::string(flag) + " must be a whole number of pixels from 320 to 4096, got \"" + *v + "\"");
+    return static_cast<int>(*n);
+  };
+  o.width = side("--width", a.width, o.width);
+  o.height = side("--height", a.height, o.height);
+
+  std::vector<PlotSeries> curves;
+  for (const std::string& arg : a.positional) {
+    std::error_code ec;
+    const auto eq = arg.find('=');
+    const bool labelled = !fs::exists(arg, ec) && eq != std::string::npos;
+    const fs::path file = labelled ? arg.substr(eq + 1) : arg;
+    const std::string label = labelled ? arg.substr(0, eq)
+                              : file.has_parent_path() ? file.parent_path().filename().string()
+                                                       : file.stem().string();
+    const CsvTable t = read_csv(file);
+    const std::size_t xi = t.column(x_col, file), yi = t.column(*a.y, file);
+    constexpr std::size_t none = std::string::npos;
+    const std::size_t ei = a.err ? t.column(*a.err, file) : none, gi = a.group ? t.column(*a.group, file) : none;
+    std::vector<std::pair<std::size_t, std::string>> filters;
+    for (const auto& [col, value] : where) filters.emplace_back(t.column(col, file), value);
+    std::map<std::string, std::size_t> curve_of;  // group value -> index in curves
+    for (const auto& row : t.rows) {
+      if (std::any_of(filters.begin(), filters.end(), [&](const auto& f) { return row[f.first] != f.second; })) continue;
+      const std::string group = gi != none ? row[gi] : "";
+      auto [it, fresh] = curve_of.emplace(group, curves.size());
+      if (fresh) {
+        const std::string name = gi == none ? label : a.positional.size() > 1 ? label + " " + group : group;
+        curves.push_back({name, {}, {}, {}});
+      }
+      PlotSeries& c = curves[it->second];
+      c.x.push_back(cell_number(row[xi], file, x_col) * x_scale);
+      c.y.push_back(cell_number(row[yi], file, *a.y));
+      if (ei != none) c.err.push_back(cell_number(row[ei], file, *a.err));
+    }
+  }
+  if (curves.size() == 1 && !a.group) curves[0].label.clear();  // one curve needs no legend
+  Plot plot;
+  try {
+    plot = draw_plot(curves, o);
+  } catch (const std::invalid_argument& e) {
+    throw UsageError(e.what());
+  }
+  const fs::path out = *a.out;
+  if (out.has_parent_path()) {
+    std::error_code ec;
+    fs::create_directories(out.parent_path(), ec);
+  }
+  write_file_atomic(out, encode_png(plot.image));
+  std::size_t points = 0;
+  for (const auto& c : curves) points += c.x.size();
+  std::cout << "wrote " << out.string() << " (" << o.width << " x " << o.height << ", " << curves.size()
+            << (curves.size() == 1 ? " curve, " : " curves, ") << points << " points)\n";
+  return kExitDone;
+}
+
 int cmd_presets(const std::vector<std::string>& argv) {
   const Args a = parse_args(argv, "presets", {});
   if (a.positional.size() > 1) throw UsageError("'magalign presets' takes at most one NAME");
@@ -865,8 +1040,9 @@ int dispatch(const std::vector<std::string>& args) {
   if (cmd == "render") return cmd_render(rest);
   if (cmd == "presets") return cmd_presets(rest);
   if (cmd == "sweep") return cmd_sweep(rest);
+  if (cmd == "plot") return cmd_plot(rest);
   throw UsageError("unknown command \"" + cmd +
-                   "\"; the commands are run, resume, sweep, render, validate, presets, help");
+                   "\"; the commands are run, resume, sweep, render, plot, validate, presets, help");
 }
 
 }  // namespace

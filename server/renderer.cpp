@@ -7,11 +7,11 @@
 
 #include <algorithm>
 #include <cmath>
-#include <cstring>
 #include <numbers>
 #include <vector>
 
 #include "bitmap_font.hpp"
+#include "canvas.hpp"
 
 namespace magalign {
 namespace {
@@ -231,28 +231,6 @@ void instance_attribute(GLuint location, int size, int stride, int offset) {
 }
 
 // --- the 2D legend, drawn on the final image ----------------------------------------
-
-struct Canvas {
-  Image& image;
-  void fill(int x0, int y0, int x1, int y1, const Rgb& c) {  // [x0, x1) x [y0, y1)
-    x0 = std::max(x0, 0), y0 = std::max(y0, 0);
-    x1 = std::min(x1, image.width), y1 = std::min(y1, image.height);
-    const std::uint8_t rgb[3] = {byte(c[0]), byte(c[1]), byte(c[2])};
-    for (int y = y0; y < y1; ++y)
-      for (int x = x0; x < x1; ++x) std::memcpy(&image.rgba[(static_cast<std::size_t>(y) * image.width + x) * 4], rgb, 3);
-  }
-  void text(int x, int y, const std::string& utf8, const Rgb& c, int scale) {
-    for (char32_t ch : decode_utf8(utf8)) {
-      const Glyph& g = glyph(ch);
-      for (int row = 0; row < kGlyphRows; ++row)
-        for (int col = 0; col < 5; ++col)
-          if (g[row] & (1u << (4 - col)))
-            fill(x + col * scale, y + row * scale, x + (col + 1) * scale, y + (row + 1) * scale, c);
-      x += 6 * scale;
-    }
-  }
-  static std::uint8_t byte(float v) { return static_cast<std::uint8_t>(std::lround(std::clamp(v, 0.0f, 1.0f) * 255)); }
-};
 
 void draw_colour_bar(Canvas& canvas, const Scene::ColourBar& bar) {
   if (!bar.show || bar.width <= 0 || bar.height <= 0 || bar.colours.empty()) return;

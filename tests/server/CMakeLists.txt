@@ -49,7 +49,7 @@ gtest_discover_tests(test_jobs PROPERTIES TIMEOUT 120)
 # Pictures: colour map, font, frame files, scenes, the OSMesa renderer and PNG; then
 # `magalign render` on a tiny run, driven from outside.
 find_package(PNG REQUIRED)
-add_executable(test_renderer test_renderer.cpp)
+add_executable(test_renderer test_renderer.cpp test_plot.cpp)
 target_link_libraries(test_renderer PRIVATE magalign_render PNG::PNG GTest::gtest_main Threads::Threads)
 gtest_discover_tests(test_renderer DISCOVERY_TIMEOUT 60)
 add_test(NAME cli_render COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/test_render_cli.sh $<TARGET_FILE:magalign>)

@@ -70,6 +70,27 @@ mkdir -p "$WORK/empty"
 expect 3 "$M" render "$WORK/empty" --out "$WORK/x.png";          says "holds no frames"
 expect 3 "$M" render --packing "$R/spec.json" --out "$WORK/x.png"; says "cannot use it as a packing"
 
+# Plots of CSV columns: a run's series, and a sweep-like table split by a column.
+expect 0 "$M" plot "$R/series.csv" "B=$R/series.csv" --y alpha --x-scale 1e6 --out "$WORK/plot/alpha.png"
+says "2 curves"
+png_is "$WORK/plot/alpha.png" 1200 800
+printf 'particles.shape,alignment.field_T,n_jobs,n_succeeded,alpha_final_mean,alpha_final_std\n' > "$WORK/sweep.csv"
+printf 'sphere,0.1,2,2,0.52,0.01\nsphere,1,2,2,0.99,0.002\nrod,0.1,2,2,0.4,\nrod,1,2,2,0.9,0.05\n' >> "$WORK/sweep.csv"
+expect 0 "$M" plot "$WORK/sweep.csv" --x alignment.field_T --y alpha_final_mean --err alpha_final_std --group particles.shape \
+  --logx --width 640 --height 400 --out "$WORK/plot/field.png"
+says "2 curves, 4 points"
+png_is "$WORK/plot/field.png" 640 400
+expect 0 "$M" plot "$WORK/sweep.csv" --x alignment.field_T --y alpha_final_mean --where particles.shape=rod --out "$WORK/plot/rod.png"
+says "1 curve, 2 points"
+expect 2 "$M" plot "$R/series.csv" --y nope --out "$WORK/x.png";  says 'has no column "nope"; its columns are t_s, step, alpha'
+expect 2 "$M" plot "$WORK/sweep.csv" --x particles.shape --y alpha_final_mean --out "$WORK/x.png"; says 'holds "sphere", not a number'
+expect 2 "$M" plot "$R/series.csv" --y alpha --logx --out "$WORK/x.png"; says "cannot be drawn on a logarithmic axis"
+expect 2 "$M" plot "$R/series.csv" --y alpha --width 100 --out "$WORK/x.png"; says "--width must be a whole number of pixels from 320"
+expect 2 "$M" plot "$R/series.csv" --y alpha --where shape --out "$WORK/x.png"; says "--where needs COLUMN=VALUE"
+expect 2 "$M" plot "$R/series.csv" --out "$WORK/x.png";           says "needs --y COLUMN"
+[ -e "$WORK/x.png" ] && fail "a refused plot wrote its --out"
+expect 3 "$M" plot "$WORK/nowhere.csv" --y alpha --out "$WORK/x.png"; says "nowhere.csv"
+
 # A fresh run in the same folder drops the frames of the earlier one.
 touch "$R/frames/frame-9999999999.bin"
 expect 0 "$M" run "${TINY[@]}" --out "$R" --quiet

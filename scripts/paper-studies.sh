@@ -1,0 +1,67 @@
+#!/usr/bin/env bash
+# The paper's studies (docs/RESULTS.md): sweeps over the field for spheres, dimers and rods,
+# over friction at 0.2 T, and friction changed in stage 2 only on the spheres' packings;
+# then the figures (docs/figures/*.png) and the tables. A rerun keeps finished points.
+#   bash scripts/paper-studies.sh [OUT_DIR] [JOBS]     (default runs/studies, 2 at a time)
+set -euo pipefail
+cd "$(dirname "$0")/.."
+bin=build/server/magalign
+out=${1:-runs/studies}
+jobs=${2:-2}
+figs=docs/figures
+mkdir -p "$out" "$figs"
+
+for s in fields-spheres fields-dimers fields-rods friction; do
+  "$bin" sweep "scripts/studies/$s.json" --out "$out/$s" --jobs "$jobs" --quiet
+done
+
+# Friction in stage 2 only: the beds of fields-spheres (seeds 1, 2, 3: points 0, 1, 2,
+# packed at mu = 0.3), aligned at 0.2 T with another mu.
+mus="0.1 0.2 0.3 0.4 0.5 0.6 0.7 0.8 0.9"
+s2="$out/friction-stage2"
+mkdir -p "$s2"
+run_point() {  # mu seed
+  local dir="$s2/mu$1-seed$2"
+  [ -f "$dir/summary.json" ] && grep -q '"status": "completed"' "$dir/summary.json" && return
+  "$bin" run --preset paper-1.4T --set alignment.field_T=0.2 --set material.friction="$1" --set seed="$2" \
+    --packing "$out/fields-spheres/point-00$(($2 - 1))/packing.bin" --out "$dir" --quiet
+}
+for mu in $mus; do
+  for seed in 1 2 3; do
+    run_point "$mu" "$seed" &
+    while [ "$(jobs -r | wc -l)" -ge "$jobs" ]; do wait -n; done
+  done
+done
+wait
+key() { sed -n "s/^ *\"$2\": \([^,]*\),\?$/\1/p" "$1/summary.json" | head -1; }
+{
+  echo "material.friction,n_jobs,n_succeeded,alpha_final_mean,alpha_final_std"
+  for mu in $mus; do
+    for seed in 1 2 3; do key "$s2/mu$mu-seed$seed" alpha_final; done |
+      awk -v mu="$mu" '{ s += $1; q += $1 * $1; n++ }
+        END { m = s / n; v = n > 1 ? (q - n * m * m) / (n - 1) : 0; if (v < 0) v = 0
+              printf "%s,%d,%d,%.17g,%.17g\n", mu, n, n, m, sqrt(v) }'
+  done
+} > "$s2/sweep.csv"
+
+# alpha(t) of the spheres at 0.1 ... 1.4 T (seed 1: every third point from 0).
+curves=()
+i=0
+for f in 0.1 0.2 0.3 0.5 0.7 1.0 1.4; do
+  curves+=("$f T=$out/fields-spheres/point-$(printf %03d $((3 * i)))/series.csv")
+  i=$((i + 1))
+done
+"$bin" plot "${curves[@]}" --y alpha --x-scale 1e6 --ymin 0.4 --ymax 1.02 --out "$figs/alpha-t-spheres.png" \
+  --title "1000 spheres, 3.4 g/cm3, mu = 0.3 (seed 1)" --xlabel "t (us) after the field is switched on" --ylabel "alpha"
+"$bin" plot "spheres=$out/fields-spheres/sweep.csv" "dimers=$out/fields-dimers/sweep.csv" \
+  "rods of 3=$out/fields-rods/sweep.csv" --x alignment.field_T --y alpha_final_mean --err alpha_final_std --logx \
+  --out "$figs/alpha-field.png" --title "alpha after 3 us against the field (mean and std over seeds)" \
+  --xlabel "B (T)" --ylabel "alpha_final"
+"$bin" plot "packed and aligned at mu=$out/friction/sweep.csv" "aligned at mu, packed at 0.3=$s2/sweep.csv" \
+  --x material.friction --y alpha_final_mean --err alpha_final_std --out "$figs/alpha-friction.png" \
+  --title "spheres at 0.2 T: alpha after 3 us against friction" --xlabel "mu" --ylabel "alpha_final"
+
+for t in fields-spheres fields-dimers fields-rods friction friction-stage2; do
+  echo "## $t"
+  cat "$out/$t/sweep.csv"
+done
