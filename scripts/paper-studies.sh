@@ -11,9 +11,8 @@ jobs=${2:-2}
 figs=docs/figures
 mkdir -p "$out" "$figs"
 
-for s in fields-spheres fields-dimers fields-rods friction; do
-  "$bin" sweep "scripts/studies/$s.json" --out "$out/$s" --jobs "$jobs" --quiet
-done
+sweep() { "$bin" sweep "scripts/studies/$1.json" --out "$out/$1" --jobs "$jobs" --quiet; }
+sweep fields-spheres
 
 # Friction in stage 2 only: the beds of fields-spheres (seeds 1, 2, 3: points 0, 1, 2,
 # packed at mu = 0.3), aligned at 0.2 T with another mu.
@@ -43,6 +42,7 @@ key() { sed -n "s/^ *\"$2\": \([^,]*\),\?$/\1/p" "$1/summary.json" | head -1; }
               printf "%s,%d,%d,%.17g,%.17g\n", mu, n, n, m, sqrt(v) }'
   done
 } > "$s2/sweep.csv"
+for s in fields-dimers fields-rods friction; do sweep "$s"; done
 
 # alpha(t) of the spheres at 0.1 ... 1.4 T (seed 1: every third point from 0).
 curves=()
