@@ -61,7 +61,12 @@ done
   --x material.friction --y alpha_final_mean --err alpha_final_std --out "$figs/alpha-friction.png" \
   --title "spheres at 0.2 T: alpha after 3 us against friction" --xlabel "mu" --ylabel "alpha_final"
 
+# The tables of docs/RESULTS.md, from the sweep.csv files.
 for t in fields-spheres fields-dimers fields-rods friction friction-stage2; do
-  echo "## $t"
-  cat "$out/$t/sweep.csv"
+  echo
+  echo "$t:"
+  awk -F, 'NR == 1 { printf "|"; for (i = 1; i <= NF; i++) printf " %s |", $i; printf "\n|"
+                     for (i = 1; i <= NF; i++) printf "---|"; printf "\n"; next }
+           { printf "|"; for (i = 1; i <= NF; i++) printf " %s |", (i >= NF - 1 && $i != "") ? sprintf("%.4f", $i) : $i
+             printf "\n" }' "$out/$t/sweep.csv"
 done
