@@ -70,3 +70,15 @@ for t in fields-spheres fields-dimers fields-rods friction friction-stage2; do
            { printf "|"; for (i = 1; i <= NF; i++) printf " %s |", (i >= NF - 1 && $i != "") ? sprintf("%.4f", $i) : $i
              printf "\n" }' "$out/$t/sweep.csv"
 done
+
+# The lubricant question: the mu at which alpha is 6 % above alpha(mu = 0.3), by linear
+# interpolation between the grid points of friction-stage2 (none when no point reaches it).
+awk -F, 'BEGIN { n = 0 } NR > 1 { mu[n] = $1; a[n] = $4; if ($1 + 0 == 0.3) base = $4; n++ }
+  END { target = 1.06 * base; found = ""
+        for (i = n - 1; i > 0; i--)
+          if ((a[i] - target) * (a[i - 1] - target) <= 0 && a[i] != a[i - 1]) {
+            found = mu[i] + (target - a[i]) * (mu[i - 1] - mu[i]) / (a[i - 1] - a[i]); break }
+        printf "\nalpha(0.3) = %.4f; 6 %% more is %.4f: ", base, target
+        if (found == "") print "no friction from 0.1 to 0.9 gives it"
+        else printf "mu = %.3f, %.0f %% below 0.3 (the paper: 14 %%, mu = 0.258)\n", found, 100 * (0.3 - found) / 0.3 }' \
+  "$s2/sweep.csv"
