@@ -1,5 +1,6 @@
 // Every call to the daemon goes through api(): it sends the session's bearer token, shows
 // the login page on a 401 and tells the app whether the server could be reached.
+import { isFinal } from './dom.js';
 
 const TOKEN_KEY = 'magalign.token';
 
@@ -93,4 +94,44 @@ export async function streamEvents(path, onEvent, signal) {
     hooks.reachable(false);
     throw new ApiError(0, null, 'the event stream broke off');
   }
+}
+
+const MAX_STREAMS = 4;  // a browser opens at most 6 connections to one host
+
+// Job event streams, at most MAX_STREAMS open at once: follow(id) opens the stream of job id
+// unless it is open or the limit is reached; onEvent(id, name, data) gets every event. A
+// job's stream counts as closed from its final state event on, so onEvent can follow the
+// next job at once.
+export function jobStreams(signal, onEvent) {
+  const open = new Set();
+  return function follow(id) {
+    if (open.has(id) || open.size >= MAX_STREAMS) return;
+    open.add(id);
+    streamEvents(`/api/v1/jobs/${id}/events`, (name, data) => {
+      if (name === 'state' && isFinal(data.state)) open.delete(id);
+      onEvent(id, name, data);
+    }, signal).catch(() => {}).finally(() => open.delete(id));
+  };
+}
+
+// f() run one at a time: a call while it runs runs it once more afterwards (so the last
+// answer read is never older than the last call).
+export function serially(f) {
+  let running = null;
+  let again = false;
+  const run = () => {
+    if (running) {
+      again = true;
+      return running;
+    }
+    running = f().finally(() => {
+      running = null;
+      if (again) {
+        again = false;
+        run().catch(() => {});
+      }
+    });
+    return running;
+  };
+  return run;
 }

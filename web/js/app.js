@@ -5,19 +5,22 @@ import { jobsView } from './jobs.js';
 import { submitView } from './submit.js';
 import { jobView } from './job.js';
 import { compareView } from './compare.js';
+import { sweepsView } from './sweeps.js';
+import { sweepView } from './sweep.js';
 import { loginView } from './login.js';
 
 const main = document.getElementById('main');
 const banner = document.getElementById('banner');
 const logout = document.getElementById('logout');
 
-// #/jobs?state=running, #/submit, #/jobs/7, #/compare?ids=1,2, #/login
+// #/jobs?state=running, #/submit, #/jobs/7, #/sweeps, #/sweeps/3, #/compare?ids=1,2, #/login
 function parseRoute() {
   const [path, query] = location.hash.replace(/^#/, '').split('?');
   const params = new URLSearchParams(query || '');
   const parts = path.split('/').filter(Boolean);
   if (parts[0] === 'jobs' && parts[1]) return { view: 'jobs', render: jobView, id: Number(parts[1]), params };
-  const views = { jobs: jobsView, submit: submitView, compare: compareView, login: loginView };
+  if (parts[0] === 'sweeps' && parts[1]) return { view: 'sweeps', render: sweepView, id: Number(parts[1]), params };
+  const views = { jobs: jobsView, submit: submitView, sweeps: sweepsView, compare: compareView, login: loginView };
   const view = views[parts[0]] ? parts[0] : 'jobs';
   return { view, render: views[view], params };
 }

@@ -43,10 +43,20 @@ export const isFinal = (state) => ['succeeded', 'failed', 'cancelled'].includes(
 
 export const stateBadge = (state) => h(`span.badge.state-${state}`, {}, state);
 
-export function progressBar(job) {
-  const pct = Math.round((job.progress || 0) * 100);
-  return h('progress', { max: 100, value: pct, 'aria-label': `progress of job ${job.id}`, title: `${pct} %` });
+export function progressBar(item, what = 'job') {
+  const pct = Math.round((item.progress || 0) * 100);
+  return h('progress', { max: 100, value: pct, 'aria-label': `progress of ${what} ${item.id}`, title: `${pct} %` });
 }
+
+// The sweep a job belongs to, as a link ('–' for a job of its own).
+export const sweepLink = (job) => (job.sweep_id ? h('a', { href: `#/sweeps/${job.sweep_id}` }, `sweep #${job.sweep_id}`) : '–');
+
+// act(f): a click handler running f, whose error (a cancel or download that went wrong) is
+// shown in notice.
+export const reporting = (notice) => (f) => () => {
+  notice.textContent = '';
+  return f().catch((e) => { notice.textContent = e.message; });
+};
 
 // Says text to screen readers through the page's polite live region.
 export function announce(text) {

@@ -1,7 +1,7 @@
 // One job: its state live from its event stream, the stage 2 series growing as rows arrive,
 // the summary and histogram once it has succeeded, the snapshot gallery, downloads, cancel.
 import { apiJson, blobUrl, download, streamEvents } from './api.js';
-import { announce, isFinal, flatten, fmtDuration, fmtNumber, fmtTime, h, progressBar, stateBadge } from './dom.js';
+import { announce, isFinal, flatten, fmtDuration, fmtNumber, fmtTime, h, progressBar, reporting, stateBadge, sweepLink } from './dom.js';
 import { showFrame } from './frame.js';
 import { histogramPlot, linePlot } from './plots.js';
 
@@ -24,10 +24,7 @@ export async function jobView(main, route, signal) {
   const facts = h('dl.facts');
   const errorBox = h('p.error', { role: 'alert', hidden: true });
   const notice = h('p.error', { role: 'alert' });  // a cancel or download that went wrong
-  const act = (f) => () => {
-    notice.textContent = '';
-    return f().catch((e) => { notice.textContent = e.message; });
-  };
+  const act = reporting(notice);
   const cancel = h('button.danger', { type: 'button', onclick: act(async () => {
     cancel.disabled = true;
     try {
@@ -70,7 +67,7 @@ export async function jobView(main, route, signal) {
     title.replaceChildren(`Job #${id} ${job.name || ''} `, stateBadge(job.state));
     const rows = [['State', job.state], ['Stage', job.stage], ['Progress', progressBar(job)], ['α', fmtNumber(job.alpha)],
       ['Created', fmtTime(job.created_at)], ['Started', fmtTime(job.started_at)], ['Finished', fmtTime(job.finished_at)],
-      ['Duration', fmtDuration(job.started_at, job.finished_at)]];
+      ['Duration', fmtDuration(job.started_at, job.finished_at)], ['Sweep', sweepLink(job)]];
     facts.replaceChildren(...rows.map(([k, v]) => h('div', {}, h('dt', {}, k), h('dd', {}, v))));
     errorBox.hidden = !job.error;
     errorBox.textContent = job.error ? `Failed: ${job.error}` : '';

@@ -1,10 +1,9 @@
 // The jobs table: filter by state; running jobs follow their event streams, and the list is
 // read again on every state change and every few seconds (new jobs, queued ones starting).
-import { apiJson, streamEvents } from './api.js';
-import { announce, isFinal, fmtDuration, fmtNumber, fmtTime, h, progressBar, stateBadge } from './dom.js';
+import { apiJson, jobStreams } from './api.js';
+import { announce, isFinal, fmtDuration, fmtNumber, fmtTime, h, progressBar, stateBadge, sweepLink } from './dom.js';
 
 const STATES = ['queued', 'running', 'succeeded', 'failed', 'cancelled'];
-const MAX_STREAMS = 4;  // a browser opens at most 6 connections to one host
 const LIMIT = 100;
 
 export async function jobsView(main, route, signal) {
@@ -18,12 +17,11 @@ export async function jobsView(main, route, signal) {
 
   const jobs = new Map();  // id -> the job as last seen
   const rows = new Map();  // id -> its <tr>
-  const streams = new Set();
   const tbody = h('tbody');
   const note = h('p.muted');
   const table = h('table.jobs', {},
     h('caption.visually-hidden', {}, 'Jobs, newest first'),
-    h('thead', {}, h('tr', {}, ['Job', 'State', 'Stage', 'Progress', 'α', 'Created', 'Started', 'Finished', 'Duration']
+    h('thead', {}, h('tr', {}, ['Job', 'State', 'Stage', 'Progress', 'α', 'Created', 'Started', 'Finished', 'Duration', 'Sweep']
       .map((c) => h('th', { scope: 'col' }, c)))),
     tbody);
 
@@ -31,29 +29,25 @@ export async function jobsView(main, route, signal) {
     let tr = rows.get(job.id);
     if (!tr) {
       tr = h('tr', { 'data-id': job.id }, h('td', {}, h('a', { href: `#/jobs/${job.id}` }, `#${job.id} ${job.name || '(no name)'}`)),
-        ...Array.from({ length: 8 }, () => h('td')));
+        ...Array.from({ length: 9 }, () => h('td')));
       rows.set(job.id, tr);
     }
     const values = [stateBadge(job.state), job.stage, progressBar(job), fmtNumber(job.alpha), fmtTime(job.created_at),
-      fmtTime(job.started_at), fmtTime(job.finished_at), fmtDuration(job.started_at, job.finished_at)];
+      fmtTime(job.started_at), fmtTime(job.finished_at), fmtDuration(job.started_at, job.finished_at), sweepLink(job)];
     values.forEach((v, i) => tr.cells[i + 1].replaceChildren(v));
     return tr;
   }
 
-  function follow(id) {
-    if (streams.has(id) || streams.size >= MAX_STREAMS) return;
-    streams.add(id);
-    streamEvents(`/api/v1/jobs/${id}/events`, (name, data) => {
-      const job = jobs.get(id);
-      if (!job || (name !== 'state' && name !== 'progress')) return;
-      Object.assign(job, { state: data.state, stage: data.stage, progress: data.progress, alpha: data.alpha });
-      fill(job);
-      if (name === 'state') {
-        if (isFinal(data.state)) announce(`Job ${id} ${data.state}`);
-        refresh().catch(() => {});
-      }
-    }, signal).catch(() => {}).finally(() => streams.delete(id));
-  }
+  const follow = jobStreams(signal, (id, name, data) => {
+    const job = jobs.get(id);
+    if (!job || (name !== 'state' && name !== 'progress')) return;
+    Object.assign(job, { state: data.state, stage: data.stage, progress: data.progress, alpha: data.alpha });
+    fill(job);
+    if (name === 'state') {
+      if (isFinal(data.state)) announce(`Job ${id} ${data.state}`);
+      refresh().catch(() => {});
+    }
+  });
 
   async function refresh() {
     const list = await apiJson(`/api/v1/jobs?limit=${LIMIT}${state ? `&state=${state}` : ''}`, { signal });
