@@ -8,6 +8,10 @@ import { countColour, dashboard, screenshot, SMALL, waitFor } from './harness.mj
 const BLUE = [31, 119, 180];  // the first colour of web/js/plots.js
 const RED = [214, 39, 40];    // the second
 const PLOT = 'figure[aria-label^="α_final against"] canvas';
+const drawn = async (colour, what) => {
+  await t.page.locator(PLOT).waitFor();
+  await waitFor(async () => (await countColour(t.page, PLOT, colour)) > 150, 5000, what);
+};
 const fmt = (x) => (x === null ? '–' : String(Number(x.toPrecision(4))));  // web/js/dom.js fmtNumber
 const t = dashboard();
 
@@ -50,12 +54,12 @@ test('a sweep is followed live from the list to its plot and table', async () =>
       r.job_ids.map((id) => `#/jobs/${id}`));
   }
   // Markers, lines and whiskers are on the canvas; 0.2 … 1 T is less than a decade: linear.
-  await waitFor(async () => (await countColour(t.page, PLOT, BLUE)) > 150, 5000, 'the α_final curve');
+  await drawn(BLUE, 'the α_final curve');
   assert.equal(await t.page.getByRole('button', { name: 'linear' }).getAttribute('aria-pressed'), 'true');
   await screenshot(t.page, 'sweep');
   await t.page.getByRole('button', { name: 'log' }).click();
   assert.equal(await t.page.getByRole('button', { name: 'log' }).getAttribute('aria-pressed'), 'true');
-  await waitFor(async () => (await countColour(t.page, PLOT, BLUE)) > 150, 5000, 'the curve on a log scale');
+  await drawn(BLUE, 'the curve on a log scale');
   assert.equal(await t.page.getByRole('button', { name: 'Cancel sweep' }).isVisible(), false);
 
   const downloaded = t.page.waitForEvent('download');
@@ -68,7 +72,7 @@ test('a sweep is followed live from the list to its plot and table', async () =>
   await t.page.getByRole('link', { name: `sweep #${sweep.id}` }).click();
   await t.page.waitForURL(new RegExp(`#/sweeps/${sweep.id}$`));
   await t.page.goto(`${t.d.url}/#/jobs`);
-  assert.equal(await t.page.locator(`tr[data-id="${done.jobs[3].id}"]`).getByRole('link', { name: `sweep #${sweep.id}` }).count(), 1);
+  await t.page.locator(`tr[data-id="${done.jobs[3].id}"]`).getByRole('link', { name: `sweep #${sweep.id}` }).waitFor();
   await t.page.getByRole('link', { name: 'Sweeps', exact: true }).click();
   await row.locator('.badge', { hasText: 'finished' }).waitFor();
   assert.equal(await row.locator('td').nth(3).textContent(), '4 of 4');
@@ -84,7 +88,8 @@ test('two axes besides the seed give a curve per value of the second; cancel sto
   await t.page.locator('h1 .badge', { hasText: 'finished' }).waitFor({ timeout: 60000 });
   assert.deepEqual(await t.page.locator('.u-legend .u-series .u-label').allTextContents(),
     ['alignment.field_T', 'duration_us = 0.3', 'duration_us = 0.5']);
-  await waitFor(async () => (await countColour(t.page, PLOT, BLUE)) > 150 && (await countColour(t.page, PLOT, RED)) > 150, 5000, 'two curves');
+  await drawn(BLUE, 'the first curve');
+  await drawn(RED, 'the second curve');
   // 0.05 … 1 T spans more than a decade: a log scale at first.
   assert.equal(await t.page.getByRole('button', { name: 'log' }).getAttribute('aria-pressed'), 'true');
   await screenshot(t.page, 'sweep-two-axes');
@@ -92,11 +97,11 @@ test('two axes besides the seed give a curve per value of the second; cancel sto
   const long = await submitSweep({ name: 'to cancel', base: { ...SMALL, set: { ...SMALL.set, 'alignment.duration_us': 100 } },
     axes: [{ path: 'seed', values: [1, 2] }] });
   await t.page.goto(`${t.d.url}/#/sweeps/${long.id}`);
-  await t.page.getByText('The plot begins when the first point has succeeded.').waitFor();
+  await t.page.getByText('Only the seed varies').waitFor();
   await t.page.getByRole('button', { name: 'Cancel sweep' }).click();
   await t.page.locator('h1 .badge', { hasText: 'finished' }).waitFor();
   assert.equal((await t.d.api(`/api/v1/sweeps/${long.id}`)).body.counts.cancelled, 2);
-  assert.equal(await t.page.locator('table.points tbody td').nth(0).textContent(), '2 of 2');
+  await t.page.locator('table.points tbody td', { hasText: /^2 of 2$/ }).waitFor();
   assert.deepEqual(t.page.errors, []);
 });
 
@@ -104,14 +109,14 @@ test('a non-numeric axis is plotted as categories', async () => {
   // No clump shapes in this daemon's specs yet: the sweep is played by the browser.
   const shapes = ['sphere', 'rod', { custom: [[0, 0, 0, 0.5]] }];
   const row = (shape, i) => ({ values: { 'particles.shape': shape }, job_ids: [i + 1], n_jobs: 1, n_finished: 1, n_succeeded: 1,
-    alpha_final: [0.5 + 0.1 * i], alpha_final_mean: 0.5 + 0.1 * i, alpha_final_std: null });
+    alpha_final: [0.5 + 0.1 * i], alpha_final_mean: 0.5 + 0.1 * i, alpha_final_std: i ? 0.03 : null });
   const fake = { id: 99, name: 'shapes', created_at: new Date().toISOString(), state: 'finished', progress: 1,
     axes: [{ path: 'particles.shape', values: shapes }], base: {}, counts: { queued: 0, running: 0, succeeded: 3, failed: 0, cancelled: 0 },
     packings: { planned: 3, run: 3 }, jobs: shapes.map((s, i) => ({ id: i + 1, state: 'succeeded', progress: 1, values: [s], packing_from: null, alpha_final: 0.5 + 0.1 * i })),
     table: shapes.map(row) };
   await t.page.route('**/api/v1/sweeps/99', (route) => route.fulfill({ contentType: 'application/json', body: JSON.stringify(fake) }));
   await t.page.goto(`${t.d.url}/#/sweeps/99`);
-  await waitFor(async () => (await countColour(t.page, PLOT, BLUE)) > 100, 5000, 'the markers');
+  await drawn(BLUE, 'the markers');
   assert.equal(await t.page.getByRole('button', { name: 'log' }).isVisible(), false);
   assert.deepEqual(await t.page.locator('table.points tbody tr td:first-child').allTextContents(), ['sphere', 'rod', '{"custom":[[0,0,0,0.5]]}']);
   await screenshot(t.page, 'sweep-categories');

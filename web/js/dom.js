@@ -58,6 +58,29 @@ export const reporting = (notice) => (f) => () => {
   return f().catch((e) => { notice.textContent = e.message; });
 };
 
+// A red button running post() through act, disabled meanwhile; its answer goes to then().
+export function cancelButton(label, act, post, then) {
+  const button = h('button.danger', { type: 'button', onclick: act(async () => {
+    button.disabled = true;
+    try {
+      await then(await post());
+    } finally {
+      button.disabled = false;
+    }
+  }) }, label);
+  return button;
+}
+
+// The answer of promise, with el marked busy until it comes.
+export async function busy(el, promise) {
+  el.setAttribute('aria-busy', 'true');
+  try {
+    return await promise;
+  } finally {
+    el.removeAttribute('aria-busy');
+  }
+}
+
 // Says text to screen readers through the page's polite live region.
 export function announce(text) {
   document.getElementById('status').textContent = text;

@@ -1,7 +1,7 @@
 // One job: its state live from its event stream, the stage 2 series growing as rows arrive,
 // the summary and histogram once it has succeeded, the snapshot gallery, downloads, cancel.
 import { apiJson, blobUrl, download, streamEvents } from './api.js';
-import { announce, isFinal, flatten, fmtDuration, fmtNumber, fmtTime, h, progressBar, reporting, stateBadge, sweepLink } from './dom.js';
+import { announce, busy, cancelButton, isFinal, flatten, fmtDuration, fmtNumber, fmtTime, h, progressBar, reporting, stateBadge, sweepLink } from './dom.js';
 import { showFrame } from './frame.js';
 import { histogramPlot, linePlot } from './plots.js';
 
@@ -12,27 +12,14 @@ const REFRESH_MS = 1000;  // the series is read again at most this often while r
 export async function jobView(main, route, signal) {
   const id = route.id;
   const base = `/api/v1/jobs/${id}`;
-  main.setAttribute('aria-busy', 'true');
-  let job;
-  try {
-    job = await apiJson(base, { signal });
-  } finally {
-    main.removeAttribute('aria-busy');
-  }
+  let job = await busy(main, apiJson(base, { signal }));
 
   const title = h('h1');
   const facts = h('dl.facts');
   const errorBox = h('p.error', { role: 'alert', hidden: true });
   const notice = h('p.error', { role: 'alert' });  // a cancel or download that went wrong
   const act = reporting(notice);
-  const cancel = h('button.danger', { type: 'button', onclick: act(async () => {
-    cancel.disabled = true;
-    try {
-      update(await apiJson(`${base}/cancel`, { method: 'POST' }));
-    } finally {
-      cancel.disabled = false;
-    }
-  }) }, 'Cancel job');
+  const cancel = cancelButton('Cancel job', act, () => apiJson(`${base}/cancel`, { method: 'POST' }), update);
   const downloads = {
     series: h('button', { type: 'button', onclick: act(() => download(`${base}/series?format=csv`, `job-${id}-series.csv`)) }, 'Series CSV'),
     summary: h('button', { type: 'button', onclick: act(() => download(`${base}/summary`, `job-${id}-summary.json`)) }, 'Summary JSON'),

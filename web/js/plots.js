@@ -5,7 +5,8 @@ import { h } from './dom.js';
 const palette = ['#1f77b4', '#d62728', '#2ca02c', '#9467bd', '#ff7f0e', '#17becf', '#8c564b', '#e377c2'];
 
 const HEIGHT = 240;
-const ticks = (u, values) => values.map((v) => String(Number(v.toPrecision(3))));  // 2e-13, 0.25
+// 2e-13, 0.25; a log axis leaves some ticks unlabelled (null)
+const ticks = (u, values) => values.map((v) => (v === null ? '' : String(Number(v.toPrecision(3)))));
 
 function mount(container, title, opts, data) {
   const box = h('figure.plot', { 'aria-label': title });
@@ -78,7 +79,9 @@ export function errorBarPlot(container, { title, x, y, labels, xs, means, errs, 
     : { label: x, values: ticks };
   return mount(container, title, {
     scales: {
-      x: categories ? { time: false, range: [-0.5, categories.length - 0.5] } : { time: false, distr: log ? 3 : 1 },
+      // Room beside the outer points for their markers and whiskers.
+      x: categories ? { time: false, range: [-0.5, categories.length - 0.5] }
+        : { time: false, distr: log ? 3 : 1, range: (u, a, b) => (log ? [a / 1.25, b * 1.25] : [a - (b - a || 1) * 0.05, b + (b - a || 1) * 0.05]) },
       y: ends.length ? { range: [lo - pad, hi + pad] } : {},
     },
     axes: [xAxis, { label: y, size: 80, values: ticks }],

@@ -3,7 +3,7 @@
 // with ± its standard deviation over the seeds, one curve per value of the other axes; the
 // table of points with their jobs, its CSV, cancel.
 import { apiJson, download, serially } from './api.js';
-import { announce, fmtNumber, fmtTime, h, progressBar, reporting, stateBadge } from './dom.js';
+import { announce, busy, cancelButton, fmtNumber, fmtTime, h, progressBar, reporting, stateBadge } from './dom.js';
 import { errorBarPlot } from './plots.js';
 import { axesText, packingsRun, pointsFinished, sweepFollower } from './sweeps.js';
 
@@ -42,27 +42,16 @@ function curves(axes, table) {
 export async function sweepView(main, route, signal) {
   const id = route.id;
   const base = `/api/v1/sweeps/${id}`;
-  main.setAttribute('aria-busy', 'true');
-  let sweep;
-  try {
-    sweep = await apiJson(base, { signal });
-  } finally {
-    main.removeAttribute('aria-busy');
-  }
+  let sweep = await busy(main, apiJson(base, { signal }));
   const axes = sweep.axes.filter((a) => a.path !== 'seed');
 
   const title = h('h1');
   const facts = h('dl.facts');
   const notice = h('p.error', { role: 'alert' });
   const act = reporting(notice);
-  const cancel = h('button.danger', { type: 'button', onclick: act(async () => {
-    cancel.disabled = true;
-    try {
-      update(await apiJson(`${base}/cancel`, { method: 'POST' }));
-    } finally {
-      cancel.disabled = false;
-    }
-  }) }, 'Cancel sweep');
+  // The sweep is read again after a cancel rather than taken from its answer: a read that
+  // one of the jobs' events started meanwhile may answer later, and must not win.
+  const cancel = cancelButton('Cancel sweep', act, () => apiJson(`${base}/cancel`, { method: 'POST' }), () => read());
   const csv = h('button', { type: 'button', onclick: act(() => download(`${base}?format=csv`, `sweep-${id}.csv`)) }, 'Table CSV');
 
   let log = null;  // the x scale chosen with the buttons; null: log when the axis spans more than a decade
@@ -106,7 +95,7 @@ export async function sweepView(main, route, signal) {
     scale.hidden = !c.positive;
     scaleButtons.forEach((b, i) => b.setAttribute('aria-pressed', String(i === Number(useLog))));
     plotBox.replaceChildren();
-    plot = errorBarPlot(plotBox, { title: `α_final against ${c.path}`, x: c.path, y: 'α_final (mean ± std over seeds)',
+    plot = errorBarPlot(plotBox, { title: `α_final against ${c.path} (mean ± std over the seeds)`, x: c.path, y: 'α_final',
       labels: c.curves.map((k) => k.label), xs: c.xs, means: c.curves.map((k) => k.means), errs: c.curves.map((k) => k.errs),
       categories: c.categories, log: useLog });
   }
