@@ -8,9 +8,10 @@ import { countColour, dashboard, screenshot, SMALL, waitFor } from './harness.mj
 const BLUE = [31, 119, 180];  // the first colour of web/js/plots.js
 const RED = [214, 39, 40];    // the second
 const PLOT = 'figure[aria-label^="α_final against"] canvas';
-const drawn = async (colour, what) => {
+// A curve of colour on the plot: at least min pixels (two markers alone have about 100).
+const drawn = async (colour, what, min = 150) => {
   await t.page.locator(PLOT).waitFor();
-  await waitFor(async () => (await countColour(t.page, PLOT, colour)) > 150, 5000, what);
+  await waitFor(async () => (await countColour(t.page, PLOT, colour)) > min, 5000, what);
 };
 const fmt = (x) => (x === null ? '–' : String(Number(x.toPrecision(4))));  // web/js/dom.js fmtNumber
 const t = dashboard();
@@ -105,9 +106,9 @@ test('two axes besides the seed give a curve per value of the second; cancel sto
   assert.deepEqual(t.page.errors, []);
 });
 
-test('a non-numeric axis is plotted as categories', async () => {
-  // No clump shapes in this daemon's specs yet: the sweep is played by the browser.
-  const shapes = ['sphere', 'rod', { custom: [[0, 0, 0, 0.5]] }];
+test('a non-numeric axis is plotted as categories; an unknown sweep is an error', async () => {
+  // Played by the browser: packing clumps takes a while.
+  const shapes = ['sphere', 'dimer', 'rod'];
   const row = (shape, i) => ({ values: { 'particles.shape': shape }, job_ids: [i + 1], n_jobs: 1, n_finished: 1, n_succeeded: 1,
     alpha_final: [0.5 + 0.1 * i], alpha_final_mean: 0.5 + 0.1 * i, alpha_final_std: i ? 0.03 : null });
   const fake = { id: 99, name: 'shapes', created_at: new Date().toISOString(), state: 'finished', progress: 1,
@@ -116,10 +117,12 @@ test('a non-numeric axis is plotted as categories', async () => {
     table: shapes.map(row) };
   await t.page.route('**/api/v1/sweeps/99', (route) => route.fulfill({ contentType: 'application/json', body: JSON.stringify(fake) }));
   await t.page.goto(`${t.d.url}/#/sweeps/99`);
-  await drawn(BLUE, 'the markers');
+  await drawn(BLUE, 'the markers and whiskers', 100);
   assert.equal(await t.page.getByRole('button', { name: 'log' }).isVisible(), false);
-  assert.deepEqual(await t.page.locator('table.points tbody tr td:first-child').allTextContents(), ['sphere', 'rod', '{"custom":[[0,0,0,0.5]]}']);
+  assert.deepEqual(await t.page.locator('table.points tbody tr td:first-child').allTextContents(), shapes);
   await screenshot(t.page, 'sweep-categories');
   await t.page.unroute('**/api/v1/sweeps/99');
+  await t.page.goto(`${t.d.url}/#/sweeps/1000`);
+  await t.page.getByText('no sweep 1000').waitFor();
   assert.deepEqual(t.page.errors, []);
 });
