@@ -41,7 +41,8 @@ export function histogramPlot(container, { title, x, lo, hi, counts }) {
 
 // Points (joined by lines on a numeric x) with ± error whiskers drawn after the series:
 // means and errs hold one array per curve over xs, null where a curve has no point or no
-// error. With categories, x is 0, 1, … and named by them; log: a log x scale.
+// error (at least one point). With categories, x is 0, 1, … and named by them; log: a log
+// x scale.
 export function errorBarPlot(container, { title, x, y, labels, xs, means, errs, categories, log }) {
   const whiskers = (u) => {
     const { ctx } = u;
@@ -82,7 +83,7 @@ export function errorBarPlot(container, { title, x, y, labels, xs, means, errs, 
       // Room beside the outer points for their markers and whiskers.
       x: categories ? { time: false, range: [-0.5, categories.length - 0.5] }
         : { time: false, distr: log ? 3 : 1, range: (u, a, b) => (log ? [a / 1.25, b * 1.25] : [a - (b - a || 1) * 0.05, b + (b - a || 1) * 0.05]) },
-      y: ends.length ? { range: [lo - pad, hi + pad] } : {},
+      y: { range: [lo - pad, hi + pad] },
     },
     axes: [xAxis, { label: y, size: 80, values: ticks }],
     series: [{ label: x, ...(categories && { value: (u, i) => categories[i] ?? '' }) },

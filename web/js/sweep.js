@@ -95,7 +95,8 @@ export async function sweepView(main, route, signal) {
     scale.hidden = !c.positive;
     scaleButtons.forEach((b, i) => b.setAttribute('aria-pressed', String(i === Number(useLog))));
     plotBox.replaceChildren();
-    plot = errorBarPlot(plotBox, { title: `α_final against ${c.path} (mean ± std over the seeds)`, x: c.path, y: 'α_final',
+    const overSeeds = sweep.axes.length > axes.length ? ' (mean ± std over the seeds)' : '';
+    plot = errorBarPlot(plotBox, { title: `α_final against ${c.path}${overSeeds}`, x: c.path, y: 'α_final',
       labels: c.curves.map((k) => k.label), xs: c.xs, means: c.curves.map((k) => k.means), errs: c.curves.map((k) => k.errs),
       categories: c.categories, log: useLog });
   }
