@@ -43,6 +43,13 @@ key() { sed -n "s/^ *\"$2\": \([^,]*\),\?$/\1/p" "$1/summary.json" | head -1; }
   done
 } > "$s2/sweep.csv"
 for s in fields-dimers fields-rods friction; do sweep "$s"; done
+# The full friction sweep with mu = 0.3 from the field sweep (0.2 T, seed 1: point 3).
+mkdir -p "$out/friction-packed"
+{
+  head -1 "$out/friction/sweep.csv"
+  { tail -n +2 "$out/friction/sweep.csv"; printf '0.3,1,1,%s,\n' "$(key "$out/fields-spheres/point-003" alpha_final)"; } |
+    sort -t, -k1,1g
+} > "$out/friction-packed/sweep.csv"
 
 # alpha(t) of the spheres at 0.1 ... 1.4 T (seed 1: every third point from 0).
 curves=()
@@ -57,12 +64,12 @@ done
   "rods of 3=$out/fields-rods/sweep.csv" --x alignment.field_T --y alpha_final_mean --err alpha_final_std --logx \
   --out "$figs/alpha-field.png" --title "alpha after 3 us against the field (mean and std over seeds)" \
   --xlabel "B (T)" --ylabel "alpha_final"
-"$bin" plot "packed and aligned at mu=$out/friction/sweep.csv" "aligned at mu, packed at 0.3=$s2/sweep.csv" \
+"$bin" plot "packed and aligned at mu=$out/friction-packed/sweep.csv" "aligned at mu, packed at 0.3=$s2/sweep.csv" \
   --x material.friction --y alpha_final_mean --err alpha_final_std --out "$figs/alpha-friction.png" \
   --title "spheres at 0.2 T: alpha after 3 us against friction" --xlabel "mu" --ylabel "alpha_final"
 
 # The tables of docs/RESULTS.md, from the sweep.csv files.
-for t in fields-spheres fields-dimers fields-rods friction friction-stage2; do
+for t in fields-spheres fields-dimers fields-rods friction-packed friction-stage2; do
   echo
   echo "$t:"
   awk -F, 'NR == 1 { printf "|"; for (i = 1; i <= NF; i++) printf " %s |", $i; printf "\n|"
