@@ -3,7 +3,7 @@
 # package index update when everything is already there.
 set -euo pipefail
 packages=(build-essential cmake pkg-config libeigen3-dev nlohmann-json3-dev
-          libcpp-httplib-dev libsqlite3-dev libosmesa6-dev libpng-dev
+          libcpp-httplib-dev libsqlite3-dev libssl-dev libosmesa6-dev libpng-dev
           googletest libgtest-dev libbenchmark-dev chromium)
 # node 18 or later builds the dashboard's assets and drives the browser tests; Debian's
 # nodejs and npm only when there is no node yet.

@@ -34,12 +34,17 @@ add_executable(magalign cli_main.cpp)
 target_compile_definitions(magalign PRIVATE MAGALIGN_VERSION="${PROJECT_VERSION}")
 target_link_libraries(magalign PRIVATE magalign_service magalign_render Threads::Threads)
 
-# The daemon: jobs (store, queue, workers, events, the render thread; no HTTP) and the REST layer on top.
+# The daemon: jobs (store, queue, workers, events, the render thread, users and tokens;
+# no HTTP) and the REST layer on top.
 find_package(SQLite3 REQUIRED)
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(HTTPLIB REQUIRED IMPORTED_TARGET cpp-httplib)
 
+find_package(OpenSSL REQUIRED)
 add_library(magalign_jobs STATIC
+  auth.cpp
+  admin_cli.cpp
+  rate_limiter.cpp
   job_store.cpp
   job_queue.cpp
   event_hub.cpp
@@ -48,7 +53,8 @@ add_library(magalign_jobs STATIC
   daemon_config.cpp
   render_service.cpp
 )
-target_link_libraries(magalign_jobs PUBLIC magalign_service magalign_render SQLite::SQLite3 Threads::Threads)
+target_link_libraries(magalign_jobs PUBLIC magalign_service magalign_render SQLite::SQLite3 Threads::Threads
+                      PRIVATE OpenSSL::Crypto)
 
 # The OpenAPI document is kept as JSON and embedded as a string.
 set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/openapi.json)

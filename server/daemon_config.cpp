@@ -31,7 +31,18 @@ Options (each also a key of the --config file, without the dashes and with _ for
   --max-simulated-us US      largest simulated time accepted, stage 1 estimate plus
                              alignment.duration_us, in microseconds (default 20000)
   --max-body-bytes N         largest request body (default 1048576)
-  --max-queued-jobs N        most jobs waiting; more answers 429 (default 1000)
+  --max-queued-jobs N        most jobs waiting, all users together; more answers 429
+                             (default 1000)
+  --max-jobs N               most queued plus running jobs per user (auth on); more
+                             answers 429 (default 100). --max-particles, --max-simulated-us
+                             and --max-jobs are the defaults of every user's quota (see
+                             magalignd user)
+  --auth on|off              require an API token (Authorization: Bearer TOKEN) on every
+                             route but /api/v1/health and /api/v1/openapi.json (default:
+                             on, except on a loopback address: off)
+  --rate-limit N             requests per second per user (or per address without a
+                             token), bursts up to 2 s of it; more answers 429 with
+                             Retry-After; 0 turns it off (default 100)
   --http-threads N           threads answering HTTP; an open event stream holds one
                              (default 32)
   --config FILE              a JSON object of the settings above, e.g.
@@ -39,6 +50,18 @@ Options (each also a key of the --config file, without the dashes and with _ for
                              options given on the command line win
   --help                     print this and exit
   --version                  print the version and exit
+
+Users and backups (on the same --db, also while a daemon runs on it; --config is read
+for its "db" key):
+  magalignd user add NAME [--admin] [--max-jobs N] [--max-particles N] [--max-simulated-us US]
+                             add a user; prints its API token, shown only this once
+  magalignd user set NAME [--admin | --no-admin] [--max-jobs N|default] ...
+                             change a user's role or quota (default: the daemon's)
+  magalignd user token NAME  a new token for NAME (the old one stops working)
+  magalignd user revoke NAME the user's token stops working; its jobs stay
+  magalignd user list        name, role, quota, state
+  magalignd backup DEST      a consistent copy of the database at DEST (SQLite's online
+                             backup)
 
 Once listening it prints "magalignd listening on http://HOST:PORT" to stdout.
 SIGTERM or SIGINT: running jobs are checkpointed and put back in the queue, then it exits 0;
@@ -55,7 +78,11 @@ DaemonConfig default_daemon_config() {
   return c;
 }
 
-namespace {
+bool auth_enabled(const DaemonConfig& c) {
+  if (c.auth) return *c.auth;
+  const bool loopback = c.host == "localhost" || c.host == "::1" || c.host.rfind("127.", 0) == 0;
+  return !loopback;
+}
 
 long parse_long(const std::string& flag, const std::string& v, long lo, long hi) {
   long x = 0;
@@ -77,6 +104,8 @@ double parse_positive(const std::string& flag, const std::string& v) {
     throw ConfigError(flag + " needs a positive number, got \"" + v + "\"");
   return x;
 }
+
+namespace {
 
 void parse_listen(DaemonConfig& c, const std::string& flag, const std::string& v) {
   const auto colon = v.rfind(':');
@@ -119,6 +148,17 @@ const std::vector<Option>& options() {
        [](DaemonConfig& c, const std::string& f, const std::string& v) {
          c.limits.max_queued_jobs = std::size_t(parse_long(f, v, 1, 10000000));
        }},
+      {"--max-jobs", "max_jobs",
+       [](DaemonConfig& c, const std::string& f, const std::string& v) {
+         c.limits.max_jobs = std::size_t(parse_long(f, v, 1, 10000000));
+       }},
+      {"--auth", "auth",
+       [](DaemonConfig& c, const std::string& f, const std::string& v) {
+         if (v != "on" && v != "off") throw ConfigError(f + " needs on or off, got \"" + v + "\"");
+         c.auth = v == "on";
+       }},
+      {"--rate-limit", "rate_limit",
+       [](DaemonConfig& c, const std::string& f, const std::string& v) { c.rate_limit = parse_long(f, v, 0, 1000000); }},
       {"--http-threads", "http_threads",
        [](DaemonConfig& c, const std::string& f, const std::string& v) {
          c.http_threads = int(parse_long(f, v, 2, 1024));

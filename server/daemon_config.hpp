@@ -22,17 +22,28 @@ struct DaemonConfig {
   std::filesystem::path web_root = "./web";
   double checkpoint_every_s = 30;
   ApiLimits limits;
+  std::optional<bool> auth;  // unset: on unless host is a loopback address
+  long rate_limit = 100;     // requests per second per client; 0: none
   int http_threads = 32;
   bool help = false, version = false;
 };
 
 DaemonConfig default_daemon_config();
 
+// Whether the daemon asks for tokens: --auth when given, else on for any address but
+// loopback (127.0.0.0/8, ::1, localhost).
+bool auth_enabled(const DaemonConfig& c);
+
 // A bad flag, value or config file; the message names it and says what is allowed.
 class ConfigError : public std::runtime_error {
  public:
   using std::runtime_error::runtime_error;
 };
+
+// A flag's value: an integer in [lo, hi], or a positive finite number; ConfigError
+// naming flag otherwise.
+long parse_long(const std::string& flag, const std::string& value, long lo, long hi);
+double parse_positive(const std::string& flag, const std::string& value);
 
 // args: argv without the program name.
 DaemonConfig parse_daemon_args(const std::vector<std::string>& args);

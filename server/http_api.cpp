@@ -184,10 +184,12 @@ std::string sse_event(const JobEvent& e) { return "event: " + e.name + "\ndata: 
 
 HttpApi::HttpApi(JobStore& store, JobQueue& queue, WorkerPool& workers, EventHub& hub, RenderService& render,
                  ApiOptions options)
-    : store_(store), queue_(queue), workers_(workers), hub_(hub), render_(render), options_(std::move(options)) {}
+    : store_(store), queue_(queue), workers_(workers), hub_(hub), render_(render), options_(std::move(options)) {
+  if (options_.rate_limit > 0) limiter_ = std::make_unique<RateLimiter>(options_.rate_limit);
+}
 
 struct HttpApi::Impl {
-  using Handler = void (*)(HttpApi&, const Request&, Response&, const std::string& id_text);
+  using Handler = void (*)(HttpApi&, const Request&, Response&, const std::string& id_text, const Caller&);
 
   // Every route: its pattern (for metrics and 405 answers), a regex for its path with the
   // job id as the first group, and a handler per method.
@@ -195,6 +197,7 @@ struct HttpApi::Impl {
     const char* pattern;
     std::regex path;
     std::vector<std::pair<std::string, Handler>> methods;
+    bool open = false;  // answered without a token also when auth is on
   };
   static const std::vector<Route>& routes();
 
@@ -219,10 +222,14 @@ struct HttpApi::Impl {
   static void dispatch(HttpApi& api, const Request& req, Response& res) {
     try {
       std::string id_text;
-      if (const Route* r = find_route(req.path, &id_text)) {
+      const Route* r = find_route(req.path, &id_text);
+      const std::optional<Caller> caller = identify(api, req, !r || r->open);
+      throttle(api, caller && caller->name ? "user " + *caller->name : "address " + req.remote_addr, res);
+      if (!caller) throw unauthorized(req, res);
+      if (r) {
         const std::string method = req.method == "HEAD" ? "GET" : req.method;
         for (const auto& [m, handler] : r->methods)
-          if (m == method) return handler(api, req, res, id_text);
+          if (m == method) return handler(api, req, res, id_text, *caller);
         res.set_header("Allow", allowed(*r));
         throw ApiError(405, "method " + req.method + " is not allowed on " + r->pattern + "; allowed: " + allowed(*r));
       }
@@ -233,7 +240,7 @@ struct HttpApi::Impl {
     } catch (const ApiError& e) {
       send_error(res, e);
     } catch (const QueueFull& e) {
-      send_error(res, ApiError(429, e.what()).with_limit("max_queued_jobs", e.limit));
+      send_error(res, ApiError(429, e.what()).with_limit(e.name, e.limit));
     } catch (const std::bad_alloc&) {
       send_error(res, 500, "out of memory while answering");
     } catch (const std::exception& e) {
@@ -243,23 +250,74 @@ struct HttpApi::Impl {
     }
   }
 
-  static JobRecord must_find(HttpApi& api, std::int64_t id) {
+  // --- who is asking ------------------------------------------------------------------
+
+  // With auth off, or on an open path, everyone is an anonymous admin with the daemon's
+  // limits; with auth on, the user of the bearer token, or nothing for a missing or
+  // wrong token (or one of a revoked user).
+  static std::optional<Caller> identify(HttpApi& api, const Request& req, bool open) {
+    Caller c;
+    c.limits = api.options_.limits;
+    if (!api.options_.auth || open) return c;
+    const std::string header = req.get_header_value("Authorization");
+    constexpr std::string_view scheme = "Bearer ";
+    if (header.size() <= scheme.size() || !std::equal(scheme.begin(), scheme.end(), header.begin(), [](char a, char b) {
+          return std::tolower(static_cast<unsigned char>(a)) == std::tolower(static_cast<unsigned char>(b));
+        }))
+      return std::nullopt;
+    const auto parts = parse_token(std::string_view(header).substr(scheme.size()));
+    if (!parts) return std::nullopt;
+    const auto found = api.store_.user_by_token(parts->id);
+    if (!found || !token_matches(found->second, parts->secret)) return std::nullopt;
+    const UserRecord& u = found->first;
+    c.name = u.name;
+    c.admin = u.admin;
+    if (u.quota.max_jobs) c.limits.max_jobs = static_cast<std::size_t>(*u.quota.max_jobs);
+    if (u.quota.max_particles) c.limits.max_particles = static_cast<int>(*u.quota.max_particles);
+    if (u.quota.max_simulated_us) c.limits.max_simulated_us = *u.quota.max_simulated_us;
+    return c;
+  }
+
+  static ApiError unauthorized(const Request& req, Response& res) {
+    const bool sent = req.has_header("Authorization");
+    res.set_header("WWW-Authenticate", sent ? "Bearer realm=\"magalign\", error=\"invalid_token\""
+                                            : "Bearer realm=\"magalign\"");
+    return ApiError(401, sent ? "the API token is not valid (mistyped, replaced or revoked); send "
+                                "Authorization: Bearer TOKEN with a current one"
+                              : "this needs an API token: send Authorization: Bearer TOKEN (an admin prints "
+                                "one with magalignd user add NAME)");
+  }
+
+  static void throttle(HttpApi& api, const std::string& client, Response& res) {
+    if (!api.limiter_) return;
+    const double wait_s = api.limiter_->admit(client);
+    if (wait_s <= 0) return;
+    res.set_header("Retry-After", std::to_string(static_cast<long>(std::ceil(wait_s))));
+    throw ApiError(429, "too many requests: more than rate_limit = " + std::to_string(api.options_.rate_limit) +
+                            " per second from " + client + "; retry after the Retry-After seconds")
+        .with_limit("rate_limit", api.options_.rate_limit);
+  }
+
+  // The job, when it exists (404) and the caller may see it (403): its owner, or an admin.
+  static JobRecord must_find(HttpApi& api, const Caller& caller, std::int64_t id) {
     auto job = api.store_.job(id);
     if (!job) throw ApiError(404, job_not_found(id));
+    if (!caller.admin && job->owner != caller.name)
+      throw ApiError(403, "job " + std::to_string(id) + " belongs to another user; you can see and cancel your own");
     return *job;
   }
 
   // --- jobs ---------------------------------------------------------------------------
 
-  static void submit(HttpApi& api, const Request& req, Response& res, const std::string&) {
+  static void submit(HttpApi& api, const Request& req, Response& res, const std::string&, const Caller& caller) {
     if (api.shutting_down_) throw ApiError(503, "the daemon is shutting down; submit again once it is back");
-    const json body = json_body(api, req);
-    const Submission sub = parse_submission(body, api.options_.limits);
+    const Submission sub = parse_submission(json_body(api, req), caller.limits);
     const std::int64_t id = api.store_.create_job(sub.spec.name, spec_to_json(sub.spec).dump(), sub.priority,
-                                                  api.options_.limits.max_queued_jobs);
+                                                  caller.limits.max_queued_jobs, caller.name,
+                                                  caller.name ? caller.limits.max_jobs : 0);
     // Read before a worker can take it: the answer is the job as submitted.
-    const json answer = job_to_json(must_find(api, id));
-    api.queue_.push(id, sub.priority);
+    const json answer = job_to_json(must_find(api, caller, id));
+    api.queue_.push(id, sub.priority, caller.name.value_or(""));
     res.set_header("Location", "/api/v1/jobs/" + std::to_string(id));
     send_json(res, 201, answer);
   }
@@ -276,7 +334,7 @@ struct HttpApi::Impl {
     return parse_body(req.body);
   }
 
-  static void list(HttpApi& api, const Request& req, Response& res, const std::string&) {
+  static void list(HttpApi& api, const Request& req, Response& res, const std::string&, const Caller& caller) {
     std::optional<JobState> state;
     if (req.has_param("state")) {
       std::vector<std::string> names;
@@ -285,18 +343,20 @@ struct HttpApi::Impl {
     }
     const long limit = query_int(req, "limit", 50, 1, 1000);
     const long offset = query_int(req, "offset", 0, 0, 1L << 40);
-    const auto page = api.store_.list_jobs(state, static_cast<int>(limit), static_cast<int>(offset));
+    const auto page = api.store_.list_jobs(state, static_cast<int>(limit), static_cast<int>(offset),
+                                           caller.admin ? std::nullopt : caller.name);
     json jobs = json::array();
     for (const auto& j : page.jobs) jobs.push_back(job_to_json(j));
     send_json(res, 200, {{"jobs", jobs}, {"total", page.total}, {"limit", limit}, {"offset", offset}});
   }
 
-  static void get(HttpApi& api, const Request&, Response& res, const std::string& id_text) {
-    send_json(res, 200, job_to_json(must_find(api, parse_id(id_text))));
+  static void get(HttpApi& api, const Request&, Response& res, const std::string& id_text, const Caller& caller) {
+    send_json(res, 200, job_to_json(must_find(api, caller, parse_id(id_text))));
   }
 
-  static void cancel(HttpApi& api, const Request&, Response& res, const std::string& id_text) {
+  static void cancel(HttpApi& api, const Request&, Response& res, const std::string& id_text, const Caller& caller) {
     const std::int64_t id = parse_id(id_text);
+    must_find(api, caller, id);
     switch (api.store_.cancel_if_queued(id)) {
       case JobStore::CancelResult::not_found:
         throw ApiError(404, job_not_found(id));
@@ -309,16 +369,17 @@ struct HttpApi::Impl {
       case JobStore::CancelResult::already_cancelled:
         break;
       case JobStore::CancelResult::finished: {
-        const JobRecord job = must_find(api, id);
+        const JobRecord job = must_find(api, caller, id);
         throw ApiError(409, "job " + std::to_string(id) + " has already " + job_state_name(job.state) +
                                 "; only queued or running jobs can be cancelled");
       }
     }
-    send_json(res, 200, job_to_json(must_find(api, id)));
+    send_json(res, 200, job_to_json(must_find(api, caller, id)));
   }
 
-  static void remove(HttpApi& api, const Request&, Response& res, const std::string& id_text) {
+  static void remove(HttpApi& api, const Request&, Response& res, const std::string& id_text, const Caller& caller) {
     const std::int64_t id = parse_id(id_text);
+    must_find(api, caller, id);
     switch (api.store_.delete_job(id)) {
       case JobStore::DeleteResult::not_found:
         throw ApiError(404, job_not_found(id));
@@ -333,12 +394,12 @@ struct HttpApi::Impl {
     }
   }
 
-  static void series(HttpApi& api, const Request& req, Response& res, const std::string& id_text) {
+  static void series(HttpApi& api, const Request& req, Response& res, const std::string& id_text, const Caller& caller) {
     const std::int64_t id = parse_id(id_text);
     const std::string stage_text = query_choice(req, "stage", "alignment", {"alignment", "packing"});
     const std::string format = query_choice(req, "format", "json", {"json", "csv"});
     const long offset = query_int(req, "offset", 0, 0, 1L << 40);
-    must_find(api, id);
+    must_find(api, caller, id);
     const Stage stage = stage_text == "packing" ? Stage::packing : Stage::alignment;
     const std::vector<Sample> rows = api.store_.series(id, stage, offset);
     if (format == "csv") {
@@ -372,8 +433,8 @@ struct HttpApi::Impl {
     res.set_content(out, "application/json");
   }
 
-  static void summary(HttpApi& api, const Request&, Response& res, const std::string& id_text) {
-    const JobRecord job = must_find(api, parse_id(id_text));
+  static void summary(HttpApi& api, const Request&, Response& res, const std::string& id_text, const Caller& caller) {
+    const JobRecord job = must_find(api, caller, parse_id(id_text));
     if (job.state != JobState::succeeded || !job.summary_json) {
       const char* why = job.state == JobState::failed      ? "it failed (its error says why)"
                         : job.state == JobState::cancelled ? "it was cancelled"
@@ -384,9 +445,9 @@ struct HttpApi::Impl {
     send_json(res, 200, json::parse(*job.summary_json), 2);  // read by people with curl
   }
 
-  static void packing(HttpApi& api, const Request&, Response& res, const std::string& id_text) {
+  static void packing(HttpApi& api, const Request&, Response& res, const std::string& id_text, const Caller& caller) {
     const std::int64_t id = parse_id(id_text);
-    must_find(api, id);
+    must_find(api, caller, id);
     auto blob = api.store_.packing(id);
     if (!blob) throw ApiError(404, "job " + std::to_string(id) + " has no packing yet: stage 1 has not ended");
     res.status = 200;
@@ -404,40 +465,46 @@ struct HttpApi::Impl {
     return id;
   }
 
-  static SweepRecord must_find_sweep(HttpApi& api, std::int64_t id) {
+  // The sweep, when it exists (404) and the caller may see it (403), as must_find.
+  static SweepRecord must_find_sweep(HttpApi& api, const Caller& caller, std::int64_t id) {
     auto s = api.store_.sweep(id);
     if (!s) throw ApiError(404, "no sweep " + std::to_string(id));
+    if (!caller.admin && s->owner != caller.name)
+      throw ApiError(403, "sweep " + std::to_string(id) + " belongs to another user; you can see and cancel your own");
     return *s;
   }
 
-  static void submit_sweep(HttpApi& api, const Request& req, Response& res, const std::string&) {
+  static void submit_sweep(HttpApi& api, const Request& req, Response& res, const std::string&, const Caller& caller) {
     if (api.shutting_down_) throw ApiError(503, "the daemon is shutting down; submit again once it is back");
-    const SweepRequest sweep = parse_sweep(json_body(api, req), api.options_.limits);
+    const SweepRequest sweep = parse_sweep(json_body(api, req), caller.limits);
     NewSweep rows{sweep.name, sweep.definition.dump(), sweep.packings, sweep.priority, {}};
     for (const SweepPoint& p : sweep.points)
       rows.jobs.push_back({p.spec.name, spec_to_json(p.spec).dump(), p.values.dump(), p.packing_from});
-    const CreatedSweep created = api.store_.create_sweep(rows, api.options_.limits.max_queued_jobs);
-    const json answer = sweep_to_json(must_find_sweep(api, created.id));
+    const CreatedSweep created = api.store_.create_sweep(rows, caller.limits.max_queued_jobs, caller.name,
+                                                         caller.name ? caller.limits.max_jobs : 0);
+    const json answer = sweep_to_json(must_find_sweep(api, caller, created.id));
     // The jobs that pack their own bed start now; the others once that bed is stored.
     for (std::size_t i = 0; i < sweep.points.size(); ++i)
-      if (!sweep.points[i].packing_from) api.queue_.push(created.job_ids[i], sweep.priority);
+      if (!sweep.points[i].packing_from) api.queue_.push(created.job_ids[i], sweep.priority, caller.name.value_or(""));
     res.set_header("Location", "/api/v1/sweeps/" + std::to_string(created.id));
     send_json(res, 201, answer);
   }
 
-  static void list_sweeps(HttpApi& api, const Request& req, Response& res, const std::string&) {
+  static void list_sweeps(HttpApi& api, const Request& req, Response& res, const std::string&, const Caller& caller) {
     const long limit = query_int(req, "limit", 20, 1, 200);
     const long offset = query_int(req, "offset", 0, 0, 1L << 40);
     json sweeps = json::array();
-    for (const auto& s : api.store_.list_sweeps(static_cast<int>(limit), static_cast<int>(offset)))
+    for (const auto& s : api.store_.list_sweeps(static_cast<int>(limit), static_cast<int>(offset),
+                                                caller.admin ? std::nullopt : caller.name))
       sweeps.push_back(sweep_to_json(s));
     send_json(res, 200, {{"sweeps", sweeps}, {"limit", limit}, {"offset", offset}});
   }
 
-  static void get_sweep(HttpApi& api, const Request& req, Response& res, const std::string& id_text) {
+  static void get_sweep(HttpApi& api, const Request& req, Response& res, const std::string& id_text,
+                        const Caller& caller) {
     const std::int64_t id = parse_sweep_id(id_text);
     const std::string format = query_choice(req, "format", "json", {"json", "csv"});
-    const json sweep = sweep_to_json(must_find_sweep(api, id));
+    const json sweep = sweep_to_json(must_find_sweep(api, caller, id));
     if (format == "json") return send_json(res, 200, sweep);
     std::vector<SweepAxis> axes;
     for (const auto& a : sweep["axes"]) axes.push_back({a.value("path", ""), a["values"].get<std::vector<json>>()});
@@ -456,21 +523,23 @@ struct HttpApi::Impl {
     res.set_content(os.str(), "text/csv");
   }
 
-  static void cancel_sweep(HttpApi& api, const Request&, Response& res, const std::string& id_text) {
+  static void cancel_sweep(HttpApi& api, const Request&, Response& res, const std::string& id_text,
+                           const Caller& caller) {
     const std::int64_t id = parse_sweep_id(id_text);
-    for (const SweepJob& j : must_find_sweep(api, id).jobs) {
+    for (const SweepJob& j : must_find_sweep(api, caller, id).jobs) {
       if (is_finished(j.state)) continue;
       if (api.store_.cancel_if_queued(j.id) == JobStore::CancelResult::cancelled) api.queue_.remove(j.id);
       else if (api.workers_.cancel(j.id)) api.workers_.wait_not_running(j.id, api.options_.cancel_wait);
     }
-    send_json(res, 200, sweep_to_json(must_find_sweep(api, id)));
+    send_json(res, 200, sweep_to_json(must_find_sweep(api, caller, id)));
   }
 
   // --- frames and pictures -------------------------------------------------------------
 
-  static void snapshots(HttpApi& api, const Request&, Response& res, const std::string& id_text) {
+  static void snapshots(HttpApi& api, const Request&, Response& res,
+                        const std::string& id_text, const Caller& caller) {
     const std::int64_t id = parse_id(id_text);
-    must_find(api, id);
+    must_find(api, caller, id);
     json list = json::array();
     const auto frames = api.store_.frames(id);
     for (std::size_t i = 0; i < frames.size(); ++i) list.push_back(snapshot_json(id, i, frames[i]));
@@ -507,12 +576,13 @@ struct HttpApi::Impl {
     res.set_content(std::move(png), "image/png");
   }
 
-  static void snapshot_png(HttpApi& api, const Request& req, Response& res, const std::string& id_text) {
+  static void snapshot_png(HttpApi& api, const Request& req, Response& res,
+                           const std::string& id_text, const Caller& caller) {
     const std::int64_t id = parse_id(id_text);
     static const std::regex index_re("/api/v1/jobs/[^/]+/snapshots/([^/]+)\\.png");
     std::smatch m;
     std::regex_match(req.path, m, index_re);
-    must_find(api, id);
+    must_find(api, caller, id);
     const auto frames = api.store_.frames(id);
     std::size_t index = 0;
     const std::string text = m[1].str();
@@ -528,7 +598,8 @@ struct HttpApi::Impl {
     send_png(res, std::move(*png));
   }
 
-  static void render_png(HttpApi& api, const Request& req, Response& res, const std::string& id_text) {
+  static void render_png(HttpApi& api, const Request& req, Response& res,
+                         const std::string& id_text, const Caller& caller) {
     const std::int64_t id = parse_id(id_text);
     check_query_names(req, {"t", "view", "width", "height", "slab", "arrows", "legend"});
     RenderOptions o;
@@ -542,7 +613,7 @@ struct HttpApi::Impl {
     o.legend = query_choice(req, "legend", "1", {"0", "1"}) == "1";
     const double t = query_number(req, "t", std::numeric_limits<double>::infinity(), 0,
                                   std::numeric_limits<double>::infinity());
-    must_find(api, id);
+    must_find(api, caller, id);
     const auto frames = api.store_.frames(id);
     if (frames.empty())
       throw ApiError(404, "job " + std::to_string(id) + " has no frames yet: they begin with stage 2");
@@ -555,9 +626,9 @@ struct HttpApi::Impl {
     send_png(res, wait_picture(ask_render(api, id, nearest->step, o, false)));
   }
 
-  static void events(HttpApi& api, const Request&, Response& res, const std::string& id_text) {
+  static void events(HttpApi& api, const Request&, Response& res, const std::string& id_text, const Caller& caller) {
     const std::int64_t id = parse_id(id_text);
-    must_find(api, id);
+    must_find(api, caller, id);
     // Subscribe first, then read the job: no change can fall between the two.
     auto sub = api.hub_.subscribe(id);
     auto job = api.store_.job(id);
@@ -617,18 +688,29 @@ struct HttpApi::Impl {
 
   // --- the rest -----------------------------------------------------------------------
 
-  static void presets(HttpApi&, const Request&, Response& res, const std::string&) {
+  static void presets(HttpApi&, const Request&, Response& res, const std::string&, const Caller&) {
     json list = json::array();
     for (const Preset& p : magalign::presets())
       list.push_back({{"name", p.name}, {"description", p.description}, {"spec", spec_to_json(parse_spec(p.overlay))}});
     send_json(res, 200, {{"presets", list}});
   }
 
+  static void me(HttpApi& api, const Request&, Response& res, const std::string&, const Caller& caller) {
+    send_json(res, 200,
+              {{"auth", api.options_.auth},
+               {"user", caller.name ? json(*caller.name) : json(nullptr)},
+               {"admin", caller.admin},
+               {"quota",
+                {{"max_jobs", caller.limits.max_jobs},
+                 {"max_particles", caller.limits.max_particles},
+                 {"max_simulated_us", caller.limits.max_simulated_us}}}});
+  }
+
   static double uptime_s(const HttpApi& api) {
     return std::chrono::duration<double>(Clock::now() - api.started_).count();
   }
 
-  static void health(HttpApi& api, const Request&, Response& res, const std::string&) {
+  static void health(HttpApi& api, const Request&, Response& res, const std::string&, const Caller&) {
     send_json(res, 200,
               {{"status", "ok"},
                {"version", api.options_.version},
@@ -638,7 +720,7 @@ struct HttpApi::Impl {
                {"workers", api.workers_.size()}});
   }
 
-  static void metrics(HttpApi& api, const Request&, Response& res, const std::string&) {
+  static void metrics(HttpApi& api, const Request&, Response& res, const std::string&, const Caller&) {
     std::ostringstream os;
     os.precision(9);
     os << "# HELP magalign_jobs Jobs in the store by state.\n# TYPE magalign_jobs gauge\n";
@@ -668,7 +750,7 @@ struct HttpApi::Impl {
     res.set_content(os.str(), "text/plain; version=0.0.4; charset=utf-8");
   }
 
-  static void openapi(HttpApi&, const Request&, Response& res, const std::string&) {
+  static void openapi(HttpApi&, const Request&, Response& res, const std::string&, const Caller&) {
     res.status = 200;
     res.set_content(kOpenApiJson, "application/json");
   }
@@ -725,10 +807,11 @@ const std::vector<HttpApi::Impl::Route>& HttpApi::Impl::routes() {
         {"/api/v1/sweeps/{id}", std::regex("/api/v1/sweeps/([^/]+)"), {{"GET", get_sweep}}},
         {"/api/v1/sweeps/{id}/cancel", std::regex("/api/v1/sweeps/([^/]+)/cancel"), {{"POST", cancel_sweep}}},
         {"/api/v1/presets", std::regex("/api/v1/presets"), {{"GET", presets}}},
-        {"/api/v1/health", std::regex("/api/v1/health"), {{"GET", health}}},
+        {"/api/v1/me", std::regex("/api/v1/me"), {{"GET", me}}},
+        {"/api/v1/health", std::regex("/api/v1/health"), {{"GET", health}}, true},
         {"/api/v1/metrics", std::regex("/api/v1/metrics"), {{"GET", metrics}}},
         {"/metrics", std::regex("/metrics"), {{"GET", metrics}}},
-        {"/api/v1/openapi.json", std::regex("/api/v1/openapi\\.json"), {{"GET", openapi}}},
+        {"/api/v1/openapi.json", std::regex("/api/v1/openapi\\.json"), {{"GET", openapi}}, true},
     };
   }();
   return all;
@@ -757,6 +840,14 @@ void HttpApi::install(httplib::Server& server) {
   server.Options(".*", with_body);
 
   server.set_payload_max_length(options_.limits.max_body_bytes);
+  // On every answer, the dashboard's too: no MIME sniffing, no framing, no referrer, and
+  // scripts, styles and fetches from this origin only.
+  server.set_default_headers({
+      {"X-Content-Type-Options", "nosniff"},
+      {"X-Frame-Options", "DENY"},
+      {"Referrer-Policy", "no-referrer"},
+      {"Content-Security-Policy", "default-src 'self'; frame-ancestors 'none'; base-uri 'none'; form-action 'self'"},
+  });
   // httplib's own refusals (a body over the limit, a request it cannot parse) get the
   // JSON error body too.
   const std::size_t max_body = options_.limits.max_body_bytes;

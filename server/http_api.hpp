@@ -6,6 +6,8 @@
 #include <atomic>
 #include <chrono>
 #include <filesystem>
+#include <memory>
+#include <optional>
 #include <string>
 
 #include "event_hub.hpp"
@@ -13,6 +15,7 @@
 #include "job_queue.hpp"
 #include "job_store.hpp"
 #include "job_submission.hpp"
+#include "rate_limiter.hpp"
 #include "render_service.hpp"
 #include "workers.hpp"
 
@@ -24,6 +27,8 @@ namespace magalign {
 
 struct ApiOptions {
   ApiLimits limits;
+  bool auth = false;      // every route but health and openapi.json needs a user's bearer token
+  long rate_limit = 100;  // requests per second per client (a user, or an address); 0: none
   std::filesystem::path web_root = "web";
   std::string version = "unknown";
   std::chrono::milliseconds cancel_wait{2000};       // POST /cancel waits this long for a running job
@@ -32,6 +37,14 @@ struct ApiOptions {
 
 // The OpenAPI 3.0 document, embedded from server/openapi.json at build time.
 extern const char* const kOpenApiJson;
+
+// Who sent a request: a user (auth on), or with auth off an anonymous admin. limits are
+// the daemon's with the user's quota applied.
+struct Caller {
+  std::optional<std::string> name;
+  bool admin = true;
+  ApiLimits limits;
+};
 
 class HttpApi {
  public:
@@ -53,6 +66,7 @@ class HttpApi {
   RenderService& render_;
   ApiOptions options_;
   HttpMetrics metrics_;
+  std::unique_ptr<RateLimiter> limiter_;
   std::atomic<bool> shutting_down_{false};
   std::chrono::steady_clock::time_point started_ = std::chrono::steady_clock::now();
 };

@@ -43,6 +43,7 @@ json job_to_json(const JobRecord& r) {
   return {
       {"id", r.id},
       {"name", r.name},
+      {"owner", opt(r.owner)},
       {"state", job_state_name(r.state)},
       {"stage", stage_name(r.stage)},
       {"progress", r.progress},
@@ -127,6 +128,7 @@ json sweep_to_json(const SweepRecord& s) {
   return {
       {"id", s.id},
       {"name", s.name},
+      {"owner", opt(s.owner)},
       {"created_at", iso8601_utc(s.created_ms)},
       {"state", unfinished == 0 ? "finished" : counts["running"] > 0 || unfinished < static_cast<int>(s.jobs.size())
                                                    ? "running" : "queued"},

@@ -119,6 +119,25 @@ ALTER TABLE jobs ADD COLUMN packing_from INTEGER REFERENCES jobs (id) ON DELETE 
 CREATE INDEX jobs_by_sweep ON jobs (sweep_id, id);
 CREATE INDEX jobs_by_packing_from ON jobs (packing_from);
 )sql",
+    // 4: users with their token hashes and quota overrides; every job's and sweep's owner
+    // (NULL: submitted before auth existed, or with auth off).
+    R"sql(
+CREATE TABLE users (
+  name TEXT PRIMARY KEY,
+  admin INTEGER NOT NULL DEFAULT 0,
+  token_id TEXT UNIQUE,
+  token_salt TEXT,
+  token_hash TEXT,
+  max_jobs INTEGER,
+  max_particles INTEGER,
+  max_simulated_us REAL,
+  created_ms INTEGER NOT NULL,
+  revoked_ms INTEGER
+);
+ALTER TABLE jobs ADD COLUMN owner TEXT;
+ALTER TABLE sweeps ADD COLUMN owner TEXT;
+CREATE INDEX jobs_by_owner ON jobs (owner, state);
+)sql",
 };
 
 std::string series_insert_sql() {
@@ -162,9 +181,8 @@ std::int64_t now_ms() {
   return duration_cast<milliseconds>(system_clock::now().time_since_epoch()).count();
 }
 
-QueueFull::QueueFull(std::size_t limit)
-    : std::runtime_error("the queue is full: max_queued_jobs = " + std::to_string(limit) + " jobs are waiting"),
-      limit(limit) {}
+QueueFull::QueueFull(std::string name, std::size_t limit, const std::string& message)
+    : std::runtime_error(message), name(std::move(name)), limit(limit) {}
 
 // --- statements and transactions ------------------------------------------------------
 
@@ -267,7 +285,7 @@ void JobStore::exec(const char* sql) {
 
 // --- opening and migrating ------------------------------------------------------------
 
-JobStore::JobStore(const std::filesystem::path& path) : path_(path) {
+JobStore::JobStore(const std::filesystem::path& path, Open mode) : path_(path) {
   std::error_code ec;
   if (path.has_parent_path()) {
     std::filesystem::create_directories(path.parent_path(), ec);
@@ -284,7 +302,8 @@ JobStore::JobStore(const std::filesystem::path& path) : path_(path) {
     // One daemon per database: two would each take the other's running jobs for crashed
     // ones. The lock goes with the process, also after kill -9.
     lock_fd_ = ::open(path.string().c_str(), O_RDWR | O_CLOEXEC);
-    if (lock_fd_ < 0 || ::flock(lock_fd_, LOCK_EX | LOCK_NB) != 0)
+    const bool locked = lock_fd_ >= 0 && ::flock(lock_fd_, LOCK_EX | LOCK_NB) == 0;
+    if (!locked && mode == Open::exclusive)
       throw StoreError(path.string() + ": the database is in use by another process (another magalignd?); give "
                        "each daemon its own --db");
     sqlite3_busy_timeout(db_, 5000);  // another process (a backup, the sqlite3 shell) may hold the lock briefly
@@ -297,7 +316,15 @@ JobStore::JobStore(const std::filesystem::path& path) : path_(path) {
     // last commits.
     exec("PRAGMA synchronous = NORMAL");
     exec("PRAGMA foreign_keys = ON");
-    migrate();
+    if (locked) migrate();
+    else if (schema_version() != kSchemaVersion)
+      throw StoreError(path.string() + ": the running daemon's database has schema version " +
+                       std::to_string(schema_version()) + ", this magalignd writes " + std::to_string(kSchemaVersion) +
+                       "; use the daemon's own magalignd, or stop it first");
+    if (locked && mode == Open::shared) {
+      ::close(lock_fd_);  // a daemon may start meanwhile: SQLite's locks keep the two apart
+      lock_fd_ = -1;
+    }
   } catch (...) {
     sqlite3_close(db_);
     db_ = nullptr;
@@ -308,7 +335,7 @@ JobStore::JobStore(const std::filesystem::path& path) : path_(path) {
 
 JobStore::~JobStore() {
   sqlite3_close(db_);
-  ::close(lock_fd_);  // releases the lock
+  if (lock_fd_ >= 0) ::close(lock_fd_);  // releases the lock
 }
 
 void JobStore::migrate() {
@@ -362,7 +389,7 @@ JobRecord JobStore::read_job_locked(std::int64_t id, bool with_transitions) {
               "SELECT j.id, j.name, j.spec_json, j.priority, j.state, j.stage, j.progress, j.alpha, j.error, "
               "j.created_ms, j.started_ms, j.finished_ms, "
               "EXISTS (SELECT 1 FROM packings p WHERE p.job_id = j.id), "
-              "(SELECT s.summary_json FROM summaries s WHERE s.job_id = j.id), j.sweep_id, j.packing_from "
+              "(SELECT s.summary_json FROM summaries s WHERE s.job_id = j.id), j.sweep_id, j.packing_from, j.owner "
               "FROM jobs j WHERE j.id = ?");
   q.bind(1, id);
   if (!q.step()) throw StoreError("job " + std::to_string(id) + " vanished while being read");
@@ -383,6 +410,7 @@ JobRecord JobStore::read_job_locked(std::int64_t id, bool with_transitions) {
   r.summary_json = q.opt_text(13);
   r.sweep_id = q.opt_int64(14);
   r.packing_from = q.opt_int64(15);
+  r.owner = q.opt_text(16);
   if (with_transitions) {
     Statement t(db_, "SELECT state, at_ms, note FROM transitions WHERE job_id = ? ORDER BY id");
     t.bind(1, id);
@@ -407,17 +435,30 @@ void JobStore::notify(std::int64_t id, const Transition& t) {
 
 // --- jobs -----------------------------------------------------------------------------
 
-void JobStore::check_room_locked(std::size_t adding, std::size_t max_queued) {
-  if (max_queued == 0) return;
-  Statement q(db_, "SELECT COUNT(*) FROM jobs WHERE state = 'queued'");
-  q.step();
-  if (q.int64(0) + static_cast<std::int64_t>(adding) > static_cast<std::int64_t>(max_queued)) throw QueueFull(max_queued);
+void JobStore::check_room_locked(std::size_t adding, std::size_t max_queued, const std::optional<std::string>& owner,
+                                 std::size_t max_owner_active) {
+  const auto more = static_cast<std::int64_t>(adding);
+  if (max_queued > 0) {
+    Statement q(db_, "SELECT COUNT(*) FROM jobs WHERE state = 'queued'");
+    q.step();
+    if (q.int64(0) + more > static_cast<std::int64_t>(max_queued))
+      throw QueueFull("max_queued_jobs", max_queued,
+                      "the queue is full: max_queued_jobs = " + std::to_string(max_queued) + " jobs are waiting");
+  }
+  if (owner && max_owner_active > 0) {
+    Statement q(db_, "SELECT COUNT(*) FROM jobs WHERE owner = ? AND state IN ('queued', 'running')");
+    q.bind(1, *owner).step();
+    if (q.int64(0) + more > static_cast<std::int64_t>(max_owner_active))
+      throw QueueFull("max_jobs", max_owner_active,
+                      "over your quota: max_jobs = " + std::to_string(max_owner_active) + " queued or running jobs, and " +
+                          std::to_string(q.int64(0)) + " of yours are; submit again when some have finished");
+  }
 }
 
 std::pair<std::int64_t, Transition> JobStore::insert_job_locked(const std::string& name, const std::string& spec_json,
-                                                                int priority) {
-  Statement ins(db_, "INSERT INTO jobs (name, spec_json, priority, state, created_ms) VALUES (?, ?, ?, 'queued', ?)");
-  ins.bind(1, name).bind(2, spec_json).bind(3, priority).bind(4, now_ms()).run();
+                                                                int priority, const std::optional<std::string>& owner) {
+  Statement ins(db_, "INSERT INTO jobs (name, spec_json, priority, state, created_ms, owner) VALUES (?, ?, ?, 'queued', ?, ?)");
+  ins.bind(1, name).bind(2, spec_json).bind(3, priority).bind(4, now_ms()).bind(5, owner).run();
   const std::int64_t id = sqlite3_last_insert_rowid(db_);
   const Transition t = transition_locked(id, JobState::queued, "submitted");
   Statement(db_, "UPDATE jobs SET created_ms = ? WHERE id = ?").bind(1, t.at_ms).bind(2, id).run();
@@ -425,13 +466,14 @@ std::pair<std::int64_t, Transition> JobStore::insert_job_locked(const std::strin
 }
 
 std::int64_t JobStore::create_job(const std::string& name, const std::string& spec_json, int priority,
-                                  std::size_t max_queued) {
+                                  std::size_t max_queued, const std::optional<std::string>& owner,
+                                  std::size_t max_owner_active) {
   std::pair<std::int64_t, Transition> job;
   {
     std::lock_guard lock(mutex_);
     Transaction txn(*this);
-    check_room_locked(1, max_queued);
-    job = insert_job_locked(name, spec_json, priority);
+    check_room_locked(1, max_queued, owner, max_owner_active);
+    job = insert_job_locked(name, spec_json, priority, owner);
     txn.commit();
   }
   notify(job.first, job.second);
@@ -440,22 +482,24 @@ std::int64_t JobStore::create_job(const std::string& name, const std::string& sp
 
 // --- sweeps ---------------------------------------------------------------------------
 
-CreatedSweep JobStore::create_sweep(const NewSweep& sweep, std::size_t max_queued) {
+CreatedSweep JobStore::create_sweep(const NewSweep& sweep, std::size_t max_queued,
+                                   const std::optional<std::string>& owner, std::size_t max_owner_active) {
   CreatedSweep out;
   std::vector<Transition> transitions;
   {
     std::lock_guard lock(mutex_);
     Transaction txn(*this);
-    check_room_locked(sweep.jobs.size(), max_queued);
-    Statement(db_, "INSERT INTO sweeps (name, definition_json, packings, created_ms) VALUES (?, ?, ?, ?)")
+    check_room_locked(sweep.jobs.size(), max_queued, owner, max_owner_active);
+    Statement(db_, "INSERT INTO sweeps (name, definition_json, packings, created_ms, owner) VALUES (?, ?, ?, ?, ?)")
         .bind(1, sweep.name)
         .bind(2, sweep.definition_json)
         .bind(3, static_cast<std::int64_t>(sweep.packings))
         .bind(4, now_ms())
+        .bind(5, owner)
         .run();
     out.id = sqlite3_last_insert_rowid(db_);
     for (const NewSweepJob& j : sweep.jobs) {
-      const auto [id, t] = insert_job_locked(j.name, j.spec_json, sweep.priority);
+      const auto [id, t] = insert_job_locked(j.name, j.spec_json, sweep.priority, owner);
       Statement set(db_, "UPDATE jobs SET sweep_id = ?, sweep_values = ?, packing_from = ? WHERE id = ?");
       set.bind(1, out.id).bind(2, j.values_json);
       if (j.packing_from) set.bind(3, out.job_ids.at(*j.packing_from));
@@ -472,24 +516,24 @@ CreatedSweep JobStore::create_sweep(const NewSweep& sweep, std::size_t max_queue
 
 std::optional<SweepRecord> JobStore::sweep(std::int64_t id) {
   std::lock_guard lock(mutex_);
-  auto list = read_sweeps_locked("WHERE id = ?", id, 1, 0);
+  auto list = read_sweeps_locked(id, std::nullopt, 1, 0);
   if (list.empty()) return std::nullopt;
   return std::move(list.front());
 }
 
-std::vector<SweepRecord> JobStore::list_sweeps(int limit, int offset) {
+std::vector<SweepRecord> JobStore::list_sweeps(int limit, int offset, const std::optional<std::string>& owner) {
   std::lock_guard lock(mutex_);
-  return read_sweeps_locked("", 0, limit, offset);
+  return read_sweeps_locked(std::nullopt, owner, limit, offset);
 }
 
-std::vector<SweepRecord> JobStore::read_sweeps_locked(const std::string& where, std::int64_t id, int limit, int offset) {
-  Statement q(db_, "SELECT id, name, definition_json, packings, created_ms FROM sweeps " + where +
-                       " ORDER BY id DESC LIMIT ? OFFSET ?");
-  const int first = where.empty() ? 1 : 2;
-  if (!where.empty()) q.bind(1, id);
-  q.bind(first, limit).bind(first + 1, offset);
+std::vector<SweepRecord> JobStore::read_sweeps_locked(std::optional<std::int64_t> id,
+                                                      const std::optional<std::string>& owner, int limit, int offset) {
+  Statement q(db_, "SELECT id, name, definition_json, packings, created_ms, owner FROM sweeps "
+                   "WHERE (?1 IS NULL OR id = ?1) AND (?2 IS NULL OR owner = ?2) ORDER BY id DESC LIMIT ?3 OFFSET ?4");
+  q.bind(1, id).bind(2, owner).bind(3, limit).bind(4, offset);
   std::vector<SweepRecord> out;
-  while (q.step()) out.push_back({q.int64(0), q.text(1), q.text(2), static_cast<std::size_t>(q.int64(3)), q.int64(4), {}});
+  while (q.step())
+    out.push_back({q.int64(0), q.text(1), q.text(2), static_cast<std::size_t>(q.int64(3)), q.int64(4), q.opt_text(5), {}});
   for (SweepRecord& s : out) {
     Statement j(db_,
                 "SELECT j.id, j.state, j.progress, j.sweep_values, j.packing_from, "
@@ -506,16 +550,24 @@ std::vector<SweepRecord> JobStore::read_sweeps_locked(const std::string& where, 
 
 // --- shared packings ------------------------------------------------------------------
 
-std::vector<std::pair<std::int64_t, int>> JobStore::followers_ready(std::int64_t source) {
-  std::lock_guard lock(mutex_);
-  Statement q(db_, "SELECT id, priority FROM jobs WHERE packing_from = ? AND state = 'queued' ORDER BY id");
-  q.bind(1, source);
-  std::vector<std::pair<std::int64_t, int>> out;
-  while (q.step()) out.emplace_back(q.int64(0), static_cast<int>(q.int64(1)));
+namespace {
+template <class Query>
+std::vector<QueuedJob> queued_rows(Query& q) {
+  std::vector<QueuedJob> out;
+  while (q.step()) out.push_back({q.int64(0), static_cast<int>(q.int64(1)), q.text(2)});
   return out;
 }
+}  // namespace
 
-std::vector<std::pair<std::int64_t, int>> JobStore::release_followers(std::optional<std::int64_t> source) {
+std::vector<QueuedJob> JobStore::followers_ready(std::int64_t source) {
+  std::lock_guard lock(mutex_);
+  Statement q(db_,
+              "SELECT id, priority, COALESCE(owner, '') FROM jobs WHERE packing_from = ? AND state = 'queued' ORDER BY id");
+  q.bind(1, source);
+  return queued_rows(q);
+}
+
+std::vector<QueuedJob> JobStore::release_followers(std::optional<std::int64_t> source) {
   std::lock_guard lock(mutex_);
   Transaction txn(*this);
   // Waiting for a packing that will not come: the source ended without one.
@@ -523,11 +575,10 @@ std::vector<std::pair<std::int64_t, int>> JobStore::release_followers(std::optio
       "state = 'queued' AND packing_from IS NOT NULL AND NOT EXISTS (SELECT 1 FROM packings p WHERE p.job_id = "
       "jobs.packing_from) AND (SELECT s.state FROM jobs s WHERE s.id = jobs.packing_from) IN ('succeeded', 'failed', "
       "'cancelled')" + std::string(source ? " AND packing_from = ?" : "");
-  Statement q(db_, "SELECT id, priority FROM jobs WHERE " + stranded + " ORDER BY id");
+  Statement q(db_, "SELECT id, priority, COALESCE(owner, '') FROM jobs WHERE " + stranded + " ORDER BY id");
   if (source) q.bind(1, *source);
-  std::vector<std::pair<std::int64_t, int>> out;
-  while (q.step()) out.emplace_back(q.int64(0), static_cast<int>(q.int64(1)));
-  for (const auto& [id, priority] : out) Statement(db_, "UPDATE jobs SET packing_from = NULL WHERE id = ?").bind(1, id).run();
+  const std::vector<QueuedJob> out = queued_rows(q);
+  for (const QueuedJob& j : out) Statement(db_, "UPDATE jobs SET packing_from = NULL WHERE id = ?").bind(1, j.id).run();
   txn.commit();
   return out;
 }
@@ -538,21 +589,27 @@ std::optional<JobRecord> JobStore::job(std::int64_t id) {
   return read_job_locked(id, true);
 }
 
-JobStore::JobPage JobStore::list_jobs(std::optional<JobState> state, int limit, int offset) {
+JobStore::JobPage JobStore::list_jobs(std::optional<JobState> state, int limit, int offset,
+                                      const std::optional<std::string>& owner) {
   std::lock_guard lock(mutex_);
   JobPage page;
-  const std::string where = state ? " WHERE state = ?" : "";
+  const std::string where = std::string(" WHERE (? IS NULL OR state = ?)") + (owner ? " AND owner = ?" : "");
+  auto bind_filter = [&](Statement& q) {
+    const std::optional<std::string> s = state ? std::optional<std::string>(job_state_name(*state)) : std::nullopt;
+    q.bind(1, s).bind(2, s);
+    if (owner) q.bind(3, *owner);
+    return owner ? 4 : 3;
+  };
   {
     Statement q(db_, "SELECT COUNT(*) FROM jobs" + where);
-    if (state) q.bind(1, job_state_name(*state));
+    bind_filter(q);
     q.step();
     page.total = q.int64(0);
   }
   std::vector<std::int64_t> ids;
   {
     Statement q(db_, "SELECT id FROM jobs" + where + " ORDER BY id DESC LIMIT ? OFFSET ?");
-    int i = 1;
-    if (state) q.bind(i++, job_state_name(*state));
+    const int i = bind_filter(q);
     q.bind(i, limit);
     q.bind(i + 1, offset);
     while (q.step()) ids.push_back(q.int64(0));
@@ -571,14 +628,12 @@ std::map<JobState, std::int64_t> JobStore::count_by_state() {
   return counts;
 }
 
-std::vector<std::pair<std::int64_t, int>> JobStore::queued_jobs() {
+std::vector<QueuedJob> JobStore::queued_jobs() {
   std::lock_guard lock(mutex_);
-  std::vector<std::pair<std::int64_t, int>> out;
   Statement q(db_,
-              "SELECT id, priority FROM jobs j WHERE state = 'queued' AND (packing_from IS NULL OR EXISTS "
-              "(SELECT 1 FROM packings p WHERE p.job_id = j.packing_from)) ORDER BY priority DESC, id");
-  while (q.step()) out.emplace_back(q.int64(0), static_cast<int>(q.int64(1)));
-  return out;
+              "SELECT id, priority, COALESCE(owner, '') FROM jobs j WHERE state = 'queued' AND (packing_from IS NULL OR "
+              "EXISTS (SELECT 1 FROM packings p WHERE p.job_id = j.packing_from)) ORDER BY priority DESC, id");
+  return queued_rows(q);
 }
 
 bool JobStore::start_job(std::int64_t id, const std::string& note) {
@@ -922,6 +977,150 @@ std::vector<std::int64_t> JobStore::recover_running(const std::string& note) {
   }
   for (std::size_t i = 0; i < ids.size(); ++i) notify(ids[i], ts[i]);
   return ids;
+}
+
+// --- users ----------------------------------------------------------------------------
+
+std::vector<UserRecord> JobStore::read_users_locked(const std::string& where, const std::string& arg) {
+  Statement q(db_, "SELECT name, admin, max_jobs, max_particles, max_simulated_us, created_ms, revoked_ms FROM users " +
+                       where + " ORDER BY name");
+  if (!arg.empty()) q.bind(1, arg);
+  std::vector<UserRecord> out;
+  while (q.step()) {
+    UserRecord u;
+    u.name = q.text(0);
+    u.admin = q.int64(1) != 0;
+    u.quota.max_jobs = q.opt_int64(2);
+    u.quota.max_particles = q.opt_int64(3);
+    u.quota.max_simulated_us = q.opt_real(4);
+    u.created_ms = q.int64(5);
+    u.revoked_ms = q.opt_int64(6);
+    out.push_back(u);
+  }
+  return out;
+}
+
+void JobStore::add_user(const UserRecord& user, const StoredToken& token) {
+  std::lock_guard lock(mutex_);
+  Transaction txn(*this);
+  if (!read_users_locked("WHERE name = ?", user.name).empty())
+    throw StoreError("there is already a user \"" + user.name + "\" (a new token: magalignd user token " +
+                     user.name + ")");
+  Statement(db_, "INSERT INTO users (name, admin, token_id, token_salt, token_hash, max_jobs, max_particles, "
+                 "max_simulated_us, created_ms) VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?)")
+      .bind(1, user.name)
+      .bind(2, static_cast<int>(user.admin))
+      .bind(3, token.id)
+      .bind(4, token.salt)
+      .bind(5, token.hash)
+      .bind(6, user.quota.max_jobs)
+      .bind(7, user.quota.max_particles)
+      .bind(8, user.quota.max_simulated_us)
+      .bind(9, now_ms())
+      .run();
+  txn.commit();
+}
+
+bool JobStore::update_user(const UserRecord& user) {
+  std::lock_guard lock(mutex_);
+  Transaction txn(*this);
+  Statement(db_, "UPDATE users SET admin = ?, max_jobs = ?, max_particles = ?, max_simulated_us = ? WHERE name = ?")
+      .bind(1, static_cast<int>(user.admin))
+      .bind(2, user.quota.max_jobs)
+      .bind(3, user.quota.max_particles)
+      .bind(4, user.quota.max_simulated_us)
+      .bind(5, user.name)
+      .run();
+  const bool changed = sqlite3_changes(db_) > 0;
+  txn.commit();
+  return changed;
+}
+
+bool JobStore::set_token(const std::string& name, const StoredToken& token) {
+  std::lock_guard lock(mutex_);
+  Transaction txn(*this);
+  Statement(db_, "UPDATE users SET token_id = ?, token_salt = ?, token_hash = ?, revoked_ms = NULL WHERE name = ?")
+      .bind(1, token.id)
+      .bind(2, token.salt)
+      .bind(3, token.hash)
+      .bind(4, name)
+      .run();
+  const bool changed = sqlite3_changes(db_) > 0;
+  txn.commit();
+  return changed;
+}
+
+bool JobStore::revoke_user(const std::string& name) {
+  std::lock_guard lock(mutex_);
+  Transaction txn(*this);
+  Statement(db_, "UPDATE users SET token_id = NULL, token_salt = NULL, token_hash = NULL, "
+                 "revoked_ms = COALESCE(revoked_ms, ?) WHERE name = ?")
+      .bind(1, now_ms())
+      .bind(2, name)
+      .run();
+  const bool changed = sqlite3_changes(db_) > 0;
+  txn.commit();
+  return changed;
+}
+
+std::vector<UserRecord> JobStore::users() {
+  std::lock_guard lock(mutex_);
+  return read_users_locked("", "");
+}
+
+std::optional<UserRecord> JobStore::user(const std::string& name) {
+  std::lock_guard lock(mutex_);
+  auto found = read_users_locked("WHERE name = ?", name);
+  if (found.empty()) return std::nullopt;
+  return found.front();
+}
+
+std::optional<std::pair<UserRecord, StoredToken>> JobStore::user_by_token(const std::string& token_id) {
+  std::lock_guard lock(mutex_);
+  Statement q(db_, "SELECT name, token_salt, token_hash FROM users WHERE token_id = ?");
+  q.bind(1, token_id);
+  if (!q.step()) return std::nullopt;
+  const StoredToken token{token_id, q.text(1), q.text(2)};
+  auto found = read_users_locked("WHERE name = ?", q.text(0));
+  if (found.empty()) return std::nullopt;
+  return std::pair{found.front(), token};
+}
+
+void JobStore::backup_to(const std::filesystem::path& dest) {
+  const std::filesystem::path tmp = dest.string() + ".tmp";
+  std::error_code ec;
+  std::filesystem::remove(tmp, ec);
+  sqlite3* out = nullptr;
+  std::string problem;
+  if (sqlite3_open(tmp.string().c_str(), &out) != SQLITE_OK) {
+    problem = out ? sqlite3_errmsg(out) : "out of memory";
+  } else {
+    std::lock_guard lock(mutex_);
+    sqlite3_backup* b = sqlite3_backup_init(out, "main", db_, "main");
+    if (!b) {
+      problem = sqlite3_errmsg(out);
+    } else {
+      // One step copies everything under one read transaction: a consistent snapshot,
+      // while the daemon's writes go on in the WAL.
+      const int rc = sqlite3_backup_step(b, -1);
+      sqlite3_backup_finish(b);
+      if (rc != SQLITE_DONE) problem = sqlite3_errstr(rc);
+    }
+  }
+  if (problem.empty()) {
+    sqlite3_stmt* check = nullptr;
+    sqlite3_prepare_v2(out, "PRAGMA integrity_check", -1, &check, nullptr);
+    const unsigned char* answer = check && sqlite3_step(check) == SQLITE_ROW ? sqlite3_column_text(check, 0) : nullptr;
+    const bool ok = answer && std::string(reinterpret_cast<const char*>(answer)) == "ok";
+    sqlite3_finalize(check);
+    if (!ok) problem = "the copy fails PRAGMA integrity_check";
+  }
+  sqlite3_close(out);
+  if (problem.empty()) std::filesystem::rename(tmp, dest, ec);
+  if (!problem.empty() || ec) {
+    std::filesystem::remove(tmp, ec);
+    throw StoreError(dest.string() + ": cannot write the backup: " + (problem.empty() ? ec.message() : problem));
+  }
 }
 
 }  // namespace magalign

@@ -1,7 +1,7 @@
 // The daemon's one SQLite store (DESIGN §9): jobs, their state transitions, the sampled
-// series, summaries, packings, checkpoints, and frames with their pictures. Every write
-// goes through this class, each in one transaction, behind one mutex; reads share the
-// connection and the mutex.
+// series, summaries, packings, checkpoints, frames with their pictures, and the users
+// with their token hashes and quotas. Every write goes through this class, each in one
+// transaction, behind one mutex; reads share the connection and the mutex.
 #pragma once
 
 #include <cstdint>
@@ -15,6 +15,7 @@
 #include <string_view>
 #include <vector>
 
+#include "auth.hpp"
 #include "simulation.hpp"
 
 struct sqlite3;
@@ -39,6 +40,7 @@ struct Transition {
 struct JobRecord {
   std::int64_t id = 0;
   std::string name;
+  std::optional<std::string> owner;  // the user who submitted it; unset: submitted with auth off
   std::string spec_json;  // the full resolved spec (spec_to_json)
   int priority = 0;
   JobState state = JobState::queued;
@@ -61,6 +63,29 @@ struct StoredCheckpoint {
   long step = 0;
   double wall_s = 0;  // wall time the job had run when the checkpoint was taken
   std::int64_t at_ms = 0;
+};
+
+// Per-user overrides of the daemon's quotas; unset: the daemon's default.
+struct UserQuota {
+  std::optional<long> max_jobs;       // queued plus running
+  std::optional<long> max_particles;  // per job
+  std::optional<double> max_simulated_us;
+};
+
+struct UserRecord {
+  std::string name;
+  bool admin = false;
+  UserQuota quota;
+  std::int64_t created_ms = 0;
+  std::optional<std::int64_t> revoked_ms;  // set: the user has no valid token
+};
+
+// A queued job as the queue needs it at start.
+struct QueuedJob {
+  std::int64_t id = 0;
+  int priority = 0;
+  std::string owner;  // "" for jobs without an owner
+  bool operator==(const QueuedJob&) const = default;
 };
 
 // One sample with its index in the job's series of that stage (0, 1, ...).
@@ -106,6 +131,7 @@ struct SweepRecord {
   std::string name, definition_json;
   std::size_t packings_planned = 0;
   std::int64_t created_ms = 0;
+  std::optional<std::string> owner;  // as JobRecord::owner
   std::vector<SweepJob> jobs;  // by id
 };
 
@@ -115,10 +141,12 @@ class StoreError : public std::runtime_error {
   using std::runtime_error::runtime_error;
 };
 
-// create_job found max_queued jobs already waiting.
+// create_job found a limit on the number of jobs reached: max_queued_jobs (all users) or
+// max_jobs (the owner's queued plus running jobs). name is the limit's config key.
 class QueueFull : public std::runtime_error {
  public:
-  explicit QueueFull(std::size_t limit);
+  QueueFull(std::string name, std::size_t limit, const std::string& message);
+  std::string name;
   std::size_t limit;
 };
 
@@ -127,10 +155,16 @@ class JobStore {
   // The schema this build writes; migrations 1..kSchemaVersion are applied on open.
   static const int kSchemaVersion;
 
+  // exclusive: the daemon's store, the only one on its file. shared: a short-lived store
+  // (magalignd user, backup) that may open the file of a running daemon; SQLite's locks
+  // keep the two apart, and it migrates only when no daemon holds the file.
+  enum class Open { exclusive, shared };
+
   // Creates the folder of path and the file when missing, locks it against a second
   // store (another daemon), sets WAL mode and a busy timeout, and migrates. Throws
-  // StoreError (also for a database in use, or newer than this build).
-  explicit JobStore(const std::filesystem::path& path);
+  // StoreError (also for a database in use, or newer than this build; shared: also for a
+  // running daemon's database that needs a migration).
+  explicit JobStore(const std::filesystem::path& path, Open mode = Open::exclusive);
   ~JobStore();
   JobStore(const JobStore&) = delete;
   JobStore& operator=(const JobStore&) = delete;
@@ -142,33 +176,39 @@ class JobStore {
   using TransitionListener = std::function<void(const JobRecord&, const Transition&)>;
   void set_transition_listener(TransitionListener listener);
 
-  // Inserts a queued job; max_queued > 0 refuses (QueueFull) when that many are queued.
+  // Inserts a queued job; max_queued > 0 refuses (QueueFull) when that many are queued,
+  // max_owner_active > 0 when the owner has that many queued or running.
   std::int64_t create_job(const std::string& name, const std::string& spec_json, int priority,
-                          std::size_t max_queued = 0);
+                          std::size_t max_queued = 0, const std::optional<std::string>& owner = std::nullopt,
+                          std::size_t max_owner_active = 0);
 
   // A sweep's jobs, all queued in one transaction (all or none; QueueFull as create_job).
   // A job with packing_from waits (queued_jobs leaves it out) until that job's packing is
   // stored.
-  CreatedSweep create_sweep(const NewSweep& sweep, std::size_t max_queued = 0);
+  CreatedSweep create_sweep(const NewSweep& sweep, std::size_t max_queued = 0,
+                            const std::optional<std::string>& owner = std::nullopt, std::size_t max_owner_active = 0);
   std::optional<SweepRecord> sweep(std::int64_t id);
-  std::vector<SweepRecord> list_sweeps(int limit, int offset);  // newest first
+  // Newest first; owner set: only that user's sweeps.
+  std::vector<SweepRecord> list_sweeps(int limit, int offset, const std::optional<std::string>& owner = std::nullopt);
   // Queued jobs that start from source's packing, to be queued once it is stored.
-  std::vector<std::pair<std::int64_t, int>> followers_ready(std::int64_t source);
+  std::vector<QueuedJob> followers_ready(std::int64_t source);
   // Queued jobs waiting for the packing of a job (source; none: any job) that ended without
-  // one: they now pack their own bed. Returns them as (id, priority). (A deleted source
-  // sets packing_from to NULL; its followers had been queued when its packing was stored.)
-  std::vector<std::pair<std::int64_t, int>> release_followers(std::optional<std::int64_t> source);
+  // one: they now pack their own bed. Returns them. (A deleted source sets packing_from
+  // to NULL; its followers had been queued when its packing was stored.)
+  std::vector<QueuedJob> release_followers(std::optional<std::int64_t> source);
 
   std::optional<JobRecord> job(std::int64_t id);
   struct JobPage {
     std::vector<JobRecord> jobs;  // newest first
     std::int64_t total = 0;       // all jobs matching the filter
   };
-  JobPage list_jobs(std::optional<JobState> state, int limit, int offset);
+  // owner set: only that user's jobs.
+  JobPage list_jobs(std::optional<JobState> state, int limit, int offset,
+                    const std::optional<std::string>& owner = std::nullopt);
   std::map<JobState, std::int64_t> count_by_state();
-  // Queued jobs ready to run as (id, priority), highest priority first, then oldest first;
-  // not those waiting for another job's packing.
-  std::vector<std::pair<std::int64_t, int>> queued_jobs();
+  // Queued jobs ready to run, highest priority first, then oldest first; not those
+  // waiting for another job's packing.
+  std::vector<QueuedJob> queued_jobs();
 
   // queued -> running; false (and no change) when the job is not queued any more.
   bool start_job(std::int64_t id, const std::string& note);
@@ -223,16 +263,36 @@ class JobStore {
   // At start: jobs left running by a crash go back to the queue. Returns their ids.
   std::vector<std::int64_t> recover_running(const std::string& note);
 
+  // Users. add_user throws StoreError when the name is taken; the others return false
+  // for an unknown name. update_user writes admin and quota; set_token gives the user a
+  // new token (also after a revoke); revoke_user leaves the user without one.
+  void add_user(const UserRecord& user, const StoredToken& token);
+  bool update_user(const UserRecord& user);
+  bool set_token(const std::string& name, const StoredToken& token);
+  bool revoke_user(const std::string& name);
+  std::vector<UserRecord> users();  // by name
+  std::optional<UserRecord> user(const std::string& name);
+  // The user holding the token with this id, with the token's hash.
+  std::optional<std::pair<UserRecord, StoredToken>> user_by_token(const std::string& token_id);
+
+  // A consistent copy of the whole database at dest (SQLite's online backup: the daemon
+  // may go on writing meanwhile), checked with PRAGMA integrity_check, written to a
+  // temporary name and renamed.
+  void backup_to(const std::filesystem::path& dest);
+
  private:
   class Statement;
   class Transaction;
   void exec(const char* sql);
   void migrate();
   JobRecord read_job_locked(std::int64_t id, bool with_transitions);
-  void check_room_locked(std::size_t adding, std::size_t max_queued);
+  void check_room_locked(std::size_t adding, std::size_t max_queued, const std::optional<std::string>& owner,
+                         std::size_t max_owner_active);
   std::pair<std::int64_t, Transition> insert_job_locked(const std::string& name, const std::string& spec_json,
-                                                        int priority);
-  std::vector<SweepRecord> read_sweeps_locked(const std::string& where, std::int64_t id, int limit, int offset);
+                                                        int priority, const std::optional<std::string>& owner);
+  std::vector<SweepRecord> read_sweeps_locked(std::optional<std::int64_t> id, const std::optional<std::string>& owner,
+                                              int limit, int offset);
+  std::vector<UserRecord> read_users_locked(const std::string& where, const std::string& arg);
   std::optional<JobState> state_locked(std::int64_t id);
   Transition transition_locked(std::int64_t id, JobState to, const std::string& note);
   void notify(std::int64_t id, const Transition& t);

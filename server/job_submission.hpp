@@ -29,10 +29,11 @@ class ApiError : public std::runtime_error {
 };
 
 struct ApiLimits {
-  int max_particles = 100000;
-  double max_simulated_us = 20000;
+  int max_particles = 100000;      // per job; a user's quota may override it
+  double max_simulated_us = 20000;  // per job; a user's quota may override it
   std::size_t max_body_bytes = 1 << 20;
-  std::size_t max_queued_jobs = 1000;
+  std::size_t max_queued_jobs = 1000;  // all users together
+  std::size_t max_jobs = 100;          // queued plus running per user (auth on); a user's quota may override it
 };
 
 inline constexpr int kMaxPriority = 1000;

@@ -1,6 +1,6 @@
 // magalignd: the job service. Wires the store, queue, workers, event hub and HTTP routes
 // together, handles SIGTERM/SIGINT (checkpoint running jobs, exit 0), and recovers the
-// jobs a crash left running.
+// jobs a crash left running. `magalignd user ...` and `magalignd backup` are admin_cli.
 #include <httplib.h>
 #include <pthread.h>
 #include <signal.h>
@@ -13,6 +13,7 @@
 #include <mutex>
 #include <thread>
 
+#include "admin_cli.hpp"
 #include "daemon_config.hpp"
 #include "event_hub.hpp"
 #include "http_api.hpp"
@@ -54,13 +55,17 @@ int run_daemon(const DaemonConfig& cfg) {
   store.set_transition_listener([&hub, &store, &queue](const JobRecord& job, const Transition& t) {
     hub.publish(job.id, {"state", state_event_json(job, t).dump(), is_finished(t.state)});
     if (is_finished(t.state))
-      for (const auto& [id, priority] : store.release_followers(job.id)) queue.push(id, priority);
+      for (const QueuedJob& j : store.release_followers(job.id)) queue.push(j.id, j.priority, j.owner);
   });
   const auto recovered = store.recover_running("recovered after an unclean shutdown");
   for (auto id : recovered) log_line("job " + std::to_string(id) + " was running when the daemon died; queued again");
   store.release_followers(std::nullopt);
   const auto queued = store.queued_jobs();
-  for (const auto& [id, priority] : queued) queue.push(id, priority);
+  for (const QueuedJob& j : queued) queue.push(j.id, j.priority, j.owner);
+  const bool auth = auth_enabled(cfg);
+  if (auth && store.users().empty())
+    log_line("auth is on and there are no users yet: every API call answers 401 until an admin adds one with "
+             "magalignd user add NAME --admin --db " + cfg.db.string());
 
   WorkerOptions wopts;
   wopts.threads = cfg.workers;
@@ -77,13 +82,15 @@ int run_daemon(const DaemonConfig& cfg) {
       if (frames[i].step == step) hub.publish(job, {"snapshot", snapshot_json(job, i, frames[i]).dump(), false});
   });
   workers.set_packing_listener([&store, &queue](std::int64_t job) {
-    for (const auto& [id, priority] : store.followers_ready(job)) queue.push(id, priority);
+    for (const QueuedJob& j : store.followers_ready(job)) queue.push(j.id, j.priority, j.owner);
   });
   workers.set_frame_listener([&render](std::int64_t job, long step) { render.enqueue_snapshot(job, step); });
   for (const auto& [job, step] : store.frames_without_png()) render.enqueue_snapshot(job, step);
 
   ApiOptions aopts;
   aopts.limits = cfg.limits;
+  aopts.auth = auth;
+  aopts.rate_limit = cfg.rate_limit;
   aopts.web_root = cfg.web_root;
   aopts.version = MAGALIGN_VERSION;
   HttpApi api(store, queue, workers, hub, render, aopts);
@@ -133,7 +140,8 @@ int run_daemon(const DaemonConfig& cfg) {
               port);
   std::fflush(stdout);
   log_line(std::string("version ") + MAGALIGN_VERSION + ", database " + cfg.db.string() + ", " +
-           std::to_string(cfg.workers) + " workers, " + std::to_string(queued.size()) + " jobs queued");
+           std::to_string(cfg.workers) + " workers, " + std::to_string(queued.size()) + " jobs queued, auth " +
+           (auth ? "on" : "off"));
 
   int sig = 0;
   sigwait(&stop_signals, &sig);
@@ -158,9 +166,11 @@ int run_daemon(const DaemonConfig& cfg) {
 
 int main(int argc, char** argv) {
   using namespace magalign;
+  const std::vector<std::string> args(argv + 1, argv + argc);
+  if (is_admin_command(args)) return run_admin_command(args, std::cout, std::cerr);
   DaemonConfig cfg;
   try {
-    cfg = parse_daemon_args(std::vector<std::string>(argv + 1, argv + argc));
+    cfg = parse_daemon_args(args);
   } catch (const ConfigError& e) {
     std::cerr << "magalignd: error: " << e.what() << "\n";
     return 2;

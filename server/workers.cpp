@@ -94,6 +94,7 @@ void WorkerPool::loop(std::stop_token stop) {
     // Popped during shutdown: it is still queued in the store and starts next time.
     if (stop.stop_requested()) break;
     run_job(*id, stop);
+    queue_.done(*id);
   }
 }
 

@@ -21,6 +21,7 @@ if(TARGET magalignd)
     test_daemon_service.cpp
     test_daemon_snapshots.cpp
     test_daemon_sweeps.cpp
+    test_daemon_auth.cpp
   )
   target_compile_definitions(test_daemon PRIVATE
     MAGALIGND_PATH="$<TARGET_FILE:magalignd>"
@@ -32,9 +33,10 @@ if(TARGET magalignd)
   gtest_discover_tests(test_daemon DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 120)
 endif()
 
-# The daemon's parts without HTTP: store, queue, workers, request bodies and flags.
+# The daemon's parts without HTTP: store, queue, workers, tokens, request bodies and flags.
 find_package(SQLite3 REQUIRED)
 add_executable(test_jobs
+  test_auth.cpp
   test_job_store.cpp
   test_job_queue.cpp
   test_workers.cpp

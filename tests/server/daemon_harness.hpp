@@ -304,8 +304,12 @@ class Daemon {
     start();
   }
 
+  // Sent as Authorization: Bearer TOKEN by every request below when not empty.
+  std::string token;
+
   std::unique_ptr<httplib::Client> client(int read_timeout_s = 30) const {
     auto c = std::make_unique<httplib::Client>("127.0.0.1", port_);
+    if (!token.empty()) c->set_bearer_token_auth(token.c_str());
     c->set_connection_timeout(5, 0);
     c->set_read_timeout(read_timeout_s, 0);
     c->set_write_timeout(10, 0);

@@ -57,6 +57,47 @@ TEST(JobQueue, RemoveTakesAQueuedJobOut) {
   EXPECT_EQ(drain(q), std::vector<std::int64_t>{2});
 }
 
+TEST(JobQueue, AnotherUsersSingleJobRunsNextNotAfterTheSweep) {
+  JobQueue q;
+  std::stop_source never;
+  for (int i = 1; i <= 100; ++i) q.push(i, 0, "alice");
+  EXPECT_EQ(*q.pop(never.get_token()), 1);  // the one worker takes alice's first
+  q.push(101, 0, "bob");
+  q.done(1);
+  EXPECT_EQ(*q.pop(never.get_token()), 101) << "bob's job runs before alice's second";
+  q.done(101);
+  EXPECT_EQ(*q.pop(never.get_token()), 2);
+}
+
+TEST(JobQueue, FewestRunningFirstThenTurnsThenAge) {
+  JobQueue q;
+  for (int i = 1; i <= 5; ++i) q.push(i, 0, "alice");
+  q.push(6, 0, "bob");
+  q.push(7, 0, "bob");
+  q.push(8, 0, "carol");
+  // Nothing ends meanwhile (as many workers as jobs): each owner's first, oldest first,
+  // then turns among those with queued jobs.
+  EXPECT_EQ(drain(q), (std::vector<std::int64_t>{1, 6, 8, 2, 7, 3, 4, 5}));
+}
+
+TEST(JobQueue, PriorityOrdersOnlyWithinAnOwner) {
+  JobQueue q;
+  q.push(1, 0, "alice");
+  q.push(2, 0, "alice");
+  q.push(3, 1000, "bob");
+  q.push(4, 0, "bob");
+  q.push(5, 9, "alice");
+  // One worker: each job ends before the next is taken.
+  std::vector<std::int64_t> order;
+  std::stop_source never;
+  while (q.size() > 0) {
+    order.push_back(*q.pop(never.get_token()));
+    q.done(order.back());
+  }
+  EXPECT_EQ(order, (std::vector<std::int64_t>{3, 5, 4, 1, 2}))
+      << "turns between the owners; bob's priority 1000 does not give him two in a row";
+}
+
 TEST(JobQueue, PopWaitsForAPush) {
   JobQueue q;
   std::stop_source never;

@@ -284,10 +284,10 @@ TEST_F(JobStoreTest, ListsNewestFirstWithFilterPagingAndCounts) {
   // Queue order: priority 5 first (ids[3]), then the rest oldest first.
   const auto order = store.queued_jobs();
   ASSERT_EQ(order.size(), 4u);
-  EXPECT_EQ(order[0].first, ids[3]);
-  EXPECT_EQ(order[0].second, 5);
-  EXPECT_EQ(order[1].first, ids[0]);
-  EXPECT_EQ(order[3].first, ids[4]);
+  EXPECT_EQ(order[0].id, ids[3]);
+  EXPECT_EQ(order[0].priority, 5);
+  EXPECT_EQ(order[1].id, ids[0]);
+  EXPECT_EQ(order[3].id, ids[4]);
 }
 
 TEST_F(JobStoreTest, RefusesNewJobsWhenTheQueueIsFull) {
@@ -367,20 +367,20 @@ TEST_F(JobStoreTest, ASweepsFollowersWaitForTheirPackingOrAreReleasedWhenItWillN
   EXPECT_EQ(store.job(cc)->sweep_id, c.id);
   EXPECT_EQ(store.job(cc)->priority, 5);
   // Only the two that pack their own bed are ready.
-  EXPECT_EQ(store.queued_jobs(), (std::vector<std::pair<std::int64_t, int>>{{a, 5}, {b, 5}}));
+  EXPECT_EQ(store.queued_jobs(), (std::vector<QueuedJob>{{a, 5, ""}, {b, 5, ""}}));
   EXPECT_THROW(store.create_sweep(n, 7), QueueFull) << "4 queued + 4 new > 7";
   EXPECT_EQ(store.list_sweeps(10, 0).size(), 1u) << "all or nothing";
 
   store.start_job(a, "started");
   store.save_packing(a, "bed a");
-  EXPECT_EQ(store.followers_ready(a), (std::vector<std::pair<std::int64_t, int>>{{cc, 5}}));
+  EXPECT_EQ(store.followers_ready(a), (std::vector<QueuedJob>{{cc, 5, ""}}));
   EXPECT_EQ(store.release_followers(a).size(), 0u) << "a has its packing: c starts from it";
   EXPECT_EQ(store.queued_jobs().size(), 2u);  // b and c
 
   store.start_job(b, "started");
   EXPECT_EQ(store.release_followers(b).size(), 0u) << "b is still running";
   store.finish_failed(b, "blew up in stage 1");
-  EXPECT_EQ(store.release_followers(std::nullopt), (std::vector<std::pair<std::int64_t, int>>{{d, 5}}));
+  EXPECT_EQ(store.release_followers(std::nullopt), (std::vector<QueuedJob>{{d, 5, ""}}));
   EXPECT_FALSE(store.job(d)->packing_from) << "d packs its own bed now";
 
   const auto sweep = store.sweep(c.id);
@@ -392,6 +392,119 @@ TEST_F(JobStoreTest, ASweepsFollowersWaitForTheirPackingOrAreReleasedWhenItWillN
   EXPECT_TRUE(sweep->jobs[0].has_packing);
   EXPECT_EQ(sweep->jobs[1].state, JobState::failed);
   EXPECT_FALSE(store.sweep(c.id + 1));
+  EXPECT_FALSE(sweep->owner);
+}
+
+TEST_F(JobStoreTest, ASweepAndItsJobsRecordTheOwnerAndCountAgainstItsQuota) {
+  JobStore store(db());
+  NewSweep n{"s", R"({"axes":[]})", 1, 0, {}};
+  n.jobs = {{"a", "{}", "[1]", std::nullopt}, {"b", "{}", "[2]", 0u}};
+  const CreatedSweep c = store.create_sweep(n, 0, std::string("alice"), 3);
+  EXPECT_EQ(store.sweep(c.id)->owner, "alice");
+  EXPECT_EQ(store.job(c.job_ids[1])->owner, "alice");
+  EXPECT_EQ(store.followers_ready(c.job_ids[0]), (std::vector<QueuedJob>{{c.job_ids[1], 0, "alice"}}));
+  EXPECT_EQ(store.list_sweeps(10, 0, std::string("bob")).size(), 0u);
+  EXPECT_EQ(store.list_sweeps(10, 0, std::string("alice")).size(), 1u);
+  try {
+    store.create_sweep(n, 0, std::string("alice"), 3);
+    FAIL() << "2 + 2 jobs over a quota of 3 were accepted";
+  } catch (const QueueFull& e) {
+    EXPECT_EQ(e.name, "max_jobs");
+  }
+  EXPECT_EQ(store.list_sweeps(10, 0).size(), 1u) << "all or nothing";
+}
+
+TEST_F(JobStoreTest, UsersTokensAndRevoke) {
+  JobStore store(db());
+  UserRecord alice;
+  alice.name = "alice";
+  alice.quota.max_jobs = 3;
+  const NewToken t1 = make_token();
+  store.add_user(alice, t1.stored);
+  EXPECT_THROW(store.add_user(alice, make_token().stored), StoreError) << "names are unique";
+  const auto found = store.user_by_token(t1.stored.id);
+  ASSERT_TRUE(found);
+  EXPECT_EQ(found->first.name, "alice");
+  EXPECT_FALSE(found->first.admin);
+  EXPECT_EQ(found->first.quota.max_jobs, 3);
+  EXPECT_FALSE(found->first.quota.max_particles);
+  EXPECT_TRUE(token_matches(found->second, parse_token(t1.text)->secret));
+  EXPECT_EQ(raw("SELECT COUNT(*) FROM users WHERE token_hash LIKE '%" + parse_token(t1.text)->secret + "%'"), "0")
+      << "only the salted hash is stored";
+
+  alice.admin = true;
+  alice.quota.max_jobs.reset();
+  alice.quota.max_simulated_us = 50;
+  EXPECT_TRUE(store.update_user(alice));
+  EXPECT_TRUE(store.user("alice")->admin);
+  EXPECT_FALSE(store.user("alice")->quota.max_jobs);
+  EXPECT_EQ(store.user("alice")->quota.max_simulated_us, 50);
+
+  EXPECT_TRUE(store.revoke_user("alice"));
+  EXPECT_FALSE(store.user_by_token(t1.stored.id)) << "a revoked token finds nobody";
+  EXPECT_TRUE(store.user("alice")->revoked_ms);
+  const NewToken t2 = make_token();
+  EXPECT_TRUE(store.set_token("alice", t2.stored));
+  EXPECT_TRUE(store.user_by_token(t2.stored.id));
+  EXPECT_FALSE(store.user("alice")->revoked_ms);
+  EXPECT_FALSE(store.revoke_user("nobody"));
+  EXPECT_FALSE(store.set_token("nobody", t2.stored));
+  ASSERT_EQ(store.users().size(), 1u);
+}
+
+TEST_F(JobStoreTest, JobsRecordTheirOwnerAndListsFilterByIt) {
+  JobStore store(db());
+  const auto legacy = store.create_job("legacy", "{}", 0);
+  const auto a = store.create_job("a", "{}", 0, 0, std::string("alice"));
+  store.create_job("b", "{}", 0, 0, std::string("bob"));
+  EXPECT_FALSE(store.job(legacy)->owner);
+  EXPECT_EQ(store.job(a)->owner, "alice");
+  const auto mine = store.list_jobs(std::nullopt, 50, 0, std::string("alice"));
+  ASSERT_EQ(mine.total, 1);
+  EXPECT_EQ(mine.jobs.at(0).id, a);
+  EXPECT_EQ(store.list_jobs(JobState::queued, 50, 0).total, 3);
+  EXPECT_EQ(store.list_jobs(JobState::running, 50, 0, std::string("alice")).total, 0);
+  const auto queued = store.queued_jobs();
+  ASSERT_EQ(queued.size(), 3u);
+  EXPECT_EQ(queued[0].owner, "");
+  EXPECT_EQ(queued[1].owner, "alice");
+}
+
+TEST_F(JobStoreTest, AnOwnersQueuedAndRunningJobsAreCappedByItsQuota) {
+  JobStore store(db());
+  const auto first = store.create_job("1", "{}", 0, 0, std::string("alice"), 2);
+  store.create_job("2", "{}", 0, 0, std::string("alice"), 2);
+  store.start_job(first, "started");  // running counts too
+  try {
+    store.create_job("3", "{}", 0, 0, std::string("alice"), 2);
+    FAIL() << "a third job was accepted";
+  } catch (const QueueFull& e) {
+    EXPECT_EQ(e.name, "max_jobs");
+    EXPECT_EQ(e.limit, 2u);
+  }
+  EXPECT_NO_THROW(store.create_job("b", "{}", 0, 0, std::string("bob"), 2)) << "the quota is per user";
+  store.finish_failed(first, "x");
+  EXPECT_NO_THROW(store.create_job("3", "{}", 0, 0, std::string("alice"), 2)) << "a finished job frees a place";
+}
+
+TEST_F(JobStoreTest, ASharedStoreOpensTheFileOfARunningDaemonAndBacksItUp) {
+  JobStore daemon(db());
+  const auto id = daemon.create_job("kept", R"({"name":"kept"})", 0);
+  {
+    JobStore admin(db(), JobStore::Open::shared);
+    UserRecord u;
+    u.name = "carol";
+    admin.add_user(u, make_token().stored);
+    admin.backup_to(dir_ / "copy.db");
+  }
+  EXPECT_TRUE(daemon.user("carol")) << "the daemon sees a user added from outside at once";
+  EXPECT_THROW(JobStore{db()}, StoreError) << "a second exclusive store is still refused";
+  daemon.create_job("after", "{}", 0);
+  JobStore copy(dir_ / "copy.db");
+  EXPECT_EQ(copy.job(id)->name, "kept");
+  EXPECT_EQ(copy.list_jobs(std::nullopt, 50, 0).total, 1) << "the copy is the database when it was taken";
+  EXPECT_TRUE(copy.user("carol"));
+  EXPECT_FALSE(fs::exists(dir_ / "copy.db.tmp"));
 }
 
 TEST(JobStateNames, RoundTrip) {

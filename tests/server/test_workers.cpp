@@ -151,7 +151,7 @@ TEST_F(WorkersTest, AStoppedJobIsCheckpointedQueuedAndResumesToTheSameResult) {
   EXPECT_GT(rows_before, 0);
 
   JobQueue queue;
-  for (const auto& [qid, prio] : store_->queued_jobs()) queue.push(qid, prio);
+  for (const QueuedJob& j : store_->queued_jobs()) queue.push(j.id, j.priority, j.owner);
   WorkerPool pool(*store_, queue, hub_, opts);
   pool.start();
   ASSERT_TRUE(wait_for(id, [](const JobRecord& j) { return is_finished(j.state); }));
@@ -187,7 +187,7 @@ TEST_F(WorkersTest, AfterACrashRowsBeyondTheCheckpointAreReplacedNotDuplicated) 
 
   EXPECT_EQ(store_->recover_running("recovered after an unclean shutdown"), std::vector<std::int64_t>{id});
   JobQueue queue;
-  for (const auto& [qid, prio] : store_->queued_jobs()) queue.push(qid, prio);
+  for (const QueuedJob& j : store_->queued_jobs()) queue.push(j.id, j.priority, j.owner);
   WorkerPool pool(*store_, queue, hub_, opts);
   pool.start();
   ASSERT_TRUE(wait_for(id, [](const JobRecord& j) { return is_finished(j.state); }));

@@ -1,0 +1,193 @@
+// magalignd end to end with several users: tokens and the 401/403 rules, quotas, the
+// fair-share order, rate limits, security headers, and a backup taken while jobs run.
+#include <set>
+
+#include "daemon_harness.hpp"
+
+namespace e2e {
+namespace {
+
+// Runs `magalignd ARGS --db DB`; returns the exit code, stdout in out.
+int magalignd(const Daemon& d, std::vector<std::string> args, std::string* out = nullptr) {
+  static int runs = 0;
+  const std::string tag = "admin-" + std::to_string(++runs);
+  args.insert(args.begin(), MAGALIGND_PATH);
+  args.insert(args.end(), {"--db", d.db_path().string()});
+  const pid_t pid = spawn(args, d.dir() / (tag + ".out"), d.dir() / (tag + ".err"));
+  const auto st = wait_exit(pid, 20s);
+  if (out) *out = slurp(d.dir() / (tag + ".out"));
+  if (!st) {
+    ::kill(pid, SIGKILL);
+    ::waitpid(pid, nullptr, 0);
+    return kStillRunning;
+  }
+  return WIFEXITED(*st) ? WEXITSTATUS(*st) : -1;
+}
+
+// `magalignd user add NAME EXTRA...`: the token it prints.
+std::string add_user(const Daemon& d, const std::string& name, std::vector<std::string> extra = {}) {
+  std::string out;
+  extra.insert(extra.begin(), {"user", "add", name});
+  const int rc = magalignd(d, extra, &out);
+  if (rc != 0 || out.size() < 10) throw std::runtime_error("user add " + name + " exited " + std::to_string(rc));
+  return out.substr(0, out.find('\n'));
+}
+
+DaemonOptions with_auth(int n_workers = 1, std::vector<std::string> extra = {}) {
+  DaemonOptions o = workers(n_workers);
+  o.extra_args = {"--auth", "on"};
+  o.extra_args.insert(o.extra_args.end(), extra.begin(), extra.end());
+  return o;
+}
+
+bool is_401(const Reply& r) {
+  return is_error(r, 401) && r.header("WWW-Authenticate").rfind("Bearer", 0) == 0;
+}
+
+class DaemonAuth : public DaemonTest {};
+
+TEST_F(DaemonAuth, TokensOwnersAdminsAndRevoke) {
+  Daemon& d = start_daemon(with_auth());
+  // Users are added while the daemon runs, on its database.
+  const std::string alice = add_user(d, "alice"), bob = add_user(d, "bob"), root = add_user(d, "root", {"--admin"});
+
+  EXPECT_TRUE(is_401(d.get("/jobs"))) << "no token";
+  EXPECT_TRUE(is_401(d.post_json("/jobs", small_spec())));
+  EXPECT_TRUE(is_401(d.raw_get("/metrics")));
+  d.token = "mag_0123456789abcdef_" + std::string(64, 'a');
+  EXPECT_TRUE(is_401(d.get("/jobs"))) << "a well-formed token nobody has";
+  d.token = alice + "x";
+  EXPECT_TRUE(is_401(d.get("/jobs"))) << "a mangled token";
+  d.token.clear();
+  EXPECT_EQ(d.get("/health").status, 200) << "health stays open";
+  EXPECT_EQ(d.get("/openapi.json").status, 200);
+
+  d.token = alice;
+  const auto a = d.submit(small_spec("a"));
+  EXPECT_EQ(d.job(a).value("owner", ""), "alice");
+  EXPECT_EQ(d.get("/me").j.value("user", ""), "alice");
+  d.token = bob;
+  const auto b = d.submit(long_spec("b"));
+  for (const Reply& r : {d.get("/jobs/" + std::to_string(a)), d.get("/jobs/" + std::to_string(a) + "/series"),
+                         d.post_empty("/jobs/" + std::to_string(a) + "/cancel"), d.del("/jobs/" + std::to_string(a)),
+                         read_events(d, "/jobs/" + std::to_string(a) + "/events", 3s).head})
+    EXPECT_TRUE(is_error(r, 403)) << "bob reaches alice's job";
+  const Reply bobs = d.get("/jobs");
+  ASSERT_EQ(bobs.status, 200) << describe(bobs);
+  EXPECT_EQ(bobs.j["total"], 1);
+  EXPECT_EQ(bobs.j["jobs"][0]["id"], b);
+
+  d.token = root;
+  const Reply all = d.get("/jobs");
+  EXPECT_EQ(all.j["total"], 2) << "an admin sees every job";
+  const Reply cancelled = d.post_empty("/jobs/" + std::to_string(b) + "/cancel");
+  EXPECT_EQ(cancelled.status, 200) << describe(cancelled);
+  EXPECT_EQ(d.wait_finished(b).value("state", ""), "cancelled") << "an admin cancels anyone's job";
+  EXPECT_EQ(d.wait_finished(a).value("state", ""), "succeeded");
+
+  ASSERT_EQ(magalignd(d, {"user", "revoke", "alice"}), 0);
+  d.token = alice;
+  EXPECT_TRUE(is_401(d.get("/jobs"))) << "a revoked token stops working at once";
+  std::string list;
+  ASSERT_EQ(magalignd(d, {"user", "list"}, &list), 0);
+  EXPECT_NE(list.find("revoked"), std::string::npos) << list;
+  EXPECT_NE(list.find("admin"), std::string::npos) << list;
+  EXPECT_EQ(list.find(alice.substr(21)), std::string::npos) << "no secret in the list";
+  EXPECT_EQ(magalignd(d, {"user", "add", "Not/A/Name"}), 2);
+  EXPECT_EQ(magalignd(d, {"user", "add", "bob"}), 1) << "names are unique";
+}
+
+TEST_F(DaemonAuth, QuotasPerUserWithOverrides) {
+  Daemon& d = start_daemon(with_auth(1, {"--max-jobs", "2"}));
+  const std::string alice = add_user(d, "alice", {"--max-particles", "59"});
+  const std::string bob = add_user(d, "bob");
+  d.token = alice;
+  const Reply big = d.post_json("/jobs", small_spec());  // 60 particles
+  EXPECT_TRUE(is_error(big, 400, "/particles/count"));
+  EXPECT_TRUE(names_limit(big, "max_particles", 59)) << "alice's own quota";
+  EXPECT_EQ(d.get("/me").j["quota"].value("max_particles", 0), 59);
+
+  d.token = bob;
+  const auto first = d.submit(long_spec("1")), second = d.submit(long_spec("2"));
+  const Reply third = d.post_json("/jobs", small_spec());
+  EXPECT_TRUE(is_error(third, 429));
+  EXPECT_TRUE(names_limit(third, "max_jobs", 2)) << "queued plus running, the daemon's default";
+  ASSERT_EQ(magalignd(d, {"user", "set", "bob", "--max-jobs", "3"}), 0);
+  const auto third_id = d.submit(long_spec("3"));
+  for (auto id : {first, second, third_id}) d.post_empty("/jobs/" + std::to_string(id) + "/cancel");
+}
+
+TEST_F(DaemonAuth, OneUsersSweepDoesNotStarveAnothersJob) {
+  Daemon& d = start_daemon(with_auth(1));
+  const std::string alice = add_user(d, "alice"), bob = add_user(d, "bob");
+  d.token = alice;
+  const auto running = d.submit(long_spec("sweep-0"));
+  d.wait_state(running, "running");
+  std::vector<std::int64_t> sweep;
+  for (int i = 1; i <= 3; ++i) sweep.push_back(d.submit(small_spec("sweep-" + std::to_string(i), 0.05)));
+  d.token = bob;
+  const auto single = d.submit(small_spec("single", 0.05));
+  d.token = alice;
+  ASSERT_EQ(d.post_empty("/jobs/" + std::to_string(running) + "/cancel").status, 200);
+  d.token = bob;
+  const std::string bob_started = d.wait_finished(single).value("started_at", "");
+  d.token = alice;
+  for (auto id : sweep) {
+    const std::string started = d.wait_finished(id).value("started_at", "");
+    EXPECT_LT(bob_started, started) << "bob's job ran before alice's sweep job " << id;
+  }
+}
+
+TEST_F(DaemonAuth, RateLimitAndSecurityHeaders) {
+  Daemon& d = make_daemon(workers(1));
+  d.options().extra_args = {"--rate-limit", "5"};
+  fs::create_directories(d.dir() / "web");
+  std::ofstream(d.dir() / "web" / "index.html") << "<!doctype html>";
+  d.start();
+  for (const Reply& r : {d.get("/health"), d.get("/jobs/999"), d.raw_get("/")}) {
+    EXPECT_EQ(r.header("X-Content-Type-Options"), "nosniff") << describe(r);
+    EXPECT_EQ(r.header("X-Frame-Options"), "DENY");
+    EXPECT_EQ(r.header("Referrer-Policy"), "no-referrer");
+    EXPECT_NE(r.header("Content-Security-Policy").find("default-src 'self'"), std::string::npos);
+    EXPECT_NE(r.header("Content-Security-Policy").find("frame-ancestors 'none'"), std::string::npos);
+  }
+  int ok = 0;
+  Reply limited;
+  for (int i = 0; i < 30 && limited.status != 429; ++i) {
+    const Reply r = d.get("/health");
+    if (r.status == 200) ++ok;
+    else limited = r;
+  }
+  EXPECT_TRUE(is_error(limited, 429));
+  EXPECT_TRUE(names_limit(limited, "rate_limit", 5));
+  EXPECT_GE(std::atoi(limited.header("Retry-After").c_str()), 1) << limited.header("Retry-After");
+  EXPECT_GE(ok, 5) << "a burst passes";
+  EXPECT_LE(ok, 12) << "about two seconds' worth, then 429";
+  std::this_thread::sleep_for(1100ms);
+  EXPECT_EQ(d.get("/health").status, 200) << "after Retry-After it answers again";
+}
+
+TEST_F(DaemonAuth, ABackupTakenWhileJobsRunRestoresToAServedDatabase) {
+  Daemon& d = start_daemon(workers(2, 0.2));
+  std::vector<std::int64_t> ids;
+  for (int i = 0; i < 2; ++i) ids.push_back(d.submit(long_spec("run-" + std::to_string(i), 2)));
+  for (int i = 0; i < 2; ++i) ids.push_back(d.submit(small_spec("s-" + std::to_string(i))));
+  d.wait_job(ids[0], [](const json& j) { return j.value("progress", 0.0) > 0.05; }, "under way");
+  const fs::path copy = d.dir() / "backup.db";
+  const auto t0 = Clock::now();
+  ASSERT_EQ(magalignd(d, {"backup", copy.string()}), 0) << "the backup checks integrity_check itself";
+  std::cerr << "backup of a running daemon's database took " << seconds_since(t0) << " s\n";
+  EXPECT_EQ(d.job(ids[0]).value("state", ""), "running") << "the daemon ran on meanwhile";
+  d.kill9();
+
+  Daemon& restored = make_daemon(workers(2));
+  fs::copy_file(copy, restored.db_path());
+  restored.start();
+  const Reply list = restored.get("/jobs");
+  ASSERT_EQ(list.status, 200) << describe(list);
+  EXPECT_EQ(list.j["total"], 4);
+  for (auto id : ids) EXPECT_EQ(restored.wait_finished(id, 90s).value("state", ""), "succeeded") << id;
+}
+
+}  // namespace
+}  // namespace e2e
