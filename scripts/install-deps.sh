@@ -1,14 +1,25 @@
 #!/usr/bin/env bash
 # Installs the Debian 12 packages magalign builds and tests with (as root). Skips the
 # package index update when everything is already there.
+#   bash scripts/install-deps.sh            build and test packages (README, scripts/test.sh)
+#   bash scripts/install-deps.sh --runtime  only what the built programs need to run (the
+#                                           slim stage of docker/Dockerfile)
 set -euo pipefail
-packages=(build-essential cmake pkg-config libeigen3-dev nlohmann-json3-dev
-          libcpp-httplib-dev libsqlite3-dev libssl-dev libosmesa6-dev libpng-dev
-          googletest libgtest-dev libbenchmark-dev chromium)
-# node 18 or later builds the dashboard's assets and drives the browser tests; Debian's
-# nodejs and npm only when there is no node yet.
-command -v node >/dev/null || packages+=(nodejs)
-command -v npm >/dev/null || packages+=(npm)
+runtime=(libcpp-httplib0.11 libsqlite3-0 libssl3 libosmesa6 libpng16-16)
+build=(build-essential cmake pkg-config libeigen3-dev nlohmann-json3-dev
+       libcpp-httplib-dev libsqlite3-dev libssl-dev libosmesa6-dev libpng-dev
+       googletest libgtest-dev libbenchmark-dev chromium)
+case "${1:-}" in
+  --runtime) packages=("${runtime[@]}") ;;
+  "")
+    packages=("${runtime[@]}" "${build[@]}")
+    # node 18 or later builds the dashboard's assets and drives the browser tests; Debian's
+    # nodejs and npm only when there is no node yet.
+    command -v node >/dev/null || packages+=(nodejs)
+    command -v npm >/dev/null || packages+=(npm)
+    ;;
+  *) echo "usage: $0 [--runtime]" >&2; exit 2 ;;
+esac
 missing=()
 for p in "${packages[@]}"; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")

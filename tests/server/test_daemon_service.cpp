@@ -167,7 +167,7 @@ TEST_F(DaemonService, OpenApiDocumentHasEveryRoute) {
       {"/health", "get"},         {"/metrics", "get"},       {"/openapi.json", "get"},
       {"/jobs/{id}/summary", "get"}, {"/jobs/{id}/snapshots", "get"}, {"/jobs/{id}/snapshots/{id}.png", "get"},
       {"/jobs/{id}/render.png", "get"}, {"/sweeps", "get"}, {"/sweeps", "post"}, {"/sweeps/{id}", "get"},
-      {"/sweeps/{id}/cancel", "post"}};
+      {"/sweeps/{id}/cancel", "post"}, {"/me", "get"}};
   for (const auto& [p, m] : routes) EXPECT_TRUE(have[p].count(m)) << "no " << m << " " << p << " in the OpenAPI paths";
 }
 
