@@ -42,7 +42,8 @@ Options (each also a key of the --config file, without the dashes and with _ for
                              on, except on a loopback address: off)
   --rate-limit N             requests per second per user (or per address without a
                              token), bursts up to 2 s of it; more answers 429 with
-                             Retry-After; 0 turns it off (default 100)
+                             Retry-After; 0 turns it off (default: 100 with auth on,
+                             0 with auth off)
   --http-threads N           threads answering HTTP; an open event stream holds one
                              (default 32)
   --config FILE              a JSON object of the settings above, e.g.
@@ -83,6 +84,8 @@ bool auth_enabled(const DaemonConfig& c) {
   const bool loopback = c.host == "localhost" || c.host == "::1" || c.host.rfind("127.", 0) == 0;
   return !loopback;
 }
+
+long rate_limit(const DaemonConfig& c) { return c.rate_limit.value_or(auth_enabled(c) ? 100 : 0); }
 
 long parse_long(const std::string& flag, const std::string& v, long lo, long hi) {
   long x = 0;

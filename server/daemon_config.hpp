@@ -23,7 +23,7 @@ struct DaemonConfig {
   double checkpoint_every_s = 30;
   ApiLimits limits;
   std::optional<bool> auth;  // unset: on unless host is a loopback address
-  long rate_limit = 100;     // requests per second per client; 0: none
+  std::optional<long> rate_limit;  // requests per second per client, 0: none; unset: 100 with auth on, else 0
   int http_threads = 32;
   bool help = false, version = false;
 };
@@ -33,6 +33,8 @@ DaemonConfig default_daemon_config();
 // Whether the daemon asks for tokens: --auth when given, else on for any address but
 // loopback (127.0.0.0/8, ::1, localhost).
 bool auth_enabled(const DaemonConfig& c);
+// --rate-limit when given, else 100 with auth on and none with auth off (one user).
+long rate_limit(const DaemonConfig& c);
 
 // A bad flag, value or config file; the message names it and says what is allowed.
 class ConfigError : public std::runtime_error {

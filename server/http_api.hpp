@@ -28,7 +28,7 @@ namespace magalign {
 struct ApiOptions {
   ApiLimits limits;
   bool auth = false;      // every route but health and openapi.json needs a user's bearer token
-  long rate_limit = 100;  // requests per second per client (a user, or an address); 0: none
+  long rate_limit = 0;  // requests per second per client (a user, or an address); 0: none
   std::filesystem::path web_root = "web";
   std::string version = "unknown";
   std::chrono::milliseconds cancel_wait{2000};       // POST /cancel waits this long for a running job

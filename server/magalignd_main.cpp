@@ -90,7 +90,7 @@ int run_daemon(const DaemonConfig& cfg) {
   ApiOptions aopts;
   aopts.limits = cfg.limits;
   aopts.auth = auth;
-  aopts.rate_limit = cfg.rate_limit;
+  aopts.rate_limit = rate_limit(cfg);
   aopts.web_root = cfg.web_root;
   aopts.version = MAGALIGN_VERSION;
   HttpApi api(store, queue, workers, hub, render, aopts);

@@ -97,6 +97,24 @@ TEST_F(DaemonAuth, TokensOwnersAdminsAndRevoke) {
   EXPECT_EQ(magalignd(d, {"user", "add", "bob"}), 1) << "names are unique";
 }
 
+TEST_F(DaemonAuth, JobsFromBeforeAuthHaveNoOwnerAndOnlyAdminsSeeThem) {
+  Daemon& d = start_daemon();  // loopback: auth off
+  const auto legacy = d.submit(small_spec("legacy"));
+  EXPECT_TRUE(d.job(legacy)["owner"].is_null());
+  EXPECT_TRUE(d.get("/me").j.value("admin", false)) << "with auth off everyone is an admin";
+  d.wait_finished(legacy);
+  ASSERT_EQ(d.terminate(), 0);
+  d.options().extra_args = {"--auth", "on"};
+  const std::string alice = add_user(d, "alice"), root = add_user(d, "root", {"--admin"});
+  d.start();
+  d.token = alice;
+  EXPECT_TRUE(is_error(d.get("/jobs/" + std::to_string(legacy)), 403));
+  EXPECT_EQ(d.get("/jobs").j["total"], 0);
+  d.token = root;
+  EXPECT_EQ(d.job(legacy).value("state", ""), "succeeded");
+  EXPECT_EQ(d.get("/jobs").j["total"], 1);
+}
+
 TEST_F(DaemonAuth, QuotasPerUserWithOverrides) {
   Daemon& d = start_daemon(with_auth(1, {"--max-jobs", "2"}));
   const std::string alice = add_user(d, "alice", {"--max-particles", "59"});

@@ -135,5 +135,22 @@ TEST(DaemonConfig, BadInputNamesTheOption) {
   EXPECT_NE(message({"--config", "/nonexistent/magalignd.json"}).find("--config"), std::string::npos);
 }
 
+TEST(DaemonConfig, AuthIsOnOffLoopbackUnlessTheFlagSays) {
+  EXPECT_FALSE(auth_enabled(parse_daemon_args({})));
+  EXPECT_FALSE(auth_enabled(parse_daemon_args({"--listen", "localhost:80"})));
+  EXPECT_FALSE(auth_enabled(parse_daemon_args({"--listen", "[::1]:80"})));
+  EXPECT_FALSE(auth_enabled(parse_daemon_args({"--listen", "127.0.0.2:80"})));
+  EXPECT_TRUE(auth_enabled(parse_daemon_args({"--listen", "0.0.0.0:80"})));
+  EXPECT_TRUE(auth_enabled(parse_daemon_args({"--listen", "192.168.1.5:80"})));
+  EXPECT_TRUE(auth_enabled(parse_daemon_args({"--auth", "on"})));
+  EXPECT_FALSE(auth_enabled(parse_daemon_args({"--listen", "0.0.0.0:80", "--auth", "off"})));
+  EXPECT_THROW(parse_daemon_args({"--auth", "yes"}), ConfigError);
+  const DaemonConfig c = parse_daemon_args({"--max-jobs", "7", "--rate-limit", "0"});
+  EXPECT_EQ(c.limits.max_jobs, 7u);
+  EXPECT_EQ(rate_limit(c), 0);
+  EXPECT_EQ(rate_limit(parse_daemon_args({})), 0) << "no limit with auth off";
+  EXPECT_EQ(rate_limit(parse_daemon_args({"--auth", "on"})), 100);
+}
+
 }  // namespace
 }  // namespace magalign
