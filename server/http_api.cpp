@@ -841,12 +841,14 @@ void HttpApi::install(httplib::Server& server) {
 
   server.set_payload_max_length(options_.limits.max_body_bytes);
   // On every answer, the dashboard's too: no MIME sniffing, no framing, no referrer, and
-  // scripts, styles and fetches from this origin only.
+  // scripts, styles and fetches from this origin only (images also from blob: URLs: the
+  // dashboard shows pictures it fetched with its token).
   server.set_default_headers({
       {"X-Content-Type-Options", "nosniff"},
       {"X-Frame-Options", "DENY"},
       {"Referrer-Policy", "no-referrer"},
-      {"Content-Security-Policy", "default-src 'self'; frame-ancestors 'none'; base-uri 'none'; form-action 'self'"},
+      {"Content-Security-Policy",
+       "default-src 'self'; img-src 'self' blob:; frame-ancestors 'none'; base-uri 'none'; form-action 'self'"},
   });
   // httplib's own refusals (a body over the limit, a request it cannot parse) get the
   // JSON error body too.
