@@ -1,16 +1,16 @@
 # magalignd for a lab server (docs/deploy.md). Build from the repository root:
 #   docker build -f docker/Dockerfile -t magalign .
-# Both stages install their packages with scripts/install-deps.sh, as the README does, so
-# the image and a hand-built server cannot drift apart. The build stage also fetches the
-# dashboard's npm packages from the lock file (the web_assets target).
+# Both stages install their packages with scripts/install-deps.sh and the build stage
+# builds with scripts/build.sh, as the README does, so the image and a hand-built server
+# cannot drift apart. The build also fetches the dashboard's npm packages from the lock
+# file into web/vendor/ (the web_assets target).
 
 FROM debian:bookworm AS build
 WORKDIR /src
 COPY scripts/install-deps.sh scripts/install-deps.sh
 RUN bash scripts/install-deps.sh && rm -rf /var/lib/apt/lists/*
 COPY . .
-RUN cmake -S . -B build -DCMAKE_BUILD_TYPE=Release -DMAGALIGN_TESTS=OFF -DMAGALIGN_BENCH=OFF \
- && cmake --build build -j "$(nproc)" --target magalignd magalign web_assets
+RUN bash scripts/build.sh -DMAGALIGN_TESTS=OFF -DMAGALIGN_BENCH=OFF
 
 FROM debian:bookworm-slim
 COPY scripts/install-deps.sh /tmp/install-deps.sh

@@ -77,9 +77,23 @@ TEST_F(DaemonAuth, TokensOwnersAdminsAndRevoke) {
   EXPECT_EQ(bobs.j["total"], 1);
   EXPECT_EQ(bobs.j["jobs"][0]["id"], b);
 
+  // Sweeps: owned, listed and cancelled the same way.
+  d.token = alice;
+  const Reply sweep = d.post_json("/sweeps", {{"base", small_spec("sw")}, {"axes", {{{"path", "seed"}, {"values", {1}}}}}});
+  ASSERT_EQ(sweep.status, 201) << describe(sweep);
+  EXPECT_EQ(sweep.j.value("owner", ""), "alice");
+  const std::string sweep_path = "/sweeps/" + std::to_string(sweep.j.value("id", 0));
+  EXPECT_EQ(d.job(sweep.j["jobs"][0].value("id", 0)).value("owner", ""), "alice");
+  d.token = bob;
+  EXPECT_TRUE(is_error(d.get(sweep_path), 403)) << "bob reads alice's sweep";
+  EXPECT_TRUE(is_error(d.post_empty(sweep_path + "/cancel"), 403)) << "bob cancels alice's sweep";
+  EXPECT_EQ(d.get("/sweeps").j["sweeps"].size(), 0u) << "bob lists only his own sweeps";
+
   d.token = root;
   const Reply all = d.get("/jobs");
-  EXPECT_EQ(all.j["total"], 2) << "an admin sees every job";
+  EXPECT_EQ(all.j["total"], 3) << "an admin sees every job";
+  EXPECT_EQ(d.get("/sweeps").j["sweeps"].size(), 1u) << "and every sweep";
+  EXPECT_EQ(d.get(sweep_path).status, 200);
   const Reply cancelled = d.post_empty("/jobs/" + std::to_string(b) + "/cancel");
   EXPECT_EQ(cancelled.status, 200) << describe(cancelled);
   EXPECT_EQ(d.wait_finished(b).value("state", ""), "cancelled") << "an admin cancels anyone's job";
@@ -130,30 +144,46 @@ TEST_F(DaemonAuth, QuotasPerUserWithOverrides) {
   const Reply third = d.post_json("/jobs", small_spec());
   EXPECT_TRUE(is_error(third, 429));
   EXPECT_TRUE(names_limit(third, "max_jobs", 2)) << "queued plus running, the daemon's default";
-  ASSERT_EQ(magalignd(d, {"user", "set", "bob", "--max-jobs", "3"}), 0);
+  ASSERT_EQ(magalignd(d, {"user", "set", "bob", "--max-jobs", "4"}), 0);
   const auto third_id = d.submit(long_spec("3"));
+  const Reply sweep = d.post_json("/sweeps", {{"base", long_spec("sw")}, {"axes", {{{"path", "seed"}, {"values", {1, 2}}}}}});
+  EXPECT_TRUE(is_error(sweep, 429));
+  EXPECT_TRUE(names_limit(sweep, "max_jobs", 4)) << "a sweep counts with all its jobs";
+  EXPECT_EQ(d.get("/sweeps").j["sweeps"].size(), 0u) << "refused whole";
   for (auto id : {first, second, third_id}) d.post_empty("/jobs/" + std::to_string(id) + "/cancel");
+
+  const std::string carol = add_user(d, "carol", {"--max-simulated-us", "10"});
+  d.token = carol;
+  const Reply long_one = d.post_json("/jobs", small_spec());
+  EXPECT_TRUE(is_error(long_one, 400, "/alignment/duration_us"));
+  EXPECT_TRUE(names_limit(long_one, "max_simulated_us", 10)) << "carol's own simulated-time quota";
 }
 
-TEST_F(DaemonAuth, OneUsersSweepDoesNotStarveAnothersJob) {
-  Daemon& d = start_daemon(with_auth(1));
+TEST_F(DaemonAuth, OneUsersHundredJobSweepDoesNotStarveAnothersJob) {
+  Daemon& d = start_daemon(with_auth(1, {"--max-jobs", "200"}));
   const std::string alice = add_user(d, "alice"), bob = add_user(d, "bob");
   d.token = alice;
-  const auto running = d.submit(long_spec("sweep-0"));
-  d.wait_state(running, "running");
-  std::vector<std::int64_t> sweep;
-  for (int i = 1; i <= 3; ++i) sweep.push_back(d.submit(small_spec("sweep-" + std::to_string(i), 0.05)));
+  json seeds = json::array();
+  for (int i = 1; i <= 100; ++i) seeds.push_back(i);
+  const Reply sweep = d.post_json("/sweeps", {{"base", long_spec("sweep")}, {"axes", {{{"path", "seed"}, {"values", seeds}}}}});
+  ASSERT_EQ(sweep.status, 201) << describe(sweep);
+  const std::int64_t first = sweep.j["jobs"][0].value("id", 0);
+  d.wait_state(first, "running");
   d.token = bob;
-  const auto single = d.submit(small_spec("single", 0.05));
+  const auto single = d.submit(small_spec("single"));
+  // The one worker frees up: bob's job is next, not alice's 99 others.
   d.token = alice;
-  ASSERT_EQ(d.post_empty("/jobs/" + std::to_string(running) + "/cancel").status, 200);
+  ASSERT_EQ(d.post_empty("/jobs/" + std::to_string(first) + "/cancel").status, 200);
   d.token = bob;
   const std::string bob_started = d.wait_finished(single).value("started_at", "");
   d.token = alice;
-  for (auto id : sweep) {
-    const std::string started = d.wait_finished(id).value("started_at", "");
-    EXPECT_LT(bob_started, started) << "bob's job ran before alice's sweep job " << id;
-  }
+  const Reply mine = d.get("/jobs?limit=1000");
+  ASSERT_EQ(mine.j.value("total", 0), 100);
+  std::vector<std::int64_t> before_bob;
+  for (const json& j : mine.j["jobs"])
+    if (j["started_at"].is_string() && j["started_at"].get<std::string>() < bob_started) before_bob.push_back(j["id"]);
+  EXPECT_EQ(before_bob, std::vector<std::int64_t>{first}) << "only the sweep job already running started before bob's";
+  EXPECT_EQ(d.post_empty("/sweeps/" + std::to_string(sweep.j.value("id", 0)) + "/cancel").status, 200);
 }
 
 TEST_F(DaemonAuth, RateLimitAndSecurityHeaders) {
@@ -187,6 +217,11 @@ TEST_F(DaemonAuth, RateLimitAndSecurityHeaders) {
 
 TEST_F(DaemonAuth, ABackupTakenWhileJobsRunRestoresToAServedDatabase) {
   Daemon& d = start_daemon(workers(2, 0.2));
+  const auto done = d.submit(small_spec("done"));
+  ASSERT_EQ(d.wait_finished(done).value("state", ""), "succeeded");
+  const std::string done_path = "/jobs/" + std::to_string(done);
+  const Reply summary = d.get(done_path + "/summary"), series = d.get(done_path + "/series?format=csv");
+  ASSERT_EQ(summary.status, 200) << describe(summary);
   std::vector<std::int64_t> ids;
   for (int i = 0; i < 2; ++i) ids.push_back(d.submit(long_spec("run-" + std::to_string(i), 2)));
   for (int i = 0; i < 2; ++i) ids.push_back(d.submit(small_spec("s-" + std::to_string(i))));
@@ -203,8 +238,14 @@ TEST_F(DaemonAuth, ABackupTakenWhileJobsRunRestoresToAServedDatabase) {
   restored.start();
   const Reply list = restored.get("/jobs");
   ASSERT_EQ(list.status, 200) << describe(list);
-  EXPECT_EQ(list.j["total"], 4);
+  EXPECT_EQ(list.j["total"], 5) << "every job is in the copy";
+  EXPECT_EQ(restored.get(done_path + "/summary").body, summary.body) << "a finished result reads back";
+  EXPECT_EQ(restored.get(done_path + "/series?format=csv").body, series.body);
   for (auto id : ids) EXPECT_EQ(restored.wait_finished(id, 90s).value("state", ""), "succeeded") << id;
+  const json resumed = restored.job(ids[0]);
+  EXPECT_TRUE(std::any_of(resumed["transitions"].begin(), resumed["transitions"].end(), [](const json& t) {
+    return t.value("note", "").rfind("resumed from the checkpoint", 0) == 0;
+  })) << "the job running in the copy resumed from its checkpoint there: " << resumed["transitions"].dump();
 }
 
 }  // namespace

@@ -189,7 +189,7 @@ TEST_F(DaemonService, ServesStaticFilesFromTheWebRootOnly) {
   EXPECT_EQ(css.status, 200);
   EXPECT_EQ(css.body, "body { margin: 0 }");
   for (const std::string p : {"/missing.html", "/../secret.txt", "/css/../../secret.txt", "/%2e%2e/secret.txt",
-                              "/link.txt"}) {
+                              "/css/%2e%2e/%2e%2e/secret.txt", "/..%2fsecret.txt", "/%2fsecret.txt", "/link.txt"}) {
     SCOPED_TRACE(p);
     const Reply r = d.raw_get(p);
     EXPECT_TRUE(is_error(r, 404));

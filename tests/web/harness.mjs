@@ -1,7 +1,7 @@
 // Browser tests of the dashboard: a real magalignd on a free loopback port with a
 // temporary database and the web root, driven by Debian's chromium through playwright-core.
 // CTest passes MAGALIGND, WEB_ROOT and ARTIFACTS (the folder for screenshots).
-import { spawn } from 'node:child_process';
+import { execFileSync, spawn } from 'node:child_process';
 import { existsSync, mkdirSync, mkdtempSync, readFileSync, rmSync } from 'node:fs';
 import { tmpdir } from 'node:os';
 import { after, before } from 'node:test';
@@ -31,9 +31,17 @@ export async function waitFor(f, timeoutMs, what) {
 }
 
 export class Daemon {
-  constructor() {
+  // args: more flags for magalignd, e.g. ['--auth', 'on'].
+  constructor(args = []) {
     this.dir = mkdtempSync(join(tmpdir(), 'magalign-web-'));
     this.port = 0;
+    this.args = args;
+  }
+
+  // `magalignd user add NAME ...` on this daemon's database: the token it prints once.
+  addUser(name, ...flags) {
+    const out = execFileSync(env('MAGALIGND'), ['user', 'add', name, ...flags, '--db', join(this.dir, 't.db')]);
+    return out.toString().split('\n')[0];
   }
 
   // Starts (or restarts on the same port and database) and waits until it listens.
@@ -41,7 +49,7 @@ export class Daemon {
     const portFile = join(this.dir, 'port');
     rmSync(portFile, { force: true });
     this.proc = spawn(env('MAGALIGND'), ['--listen', `127.0.0.1:${this.port}`, '--port-file', portFile,
-      '--db', join(this.dir, 't.db'), '--web-root', WEB_ROOT, '--workers', '1'], { stdio: ['ignore', 'ignore', 'inherit'] });
+      '--db', join(this.dir, 't.db'), '--web-root', WEB_ROOT, '--workers', '1', ...this.args], { stdio: ['ignore', 'ignore', 'inherit'] });
     const exited = new Promise((resolve) => this.proc.once('exit', resolve));
     this.exited = exited;
     await waitFor(() => existsSync(portFile) && readFileSync(portFile, 'utf8').endsWith('\n'), 10000, 'magalignd to listen');
@@ -55,19 +63,21 @@ export class Daemon {
     await this.exited;
   }
 
-  async api(path, options = {}) {
-    const res = await fetch(this.url + path, options);
+  // token: sent as Authorization: Bearer TOKEN when given.
+  async api(path, options = {}, token) {
+    const headers = { ...options.headers, ...(token ? { Authorization: `Bearer ${token}` } : {}) };
+    const res = await fetch(this.url + path, { ...options, headers });
     return { status: res.status, body: await res.json() };
   }
 
-  async submit(body) {
-    const r = await this.api('/api/v1/jobs', { method: 'POST', headers: { 'Content-Type': 'application/json' }, body: JSON.stringify(body) });
+  async submit(body, token) {
+    const r = await this.api('/api/v1/jobs', { method: 'POST', headers: { 'Content-Type': 'application/json' }, body: JSON.stringify(body) }, token);
     if (r.status !== 201) throw new Error(`submit answered ${r.status}: ${JSON.stringify(r.body)}`);
     return r.body;
   }
 
-  async waitState(id, state, timeoutMs = 60000) {
-    return waitFor(async () => ((await this.api(`/api/v1/jobs/${id}`)).body.state === state), timeoutMs, `job ${id} ${state}`);
+  async waitState(id, state, timeoutMs = 60000, token) {
+    return waitFor(async () => ((await this.api(`/api/v1/jobs/${id}`, {}, token)).body.state === state), timeoutMs, `job ${id} ${state}`);
   }
 
   async cleanup() {
@@ -110,8 +120,8 @@ export function countColour(page, selector, [r, g, b]) {
 }
 
 // The daemon and browser page of one test file: started before its tests, gone after.
-export function dashboard() {
-  const t = { d: new Daemon() };
+export function dashboard(args = []) {
+  const t = { d: new Daemon(args) };
   before(async () => {
     await t.d.start();
     Object.assign(t, await openBrowser());
