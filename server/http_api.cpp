@@ -298,13 +298,19 @@ struct HttpApi::Impl {
         .with_limit("rate_limit", api.options_.rate_limit);
   }
 
-  // The job, when it exists (404) and the caller may see it (403): its owner, or an admin.
+  // A job or sweep, when it exists (404) and the caller may see it (403): its owner, or an
+  // admin.
+  template <class Record>
+  static Record visible(const Caller& caller, std::optional<Record> record, const std::string& kind, std::int64_t id) {
+    const std::string what = kind + " " + std::to_string(id);
+    if (!record) throw ApiError(404, "no " + what);
+    if (!caller.admin && record->owner != caller.name)
+      throw ApiError(403, what + " belongs to another user; you can see and cancel your own");
+    return std::move(*record);
+  }
+
   static JobRecord must_find(HttpApi& api, const Caller& caller, std::int64_t id) {
-    auto job = api.store_.job(id);
-    if (!job) throw ApiError(404, job_not_found(id));
-    if (!caller.admin && job->owner != caller.name)
-      throw ApiError(403, "job " + std::to_string(id) + " belongs to another user; you can see and cancel your own");
-    return *job;
+    return visible(caller, api.store_.job(id), "job", id);
   }
 
   // --- jobs ---------------------------------------------------------------------------
@@ -465,13 +471,8 @@ struct HttpApi::Impl {
     return id;
   }
 
-  // The sweep, when it exists (404) and the caller may see it (403), as must_find.
   static SweepRecord must_find_sweep(HttpApi& api, const Caller& caller, std::int64_t id) {
-    auto s = api.store_.sweep(id);
-    if (!s) throw ApiError(404, "no sweep " + std::to_string(id));
-    if (!caller.admin && s->owner != caller.name)
-      throw ApiError(403, "sweep " + std::to_string(id) + " belongs to another user; you can see and cancel your own");
-    return *s;
+    return visible(caller, api.store_.sweep(id), "sweep", id);
   }
 
   static void submit_sweep(HttpApi& api, const Request& req, Response& res, const std::string&, const Caller& caller) {
