@@ -15,33 +15,36 @@ sweep() { "$bin" sweep "scripts/studies/$1.json" --out "$out/$1" --jobs "$jobs" 
 sweep fields-spheres
 
 # Friction in stage 2 only: the beds of fields-spheres (seeds 1, 2, 3: points 0, 1, 2,
-# packed at mu = 0.3), aligned at 0.2 T with another mu.
-mus="0.1 0.2 0.3 0.4 0.5 0.6 0.7 0.8 0.9"
-s2="$out/friction-stage2"
-mkdir -p "$s2"
-run_point() {  # mu seed
-  local dir="$s2/mu$1-seed$2"
-  [ -f "$dir/summary.json" ] && grep -q '"status": "completed"' "$dir/summary.json" && return
-  "$bin" run --preset paper-1.4T --set alignment.field_T=0.2 --set material.friction="$1" --set seed="$2" \
-    --packing "$out/fields-spheres/point-00$(($2 - 1))/packing.bin" --out "$dir" --quiet
-}
-for mu in $mus; do
-  for seed in 1 2 3; do
-    run_point "$mu" "$seed" &
-    while [ "$(jobs -r | wc -l)" -ge "$jobs" ]; do wait -n; done
-  done
-done
-wait
+# packed at mu = 0.3), aligned at 0.2 T (friction-stage2) and at 0.1 T
+# (friction-stage2-0.1T) with another mu.
 key() { sed -n "s/^ *\"$2\": \([^,]*\),\?$/\1/p" "$1/summary.json" | head -1; }
-{
-  echo "material.friction,n_jobs,n_succeeded,alpha_final_mean,alpha_final_std"
-  for mu in $mus; do
-    for seed in 1 2 3; do key "$s2/mu$mu-seed$seed" alpha_final; done |
-      awk -v mu="$mu" '{ s += $1; q += $1 * $1; n++ }
-        END { m = s / n; v = n > 1 ? (q - n * m * m) / (n - 1) : 0; if (v < 0) v = 0
-              printf "%s,%d,%d,%.17g,%.17g\n", mu, n, n, m, sqrt(v) }'
+stage2_study() {  # DIR FIELD_T MU...
+  local dir=$1 field=$2 mu seed
+  shift 2
+  mkdir -p "$dir"
+  for mu in "$@"; do
+    for seed in 1 2 3; do
+      local run="$dir/mu$mu-seed$seed"
+      [ -f "$run/summary.json" ] && grep -q '"status": "completed"' "$run/summary.json" && continue
+      "$bin" run --preset paper-1.4T --set alignment.field_T="$field" --set material.friction="$mu" --set seed="$seed" \
+        --packing "$out/fields-spheres/point-00$((seed - 1))/packing.bin" --out "$run" --quiet &
+      while [ "$(jobs -r | wc -l)" -ge "$jobs" ]; do wait -n; done
+    done
   done
-} > "$s2/sweep.csv"
+  wait
+  {
+    echo "material.friction,n_jobs,n_succeeded,alpha_final_mean,alpha_final_std"
+    for mu in "$@"; do
+      for seed in 1 2 3; do key "$dir/mu$mu-seed$seed" alpha_final; done |
+        awk -v mu="$mu" '{ s += $1; q += $1 * $1; n++ }
+          END { m = s / n; v = n > 1 ? (q - n * m * m) / (n - 1) : 0; if (v < 0) v = 0
+                printf "%s,%d,%d,%.17g,%.17g\n", mu, n, n, m, sqrt(v) }'
+    done
+  } > "$dir/sweep.csv"
+}
+s2="$out/friction-stage2"
+stage2_study "$s2" 0.2 0.0 0.1 0.2 0.3 0.4 0.5 0.6 0.7 0.8 0.9
+stage2_study "$out/friction-stage2-0.1T" 0.1 0.0 0.1 0.2 0.3 0.5 0.9
 for s in fields-dimers fields-rods friction; do sweep "$s"; done
 # The full friction sweep with mu = 0.3 from the field sweep (0.2 T, seed 1: point 3).
 mkdir -p "$out/friction-packed"
@@ -67,9 +70,12 @@ done
 "$bin" plot "packed and aligned at mu=$out/friction-packed/sweep.csv" "aligned at mu, packed at 0.3=$s2/sweep.csv" \
   --x material.friction --y alpha_final_mean --err alpha_final_std --out "$figs/alpha-friction.png" \
   --title "spheres at 0.2 T: alpha after 3 us against friction" --xlabel "mu" --ylabel "alpha_final"
+"$bin" plot "aligned at mu, packed at 0.3=$out/friction-stage2-0.1T/sweep.csv" --x material.friction --y alpha_final_mean \
+  --err alpha_final_std --out "$figs/alpha-friction-0.1T.png" --title "spheres at 0.1 T: alpha after 3 us against friction" \
+  --xlabel "mu" --ylabel "alpha_final"
 
 # The tables of docs/RESULTS.md, from the sweep.csv files.
-for t in fields-spheres fields-dimers fields-rods friction-packed friction-stage2; do
+for t in fields-spheres fields-dimers fields-rods friction-packed friction-stage2 friction-stage2-0.1T; do
   echo
   echo "$t:"
   awk -F, 'NR == 1 { printf "|"; for (i = 1; i <= NF; i++) printf " %s |", $i; printf "\n|"
@@ -79,13 +85,17 @@ for t in fields-spheres fields-dimers fields-rods friction-packed friction-stage
 done
 
 # The lubricant question: the mu at which alpha is 6 % above alpha(mu = 0.3), by linear
-# interpolation between the grid points of friction-stage2 (none when no point reaches it).
-awk -F, 'BEGIN { n = 0 } NR > 1 { mu[n] = $1; a[n] = $4; if ($1 + 0 == 0.3) base = $4; n++ }
-  END { target = 1.06 * base; found = ""
-        for (i = n - 1; i > 0; i--)
-          if ((a[i] - target) * (a[i - 1] - target) <= 0 && a[i] != a[i - 1]) {
-            found = mu[i] + (target - a[i]) * (mu[i - 1] - mu[i]) / (a[i - 1] - a[i]); break }
-        printf "\nalpha(0.3) = %.4f; 6 %% more is %.4f: ", base, target
-        if (found == "") print "no friction from 0.1 to 0.9 gives it"
-        else printf "mu = %.3f, %.0f %% below 0.3 (the paper: 14 %%, mu = 0.258)\n", found, 100 * (0.3 - found) / 0.3 }' \
-  "$s2/sweep.csv"
+# interpolation between the grid points of the stage-2 friction studies (none when no
+# point reaches it).
+for t in friction-stage2 friction-stage2-0.1T; do
+  printf "\n%s: " "$t"
+  awk -F, 'BEGIN { n = 0 } NR > 1 { mu[n] = $1; a[n] = $4; if ($1 + 0 == 0.3) base = $4; n++ }
+    END { target = 1.06 * base; found = ""
+          for (i = n - 1; i > 0; i--)
+            if ((a[i] - target) * (a[i - 1] - target) <= 0 && a[i] != a[i - 1]) {
+              found = mu[i] + (target - a[i]) * (mu[i - 1] - mu[i]) / (a[i - 1] - a[i]); break }
+          printf "alpha(0.3) = %.4f; 6 %% more is %.4f: ", base, target
+          if (found == "") print "no friction from " mu[0] " to " mu[n - 1] " gives it"
+          else printf "mu = %.3f, %.0f %% below 0.3 (the paper: 14 %%, mu = 0.258)\n", found, 100 * (0.3 - found) / 0.3 }' \
+    "$out/$t/sweep.csv"
+done
