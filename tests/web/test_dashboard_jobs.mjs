@@ -72,7 +72,8 @@ test('a job submitted through the form lands on its page and is followed until i
 
 test('the jobs table follows running jobs live, without a reload', async () => {
   const a = await t.d.submit({ ...SMALL, set: { ...SMALL.set, 'alignment.field_T': 0.5, name: 'half-tesla' } });
-  const b = await t.d.submit({ ...SMALL, set: { ...SMALL.set, name: 'one-tesla' } });
+  // b runs long enough (2 us of stage 2) for several progress events also on a busy machine.
+  const b = await t.d.submit({ ...SMALL, set: { ...SMALL.set, 'alignment.duration_us': 2, name: 'one-tesla' } });
   await t.d.waitState(a.id, 'running');
   await t.page.goto(`${t.d.url}/#/jobs`);
   await t.page.evaluate(() => { window.notReloaded = true; });
