@@ -46,12 +46,16 @@ s2="$out/friction-stage2"
 stage2_study "$s2" 0.2 0.0 0.1 0.2 0.3 0.4 0.5 0.6 0.7 0.8 0.9
 stage2_study "$out/friction-stage2-0.1T" 0.1 0.0 0.1 0.2 0.3 0.5 0.9
 for s in fields-dimers fields-rods friction; do sweep "$s"; done
-# The full friction sweep with mu = 0.3 from the field sweep (0.2 T, seed 1: point 3).
+# The full friction sweep with mu = 0.3 from the field sweep (0.2 T, seeds 1 and 2: points 3, 4).
 mkdir -p "$out/friction-packed"
 {
   head -1 "$out/friction/sweep.csv"
-  { tail -n +2 "$out/friction/sweep.csv"; printf '0.3,1,1,%s,\n' "$(key "$out/fields-spheres/point-003" alpha_final)"; } |
-    sort -t, -k1,1g
+  {
+    tail -n +2 "$out/friction/sweep.csv"
+    for p in 003 004; do key "$out/fields-spheres/point-$p" alpha_final; done |
+      awk '{ s += $1; q += $1 * $1; n++ } END { m = s / n; v = (q - n * m * m) / (n - 1); if (v < 0) v = 0
+                                               printf "0.3,%d,%d,%.17g,%.17g\n", n, n, m, sqrt(v) }'
+  } | sort -t, -k1,1g
 } > "$out/friction-packed/sweep.csv"
 
 # alpha(t) of the spheres at 0.1 ... 1.4 T (seed 1: every third point from 0).
@@ -80,7 +84,7 @@ for t in fields-spheres fields-dimers fields-rods friction-packed friction-stage
   echo "$t:"
   awk -F, 'NR == 1 { printf "|"; for (i = 1; i <= NF; i++) printf " %s |", $i; printf "\n|"
                      for (i = 1; i <= NF; i++) printf "---|"; printf "\n"; next }
-           { printf "|"; for (i = 1; i <= NF; i++) printf " %s |", (i >= NF - 1 && $i != "") ? sprintf("%.4f", $i) : $i
+           { printf "|"; for (i = 1; i <= NF; i++) printf " %s |", $i == "" || i < NF - 1 ? $i : sprintf(i == NF ? "%.2g" : "%.5g", $i)
              printf "\n" }' "$out/$t/sweep.csv"
 done
 
