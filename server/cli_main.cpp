@@ -856,7 +856,7 @@ int cmd_sweep(const std::vector<std::string>& argv) {
 
 // --- plots ----------------------------------------------------------------------------
 
-// A CSV file with a header row, cells as text (the project's files quote nothing).
+// A CSV file with a header row, cells as text (RFC 4180 quotes, as sweep.csv writes them).
 struct CsvTable {
   std::vector<std::string> columns;
   std::vector<std::vector<std::string>> rows;
@@ -870,16 +870,18 @@ struct CsvTable {
   }
 };
 
-std::vector<std::string> split_csv_line(const std::string& line) {
-  std::vector<std::string> cells;
-  std::size_t start = 0;
-  for (;;) {
-    const std::size_t comma = line.find(',', start);
-    cells.push_back(line.substr(start, comma - start));
-    if (comma == std::string::npos) break;
-    start = comma + 1;
+// The cells of one line; false when a quoted cell is not closed on it.
+bool split_csv_line(const std::string& line, std::vector<std::string>& cells) {
+  cells.assign(1, "");
+  bool quoted = false;
+  for (std::size_t i = 0; i < line.size(); ++i) {
+    const char c = line[i];
+    if (quoted && c == '"' && i + 1 < line.size() && line[i + 1] == '"') cells.back() += line[++i];
+    else if (c == '"') quoted = !quoted;
+    else if (c == ',' && !quoted) cells.emplace_back();
+    else cells.back() += c;
   }
-  return cells;
+  return !quoted;
 }
 
 CsvTable read_csv(const fs::path& file) {
@@ -889,7 +891,8 @@ CsvTable read_csv(const fs::path& file) {
   for (long n = 1; std::getline(in, line); ++n) {
     if (!line.empty() && line.back() == '\r') line.pop_back();
     if (line.empty()) continue;
-    std::vector<std::string> cells = split_csv_line(line);
+    std::vector<std::string> cells;
+    if (!split_csv_line(line, cells)) throw FileError(file, "line " + std::to_string(n) + " has a quote that is not closed");
     if (t.columns.empty()) {
       t.columns = std::move(cells);
       continue;

@@ -221,7 +221,15 @@ json sweep_table_json(const std::vector<SweepRow>& rows) {
 }
 
 void write_sweep_csv(std::ostream& os, const std::vector<SweepAxis>& axes, const std::vector<SweepRow>& rows) {
-  auto cell = [](const json& v) { return v.is_string() ? v.get<std::string>() : v.dump(); };
+  // RFC 4180: a cell with a comma, a quote or a line break (a string, or a list such as
+  // [0,0,1]) is quoted, its quotes doubled.
+  auto cell = [](const json& v) {
+    const std::string text = v.is_string() ? v.get<std::string>() : v.dump();
+    if (text.find_first_of(",\"\r\n") == std::string::npos) return text;
+    std::string quoted = "\"";
+    for (char c : text) quoted += c == '"' ? std::string("\"\"") : std::string(1, c);
+    return quoted + "\"";
+  };
   for (const auto& a : axes)
     if (a.path != "seed") os << a.path << ",";
   os << "n_jobs,n_succeeded,alpha_final_mean,alpha_final_std\n";

@@ -82,6 +82,12 @@ says "2 curves, 4 points"
 png_is "$WORK/plot/field.png" 640 400
 expect 0 "$M" plot "$WORK/sweep.csv" --x alignment.field_T --y alpha_final_mean --where particles.shape=rod --out "$WORK/plot/rod.png"
 says "1 curve, 2 points"
+printf 'alignment.field_direction,alignment.field_T,alpha_final_mean\n"[0,0,1]",0.1,0.5\n"[0,0,1]",1,0.9\n"[1,0,0]",1,0.8\n' > "$WORK/quoted.csv"
+expect 0 "$M" plot "$WORK/quoted.csv" --x alignment.field_T --y alpha_final_mean --group alignment.field_direction \
+  --where 'alignment.field_direction=[0,0,1]' --out "$WORK/plot/quoted.png"
+says "1 curve, 2 points"
+printf 'a,b\n"1,2\n' > "$WORK/open.csv"
+expect 3 "$M" plot "$WORK/open.csv" --x a --y b --out "$WORK/x.png"; says "line 2 has a quote that is not closed"
 expect 2 "$M" plot "$R/series.csv" --y nope --out "$WORK/x.png";  says 'has no column "nope"; its columns are t_s, step, alpha'
 expect 2 "$M" plot "$WORK/sweep.csv" --x particles.shape --y alpha_final_mean --out "$WORK/x.png"; says 'holds "sphere", not a number'
 expect 2 "$M" plot "$R/series.csv" --y alpha --logx --out "$WORK/x.png"; says "cannot be drawn on a logarithmic axis"

@@ -167,6 +167,19 @@ TEST(Sweep, TheTableAveragesOverSeedsWithTheSampleStandardDeviation) {
   EXPECT_EQ(second, "1.0,3,1,0.90000000000000002,");
 }
 
+TEST(Sweep, CsvCellsWithCommasOrQuotesAreQuoted) {
+  const std::vector<SweepAxis> axes = {{"alignment.field_direction", {json({0, 0, 1}), json({1, 0, 0})}},
+                                       {"name", {"plain", "say \"hi\", twice"}}};
+  const auto rows = sweep_table(axes, {{json({json({0, 0, 1}), "plain"}), 1, "succeeded", 0.5},
+                                       {json({json({1, 0, 0}), "say \"hi\", twice"}), 2, "queued", std::nullopt}});
+  std::ostringstream csv;
+  write_sweep_csv(csv, axes, rows);
+  EXPECT_EQ(csv.str(),
+            "alignment.field_direction,name,n_jobs,n_succeeded,alpha_final_mean,alpha_final_std\n"
+            "\"[0,0,1]\",plain,1,1,0.5,\n"
+            "\"[1,0,0]\",\"say \"\"hi\"\", twice\",1,0,,\n");
+}
+
 TEST(Sweep, WithoutASeedAxisEachPointIsARow) {
   const std::vector<SweepAxis> axes = {{"material.friction", {0.1, 0.3}}};
   const auto rows = sweep_table(axes, {{json({0.1}), 1, "succeeded", 0.8}, {json({0.3}), 2, "queued", std::nullopt}});
