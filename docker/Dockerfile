@@ -8,7 +8,7 @@
 FROM debian:bookworm AS build
 WORKDIR /src
 COPY scripts/install-deps.sh scripts/install-deps.sh
-RUN bash scripts/install-deps.sh && rm -rf /var/lib/apt/lists/*
+RUN bash scripts/install-deps.sh --build && rm -rf /var/lib/apt/lists/*
 COPY . .
 RUN bash scripts/build.sh -DMAGALIGN_TESTS=OFF -DMAGALIGN_BENCH=OFF
 

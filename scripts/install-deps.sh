@@ -2,23 +2,26 @@
 # Installs the Debian 12 packages magalign builds and tests with (as root). Skips the
 # package index update when everything is already there.
 #   bash scripts/install-deps.sh            build and test packages (README, scripts/test.sh)
+#   bash scripts/install-deps.sh --build    only what building needs (the build stage of
+#                                           docker/Dockerfile, which builds no tests)
 #   bash scripts/install-deps.sh --runtime  only what the built programs need to run (the
 #                                           slim stage of docker/Dockerfile)
 set -euo pipefail
 runtime=(libcpp-httplib0.11 libsqlite3-0 libssl3 libosmesa6 libpng16-16)
 build=(build-essential cmake pkg-config libeigen3-dev nlohmann-json3-dev
-       libcpp-httplib-dev libsqlite3-dev libssl-dev libosmesa6-dev libpng-dev
-       googletest libgtest-dev libbenchmark-dev chromium)
+       libcpp-httplib-dev libsqlite3-dev libssl-dev libosmesa6-dev libpng-dev)
+test=(googletest libgtest-dev libbenchmark-dev chromium)
 case "${1:-}" in
   --runtime) packages=("${runtime[@]}") ;;
-  "")
+  --build | "")
     packages=("${runtime[@]}" "${build[@]}")
+    [ -z "${1:-}" ] && packages+=("${test[@]}")
     # node 18 or later builds the dashboard's assets and drives the browser tests; Debian's
     # nodejs and npm only when there is no node yet.
     command -v node >/dev/null || packages+=(nodejs)
     command -v npm >/dev/null || packages+=(npm)
     ;;
-  *) echo "usage: $0 [--runtime]" >&2; exit 2 ;;
+  *) echo "usage: $0 [--build | --runtime]" >&2; exit 2 ;;
 esac
 missing=()
 for p in "${packages[@]}"; do
