@@ -65,7 +65,7 @@ for f in 0.1 0.2 0.3 0.5 0.7 1.0 1.4; do
   curves+=("$f T=$out/fields-spheres/point-$(printf %03d $((3 * i)))/series.csv")
   i=$((i + 1))
 done
-"$bin" plot "${curves[@]}" --y alpha --x-scale 1e6 --ymin 0.25 --ymax 1.02 --out "$figs/alpha-t-spheres.png" \
+"$bin" plot "${curves[@]}" --y alpha --x-scale 1e6 --ymin 0.1 --ymax 1.02 --out "$figs/alpha-t-spheres.png" \
   --title "1000 spheres, 3.4 g/cm3, mu = 0.3 (seed 1)" --xlabel "t (us) after the field is switched on" --ylabel "alpha"
 "$bin" plot "spheres=$out/fields-spheres/sweep.csv" "dimers=$out/fields-dimers/sweep.csv" \
   "rods of 3=$out/fields-rods/sweep.csv" --x alignment.field_T --y alpha_final_mean --err alpha_final_std --logx \
