@@ -18,6 +18,12 @@ sweep fields-spheres
 # packed at mu = 0.3), aligned at 0.2 T (friction-stage2) and at 0.1 T
 # (friction-stage2-0.1T) with another mu.
 key() { sed -n "s/^ *\"$2\": \([^,]*\),\?$/\1/p" "$1/summary.json" | head -1; }
+# A sweep.csv row from the alpha_final values on stdin: VALUE,n,n,mean,sample std.
+row() {
+  awk -v x="$1" '{ s += $1; q += $1 * $1; n++ }
+    END { m = s / n; v = n > 1 ? (q - n * m * m) / (n - 1) : 0; if (v < 0) v = 0
+          printf "%s,%d,%d,%.17g,%.17g\n", x, n, n, m, sqrt(v) }'
+}
 stage2_study() {  # DIR FIELD_T MU...
   local dir=$1 field=$2 mu seed
   shift 2
@@ -35,10 +41,7 @@ stage2_study() {  # DIR FIELD_T MU...
   {
     echo "material.friction,n_jobs,n_succeeded,alpha_final_mean,alpha_final_std"
     for mu in "$@"; do
-      for seed in 1 2 3; do key "$dir/mu$mu-seed$seed" alpha_final; done |
-        awk -v mu="$mu" '{ s += $1; q += $1 * $1; n++ }
-          END { m = s / n; v = n > 1 ? (q - n * m * m) / (n - 1) : 0; if (v < 0) v = 0
-                printf "%s,%d,%d,%.17g,%.17g\n", mu, n, n, m, sqrt(v) }'
+      for seed in 1 2 3; do key "$dir/mu$mu-seed$seed" alpha_final; done | row "$mu"
     done
   } > "$dir/sweep.csv"
 }
@@ -52,9 +55,7 @@ mkdir -p "$out/friction-packed"
   head -1 "$out/friction/sweep.csv"
   {
     tail -n +2 "$out/friction/sweep.csv"
-    for p in 003 004; do key "$out/fields-spheres/point-$p" alpha_final; done |
-      awk '{ s += $1; q += $1 * $1; n++ } END { m = s / n; v = (q - n * m * m) / (n - 1); if (v < 0) v = 0
-                                               printf "0.3,%d,%d,%.17g,%.17g\n", n, n, m, sqrt(v) }'
+    for p in 003 004; do key "$out/fields-spheres/point-$p" alpha_final; done | row 0.3
   } | sort -t, -k1,1g
 } > "$out/friction-packed/sweep.csv"
 

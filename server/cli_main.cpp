@@ -476,6 +476,29 @@ int drive(Simulation& sim, const RunContext& ctx) {
   return kExitDone;
 }
 
+// A fresh run's folder: created, stale results of an earlier run in it (checkpoint,
+// summary, frames) removed, as they would contradict this one, and the spec written.
+void start_result_folder(const RunContext& ctx) {
+  std::error_code ec;
+  fs::create_directories(ctx.dir, ec);
+  if (ec) throw FileError(ctx.dir, "cannot create the output folder: " + ec.message());
+  fs::remove(ctx.dir / "checkpoint.bin", ec);
+  fs::remove(ctx.dir / "summary.json", ec);
+  remove_frame_files(ctx.dir / "frames");
+  write_file_atomic(ctx.dir / "spec.json", spec_to_json(ctx.spec).dump(2) + "\n");
+}
+
+// What an interrupted run's summary knows: where its packing came from and how long it ran.
+void read_prior_summary(RunContext& ctx) {
+  const fs::path summary_path = ctx.dir / "summary.json";
+  std::error_code ec;
+  if (!fs::exists(summary_path, ec)) return;
+  const json old = json::parse(read_file(summary_path), nullptr, false);
+  if (!old.is_object()) return;
+  if (auto it = old.find("packing_source"); it != old.end() && it->is_string()) ctx.packing_source = it->get<std::string>();
+  if (auto it = old.find("wall_time_s"); it != old.end() && it->is_number()) ctx.prior_wall_s = it->get<double>();
+}
+
 int cmd_run(const std::vector<std::string>& argv) {
   const Args a = parse_args(argv, "run", {"--preset", "--set", "--packing", "--out", "--quiet", "--checkpoint-every"});
   if (!a.out) throw UsageError("'magalign run' needs --out DIR, the folder for the results");
@@ -501,16 +524,10 @@ int cmd_run(const std::vector<std::string>& argv) {
   }
 
   std::error_code ec;
-  fs::create_directories(ctx.dir, ec);
-  if (ec) throw FileError(ctx.dir, "cannot create the output folder: " + ec.message());
-  // Stale results of an earlier run in the same folder would contradict this one.
   if (fs::exists(ctx.dir / "checkpoint.bin", ec) && !ctx.quiet)
     std::cerr << "note: " << ctx.dir.string() << " held an unfinished run; starting afresh (use 'magalign resume "
               << ctx.dir.string() << "' to continue one instead)\n";
-  fs::remove(ctx.dir / "checkpoint.bin", ec);
-  fs::remove(ctx.dir / "summary.json", ec);
-  remove_frame_files(ctx.dir / "frames");
-  write_file_atomic(ctx.dir / "spec.json", spec_to_json(ctx.spec).dump(2) + "\n");
+  start_result_folder(ctx);
   return drive(*sim, ctx);
 }
 
@@ -530,17 +547,7 @@ int cmd_resume(const std::vector<std::string>& argv) {
                     "not found: nothing to resume (a checkpoint is written when a run is interrupted, or with "
                     "--checkpoint-every; a finished run removes it)");
   ctx.spec = parse_from({read_json_file(spec_path), spec_path.string()});
-  // The interrupted run's summary knows where its packing came from and how long it ran.
-  const fs::path summary_path = ctx.dir / "summary.json";
-  if (fs::exists(summary_path)) {
-    json old = json::parse(read_file(summary_path), nullptr, false);
-    if (old.is_object()) {
-      if (auto it = old.find("packing_source"); it != old.end() && it->is_string())
-        ctx.packing_source = it->get<std::string>();
-      if (auto it = old.find("wall_time_s"); it != old.end() && it->is_number())
-        ctx.prior_wall_s = it->get<double>();
-    }
-  }
+  read_prior_summary(ctx);
   const std::string blob = read_file(checkpoint_path);
   std::optional<Simulation> sim;
   try {
@@ -601,11 +608,11 @@ std::optional<double> number_from(const std::string& text, double lo) {
   return v;
 }
 
-int image_side(const char* flag, const std::string& value) {
-  auto v = whole_number(value, kMinImageSide, kMaxImageSide);
+int image_side(const char* flag, const std::string& value, int lo = kMinImageSide, int hi = kMaxImageSide) {
+  auto v = whole_number(value, lo, hi);
   if (!v)
-    throw UsageError(std::string(flag) + " must be a whole number of pixels from " + std::to_string(kMinImageSide) +
-                     " to " + std::to_string(kMaxImageSide) + ", got \"" + value + "\"");
+    throw UsageError(std::string(flag) + " must be a whole number of pixels from " + std::to_string(lo) + " to " +
+                     std::to_string(hi) + ", got \"" + value + "\"");
   return static_cast<int>(*v);
 }
 
@@ -763,17 +770,17 @@ int cmd_sweep(const std::vector<std::string>& argv) {
         std::error_code e;
         if (fs::exists(dir / "checkpoint.bin", e) && fs::exists(dir / "spec.json", e) &&
             json::parse(read_file(dir / "spec.json"), nullptr, false) == spec_to_json(p.spec)) {
+          read_prior_summary(ctx);
           sim.emplace(Simulation::resume(p.spec, read_file(dir / "checkpoint.bin")));
           how = "resumed";
         } else {
-          fs::create_directories(dir);
-          remove_frame_files(dir / "frames");
-          write_file_atomic(dir / "spec.json", spec_to_json(p.spec).dump(2) + "\n");
+          start_result_folder(ctx);
           const fs::path shared = p.packing_from ? point_dir(*p.packing_from) / "packing.bin" : fs::path();
           if (p.packing_from && fs::exists(shared, e)) {
             ctx.packing_source = fs::absolute(shared).lexically_normal().string();
-            sim.emplace(Simulation::from_packing(p.spec, read_file(shared)));
-            write_file_atomic(dir / "packing.bin", read_file(shared));
+            const std::string blob = read_file(shared);
+            sim.emplace(Simulation::from_packing(p.spec, blob));
+            write_file_atomic(dir / "packing.bin", blob);
             how = "from the packing of point " + std::to_string(*p.packing_from);
           } else {
             sim.emplace(p.spec);
@@ -918,10 +925,8 @@ double cell_number(const std::string& cell, const fs::path& file, const std::str
 
 std::optional<double> plot_number(const char* flag, const std::optional<std::string>& text) {
   if (!text) return std::nullopt;
-  char* end = nullptr;
-  const double v = std::strtod(text->c_str(), &end);
-  if (text->empty() || end != text->c_str() + text->size() || !std::isfinite(v))
-    throw UsageError(std::string(flag) + " needs a number, got \"" + *text + "\"");
+  const auto v = number_from(*text, -std::numeric_limits<double>::infinity());
+  if (!v) throw UsageError(std::string(flag) + " needs a number, got \"" + *text + "\"");
   return v;
 }
 
@@ -948,14 +953,8 @@ int cmd_plot(const std::vector<std::string>& argv) {
   o.title = a.title.value_or("");
   o.x_label = a.x_label.value_or(x_col);
   o.y_label = a.y_label.value_or(*a.y);
-  auto side = [](const char* flag, const std::optional<std::string>& v, int fallback) {
-    if (!v) return fallback;
-    const auto n = whole_number(*v, 320, 4096);
-    if (!n) throw UsageError(std::string(flag) + " must be a whole number of pixels from 320 to 4096, got \"" + *v + "\"");
-    return static_cast<int>(*n);
-  };
-  o.width = side("--width", a.width, o.width);
-  o.height = side("--height", a.height, o.height);
+  if (a.width) o.width = image_side("--width", *a.width, kMinPlotSide, kMaxPlotSide);
+  if (a.height) o.height = image_side("--height", *a.height, kMinPlotSide, kMaxPlotSide);
 
   std::vector<PlotSeries> curves;
   for (const std::string& arg : a.positional) {

@@ -102,8 +102,9 @@ double PlotArea::py(double y) const { return bottom - (y - y_lo) / (y_hi - y_lo)
 
 Plot draw_plot(const std::vector<PlotSeries>& series, const PlotOptions& o) {
   for (const auto& [name, v] : {std::pair{"width", o.width}, std::pair{"height", o.height}})
-    if (v < 320 || v > 4096)
-      throw std::invalid_argument(std::string("the plot's ") + name + " must be from 320 to 4096 pixels, got " + std::to_string(v));
+    if (v < kMinPlotSide || v > kMaxPlotSide)
+      throw std::invalid_argument(std::string("the plot's ") + name + " must be from " + std::to_string(kMinPlotSide) +
+                                  " to " + std::to_string(kMaxPlotSide) + " pixels, got " + std::to_string(v));
   if (o.y_min && o.y_max && !(*o.y_min < *o.y_max))
     throw std::invalid_argument("the y range must have its minimum below its maximum");
 
@@ -158,6 +159,13 @@ Plot draw_plot(const std::vector<PlotSeries>& series, const PlotOptions& o) {
   Plot plot{Canvas::blank(o.width, o.height, kBackground), a};
   Canvas c{plot.image};
   const double axis_w = std::max(1, s / 2 + 1);
+  auto outline = [&](double x0, double y0, double x1, double y1, double w) {
+    c.line(x0, y0, x1, y0, w, kInk);
+    c.line(x0, y1, x1, y1, w, kInk);
+    c.line(x0, y0, x0, y1, w, kInk);
+    c.line(x1, y0, x1, y1, w, kInk);
+  };
+  auto marked = [&](const PlotSeries& sr) { return o.markers.value_or(sr.x.size() <= kMarkersUpTo || !sr.err.empty()); };
 
   // Grid and ticks.
   for (const Tick& t : xt) {
@@ -193,7 +201,7 @@ Plot draw_plot(const std::vector<PlotSeries>& series, const PlotOptions& o) {
       if (have_prev && clip(x0, y0, x1, y1, box[0], box[1], box[2], box[3])) c.line(x0, y0, x1, y1, 1.5 * s + 0.5, colour);
       px0 = px, py0 = py, have_prev = true;
     }
-    const bool marks = o.markers.value_or(sr.x.size() <= kMarkersUpTo || !sr.err.empty());
+    const bool marks = marked(sr);
     for (std::size_t i = 0; i < sr.x.size(); ++i) {
       if (!std::isfinite(sr.x[i]) || !std::isfinite(sr.y[i])) continue;
       const double px = a.px(sr.x[i]), py = a.py(sr.y[i]);
@@ -208,10 +216,7 @@ Plot draw_plot(const std::vector<PlotSeries>& series, const PlotOptions& o) {
   }
 
   // The box over the curves' ends, then labels and title.
-  c.line(a.left, a.top, a.right, a.top, axis_w, kInk);
-  c.line(a.left, a.bottom, a.right, a.bottom, axis_w, kInk);
-  c.line(a.left, a.top, a.left, a.bottom, axis_w, kInk);
-  c.line(a.right, a.top, a.right, a.bottom, axis_w, kInk);
+  outline(a.left, a.top, a.right, a.bottom, axis_w);
   if (!o.title.empty()) c.text(a.left, 8 * s, o.title, kInk, s + 1);
   if (!o.y_label.empty()) c.text(std::max(2 * s, a.left - y_label_w - 9 * s), a.top - line - 2 * s, o.y_label, kInk, s);
   if (!o.x_label.empty())
@@ -226,11 +231,12 @@ Plot draw_plot(const std::vector<PlotSeries>& series, const PlotOptions& o) {
     for (std::size_t k : shown) label_w = std::max(label_w, text_width(series[k].label, s));
     const int swatch = 20 * s, pad = 6 * s, row = line + 2 * s;
     const int w = pad * 3 + swatch + label_w, h = pad * 2 + row * static_cast<int>(shown.size()) - 2 * s;
+    auto corner_x = [&](int corner) { return corner % 2 ? a.right - 8 * s - w : a.left + 8 * s; };
+    auto corner_y = [&](int corner) { return corner / 2 ? a.bottom - 8 * s - h : a.top + 8 * s; };
     int best = 0;
     std::size_t best_count = std::numeric_limits<std::size_t>::max();
     for (int corner = 0; corner < 4; ++corner) {
-      const int x0 = corner % 2 ? a.right - 8 * s - w : a.left + 8 * s;
-      const int y0 = corner / 2 ? a.bottom - 8 * s - h : a.top + 8 * s;
+      const int x0 = corner_x(corner), y0 = corner_y(corner);
       std::size_t count = 0;
       for (const PlotSeries& sr : series)
         for (std::size_t i = 0; i < sr.x.size(); ++i)
@@ -240,20 +246,16 @@ Plot draw_plot(const std::vector<PlotSeries>& series, const PlotOptions& o) {
           }
       if (count < best_count) best_count = count, best = corner;
     }
-    const int x0 = best % 2 ? a.right - 8 * s - w : a.left + 8 * s;
-    const int y0 = best / 2 ? a.bottom - 8 * s - h : a.top + 8 * s;
+    const int x0 = corner_x(best), y0 = corner_y(best);
     c.fill(x0, y0, x0 + w, y0 + h, kBackground);
-    c.line(x0, y0, x0 + w, y0, 1, kInk);
-    c.line(x0, y0 + h, x0 + w, y0 + h, 1, kInk);
-    c.line(x0, y0, x0, y0 + h, 1, kInk);
-    c.line(x0 + w, y0, x0 + w, y0 + h, 1, kInk);
+    outline(x0, y0, x0 + w, y0 + h, 1);
     for (std::size_t r = 0; r < shown.size(); ++r) {
       const int y = y0 + pad + static_cast<int>(r) * row;
       const Rgb colour = plot_colour(shown[r]);
       const double mid = y + 3.5 * s;
       c.line(x0 + pad, mid, x0 + pad + swatch, mid, 1.5 * s + 0.5, colour);
       const PlotSeries& sr = series[shown[r]];
-      if (o.markers.value_or(sr.x.size() <= kMarkersUpTo || !sr.err.empty())) c.disc(x0 + pad + swatch / 2.0, mid, 3.5 * s, colour);
+      if (marked(sr)) c.disc(x0 + pad + swatch / 2.0, mid, 3.5 * s, colour);
       c.text(x0 + 2 * pad + swatch, y, sr.label, kInk, s);
     }
   }

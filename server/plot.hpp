@@ -18,8 +18,10 @@ struct PlotSeries {
   std::vector<double> err;  // empty, or one ± half-length per point (drawn as error bars)
 };
 
+inline constexpr int kMinPlotSide = 320, kMaxPlotSide = 4096;  // pixels
+
 struct PlotOptions {
-  int width = 1200, height = 800;  // 320 ... 4096 pixels
+  int width = 1200, height = 800;  // kMinPlotSide ... kMaxPlotSide
   std::string title, x_label, y_label;
   bool log_x = false;
   std::optional<double> y_min, y_max;  // the data's range (with a margin) when not given
