@@ -5,6 +5,7 @@ add_executable(test_core
   test_engine.cpp
   test_simulation.cpp
   test_clump.cpp
+  test_model.cpp
 )
 target_link_libraries(test_core PRIVATE magalign_core GTest::gtest_main)
 gtest_discover_tests(test_core DISCOVERY_TIMEOUT 60)

@@ -20,10 +20,6 @@ void expect_vec_near(const Vec3& a, const Vec3& b, double tol, const char* what)
                                  << b.transpose();
 }
 
-TEST(DipoleDipole, MomentMagnitudeOfTheSpec) {
-  EXPECT_NEAR(kM, 5.84e-13, 0.01e-13);  // SPEC §1: "about 5.84e-13 A m^2"
-}
-
 TEST(DipoleDipole, HeadToTailAttracts) {
   const double r = 1.3 * kD;
   const Vec3 m(0, 0, kM);

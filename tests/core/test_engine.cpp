@@ -255,12 +255,12 @@ struct Collision {
   double duration, restitution;
 };
 
-Collision head_on(const Model& m, double v, double dt) {
+Collision head_on(const Model& m, double v, double dt, const Vec3& centre = kCentre) {
   State s = empty_state(m);
   const double R = m.sphere_radius[0];
   const double gap0 = 0.01 * kD;
-  s.x[0] = kCentre - Vec3(R + 0.5 * gap0, 0, 0);
-  s.x[1] = kCentre + Vec3(R + 0.5 * gap0, 0, 0);
+  s.x[0] = centre - Vec3(R + 0.5 * gap0, 0, 0);
+  s.x[1] = centre + Vec3(R + 0.5 * gap0, 0, 0);
   s.v[0] = Vec3(0.5 * v, 0, 0);
   s.v[1] = Vec3(-0.5 * v, 0, 0);
   Engine e(m, s, false, false);
@@ -334,20 +334,28 @@ TEST(EngineCollision, RestitutionWithStrongNormalDampingMatchesRK4) {
 }
 
 TEST(EngineCollision, DefaultNormalDampingIsPracticallyElastic) {
-  const Model m = collision_model();
+  Model m = collision_model();
   ASSERT_EQ(m.contact.gamma_n, 5e7);
   const double v = 2.0;
   // The integrator alone changes e by up to ~4e-5 per impact at 50 steps per contact and
-  // ~2e-7 at 400 (either sign, by the phase of the first touch in a step): resolve finely.
-  const Collision c = head_on(m, v, pair_contact_time(m, v) / 400);
-  const double ref = rk4_restitution(m.contact.kn, m.contact.gamma_n, m.sphere_radius[0] / 2,
-                                     m.body_mass[0] / 2, v);
-  std::printf("Table 1 gamma_n: restitution %.12f (RK4 %.12f, 1 - e = %.3g)\n", c.restitution,
-              ref, 1 - c.restitution);
-  EXPECT_GT(c.restitution, 0.999999);
-  EXPECT_LE(c.restitution, 1.0 + 1e-6);
+  // ~2e-7 at 400 (either sign, by the phase of the first touch in a step), far more than
+  // the dashpot takes. The same impact without the dashpot, from the same start, carries the
+  // same integrator error: the difference of the two is what the dashpot took.
+  const double dt = pair_contact_time(m, v) / 400;
+  // Near x = 0, where a step's displacement is resolved to 1e-11 of itself (at kCentre only
+  // to 3e-10, which adds noise of the dashpot's size).
+  const Vec3 centre(1.5 * kD, 50 * kD, 50 * kD);
+  const Collision damped = head_on(m, v, dt, centre);
+  m.contact.gamma_n = 0;
+  const Collision elastic = head_on(m, v, dt, centre);
+  const double ref = rk4_restitution(m.contact.kn, 5e7, m.sphere_radius[0] / 2, m.body_mass[0] / 2, v);
+  std::printf("Table 1 gamma_n: restitution %.12f, undamped %.12f: the dashpot took %.4g (RK4 1 - e = %.4g)\n",
+              damped.restitution, elastic.restitution, elastic.restitution - damped.restitution, 1 - ref);
+  EXPECT_GT(damped.restitution, 0.999999);
+  EXPECT_LE(damped.restitution, 1.0 + 1e-6);
+  ASSERT_GT(1 - ref, 0);
+  EXPECT_NEAR((elastic.restitution - damped.restitution) / (1 - ref), 1.0, 0.03);  // measured 1e-3
 }
-
 
 // A wall is a partner of infinite mass and radius: a sphere dropped on the floor stays in
 // contact for the Hertz time with R_eff = R, m_eff = m.

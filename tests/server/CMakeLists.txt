@@ -2,8 +2,10 @@ add_executable(test_server
   test_spec_json.cpp
   test_presets.cpp
   test_result_files.cpp
+  test_regression.cpp
 )
 target_link_libraries(test_server PRIVATE magalign_service GTest::gtest_main)
+target_compile_definitions(test_server PRIVATE MAGALIGN_FIXTURES="${CMAKE_CURRENT_SOURCE_DIR}/fixtures")
 gtest_discover_tests(test_server)
 
 # The command-line tool driven from outside (exit codes, files, interrupt and resume).

@@ -76,28 +76,33 @@ expect 3 "$M" run "${TINY[@]}" --packing "$WORK/none.bin" --out "$WORK/y" --quie
 expect 3 "$M" resume "$R";       says "nothing to resume"
 expect 3 "$M" resume "$WORK/nowhere"
 
-# Interrupt a longer run, resume it, and compare with an uninterrupted one.
+# Interrupt a longer run in stage 2, resume it, and compare with an uninterrupted one. The
+# interrupt comes once stage 2's first frame is written: 4 us of stage 2 take about a
+# hundred thousand steps (seconds), so the run is always still going.
 LONG=("${TINY[@]}" --set alignment.duration_us=4)
 expect 0 "$M" run "${LONG[@]}" --out "$WORK/ref" --quiet
 I="$WORK/interrupted"
 "$M" run "${LONG[@]}" --out "$I" --quiet >"$WORK/out" 2>&1 &
 pid=$!
-sleep 0.5
+for _ in $(seq 600); do
+  [ -e "$I/frames/frame-0000000000.bin" ] || ! kill -0 "$pid" 2>/dev/null && break
+  sleep 0.05
+done
 kill -INT "$pid"
 wait "$pid"
 rc=$?
 if [ "$rc" -eq 130 ]; then
   says "continue with: magalign resume"
+  says "interrupted in stage alignment"
   [ -s "$I/checkpoint.bin" ] || fail "interrupted run wrote no checkpoint.bin"
   grep -q '"status": "cancelled"' "$I/summary.json" || fail "interrupted summary status"
   expect 0 "$M" resume "$I" --quiet
   cmp -s "$WORK/ref/series.csv" "$I/series.csv" || fail "resumed series.csv differs from the uninterrupted run"
   cmp -s "$WORK/ref/packing_series.csv" "$I/packing_series.csv" || fail "resumed packing_series.csv differs"
   [ -e "$I/checkpoint.bin" ] && fail "resumed run left checkpoint.bin"
-elif [ "$rc" -eq 0 ]; then
-  echo "note: the run finished before the interrupt; resume not exercised"
 else
-  fail "interrupted run exited $rc"
+  fail "the interrupted run exited $rc, expected 130 (interrupted)"
+  sed 's/^/    /' "$WORK/out"
 fi
 
 # A blow-up is a result: exit 1, summary written with the reason.

@@ -246,13 +246,29 @@ TEST_F(WorkersTest, AFailedRunEndsFailedWithItsReasonAndThePoolRunsOn) {
   expect_matches(good, ref);
 }
 
+// Younger than its window, the meter divides by its age; older, by the window; amounts
+// older than the window drop out.
 TEST(RateMeter, AveragesOverTheWindow) {
-  RateMeter m(10);
-  EXPECT_EQ(m.per_second(), 0);
-  m.add(1000);
+  using Clock = std::chrono::steady_clock;
+  const auto before = Clock::now();
+  RateMeter young(10);
+  const auto made = Clock::now();
+  EXPECT_EQ(young.per_second(), 0);
+  young.add(1000);
   std::this_thread::sleep_for(20ms);
-  EXPECT_GT(m.per_second(), 0);
-  EXPECT_LE(m.per_second(), 1000 / 0.02);
+  const auto t0 = Clock::now();
+  const double rate = young.per_second();
+  const auto t1 = Clock::now();
+  auto seconds = [](auto a, auto b) { return std::chrono::duration<double>(b - a).count(); };
+  EXPECT_GE(rate, 1000 / seconds(before, t1));
+  EXPECT_LE(rate, 1000 / seconds(made, t0));
+
+  RateMeter old(0.2);
+  std::this_thread::sleep_for(220ms);
+  old.add(1000);
+  EXPECT_EQ(old.per_second(), 1000 / 0.2);
+  std::this_thread::sleep_for(220ms);
+  EXPECT_EQ(old.per_second(), 0) << "an amount older than the window still counts";
 }
 
 }  // namespace
