@@ -818,6 +818,15 @@ const std::vector<HttpApi::Impl::Route>& HttpApi::Impl::routes() {
   return all;
 }
 
+std::vector<HttpApi::RouteInfo> HttpApi::route_table() {
+  std::vector<RouteInfo> out;
+  for (const Impl::Route& r : Impl::routes()) {
+    RouteInfo& info = out.emplace_back(RouteInfo{r.pattern, {}});
+    for (const auto& [method, handler] : r.methods) info.methods.push_back(method);
+  }
+  return out;
+}
+
 void HttpApi::install(httplib::Server& server) {
   HttpApi& api = *this;
   // A request without Content-Length or Transfer-Encoding has no body (RFC 9112 §6.3), but

@@ -9,6 +9,7 @@
 #include <memory>
 #include <optional>
 #include <string>
+#include <vector>
 
 #include "event_hub.hpp"
 #include "http_metrics.hpp"
@@ -55,6 +56,14 @@ class HttpApi {
   void install(httplib::Server& server);
   // From now on POST /jobs answers 503.
   void set_shutting_down() { shutting_down_ = true; }
+
+  // The route table as docs/api.md and openapi.json must name it: each route's pattern
+  // ("/api/v1/jobs/{id}") and methods.
+  struct RouteInfo {
+    std::string pattern;
+    std::vector<std::string> methods;
+  };
+  static std::vector<RouteInfo> route_table();
 
   struct Impl;
 

@@ -48,6 +48,12 @@ find_package(PNG REQUIRED)
 target_link_libraries(test_jobs PRIVATE magalign_jobs SQLite::SQLite3 PNG::PNG GTest::gtest_main)
 gtest_discover_tests(test_jobs PROPERTIES TIMEOUT 120)
 
+# The REST layer's route table against openapi.json and the route headings of docs/api.md.
+add_executable(test_http test_http_routes.cpp)
+target_compile_definitions(test_http PRIVATE MAGALIGN_API_DOC="${PROJECT_SOURCE_DIR}/docs/api.md")
+target_link_libraries(test_http PRIVATE magalign_http GTest::gtest_main)
+gtest_discover_tests(test_http)
+
 # Pictures: colour map, font, frame files, scenes, the OSMesa renderer and PNG; then
 # `magalign render` on a tiny run, driven from outside.
 find_package(PNG REQUIRED)

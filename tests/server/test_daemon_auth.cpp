@@ -1,5 +1,7 @@
 // magalignd end to end with several users: tokens and the 401/403 rules, quotas, the
 // fair-share order, rate limits, security headers, and a backup taken while jobs run.
+#include <algorithm>
+#include <cctype>
 #include <set>
 
 #include "daemon_harness.hpp"
@@ -43,6 +45,51 @@ DaemonOptions with_auth(int n_workers = 1, std::vector<std::string> extra = {}) 
 bool is_401(const Reply& r) {
   return is_error(r, 401) && r.header("WWW-Authenticate").rfind("Bearer", 0) == 0;
 }
+
+// One request of the API on one job or sweep: the method and the path, parameters filled in.
+struct Operation {
+  std::string method, path;
+};
+
+// Every operation of the served OpenAPI paths on the job or sweep of these ids ({n}: the
+// first snapshot); deletes last, as they end the job.
+std::vector<Operation> operations_on(const json& paths, std::int64_t job, std::int64_t sweep) {
+  static const std::set<std::string> methods = {"get", "put", "post", "delete", "options", "head", "patch", "trace"};
+  const std::vector<std::pair<std::string, std::string>> ids = {{"/jobs/{id}", "/jobs/" + std::to_string(job)},
+                                                                {"/sweeps/{id}", "/sweeps/" + std::to_string(sweep)}};
+  std::vector<Operation> ops;
+  for (const auto& [pattern, item] : paths.items()) {
+    if (pattern.find('{') == std::string::npos) continue;
+    std::string path = pattern;
+    for (const auto& [from, to] : ids)
+      if (path.rfind(from, 0) == 0) path.replace(0, from.size(), to);
+    if (const auto n = path.find("{n}"); n != std::string::npos) path.replace(n, 3, "0");
+    if (path.find('{') != std::string::npos) {
+      ADD_FAILURE() << pattern << " has a parameter that names neither a job nor a sweep nor a snapshot";
+      continue;
+    }
+    for (const auto& [method, op] : item.items())
+      if (methods.count(method)) {
+        std::string m = method;
+        std::transform(m.begin(), m.end(), m.begin(), [](unsigned char c) { return std::toupper(c); });
+        ops.push_back({m, path});
+      }
+  }
+  std::stable_partition(ops.begin(), ops.end(), [](const Operation& op) { return op.method != "DELETE"; });
+  return ops;
+}
+
+Reply send(Daemon& d, const std::string& token, const Operation& op) {
+  d.token = token;
+  httplib::Request req;
+  req.method = op.method;
+  req.path = kApi + op.path;
+  return to_reply(d.client()->send(req));
+}
+
+// Past the owner check: answered, or refused only for the job's state (409: it has
+// finished, so it cannot be cancelled).
+bool answered(const Reply& r) { return r.status / 100 == 2 || r.status == 409; }
 
 class DaemonAuth : public DaemonTest {};
 
@@ -109,6 +156,51 @@ TEST_F(DaemonAuth, TokensOwnersAdminsAndRevoke) {
   EXPECT_EQ(list.find(alice.substr(21)), std::string::npos) << "no secret in the list";
   EXPECT_EQ(magalignd(d, {"user", "add", "Not/A/Name"}), 2);
   EXPECT_EQ(magalignd(d, {"user", "add", "bob"}), 1) << "names are unique";
+}
+
+// Every route with a job or sweep id, as the daemon's OpenAPI document lists them (held
+// equal to the route table by test_http), so a route added later is checked here too.
+TEST_F(DaemonAuth, EveryRouteOfAJobOrSweepIsItsOwnersAndAdminsOnly) {
+  Daemon& d = start_daemon(with_auth(2));
+  const std::string alice = add_user(d, "alice"), bob = add_user(d, "bob"), root = add_user(d, "root", {"--admin"});
+  d.token = alice;
+  const auto job = d.submit(small_spec("job"));
+  const Reply sweep = d.post_json("/sweeps", {{"base", long_spec("sw")}, {"axes", {{{"path", "seed"}, {"values", {1}}}}}});
+  ASSERT_EQ(sweep.status, 201) << describe(sweep);
+  const std::int64_t sweep_id = sweep.j.value("id", 0);
+  ASSERT_EQ(d.wait_finished(job).value("state", ""), "succeeded");
+  d.wait_state(sweep.j["jobs"][0].value("id", 0), "running");
+  ASSERT_FALSE(d.get("/jobs/" + std::to_string(job) + "/snapshots").j["snapshots"].empty());
+  const Reply doc = d.get("/openapi.json");
+  ASSERT_EQ(doc.status, 200) << describe(doc);
+  const auto ops = operations_on(doc.j["paths"], job, sweep_id);
+  ASSERT_GE(ops.size(), 12u) << "docs/api.md has 10 operations on a job and 2 on a sweep";
+
+  // What bob could change: whether alice's job is still there and her sweep still runs.
+  const auto alices = [&] {
+    d.token = alice;
+    const Reply j = d.get("/jobs/" + std::to_string(job)), s = d.get("/sweeps/" + std::to_string(sweep_id));
+    return "job " + std::to_string(j.status) + " " + j.j.value("state", "") + ", sweep " + std::to_string(s.status) +
+           " " + s.j.value("state", "");
+  };
+  const std::string untouched = "job 200 succeeded, sweep 200 running";
+  ASSERT_EQ(alices(), untouched);
+  for (const Operation& op : ops) {
+    EXPECT_TRUE(is_error(send(d, bob, op), 403)) << "bob: " << op.method << " " << op.path;
+    EXPECT_EQ(alices(), untouched) << "after bob's " << op.method << " " << op.path;
+  }
+  for (const Operation& op : operations_on(doc.j["paths"], 987654, 987654))
+    EXPECT_TRUE(is_error(send(d, bob, op), 404)) << "no such job or sweep: " << op.method << " " << op.path;
+  for (const Operation& op : ops) {
+    if (op.method != "GET") continue;
+    const Reply r = send(d, root, op);
+    EXPECT_TRUE(answered(r)) << "an admin: " << op.method << " " << op.path << ": " << describe(r);
+  }
+  for (const Operation& op : ops) {
+    const Reply r = send(d, alice, op);
+    EXPECT_TRUE(answered(r)) << "alice: " << op.method << " " << op.path << ": " << describe(r);
+  }
+  EXPECT_NE(alices(), untouched) << "alice's own cancel and delete do change them";
 }
 
 TEST_F(DaemonAuth, JobsFromBeforeAuthHaveNoOwnerAndOnlyAdminsSeeThem) {

@@ -1,7 +1,5 @@
 // magalignd end to end: health, metrics, the OpenAPI document, static files and the
 // command line (flags, exit codes, the listening line), against docs/api.md.
-#include <regex>
-#include <set>
 #include <thread>
 
 #include "daemon_harness.hpp"
@@ -137,7 +135,8 @@ TEST_F(DaemonService, AnEventStreamHoldsOneHttpThreadTheRestAnswer) {
   EXPECT_GE(stream.events.size(), 2u);
 }
 
-TEST_F(DaemonService, OpenApiDocumentHasEveryRoute) {
+// Served as OpenAPI 3; that its paths are the route table, test_http checks.
+TEST_F(DaemonService, ServesTheOpenApiDocument) {
   Daemon& d = start_daemon();
   const Reply r = d.get("/openapi.json");
   ASSERT_EQ(r.status, 200) << describe(r);
@@ -145,30 +144,7 @@ TEST_F(DaemonService, OpenApiDocumentHasEveryRoute) {
   ASSERT_TRUE(r.j["openapi"].is_string());
   EXPECT_EQ(r.j["openapi"].get<std::string>().rfind("3.", 0), 0u) << r.j["openapi"];
   EXPECT_TRUE(r.j["info"].is_object());
-  ASSERT_TRUE(r.j["paths"].is_object());
-  // Paths may be written under /api/v1 or relative to a server URL ending in /api/v1;
-  // a path parameter may have any name.
-  std::map<std::string, std::set<std::string>> have;
-  const std::regex param(R"(\{[^}]*\})");
-  for (const auto& [p, item] : r.j["paths"].items()) {
-    std::string key = std::regex_replace(p, param, "{id}");
-    if (key.rfind(kApi, 0) == 0) key.erase(0, kApi.size());
-    for (const auto& [m, op] : item.items()) {
-      have[key].insert(m);
-      if (m == "get" || m == "post" || m == "delete") {
-        EXPECT_TRUE(op.is_object() && op.contains("responses")) << m << " " << p << " has no responses";
-      }
-    }
-  }
-  const std::vector<std::pair<std::string, std::string>> routes = {
-      {"/jobs", "post"},          {"/jobs", "get"},          {"/jobs/{id}", "get"},
-      {"/jobs/{id}/cancel", "post"}, {"/jobs/{id}", "delete"}, {"/jobs/{id}/series", "get"},
-      {"/jobs/{id}/packing", "get"}, {"/jobs/{id}/events", "get"}, {"/presets", "get"},
-      {"/health", "get"},         {"/metrics", "get"},       {"/openapi.json", "get"},
-      {"/jobs/{id}/summary", "get"}, {"/jobs/{id}/snapshots", "get"}, {"/jobs/{id}/snapshots/{id}.png", "get"},
-      {"/jobs/{id}/render.png", "get"}, {"/sweeps", "get"}, {"/sweeps", "post"}, {"/sweeps/{id}", "get"},
-      {"/sweeps/{id}/cancel", "post"}, {"/me", "get"}};
-  for (const auto& [p, m] : routes) EXPECT_TRUE(have[p].count(m)) << "no " << m << " " << p << " in the OpenAPI paths";
+  EXPECT_TRUE(r.j["paths"].is_object());
 }
 
 TEST_F(DaemonService, ServesStaticFilesFromTheWebRootOnly) {
