@@ -623,7 +623,9 @@ struct HttpApi::Impl {
     for (auto f = frames.begin(); f != frames.end(); ++f)
       if (std::abs(f->t_s - t) < std::abs(nearest->t_s - t) || std::isinf(t)) nearest = f;
     res.set_header("X-Frame-Step", std::to_string(nearest->step));
-    res.set_header("X-Frame-Time-S", std::to_string(nearest->t_s));
+    std::string t_text;  // shortest round trip: std::to_string's six decimals read 0 below 0.5 us
+    put_number(t_text, nearest->t_s);
+    res.set_header("X-Frame-Time-S", t_text);
     send_png(res, wait_picture(ask_render(api, id, nearest->step, o, false)));
   }
 

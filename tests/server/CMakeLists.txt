@@ -10,7 +10,8 @@ gtest_discover_tests(test_server)
 add_test(NAME cli_end_to_end COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/test_cli.sh $<TARGET_FILE:magalign>)
 
 # magalignd end to end: the real daemon on a free loopback port with a temporary database,
-# driven over HTTP against docs/api.md. Only where the daemon target exists.
+# driven over HTTP against docs/api.md, and what `magalign render` draws, read back from
+# its pixels. Only where the daemon target exists.
 if(TARGET magalignd)
   find_package(PkgConfig REQUIRED)
   pkg_check_modules(E2E_HTTPLIB REQUIRED IMPORTED_TARGET cpp-httplib)
@@ -22,7 +23,12 @@ if(TARGET magalignd)
     test_daemon_snapshots.cpp
     test_daemon_sweeps.cpp
     test_daemon_auth.cpp
+    test_render_cli_pictures.cpp
+    # The colour map alone (plain data, no core headers): picture_pixels.hpp reads the
+    # pictures' spheres back through it.
+    ${PROJECT_SOURCE_DIR}/server/colour_map.cpp
   )
+  target_include_directories(test_daemon PRIVATE ${PROJECT_SOURCE_DIR}/server)
   target_compile_definitions(test_daemon PRIVATE
     MAGALIGND_PATH="$<TARGET_FILE:magalignd>"
     MAGALIGN_CLI_PATH="$<TARGET_FILE:magalign>")

@@ -422,6 +422,19 @@ inline json small_spec(const std::string& name = "t", double duration_us = 0.2, 
               {"packing", {{"settle_max_us", 20}}},
               {"alignment", {{"field_T", 1.0}, {"duration_us", duration_us}}}};
 }
+// A small job whose moments end almost all along the field (alpha 0.99 from about 0.5 at
+// t = 0), for the tests of what pictures show: a bed of two or three layers, which turns
+// more freely than small_spec's six, and a field far above the paper's so that it turns
+// within 0.1 us. Frames at t = 0, 0.025, 0.05, 0.075 and 0.1 us; about 2 s of wall time.
+inline json aligned_spec(const std::string& name = "aligned") {
+  return json{{"name", name},
+              {"seed", 3},
+              {"particles", {{"count", 60}}},
+              {"container", {{"side_d", 6}, {"initial_height_d", 10}}},
+              {"packing", {{"settle_max_us", 5}}},
+              {"alignment", {{"field_T", 100.0}, {"duration_us", 0.1}}},
+              {"output", {{"snapshot_count", 4}}}};
+}
 // A job that runs for a long while (about 20 s here with the default), to be caught while
 // running and then cancelled: a slow or loaded machine only gives more room.
 inline json long_spec(const std::string& name = "long", double duration_us = 30) {

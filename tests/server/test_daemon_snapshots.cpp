@@ -1,9 +1,12 @@
 // magalignd end to end: the frames of stage 2 and their pictures (docs/api.md,
-// "Snapshots"): the list with t and alpha, the stored PNGs, pictures drawn on demand, and
-// a 400 naming the parameter for every bad one.
+// "Snapshots"): the list with t and alpha, the stored PNGs and what they show, pictures
+// drawn on demand of the nearest frame, and a 400 naming the parameter for every bad one.
+#include <cstdio>
 #include <thread>
+#include <tuple>
 
 #include "daemon_harness.hpp"
+#include "picture_pixels.hpp"
 #include "png_reader.hpp"
 
 namespace e2e {
@@ -30,6 +33,29 @@ json snapshot_spec(int count) {
     return ::testing::AssertionFailure() << "not a PNG: " << e.what();
   }
   return ::testing::AssertionSuccess();
+}
+
+// A time for the query, to the last bit.
+std::string t_query(double t_s) {
+  char buf[40];
+  std::snprintf(buf, sizeof buf, "%.17g", t_s);
+  return buf;
+}
+
+// The finished aligned_spec job's frames, once every picture is drawn.
+json rendered_snapshots(Daemon& d, std::int64_t id) {
+  Reply list;
+  const bool drawn = poll_until(
+      [&] {
+        list = d.get(id_path(id, "/snapshots"));
+        if (list.status != 200 || list.j["snapshots"].empty()) return false;
+        for (const auto& s : list.j["snapshots"])
+          if (!s.value("rendered", false)) return false;
+        return true;
+      },
+      30s);
+  EXPECT_TRUE(drawn) << describe(list);
+  return list.j["snapshots"];
 }
 
 class DaemonSnapshots : public DaemonTest {};
@@ -99,6 +125,84 @@ TEST_F(DaemonSnapshots, RenderDrawsTheNearestFrameOnDemandAtTheAskedSize) {
   EXPECT_EQ(c.header("X-Frame-Step"), step_of(2));
   // The same frame and options give the same picture.
   EXPECT_EQ(d.get(id_path(id, "/render.png?t=0.03e-6&view=front&width=320&height=200")).body, a.body);
+}
+
+// docs/rendering.md: spheres coloured by cos phi on viridis. Read back from the pixels, the
+// pictures of a bed that the field turns from alpha 0.5 to 0.99 show it: each snapshot's
+// mean cos phi is its frame's alpha, and the last is the map's yellow end.
+TEST_F(DaemonSnapshots, EachPictureShowsItsFramesAlignmentAndTheLastTheMapsAlignedEnd) {
+  Daemon& d = start_daemon();
+  const auto id = d.submit(aligned_spec());
+  const json job = d.wait_finished(id);
+  ASSERT_EQ(job.value("state", ""), "succeeded") << job.dump().substr(0, 1000);
+  const json snaps = rendered_snapshots(d, id);
+  ASSERT_EQ(snaps.size(), 5u) << snaps.dump();
+  const double alpha_first = snaps.front().value("alpha", 0.0), alpha_last = snaps.back().value("alpha", 0.0);
+  ASSERT_LT(alpha_first, 0.6);
+  ASSERT_GT(alpha_last, 0.98) << "the run no longer ends aligned; the checks below need it";
+  EXPECT_DOUBLE_EQ(alpha_last, job["summary"].value("alpha_final", 0.0));
+
+  std::vector<picture_pixels::SphereColours> read;
+  for (std::size_t i = 0; i < snaps.size(); ++i) {
+    SCOPED_TRACE("snapshot " + std::to_string(i));
+    const Reply png = d.raw_get(snaps[i].value("url", ""));
+    ASSERT_TRUE(is_png(png, 512, 512));
+    read.push_back(picture_pixels::read_spheres(png.body));
+    const auto& r = read.back();
+    EXPECT_GT(r.sphere_pixels, 512 * 512 / 20) << r.describe();  // the bed covers about a sixth
+    EXPECT_GT(r.legend_x, 512 * 3 / 4) << "no colour bar on the right: " << r.describe();
+    EXPECT_NEAR(r.mean_cos_phi(), snaps[i].value("alpha", 0.0), 0.08) << r.describe();
+  }
+  EXPECT_NEAR(read.back().mean_cos_phi() - read.front().mean_cos_phi(), alpha_last - alpha_first, 0.08);
+  EXPECT_LT(read.front().share_at_least(0.9), 0.5) << read.front().describe();
+  EXPECT_GT(read.back().share_at_least(0.9), 0.9) << read.back().describe();
+
+  // Without the legend, drawn on demand: the same.
+  const Reply bare = d.get(id_path(id, "/render.png?legend=0&width=400&height=300"));
+  ASSERT_TRUE(is_png(bare, 400, 300));
+  EXPECT_EQ(bare.header("X-Frame-Step"), std::to_string(snaps.back().value("step", -1)));
+  const auto r = picture_pixels::read_spheres(bare.body);
+  EXPECT_EQ(r.legend_x, -1) << r.describe();
+  EXPECT_GT(r.sphere_pixels, 400 * 300 / 20) << r.describe();
+  EXPECT_NEAR(r.mean_cos_phi(), alpha_last, 0.08) << r.describe();
+  EXPECT_GT(r.share_at_least(0.9), 0.9) << r.describe();
+}
+
+// render.png?t= draws the frame nearest t: between two frames, the picture of the nearer one,
+// pixel for pixel the same as its snapshot (the same view and size) or as asking for its
+// time exactly, and not the other's.
+TEST_F(DaemonSnapshots, RenderBetweenTwoFramesDrawsTheNearerOne) {
+  Daemon& d = start_daemon();
+  const auto id = d.submit(aligned_spec());
+  ASSERT_EQ(d.wait_finished(id).value("state", ""), "succeeded");
+  const json snaps = rendered_snapshots(d, id);
+  ASSERT_EQ(snaps.size(), 5u) << snaps.dump();
+  const auto t_of = [&](int i) { return snaps[i].value("t_s", 0.0); };
+  const auto snapshot = [&](int i) { return png_reader::decode_png(d.raw_get(snaps[i].value("url", "")).body); };
+  const auto render = [&](double t_s, const std::string& options) {
+    const Reply r = d.get(id_path(id, "/render.png?t=" + t_query(t_s) + options));
+    EXPECT_EQ(r.status, 200) << describe(r);
+    return r;
+  };
+  using picture_pixels::differing_pixels;
+
+  // Frames 1 and 2 (alpha about 0.86 and 0.97): a third of the way from one to the other.
+  for (const auto& [nearer, other, t_s] : {std::tuple{1, 2, t_of(1) + (t_of(2) - t_of(1)) / 3},
+                                           std::tuple{2, 1, t_of(2) - (t_of(2) - t_of(1)) / 3}}) {
+    SCOPED_TRACE("t = " + t_query(t_s) + " s, nearer frame " + std::to_string(nearer));
+    const Reply between = render(t_s, "&width=512&height=512");
+    EXPECT_EQ(between.header("X-Frame-Step"), std::to_string(snaps[nearer].value("step", -1)));
+    EXPECT_DOUBLE_EQ(std::stod(between.header("X-Frame-Time-S")), t_of(nearer));
+    const auto picture = png_reader::decode_png(between.body);
+    EXPECT_EQ(differing_pixels(picture, snapshot(nearer)), 0);
+    EXPECT_GT(differing_pixels(picture, snapshot(other)), 1000);
+    EXPECT_NEAR(picture_pixels::read_spheres(picture).mean_cos_phi(), snaps[nearer].value("alpha", 0.0), 0.04);
+
+    const std::string bare = "&view=front&width=300&height=200&legend=0";
+    const auto bare_between = png_reader::decode_png(render(t_s, bare).body);
+    EXPECT_EQ(differing_pixels(bare_between, png_reader::decode_png(render(t_of(nearer), bare).body)), 0);
+    EXPECT_GT(differing_pixels(bare_between, png_reader::decode_png(render(t_of(other), bare).body)), 500);
+  }
 }
 
 TEST_F(DaemonSnapshots, EveryBadRenderParameterIsA400NamingIt) {
