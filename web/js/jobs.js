@@ -1,6 +1,7 @@
-// The jobs table: filter by state; running jobs follow their event streams, and the list is
-// read again on every state change and every few seconds (new jobs, queued ones starting).
-import { apiJson, jobStreams } from './api.js';
+// The jobs table: filter by state; unfinished jobs follow their event streams (so a queued
+// job's start arrives as its own state event), and the list is read again on every state
+// change and every few seconds (new jobs).
+import { apiJson, jobStreams, serially } from './api.js';
 import { announce, isFinal, fmtDuration, fmtNumber, fmtTime, h, progressBar, stateBadge, sweepLink } from './dom.js';
 
 const STATES = ['queued', 'running', 'succeeded', 'failed', 'cancelled'];
@@ -41,15 +42,16 @@ export async function jobsView(main, route, signal) {
   const follow = jobStreams(signal, (id, name, data) => {
     const job = jobs.get(id);
     if (!job || (name !== 'state' && name !== 'progress')) return;
+    const was = job.state;
     Object.assign(job, { state: data.state, stage: data.stage, progress: data.progress, alpha: data.alpha });
     fill(job);
-    if (name === 'state') {
-      if (isFinal(data.state)) announce(`Job ${id} ${data.state}`);
-      refresh().catch(() => {});
-    }
+    if (name !== 'state') return;
+    if (isFinal(data.state)) announce(`Job ${id} ${data.state}`);
+    // A stream's first event repeats the state the list showed: only a change calls for it again.
+    if (data.state !== was) refresh().catch(() => {});
   });
 
-  async function refresh() {
+  const refresh = serially(async () => {
     const list = await apiJson(`/api/v1/jobs?limit=${LIMIT}${state ? `&state=${state}` : ''}`, { signal });
     body.removeAttribute('aria-busy');
     if (list.total === 0) {
@@ -64,8 +66,12 @@ export async function jobsView(main, route, signal) {
     if (order.length !== tbody.rows.length || order.some((tr, i) => tbody.rows[i] !== tr)) tbody.replaceChildren(...order);
     if (!body.contains(table)) body.replaceChildren(table, note);
     note.textContent = list.total > list.jobs.length ? `The newest ${list.jobs.length} of ${list.total}.` : '';
-    for (const j of list.jobs) if (j.state === 'running') follow(j.id);
-  }
+    // Running jobs first, then queued ones about in the order they start (docs/api.md, fair
+    // share): with more than the streams allow, those that move soonest are followed.
+    list.jobs.filter((j) => !isFinal(j.state))
+      .sort((x, y) => (y.state === 'running') - (x.state === 'running') || y.priority - x.priority || x.id - y.id)
+      .forEach((j) => follow(j.id));
+  });
 
   await refresh();
   const timer = setInterval(() => refresh().catch(() => {}), 5000);
