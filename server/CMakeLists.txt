@@ -8,6 +8,10 @@ add_library(magalign_service STATIC
   result_files.cpp
   job_submission.cpp
   sweep.cpp
+  frame_file.cpp
+  run_driver.cpp
+  result_folder.cpp
+  csv_table.cpp
 )
 target_include_directories(magalign_service PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(magalign_service PUBLIC magalign_core nlohmann_json::nlohmann_json)
@@ -18,7 +22,6 @@ find_package(PkgConfig REQUIRED)
 find_package(PNG REQUIRED)
 pkg_check_modules(OSMESA REQUIRED IMPORTED_TARGET osmesa)
 add_library(magalign_render STATIC
-  frame_file.cpp
   colour_map.cpp
   bitmap_font.cpp
   canvas.cpp
@@ -49,6 +52,7 @@ add_library(magalign_jobs STATIC
   job_queue.cpp
   event_hub.cpp
   workers.cpp
+  store_sink.cpp
   job_json.cpp
   daemon_config.cpp
   render_service.cpp

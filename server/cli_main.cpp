@@ -19,14 +19,17 @@
 #include <thread>
 #include <vector>
 
+#include "csv_table.hpp"
 #include "frame_file.hpp"
 #include "plot.hpp"
 #include "presets.hpp"
 #include "renderer.hpp"
 #include "result_files.hpp"
+#include "result_folder.hpp"
 #include "scene.hpp"
 #include "simulation.hpp"
 #include "spec_json.hpp"
+#include "run_driver.hpp"
 #include "sweep.hpp"
 
 #ifndef MAGALIGN_VERSION
@@ -368,22 +371,23 @@ class ProgressReport {
 
 // --- running --------------------------------------------------------------------------
 
-struct RunContext {
-  fs::path dir;
-  Spec spec;
-  std::optional<std::string> packing_source;  // set: stage 1 was skipped, packing read from here
-  bool quiet = false;
-  double checkpoint_every_s = 0;
-  double prior_wall_s = 0;  // wall time of the run before it was interrupted
-};
+// The result folder, with the progress bar and Ctrl-C.
+class CliSink : public FolderSink {
+ public:
+  CliSink(const fs::path& dir, const Spec& spec, bool quiet) : FolderSink(ResultFolder(dir), spec), bar_(quiet) {}
+  void progress(const Progress& p) override {
+    FolderSink::progress(p);
+    bar_.update(p);
+  }
+  bool stop_requested() override { return g_stop_requested.load(); }
+  void end(const RunOutcome& o, const Simulation& sim) override {
+    bar_.finish();
+    FolderSink::end(o, sim);
+  }
 
-void write_series(const fs::path& dir, const Simulation& sim) {
-  std::ostringstream alignment, packing;
-  write_series_csv(alignment, sim.series(Stage::alignment));
-  write_series_csv(packing, sim.series(Stage::packing));
-  write_file_atomic(dir / "series.csv", alignment.str());
-  write_file_atomic(dir / "packing_series.csv", packing.str());
-}
+ private:
+  ProgressReport bar_;
+};
 
 std::string g3(double x) {
   char buf[32];
@@ -391,173 +395,105 @@ std::string g3(double x) {
   return buf;
 }
 
-int drive(Simulation& sim, const RunContext& ctx) {
-  install_stop_handlers();
-  ProgressReport progress(ctx.quiet);
-  std::optional<FileError> hook_error;  // a write in a hook failed: stop, then report it
-
-  Hooks hooks;
-  hooks.stop_requested = [&] { return g_stop_requested.load() || hook_error.has_value(); };
-  hooks.on_progress = [&](const Progress& p) { progress.update(p); };
-  hooks.progress_every_s = ProgressReport::kIntervalS;
-  hooks.on_packing = [&](const std::string& blob) {
-    if (ctx.packing_source) return;
-    try {
-      write_file_atomic(ctx.dir / "packing.bin", blob);
-    } catch (const FileError& e) {
-      hook_error = e;
-    }
-  };
-  hooks.on_frame = [&](const Frame& f) {
-    try {
-      write_frame_file(ctx.dir / "frames", f);
-    } catch (const FileError& e) {
-      hook_error = e;
-    }
-  };
-  if (ctx.checkpoint_every_s > 0) {
-    hooks.checkpoint_every_s = ctx.checkpoint_every_s;
-    hooks.on_checkpoint = [&](const std::string& blob) {
-      try {
-        write_file_atomic(ctx.dir / "checkpoint.bin", blob);
-      } catch (const FileError& e) {
-        hook_error = e;
-      }
-    };
+// A set-up error with what to do about it.
+UsageError setup_error(const RunSetupError& e, const std::string& from) {
+  switch (e.from) {
+    case RunSetupError::From::spec:
+      return UsageError(std::string("cannot set up the run: ") + e.what() + "; check the spec");
+    case RunSetupError::From::packing:
+      return UsageError("cannot start from the packing " + from + ": " + e.what() +
+                        "; use the spec the packing was made with (spec.json beside it) or drop --packing");
+    case RunSetupError::From::checkpoint:
+      break;
   }
+  return UsageError("cannot resume from " + from + ": " + e.what() +
+                    "; spec.json and checkpoint.bin must come from the same run (start it again with 'magalign run')");
+}
 
-  const auto t0 = std::chrono::steady_clock::now();
-  const RunResult result = sim.run(hooks);
-  const double wall_s = ctx.prior_wall_s + std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-  progress.finish();
-
-  json summary = summary_to_json(sim.summary(), ctx.spec, wall_s);
-  summary.update(run_result_to_json(result));
-  if (ctx.packing_source) summary["packing_source"] = *ctx.packing_source;
-  const std::string dir = ctx.dir.string();
-
-  // Everything below writes files; a FileError goes to main (exit 3).
-  write_series(ctx.dir, sim);
-  if (result.status == RunStatus::cancelled) {
-    write_file_atomic(ctx.dir / "checkpoint.bin", sim.checkpoint());
-    write_file_atomic(ctx.dir / "summary.json", summary.dump(2) + "\n");
-    if (hook_error) throw *hook_error;
-    std::cerr << "interrupted in stage " << stage_name(result.stage) << " at step " << result.step
-              << "; the state is saved in " << (ctx.dir / "checkpoint.bin").string() << "\n"
-              << "continue with: magalign resume " << dir << "\n";
+// Runs into the folder and says how it ended; the exit code.
+int drive(OpenedRun& run, const fs::path& dir, const Spec& spec, bool quiet, double checkpoint_every_s) {
+  install_stop_handlers();
+  CliSink sink(dir, spec, quiet);
+  RunOptions options;
+  options.progress_every_s = ProgressReport::kIntervalS;
+  options.checkpoint_every_s = checkpoint_every_s;
+  const RunOutcome o = drive_run(run, sink, options);  // a FileError goes to main (exit 3)
+  const RunResult& r = o.result;
+  const ResultFolder& f = sink.folder();
+  if (r.status == RunStatus::cancelled) {
+    std::cerr << "interrupted in stage " << stage_name(r.stage) << " at step " << r.step << "; the state is saved in "
+              << f.checkpoint_file().string() << "\n"
+              << "continue with: magalign resume " << dir.string() << "\n";
     return kExitInterrupted;
   }
-  write_file_atomic(ctx.dir / "summary.json", summary.dump(2) + "\n");
-  if (hook_error) throw *hook_error;
-  if (result.status == RunStatus::failed) {
-    std::cerr << "error: the run failed in stage " << stage_name(result.stage) << " at step " << result.step << ": "
-              << result.reason << "\n"
-              << "  the series so far and summary.json (status \"failed\") are in " << dir << "\n";
-    const bool packing = result.stage == Stage::packing;
-    const auto& dt = packing ? ctx.spec.packing.dt_s : ctx.spec.alignment.dt_s;
+  if (r.status == RunStatus::failed) {
+    std::cerr << "error: the run failed in stage " << stage_name(r.stage) << " at step " << r.step << ": " << r.reason
+              << "\n"
+              << "  the series so far and summary.json (status \"failed\") are in " << dir.string() << "\n";
+    const bool packing = r.stage == Stage::packing;
+    const auto& dt = packing ? spec.packing.dt_s : spec.alignment.dt_s;
     const char* key = packing ? "packing.dt_s" : "alignment.dt_s";
     if (dt)
       std::cerr << "  " << key << " is set to " << *dt << " s: try a smaller value, or \"auto\"\n";
     else
       std::cerr << "  a smaller time step usually helps: raise numerics.contact_steps (now "
-                << ctx.spec.numerics.contact_steps << "), or set " << key << " below the auto value in summary.json\n";
+                << spec.numerics.contact_steps << "), or set " << key << " below the auto value in summary.json\n";
     return kExitFailed;
   }
-  std::error_code ec;
-  fs::remove(ctx.dir / "checkpoint.bin", ec);  // finished: nothing left to resume
-  if (!ctx.quiet) {
-    const Summary& s = sim.summary();
+  if (!quiet) {
+    const Summary& s = o.summary;
     std::cout << "done: alpha " << g3(s.alpha_initial) << " -> " << g3(s.alpha_final) << " (max " << g3(s.alpha_max)
-              << ") after " << g3(s.alignment_time_s * 1e6) << " us at " << g3(ctx.spec.alignment.field_T) << " T";
+              << ") after " << g3(s.alignment_time_s * 1e6) << " us at " << g3(spec.alignment.field_T) << " T";
     if (s.t90_s >= 0) std::cout << ", t90 " << g3(s.t90_s * 1e6) << " us";
-    std::cout << "; bed packing fraction " << g3(s.packing_fraction_bed) << "; wall time " << clock_text(wall_s)
-              << "\nresults in " << dir << "\n";
+    std::cout << "; bed packing fraction " << g3(s.packing_fraction_bed) << "; wall time " << clock_text(o.wall_s)
+              << "\nresults in " << dir.string() << "\n";
   }
   return kExitDone;
-}
-
-// A fresh run's folder: created, stale results of an earlier run in it (checkpoint,
-// summary, frames) removed, as they would contradict this one, and the spec written.
-void start_result_folder(const RunContext& ctx) {
-  std::error_code ec;
-  fs::create_directories(ctx.dir, ec);
-  if (ec) throw FileError(ctx.dir, "cannot create the output folder: " + ec.message());
-  fs::remove(ctx.dir / "checkpoint.bin", ec);
-  fs::remove(ctx.dir / "summary.json", ec);
-  remove_frame_files(ctx.dir / "frames");
-  write_file_atomic(ctx.dir / "spec.json", spec_to_json(ctx.spec).dump(2) + "\n");
-}
-
-// What an interrupted run's summary knows: where its packing came from and how long it ran.
-void read_prior_summary(RunContext& ctx) {
-  const fs::path summary_path = ctx.dir / "summary.json";
-  std::error_code ec;
-  if (!fs::exists(summary_path, ec)) return;
-  const json old = json::parse(read_file(summary_path), nullptr, false);
-  if (!old.is_object()) return;
-  if (auto it = old.find("packing_source"); it != old.end() && it->is_string()) ctx.packing_source = it->get<std::string>();
-  if (auto it = old.find("wall_time_s"); it != old.end() && it->is_number()) ctx.prior_wall_s = it->get<double>();
 }
 
 int cmd_run(const std::vector<std::string>& argv) {
   const Args a = parse_args(argv, "run", {"--preset", "--set", "--packing", "--out", "--quiet", "--checkpoint-every"});
   if (!a.out) throw UsageError("'magalign run' needs --out DIR, the folder for the results");
-  const SpecSource src = load_spec_json(a, "run");
-  RunContext ctx;
-  ctx.spec = parse_from(src);
-  ctx.dir = *a.out;
-  ctx.quiet = a.quiet;
-  ctx.checkpoint_every_s = a.checkpoint_every_s;
-
-  std::string packing_blob;
+  const Spec spec = parse_from(load_spec_json(a, "run"));
+  RunStart start;
   if (a.packing) {
-    packing_blob = read_file(*a.packing);
-    ctx.packing_source = fs::absolute(*a.packing).lexically_normal().string();
+    start.packing = read_file(*a.packing);
+    start.packing_source = fs::absolute(*a.packing).lexically_normal().string();
   }
-  std::optional<Simulation> sim;
+  std::optional<OpenedRun> run;
   try {
-    sim.emplace(a.packing ? Simulation::from_packing(ctx.spec, packing_blob) : Simulation(ctx.spec));
-  } catch (const std::invalid_argument& e) {
-    if (!a.packing) throw UsageError(std::string("cannot set up the run: ") + e.what() + "; check the spec");
-    throw UsageError("cannot start from the packing " + *a.packing + ": " + e.what() +
-                     "; use the spec the packing was made with (spec.json beside it) or drop --packing");
+    run.emplace(open_run(spec, start));
+  } catch (const RunSetupError& e) {
+    throw setup_error(e, a.packing.value_or(""));
   }
-
   std::error_code ec;
-  if (fs::exists(ctx.dir / "checkpoint.bin", ec) && !ctx.quiet)
-    std::cerr << "note: " << ctx.dir.string() << " held an unfinished run; starting afresh (use 'magalign resume "
-              << ctx.dir.string() << "' to continue one instead)\n";
-  start_result_folder(ctx);
-  return drive(*sim, ctx);
+  if (fs::exists(ResultFolder(*a.out).checkpoint_file(), ec) && !a.quiet)
+    std::cerr << "note: " << *a.out << " held an unfinished run; starting afresh (use 'magalign resume " << *a.out
+              << "' to continue one instead)\n";
+  return drive(*run, *a.out, spec, a.quiet, a.checkpoint_every_s);
 }
 
 int cmd_resume(const std::vector<std::string>& argv) {
   const Args a = parse_args(argv, "resume", {"--quiet", "--checkpoint-every"});
   if (a.positional.size() != 1) throw UsageError("'magalign resume' needs exactly one DIR, the --out of the run");
-  RunContext ctx;
-  ctx.dir = a.positional[0];
-  ctx.quiet = a.quiet;
-  ctx.checkpoint_every_s = a.checkpoint_every_s;
-  const fs::path spec_path = ctx.dir / "spec.json";
-  const fs::path checkpoint_path = ctx.dir / "checkpoint.bin";
-  if (!fs::exists(spec_path))
-    throw FileError(spec_path, "not found; is " + ctx.dir.string() + " the --out folder of a run?");
-  if (!fs::exists(checkpoint_path))
-    throw FileError(checkpoint_path,
+  const ResultFolder folder(a.positional[0]);
+  const auto spec_json = folder.spec_json();
+  if (!spec_json)
+    throw FileError(folder.spec_file(), "not found; is " + folder.dir().string() + " the --out folder of a run?");
+  RunStart start;
+  start.checkpoint = folder.checkpoint();
+  if (!start.checkpoint)
+    throw FileError(folder.checkpoint_file(),
                     "not found: nothing to resume (a checkpoint is written when a run is interrupted, or with "
                     "--checkpoint-every; a finished run removes it)");
-  ctx.spec = parse_from({read_json_file(spec_path), spec_path.string()});
-  read_prior_summary(ctx);
-  const std::string blob = read_file(checkpoint_path);
-  std::optional<Simulation> sim;
+  const Spec spec = parse_from({*spec_json, folder.spec_file().string()});
+  std::optional<OpenedRun> run;
   try {
-    sim.emplace(Simulation::resume(ctx.spec, blob));
-  } catch (const std::invalid_argument& e) {
-    throw UsageError("cannot resume from " + checkpoint_path.string() + ": " + e.what() +
-                     "; spec.json and checkpoint.bin must come from the same run (start it again with "
-                     "'magalign run')");
+    run.emplace(open_run(spec, start));
+  } catch (const RunSetupError& e) {
+    throw setup_error(e, folder.checkpoint_file().string());
   }
-  return drive(*sim, ctx);
+  return drive(*run, folder.dir(), spec, a.quiet, a.checkpoint_every_s);
 }
 
 int cmd_validate(const std::vector<std::string>& argv) {
@@ -708,15 +644,6 @@ int cmd_render(const std::vector<std::string>& argv) {
 
 // --- sweeps ---------------------------------------------------------------------------
 
-// A point's result folder holds a finished run of exactly this spec.
-bool finished_run_of(const fs::path& dir, const Spec& spec) {
-  std::error_code ec;
-  if (!fs::exists(dir / "summary.json", ec) || !fs::exists(dir / "spec.json", ec)) return false;
-  const json stored = json::parse(read_file(dir / "spec.json"), nullptr, false);
-  const json summary = json::parse(read_file(dir / "summary.json"), nullptr, false);
-  return stored == spec_to_json(spec) && summary.is_object() && summary.value("status", "") == "completed";
-}
-
 int cmd_sweep(const std::vector<std::string>& argv) {
   const Args a = parse_args(argv, "sweep", {"--out", "--jobs", "--quiet"});
   if (a.positional.size() != 1) throw UsageError("'magalign sweep' takes one SWEEP.json");
@@ -752,49 +679,47 @@ int cmd_sweep(const std::vector<std::string>& argv) {
   // The points that pack their own bed first, then those that start from one; each phase
   // on `threads` threads. A point whose packing source failed packs its own.
   std::vector<int> codes(n, kExitDone);
+  std::vector<std::optional<double>> alpha(n);  // of the points that completed
+  std::vector<std::string> why(n);              // of the points that failed
   std::vector<std::optional<FileError>> file_errors(n);
   std::atomic<std::size_t> done{0};
   std::mutex print;
   auto run_point = [&](std::size_t i) {
     const SweepPoint& p = sweep.points[i];
-    const fs::path dir = point_dir(i);
+    const ResultFolder folder(point_dir(i));
     const auto t0 = std::chrono::steady_clock::now();
     std::string how = "kept";
     try {
-      if (!finished_run_of(dir, p.spec)) {
-        RunContext ctx;
-        ctx.spec = p.spec;
-        ctx.dir = dir;
-        ctx.quiet = true;
-        std::optional<Simulation> sim;
+      if (folder.holds_finished_run_of(p.spec)) {
+        alpha[i] = folder.summary()->value("alpha_final", 0.0);
+      } else {
+        // The point's own checkpoint if it is of this spec, else the shared bed if there is one.
+        RunStart start;
+        if (folder.spec_json() == spec_to_json(p.spec)) start.checkpoint = folder.checkpoint();
+        const ResultFolder source = p.packing_from ? ResultFolder(point_dir(*p.packing_from)) : folder;
         std::error_code e;
-        if (fs::exists(dir / "checkpoint.bin", e) && fs::exists(dir / "spec.json", e) &&
-            json::parse(read_file(dir / "spec.json"), nullptr, false) == spec_to_json(p.spec)) {
-          read_prior_summary(ctx);
-          sim.emplace(Simulation::resume(p.spec, read_file(dir / "checkpoint.bin")));
-          how = "resumed";
-        } else {
-          start_result_folder(ctx);
-          const fs::path shared = p.packing_from ? point_dir(*p.packing_from) / "packing.bin" : fs::path();
-          if (p.packing_from && fs::exists(shared, e)) {
-            ctx.packing_source = fs::absolute(shared).lexically_normal().string();
-            const std::string blob = read_file(shared);
-            sim.emplace(Simulation::from_packing(p.spec, blob));
-            write_file_atomic(dir / "packing.bin", blob);
-            how = "from the packing of point " + std::to_string(*p.packing_from);
-          } else {
-            sim.emplace(p.spec);
-            how = "packed";
-          }
+        if (!start.checkpoint && p.packing_from && fs::exists(source.packing_file(), e)) {
+          start.packing = read_file(source.packing_file());
+          start.packing_source = fs::absolute(source.packing_file()).lexically_normal().string();
         }
-        codes[i] = drive(*sim, ctx);
+        OpenedRun run = open_run(p.spec, start);
+        how = run.kind == StartKind::resumed        ? "resumed"
+              : run.kind == StartKind::from_packing ? "from the packing of point " + std::to_string(*p.packing_from)
+                                                    : "packed";
+        install_stop_handlers();
+        CliSink sink(folder.dir(), p.spec, true);
+        const RunOutcome o = drive_run(run, sink);
+        why[i] = o.result.reason;
+        codes[i] = o.result.status == RunStatus::completed ? kExitDone
+                   : o.result.status == RunStatus::failed  ? kExitFailed
+                                                           : kExitInterrupted;
+        if (codes[i] == kExitDone) alpha[i] = o.summary.alpha_final;
       }
     } catch (const FileError& e) {
       file_errors[i] = e;
       codes[i] = kExitFile;
-    } catch (const std::invalid_argument& e) {
-      std::lock_guard lock(print);
-      std::cerr << "point " << i << ": cannot set up the run: " << e.what() << "\n";
+    } catch (const RunSetupError& e) {
+      why[i] = std::string("cannot set up the run: ") + e.what();
       codes[i] = kExitFailed;
     }
     const std::size_t k = ++done;
@@ -802,11 +727,12 @@ int cmd_sweep(const std::vector<std::string>& argv) {
     std::lock_guard lock(print);
     std::cerr << "[" << k << "/" << n << "] point " << i << " (" << p.spec.name << "): ";
     if (codes[i] == kExitDone) {
-      const json s = json::parse(read_file(dir / "summary.json"), nullptr, false);
-      std::cerr << "alpha_final " << g3(s.value("alpha_final", 0.0)) << ", " << how << ", "
+      std::cerr << "alpha_final " << g3(*alpha[i]) << ", " << how << ", "
                 << clock_text(std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count()) << "\n";
     } else {
-      std::cerr << (codes[i] == kExitInterrupted ? "interrupted" : codes[i] == kExitFile ? "file error" : "failed")
+      std::cerr << (codes[i] == kExitInterrupted ? "interrupted"
+                    : codes[i] == kExitFile      ? "file error"
+                                                 : "failed: " + why[i])
                 << "\n";
     }
   };
@@ -824,22 +750,18 @@ int cmd_sweep(const std::vector<std::string>& argv) {
   for (const auto& e : file_errors)
     if (e) throw *e;
 
-  // The table, from what every point's folder holds now.
+  // The table, from the points' outcomes (and the results kept from an earlier run).
   json points = json::array();
   std::vector<SweepRun> runs;
   for (std::size_t i = 0; i < n; ++i) {
-    const fs::path dir = point_dir(i);
-    const bool finished = finished_run_of(dir, sweep.points[i].spec);
-    std::optional<double> alpha;
-    if (finished) alpha = json::parse(read_file(dir / "summary.json")).value("alpha_final", 0.0);
-    const char* state = finished ? "succeeded" : codes[i] == kExitFailed ? "failed" : "queued";
-    runs.push_back({sweep.points[i].values, static_cast<std::int64_t>(i), state, alpha});
+    const char* state = alpha[i] ? "succeeded" : codes[i] == kExitFailed ? "failed" : "queued";
+    runs.push_back({sweep.points[i].values, static_cast<std::int64_t>(i), state, alpha[i]});
     points.push_back({{"index", i},
-                      {"folder", dir.filename().string()},
+                      {"folder", point_dir(i).filename().string()},
                       {"values", sweep.points[i].values},
                       {"packing_from", sweep.points[i].packing_from ? json(*sweep.points[i].packing_from) : json()},
                       {"state", state},
-                      {"alpha_final", alpha ? json(*alpha) : json()}});
+                      {"alpha_final", alpha[i] ? json(*alpha[i]) : json()}});
   }
   const auto rows = sweep_table(sweep.axes, runs);
   json doc = sweep.definition;
@@ -862,56 +784,6 @@ int cmd_sweep(const std::vector<std::string>& argv) {
 }
 
 // --- plots ----------------------------------------------------------------------------
-
-// A CSV file with a header row, cells as text (RFC 4180 quotes, as sweep.csv writes them).
-struct CsvTable {
-  std::vector<std::string> columns;
-  std::vector<std::vector<std::string>> rows;
-
-  std::size_t column(const std::string& name, const fs::path& file) const {
-    const auto it = std::find(columns.begin(), columns.end(), name);
-    if (it != columns.end()) return static_cast<std::size_t>(it - columns.begin());
-    std::string have;
-    for (const auto& c : columns) have += (have.empty() ? "" : ", ") + c;
-    throw UsageError(file.string() + " has no column \"" + name + "\"; its columns are " + have);
-  }
-};
-
-// The cells of one line; false when a quoted cell is not closed on it.
-bool split_csv_line(const std::string& line, std::vector<std::string>& cells) {
-  cells.assign(1, "");
-  bool quoted = false;
-  for (std::size_t i = 0; i < line.size(); ++i) {
-    const char c = line[i];
-    if (quoted && c == '"' && i + 1 < line.size() && line[i + 1] == '"') cells.back() += line[++i];
-    else if (c == '"') quoted = !quoted;
-    else if (c == ',' && !quoted) cells.emplace_back();
-    else cells.back() += c;
-  }
-  return !quoted;
-}
-
-CsvTable read_csv(const fs::path& file) {
-  std::istringstream in(read_file(file));
-  CsvTable t;
-  std::string line;
-  for (long n = 1; std::getline(in, line); ++n) {
-    if (!line.empty() && line.back() == '\r') line.pop_back();
-    if (line.empty()) continue;
-    std::vector<std::string> cells;
-    if (!split_csv_line(line, cells)) throw FileError(file, "line " + std::to_string(n) + " has a quote that is not closed");
-    if (t.columns.empty()) {
-      t.columns = std::move(cells);
-      continue;
-    }
-    if (cells.size() != t.columns.size())
-      throw FileError(file, "line " + std::to_string(n) + " has " + std::to_string(cells.size()) + " cells, the header " +
-                                std::to_string(t.columns.size()));
-    t.rows.push_back(std::move(cells));
-  }
-  if (t.columns.empty()) throw FileError(file, "is empty; a CSV file with a header row is needed");
-  return t;
-}
 
 // A cell as a number; an empty cell is a gap.
 double cell_number(const std::string& cell, const fs::path& file, const std::string& column) {
@@ -966,11 +838,18 @@ int cmd_plot(const std::vector<std::string>& argv) {
                               : file.has_parent_path() ? file.parent_path().filename().string()
                                                        : file.stem().string();
     const CsvTable t = read_csv(file);
-    const std::size_t xi = t.column(x_col, file), yi = t.column(*a.y, file);
+    auto column = [&](const std::string& name) {
+      try {
+        return t.column(name, file);
+      } catch (const std::invalid_argument& e) {
+        throw UsageError(e.what());
+      }
+    };
+    const std::size_t xi = column(x_col), yi = column(*a.y);
     constexpr std::size_t none = std::string::npos;
-    const std::size_t ei = a.err ? t.column(*a.err, file) : none, gi = a.group ? t.column(*a.group, file) : none;
+    const std::size_t ei = a.err ? column(*a.err) : none, gi = a.group ? column(*a.group) : none;
     std::vector<std::pair<std::size_t, std::string>> filters;
-    for (const auto& [col, value] : where) filters.emplace_back(t.column(col, file), value);
+    for (const auto& [col, value] : where) filters.emplace_back(column(col), value);
     std::map<std::string, std::size_t> curve_of;  // group value -> index in curves
     for (const auto& row : t.rows) {
       if (std::any_of(filters.begin(), filters.end(), [&](const auto& f) { return row[f.first] != f.second; })) continue;

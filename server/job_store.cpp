@@ -11,6 +11,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "result_files.hpp"
 #include "series_columns.hpp"
 
 namespace magalign {
@@ -849,13 +850,8 @@ std::optional<StoredCheckpoint> JobStore::checkpoint(std::int64_t id) {
 
 // --- final transitions ----------------------------------------------------------------
 
-void JobStore::finish_succeeded(std::int64_t id, const std::string& summary_json) {
-  const nlohmann::json s = nlohmann::json::parse(summary_json, nullptr, false);
-  auto number = [&](const char* key) -> std::optional<double> {
-    if (s.is_object())
-      if (auto it = s.find(key); it != s.end() && it->is_number()) return it->get<double>();
-    return std::nullopt;
-  };
+void JobStore::finish_succeeded(std::int64_t id, const Summary& summary, double wall_s, const std::string& summary_json) {
+  const std::optional<double> t90 = summary.t90_s >= 0 ? std::optional(summary.t90_s) : std::nullopt;
   Transition t;
   {
     std::lock_guard lock(mutex_);
@@ -865,10 +861,10 @@ void JobStore::finish_succeeded(std::int64_t id, const std::string& summary_json
               "particle_steps_per_s) VALUES (?, ?, ?, ?, ?, ?)")
         .bind(1, id)
         .bind(2, summary_json)
-        .bind(3, number("alpha_final"))
-        .bind(4, number("t90_s"))
-        .bind(5, number("wall_time_s"))
-        .bind(6, number("particle_steps_per_s"))
+        .bind(3, summary.alpha_final)
+        .bind(4, t90)
+        .bind(5, wall_s)
+        .bind(6, overall_particle_steps_per_s(summary))
         .run();
     t = transition_locked(id, JobState::succeeded, "completed");
     Statement(db_,
@@ -876,7 +872,7 @@ void JobStore::finish_succeeded(std::int64_t id, const std::string& summary_json
               "alpha = COALESCE(?, alpha), error = NULL WHERE id = ?")
         .bind(1, static_cast<int>(Stage::done))
         .bind(2, t.at_ms)
-        .bind(3, number("alpha_final"))
+        .bind(3, summary.alpha_final)
         .bind(4, id)
         .run();
     Statement(db_, "DELETE FROM checkpoints WHERE job_id = ?").bind(1, id).run();

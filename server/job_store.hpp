@@ -245,7 +245,9 @@ class JobStore {
   std::optional<StoredCheckpoint> checkpoint(std::int64_t id);
 
   // Final transitions of a running job. The checkpoint is dropped: nothing to resume.
-  void finish_succeeded(std::int64_t id, const std::string& summary_json);
+  // summary_json is what GET /summary answers (outcome_json); the table's columns come from
+  // the typed summary.
+  void finish_succeeded(std::int64_t id, const Summary& summary, double wall_s, const std::string& summary_json);
   void finish_failed(std::int64_t id, const std::string& reason);
   void finish_cancelled(std::int64_t id, const std::string& note);
   // running -> queued, storing the checkpoint in the same transaction when given.

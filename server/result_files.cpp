@@ -6,6 +6,8 @@
 #include <fstream>
 #include <sstream>
 
+#include "series_columns.hpp"
+
 namespace magalign {
 
 using nlohmann::json;
@@ -30,8 +32,6 @@ void put(std::string& line, double x) {
 }  // namespace
 
 json summary_to_json(const Summary& s, const Spec& spec, double wall_s) {
-  const double steps = static_cast<double>(s.time_packing.steps + s.time_alignment.steps);
-  const double busy_s = s.time_packing.total_s + s.time_alignment.total_s;
   json j = {
       {"name", spec.name},
       {"seed", spec.seed},
@@ -66,7 +66,7 @@ json summary_to_json(const Summary& s, const Spec& spec, double wall_s) {
       // cost
       {"time_packing", stage_times_json(s.time_packing, s.n_bodies)},
       {"time_alignment", stage_times_json(s.time_alignment, s.n_bodies)},
-      {"particle_steps_per_s", busy_s > 0 ? s.n_bodies * steps / busy_s : 0.0},
+      {"particle_steps_per_s", overall_particle_steps_per_s(s)},
       {"wall_time_s", wall_s},
   };
   return j;
@@ -81,28 +81,37 @@ json run_result_to_json(const RunResult& r) {
   };
 }
 
-const char* const kSeriesCsvHeader =
-    "t_s,step,alpha,p2,ke_trans_J,ke_rot_J,e_zeeman_J,e_dipolar_J,e_elastic_J,e_gravity_J,"
-    "coordination,max_overlap_d,sliding_fraction,bed_height_d,packing_fraction,lid_height_d,"
-    "rms_speed_m_s";
+std::string series_csv_header() {
+  std::string h = "t_s,step";
+  for (const auto& c : kSeriesValueColumns) h += std::string(",") + c.name;
+  return h;
+}
+
+void append_series_csv_row(std::string& line, const Sample& s) {
+  put(line, s.t_s);
+  line += ',';
+  line += std::to_string(s.step);
+  for (const auto& c : kSeriesValueColumns) {
+    line += ',';
+    put(line, s.*c.member);
+  }
+  line += '\n';
+}
 
 void write_series_csv(std::ostream& out, const std::vector<Sample>& samples) {
-  out << kSeriesCsvHeader << '\n';
+  out << series_csv_header() << '\n';
   std::string line;
   for (const Sample& s : samples) {
     line.clear();
-    put(line, s.t_s);
-    line += ',';
-    line += std::to_string(s.step);
-    for (double x : {s.alpha, s.p2, s.ke_trans_J, s.ke_rot_J, s.e_zeeman_J, s.e_dipolar_J, s.e_elastic_J,
-                     s.e_gravity_J, s.coordination, s.max_overlap_d, s.sliding_fraction, s.bed_height_d,
-                     s.packing_fraction, s.lid_height_d, s.rms_speed_m_s}) {
-      line += ',';
-      put(line, x);
-    }
-    line += '\n';
+    append_series_csv_row(line, s);
     out << line;
   }
+}
+
+double overall_particle_steps_per_s(const Summary& s) {
+  const double steps = static_cast<double>(s.time_packing.steps + s.time_alignment.steps);
+  const double busy_s = s.time_packing.total_s + s.time_alignment.total_s;
+  return busy_s > 0 ? s.n_bodies * steps / busy_s : 0.0;
 }
 
 FileError::FileError(const std::filesystem::path& path, const std::string& what)

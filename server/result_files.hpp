@@ -22,10 +22,15 @@ nlohmann::json summary_to_json(const Summary& summary, const Spec& spec, double 
 // {"status", "reason", "stage", "step"} of a run's end, to merge into a summary.
 nlohmann::json run_result_to_json(const RunResult& result);
 
-// One header row, then one row per sample, numbers as the shortest text that reads back
-// to the same double.
+// bodies x steps / stepping time over both stages.
+double overall_particle_steps_per_s(const Summary& summary);
+
+// One header row ("t_s,step", then kSeriesValueColumns), then one row per sample, numbers
+// as the shortest text that reads back to the same double.
 void write_series_csv(std::ostream& out, const std::vector<Sample>& samples);
-extern const char* const kSeriesCsvHeader;
+std::string series_csv_header();
+// Appends one row, with its newline.
+void append_series_csv_row(std::string& line, const Sample& sample);
 
 // A file could not be read or written; path() names it.
 class FileError : public std::runtime_error {

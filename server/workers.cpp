@@ -4,27 +4,15 @@
 
 #include <nlohmann/json.hpp>
 
-#include "frame_file.hpp"
 #include "job_json.hpp"
 #include "result_files.hpp"
+#include "run_driver.hpp"
 #include "spec_json.hpp"
+#include "store_sink.hpp"
 
 namespace magalign {
 
 using nlohmann::json;
-using Clock = std::chrono::steady_clock;
-
-namespace {
-
-double seconds_since(Clock::time_point t) { return std::chrono::duration<double>(Clock::now() - t).count(); }
-
-std::string where(Stage stage, long step) {
-  return std::string(stage_name(stage)) + " step " + std::to_string(step);
-}
-
-}  // namespace
-
-// --- RateMeter ------------------------------------------------------------------------
 
 void RateMeter::add(double amount) {
   std::lock_guard lock(mutex_);
@@ -48,8 +36,6 @@ double RateMeter::per_second() const {
   const double span = std::min(window_s_, std::chrono::duration<double>(now - start_).count());
   return span > 0 ? sum / span : 0.0;
 }
-
-// --- WorkerPool -----------------------------------------------------------------------
 
 WorkerPool::WorkerPool(JobStore& store, JobQueue& queue, EventHub& hub, WorkerOptions options, Log log)
     : store_(store), queue_(queue), hub_(hub), options_(options), log_(std::move(log)) {
@@ -136,148 +122,66 @@ void WorkerPool::run_job(std::int64_t id, std::stop_token stop) {
 void WorkerPool::execute(const JobRecord& job, const std::shared_ptr<std::atomic<bool>>& cancel,
                          std::stop_token stop) {
   const std::int64_t id = job.id;
-  const auto setup_start = Clock::now();
-  const auto checkpoint = store_.checkpoint(id);
-
+  const std::string name = "job " + std::to_string(id);
   // The spec was checked when the job was submitted; it is parsed again here because the
   // store holds JSON.
   Spec spec;
-  std::optional<std::string> spec_problem;
   try {
     spec = parse_spec(json::parse(job.spec_json));
   } catch (const std::exception& e) {
-    spec_problem = e.what();
-  }
-
-  std::optional<Simulation> sim;
-  double prior_wall_s = 0;
-  std::string note = job.started_ms ? "started over (no checkpoint)" : "started";
-  bool resumed = false;
-  if (!spec_problem && checkpoint) {
-    try {
-      sim.emplace(Simulation::resume(spec, checkpoint->blob));
-      resumed = true;
-      prior_wall_s = checkpoint->wall_s;
-      note = "resumed from the checkpoint of " + iso8601_utc(checkpoint->at_ms) + " (" +
-             where(checkpoint->stage, checkpoint->step) + ")";
-    } catch (const std::exception& e) {
-      note = std::string("started over: the checkpoint could not be used (") + e.what() + ")";
-    }
-  }
-  // A job of a sweep may start from the packing of another with the same stage 1; if that
-  // packing is gone it packs its own.
-  std::optional<std::string> shared_packing;
-  if (!spec_problem && !resumed && job.packing_from) {
-    shared_packing = store_.packing(*job.packing_from);
-    if (shared_packing) note = "started from the packing of job " + std::to_string(*job.packing_from);
-  }
-  if (!store_.start_job(id, note)) return;
-  log_("job " + std::to_string(id) + " (" + job.name + "): " + note);
-
-  if (spec_problem) {
-    store_.finish_failed(id, "the stored spec is not valid any more: " + *spec_problem);
+    if (store_.start_job(id, "started")) store_.finish_failed(id, std::string("the stored spec is not valid any more: ") + e.what());
     return;
   }
-  if (sim) {
-    // The checkpoint holds every sample up to it: the stored series becomes exactly that,
-    // dropping rows written after the checkpoint by a run that then died.
-    store_.replace_series(id, sim->series(Stage::packing), sim->series(Stage::alignment));
-  } else {
-    store_.reset_run(id);
-    try {
-      if (shared_packing) {
-        sim.emplace(Simulation::from_packing(spec, *shared_packing));
-        store_.save_packing(id, *shared_packing);  // every job keeps the bed it aligned
-      } else {
-        sim.emplace(spec);
-      }
-    } catch (const std::exception& e) {
-      store_.finish_failed(id, std::string("cannot set up the run: ") + e.what());
-      log_("job " + std::to_string(id) + " failed: cannot set up the run: " + e.what());
-      return;
-    }
+  // Its checkpoint if it fits, else (a job of a sweep) the packing of another job with the
+  // same stage 1 if that is still there, else from the spec.
+  RunStart start;
+  start.checkpoint_must_fit = false;
+  const auto checkpoint = store_.checkpoint(id);
+  if (checkpoint) {
+    start.checkpoint = RunStart::Checkpoint{checkpoint->blob, checkpoint->wall_s, std::nullopt};
+    if (job.packing_from) start.checkpoint->packing_source = "job " + std::to_string(*job.packing_from);
+  }
+  if (job.packing_from) {
+    start.packing = store_.packing(*job.packing_from);
+    start.packing_source = "job " + std::to_string(*job.packing_from);
+  }
+  std::optional<OpenedRun> run;
+  std::string setup_error;
+  try {
+    run.emplace(open_run(spec, start));
+  } catch (const RunSetupError& e) {
+    setup_error = e.what();
+  }
+  std::string note = job.started_ms ? "started over (no checkpoint)" : "started";
+  if (run && run->kind == StartKind::resumed)
+    note = "resumed from the checkpoint of " + iso8601_utc(checkpoint->at_ms) + " (" +
+           where_in_run(checkpoint->stage, checkpoint->step) + ")";
+  else if (run && run->kind == StartKind::from_packing)
+    note = "started from the packing of " + start.packing_source;
+  if (run && !run->checkpoint_problem.empty())
+    note = "started over: the checkpoint could not be used (" + run->checkpoint_problem + ")" +
+           (run->kind == StartKind::from_packing ? ", from the packing of " + start.packing_source : "");
+  if (!store_.start_job(id, note)) return;
+  log_(name + " (" + job.name + "): " + note);
+  if (!run) {
+    store_.finish_failed(id, "cannot set up the run: " + setup_error);
+    log_(name + " failed: cannot set up the run: " + setup_error);
+    return;
   }
 
-  // Samples already in the store (from the checkpoint) are not written again; a fresh
-  // run's first sample, recorded at construction, still is.
-  const long stored_packing = resumed ? static_cast<long>(sim->series(Stage::packing).size()) : 0;
-  const long stored_alignment = resumed ? static_cast<long>(sim->series(Stage::alignment).size()) : 0;
-  std::vector<SeriesRow> buffer;
-  auto last_flush = Clock::now();
-  auto flush = [&] {
-    store_.append_series(id, buffer);
-    buffer.clear();
-    last_flush = Clock::now();
+  StoreSink::Listeners listeners;
+  listeners.on_steps = [this, bodies = spec.particles.count](long steps) {
+    particle_steps_.add(double(bodies) * static_cast<double>(steps));
+    steps_total_ += steps;
   };
-
-  Stage last_stage = sim->stage();
-  long last_step = resumed ? checkpoint->step : 0;  // progress counts steps from here
-  const double bodies = spec.particles.count;
-
-  Hooks hooks;
-  hooks.progress_every_s = options_.progress_every_s;
-  hooks.checkpoint_every_s = options_.checkpoint_every_s;
-  hooks.stop_requested = [&] { return cancel->load() || stop.stop_requested(); };
-  hooks.on_sample = [&](const Sample& s) {
-    const long index = static_cast<long>(sim->series(s.stage).size()) - 1;
-    if (index >= (s.stage == Stage::packing ? stored_packing : stored_alignment)) buffer.push_back({index, s});
-    if (buffer.size() >= options_.flush_rows || seconds_since(last_flush) >= options_.flush_every_s) flush();
-  };
-  hooks.on_progress = [&](const Progress& p) {
-    if (seconds_since(last_flush) >= options_.flush_every_s) flush();
-    const Stage stage = p.stage == Stage::done ? Stage::alignment : p.stage;
-    const long steps = stage == last_stage ? p.step - last_step : p.step;
-    last_stage = stage;
-    last_step = p.step;
-    if (steps > 0) {
-      particle_steps_.add(bodies * static_cast<double>(steps));
-      steps_total_ += steps;
-    }
-    store_.update_progress(id, p.stage, p.fraction, p.stage == Stage::packing ? std::nullopt : std::optional(p.alpha));
-    hub_.publish(id, {"progress", progress_event_json(id, p).dump(), false});
-  };
-  hooks.on_packing = [&](const std::string& blob) {
-    flush();
-    store_.save_packing(id, blob);
-    if (on_packing_) on_packing_(id);
-  };
-  hooks.on_frame = [&](const Frame& f) {
-    store_.save_frame(id, {f.step, f.t_s, f.alpha, false}, encode_frame(f));
-    if (on_frame_) on_frame_(id, f.step);
-  };
-  hooks.on_checkpoint = [&](const std::string& blob) {
-    flush();
-    store_.save_checkpoint(id, {blob, sim->stage(), last_step, prior_wall_s + seconds_since(setup_start), 0});
-  };
-
-  const RunResult result = sim->run(hooks);
-  flush();
-  const double wall_s = prior_wall_s + seconds_since(setup_start);
-
-  switch (result.status) {
-    case RunStatus::completed: {
-      json summary = summary_to_json(sim->summary(), spec, wall_s);
-      summary.update(run_result_to_json(result));
-      store_.finish_succeeded(id, summary.dump());
-      log_("job " + std::to_string(id) + " succeeded: alpha_final " + std::to_string(sim->summary().alpha_final));
-      break;
-    }
-    case RunStatus::failed:
-      store_.finish_failed(id, result.reason);
-      log_("job " + std::to_string(id) + " failed: " + result.reason);
-      break;
-    case RunStatus::cancelled:
-      if (cancel->load()) {
-        store_.finish_cancelled(id, "cancelled while running (" + where(result.stage, result.step) + ")");
-        log_("job " + std::to_string(id) + " cancelled");
-      } else {
-        store_.requeue(id, "daemon shutdown: checkpointed at " + where(result.stage, result.step),
-                       StoredCheckpoint{sim->checkpoint(), result.stage, result.step, wall_s, 0});
-        log_("job " + std::to_string(id) + " checkpointed at " + where(result.stage, result.step) +
-             " and put back in the queue");
-      }
-      break;
-  }
+  listeners.on_packing = on_packing_;
+  listeners.on_frame = on_frame_;
+  listeners.log = log_;
+  StoreSink sink(store_, hub_, id, spec, {options_.flush_every_s, options_.flush_rows}, cancel, stop, listeners);
+  RunOptions options;
+  options.progress_every_s = options_.progress_every_s;
+  options.checkpoint_every_s = options_.checkpoint_every_s;
+  drive_run(*run, sink, options);
 }
 
 }  // namespace magalign

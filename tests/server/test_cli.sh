@@ -68,7 +68,7 @@ grep -q '"count": 60' "$R/spec.json" || fail "spec.json lacks the --set count"
 P="$WORK/from_packing"
 expect 0 "$M" run "${TINY[@]}" --set alignment.field_T=0.1 --packing "$R/packing.bin" --out "$P" --quiet
 grep -q '"packing_source"' "$P/summary.json" || fail "no packing_source in summary.json"
-[ -e "$P/packing.bin" ] && fail "a run from a packing copied packing.bin"
+cmp -s "$R/packing.bin" "$P/packing.bin" || fail "a run from a packing keeps no copy of the bed it aligned"
 expect 2 "$M" run --preset quick --packing "$R/packing.bin" --out "$WORK/y" --quiet
 says "cannot start from the packing"
 expect 3 "$M" run "${TINY[@]}" --packing "$WORK/none.bin" --out "$WORK/y" --quiet

@@ -188,7 +188,9 @@ TEST_F(JobStoreTest, TransitionsAreRecordedInOrderWithTheirNotes) {
   EXPECT_EQ(cp->stage, Stage::alignment);
   EXPECT_DOUBLE_EQ(cp->wall_s, 1.5);
   EXPECT_TRUE(store.start_job(id, "resumed"));
-  store.finish_succeeded(id, R"({"alpha_final": 0.97, "t90_s": null})");
+  Summary summary;
+  summary.alpha_final = 0.97;  // the store's columns come from the typed summary, not the text
+  store.finish_succeeded(id, summary, 2.5, R"({"alpha_final": 0.97, "t90_s": null})");
   EXPECT_FALSE(store.checkpoint(id)) << "a finished job keeps no checkpoint";
 
   const auto job = store.job(id);
@@ -235,7 +237,7 @@ TEST_F(JobStoreTest, CancelDeleteAndRecovery) {
   const auto done = store.create_job("d", "{}", 0);
   store.start_job(running, "started");
   store.start_job(done, "started");
-  store.finish_succeeded(done, "{}");
+  store.finish_succeeded(done, Summary{}, 0, "{}");
 
   EXPECT_EQ(store.cancel_if_queued(queued), JobStore::CancelResult::cancelled);
   EXPECT_EQ(store.cancel_if_queued(queued), JobStore::CancelResult::already_cancelled);

@@ -1,4 +1,5 @@
 #include "result_files.hpp"
+#include "series_columns.hpp"
 
 #include <filesystem>
 #include <sstream>
@@ -93,6 +94,18 @@ TEST(SeriesCsv, HeaderAndFullPrecisionRows) {
   EXPECT_EQ(std::stod(cells[2]), 0.1 + 0.2);
   EXPECT_EQ(std::stod(cells[16]), 1e-300);
   EXPECT_EQ(row2, "0,43,0,0,0,0,0,0,0,0,0,0,0,0,0,0,0");
+}
+
+// The CSV, the store and the API follow one list of columns.
+TEST(SeriesCsv, HeaderIsTimeStepThenTheColumnList) {
+  std::string want = "t_s,step";
+  for (const auto& c : kSeriesValueColumns) want += std::string(",") + c.name;
+  EXPECT_EQ(series_csv_header(), want);
+  Sample s;
+  s.*kSeriesValueColumns.back().member = 0.5;
+  std::string row;
+  append_series_csv_row(row, s);
+  EXPECT_EQ(row.substr(row.rfind(',') + 1), "0.5\n") << "the last column is the list's last";
 }
 
 class FilesTest : public ::testing::Test {
