@@ -21,6 +21,7 @@
 
 #include "csv_table.hpp"
 #include "frame_file.hpp"
+#include "parse_number.hpp"
 #include "plot.hpp"
 #include "presets.hpp"
 #include "renderer.hpp"
@@ -222,15 +223,10 @@ Args parse_args(const std::vector<std::string>& argv, const std::string& command
                              : name == "--ymax" ? &a.y_max : nullptr) {
       *field = value;
     } else if (name == "--checkpoint-every") {
-      std::size_t used = 0;
-      double s = -1;
-      try {
-        s = std::stod(value, &used);
-      } catch (const std::exception&) {
-      }
-      if (used != value.size() || !(s > 0) || !std::isfinite(s))
+      const auto s = number_in(value, 0, std::numeric_limits<double>::max());
+      if (!s || *s == 0)
         throw UsageError("--checkpoint-every needs a positive number of seconds, got \"" + value + "\"");
-      a.checkpoint_every_s = s;
+      a.checkpoint_every_s = *s;
     }
   }
   return a;
@@ -518,34 +514,8 @@ int cmd_validate(const std::vector<std::string>& argv) {
 
 // --- pictures -------------------------------------------------------------------------
 
-// A whole number (all of the text) in [lo, hi], or nullopt.
-std::optional<long> whole_number(const std::string& text, long lo, long hi) {
-  std::size_t used = 0;
-  long v = 0;
-  try {
-    v = std::stol(text, &used);
-  } catch (const std::exception&) {
-    return std::nullopt;
-  }
-  if (used != text.size() || v < lo || v > hi) return std::nullopt;
-  return v;
-}
-
-// A finite number (all of the text) >= lo, or nullopt.
-std::optional<double> number_from(const std::string& text, double lo) {
-  std::size_t used = 0;
-  double v = 0;
-  try {
-    v = std::stod(text, &used);
-  } catch (const std::exception&) {
-    return std::nullopt;
-  }
-  if (used != text.size() || !std::isfinite(v) || v < lo) return std::nullopt;
-  return v;
-}
-
 int image_side(const char* flag, const std::string& value, int lo = kMinImageSide, int hi = kMaxImageSide) {
-  auto v = whole_number(value, lo, hi);
+  auto v = whole_number_in<long>(value, lo, hi);
   if (!v)
     throw UsageError(std::string(flag) + " must be a whole number of pixels from " + std::to_string(lo) + " to " +
                      std::to_string(hi) + ", got \"" + value + "\"");
@@ -576,7 +546,7 @@ int cmd_render(const std::vector<std::string>& argv) {
     if (!a.width) o.width = o.height;
   }
   if (a.slab) {
-    const auto d = number_from(*a.slab, 0);
+    const auto d = number_in(*a.slab, 0, std::numeric_limits<double>::infinity());
     if (!d || *d <= 0)
       throw UsageError("--slab must be a positive thickness in particle diameters, e.g. --slab 3, got \"" + *a.slab +
                        "\"");
@@ -584,10 +554,10 @@ int cmd_render(const std::vector<std::string>& argv) {
   }
   o.arrows = a.arrows;
   std::optional<long> frame_index;
-  if (a.frame && !(frame_index = whole_number(*a.frame, 0, std::numeric_limits<long>::max())))
+  if (a.frame && !(frame_index = whole_number_in<long>(*a.frame, 0, std::numeric_limits<long>::max())))
     throw UsageError("--frame must be a whole number, 0 for the first frame, got \"" + *a.frame + "\"");
   std::optional<double> t_us;
-  if (a.t_us && !(t_us = number_from(*a.t_us, 0)))
+  if (a.t_us && !(t_us = number_in(*a.t_us, 0, std::numeric_limits<double>::infinity())))
     throw UsageError("--t must be a stage 2 time in microseconds, 0 or more, got \"" + *a.t_us + "\"");
 
   Frame frame;
@@ -648,7 +618,7 @@ int cmd_sweep(const std::vector<std::string>& argv) {
   const Args a = parse_args(argv, "sweep", {"--out", "--jobs", "--quiet"});
   if (a.positional.size() != 1) throw UsageError("'magalign sweep' takes one SWEEP.json");
   if (!a.out) throw UsageError("'magalign sweep' needs --out DIR, the folder for the results");
-  const auto threads = a.jobs ? whole_number(*a.jobs, 1, 256) : std::optional<long>(1);
+  const auto threads = a.jobs ? whole_number_in<long>(*a.jobs, 1, 256) : std::optional<long>(1);
   if (!threads) throw UsageError("--jobs needs a whole number from 1 to 256, got \"" + *a.jobs + "\"");
   SweepRequest sweep;
   try {
@@ -797,7 +767,7 @@ double cell_number(const std::string& cell, const fs::path& file, const std::str
 
 std::optional<double> plot_number(const char* flag, const std::optional<std::string>& text) {
   if (!text) return std::nullopt;
-  const auto v = number_from(*text, -std::numeric_limits<double>::infinity());
+  const auto v = number_in(*text, -std::numeric_limits<double>::infinity(), std::numeric_limits<double>::infinity());
   if (!v) throw UsageError(std::string(flag) + " needs a number, got \"" + *text + "\"");
   return v;
 }

@@ -4,10 +4,12 @@
 #include <charconv>
 #include <cmath>
 #include <functional>
+#include <limits>
 #include <thread>
 
 #include <nlohmann/json.hpp>
 
+#include "parse_number.hpp"
 #include "result_files.hpp"
 
 namespace magalign {
@@ -88,24 +90,17 @@ bool auth_enabled(const DaemonConfig& c) {
 long rate_limit(const DaemonConfig& c) { return c.rate_limit.value_or(auth_enabled(c) ? 100 : 0); }
 
 long parse_long(const std::string& flag, const std::string& v, long lo, long hi) {
-  long x = 0;
-  auto [p, ec] = std::from_chars(v.data(), v.data() + v.size(), x);
-  if (ec != std::errc() || p != v.data() + v.size() || x < lo || x > hi)
+  const auto x = whole_number_in<long>(v, lo, hi);
+  if (!x)
     throw ConfigError(flag + " needs an integer in [" + std::to_string(lo) + ", " + std::to_string(hi) + "], got \"" +
                       v + "\"");
-  return x;
+  return *x;
 }
 
 double parse_positive(const std::string& flag, const std::string& v) {
-  std::size_t used = 0;
-  double x = -1;
-  try {
-    x = std::stod(v, &used);
-  } catch (const std::exception&) {
-  }
-  if (used != v.size() || !(x > 0) || !std::isfinite(x))
-    throw ConfigError(flag + " needs a positive number, got \"" + v + "\"");
-  return x;
+  const auto x = number_in(v, 0, std::numeric_limits<double>::max());
+  if (!x || *x == 0) throw ConfigError(flag + " needs a positive number, got \"" + v + "\"");
+  return *x;
 }
 
 namespace {

@@ -10,6 +10,8 @@
 
 #include <nlohmann/json.hpp>
 
+#include "json_path.hpp"
+#include "parse_number.hpp"
 #include "job_json.hpp"
 #include "presets.hpp"
 #include "renderer.hpp"
@@ -51,11 +53,7 @@ json parse_body(const std::string& text) {
     if (event == json::parse_event_t::key && depth == 1 && parsed.is_string()) top_key = parsed.get<std::string>();
     if ((event == json::parse_event_t::object_start || event == json::parse_event_t::array_start) &&
         depth > kMaxJsonDepth) {
-      std::string path;
-      if (!top_key.empty()) {
-        path = "/";
-        for (char c : top_key) path += c == '~' ? "~0" : c == '/' ? "~1" : std::string(1, c);
-      }
+      const std::string path = top_key.empty() ? "" : "/" + pointer_token(top_key);
       const std::string msg = "nested deeper than " + std::to_string(kMaxJsonDepth) + " levels";
       throw ApiError(400, "the body is " + msg + "; a spec needs at most 4",
                      json::array({{{"path", path}, {"message", msg}}}));
@@ -80,11 +78,9 @@ void send_error(Response& res, int status, const std::string& message) {
 
 // Positive integer ids; anything else cannot name a job.
 std::int64_t parse_id(const std::string& text) {
-  std::int64_t id = 0;
-  auto [p, ec] = std::from_chars(text.data(), text.data() + text.size(), id);
-  if (ec != std::errc() || p != text.data() + text.size() || id <= 0)
-    throw ApiError(404, "no job \"" + text + "\": job ids are positive integers");
-  return id;
+  const auto id = whole_number_in<std::int64_t>(text, 1, std::numeric_limits<std::int64_t>::max());
+  if (!id) throw ApiError(404, "no job \"" + text + "\": job ids are positive integers");
+  return *id;
 }
 
 std::string job_not_found(std::int64_t id) { return "no job " + std::to_string(id); }
@@ -93,15 +89,14 @@ std::string job_not_found(std::int64_t id) { return "no job " + std::to_string(i
 long query_int(const Request& req, const char* name, long fallback, long lo, long hi) {
   if (!req.has_param(name)) return fallback;
   const std::string text = req.get_param_value(name);
-  long v = 0;
-  auto [p, ec] = std::from_chars(text.data(), text.data() + text.size(), v);
-  if (ec != std::errc() || p != text.data() + text.size() || v < lo || v > hi) {
+  const auto v = whole_number_in(text, lo, hi);
+  if (!v) {
     const std::string msg = "expected an integer in [" + std::to_string(lo) + ", " + std::to_string(hi) + "], got \"" +
                             text + "\"";
     throw ApiError(400, std::string("bad query parameter ") + name + ": " + msg,
                    json::array({{{"path", std::string("/query/") + name}, {"message", msg}}}));
   }
-  return v;
+  return *v;
 }
 
 std::string query_choice(const Request& req, const char* name, const std::string& fallback,
@@ -120,15 +115,14 @@ std::string query_choice(const Request& req, const char* name, const std::string
 double query_number(const Request& req, const char* name, double fallback, double lo, double hi) {
   if (!req.has_param(name)) return fallback;
   const std::string text = req.get_param_value(name);
-  double v = 0;
-  auto [p, ec] = std::from_chars(text.data(), text.data() + text.size(), v);
-  if (ec != std::errc() || p != text.data() + text.size() || !(v >= lo && v <= hi)) {
+  const auto v = number_in(text, lo, hi);
+  if (!v) {
     std::ostringstream msg;
     msg << "expected a number in [" << lo << ", " << hi << "], got \"" << text << "\"";
     throw ApiError(400, std::string("bad query parameter ") + name + ": " + msg.str(),
                    json::array({{{"path", std::string("/query/") + name}, {"message", msg.str()}}}));
   }
-  return v;
+  return *v;
 }
 
 // Every query parameter must be one of known: a misspelt one is an error, not ignored.
@@ -464,11 +458,9 @@ struct HttpApi::Impl {
   // --- sweeps -------------------------------------------------------------------------
 
   static std::int64_t parse_sweep_id(const std::string& text) {
-    std::int64_t id = 0;
-    auto [p, ec] = std::from_chars(text.data(), text.data() + text.size(), id);
-    if (ec != std::errc() || p != text.data() + text.size() || id <= 0)
-      throw ApiError(404, "no sweep \"" + text + "\": sweep ids are positive integers");
-    return id;
+    const auto id = whole_number_in<std::int64_t>(text, 1, std::numeric_limits<std::int64_t>::max());
+    if (!id) throw ApiError(404, "no sweep \"" + text + "\": sweep ids are positive integers");
+    return *id;
   }
 
   static SweepRecord must_find_sweep(HttpApi& api, const Caller& caller, std::int64_t id) {
@@ -585,14 +577,13 @@ struct HttpApi::Impl {
     std::regex_match(req.path, m, index_re);
     must_find(api, caller, id);
     const auto frames = api.store_.frames(id);
-    std::size_t index = 0;
     const std::string text = m[1].str();
-    auto [p, ec] = std::from_chars(text.data(), text.data() + text.size(), index);
-    if (ec != std::errc() || p != text.data() + text.size() || index >= frames.size())
+    const auto found = frames.empty() ? std::nullopt : whole_number_in<std::size_t>(text, 0, frames.size() - 1);
+    if (!found)
       throw ApiError(404, "job " + std::to_string(id) + " has no snapshot \"" + text + "\": it has " +
                               std::to_string(frames.size()) + (frames.empty() ? " (they begin with stage 2)" :
                               ", numbered 0 to " + std::to_string(frames.size() - 1)));
-    const long step = frames[index].step;
+    const long step = frames[*found].step;
     std::optional<std::string> png = api.store_.frame_png(id, step);
     // Not drawn yet (the job is young): drawn now, ahead of the background work, and kept.
     if (!png) png = wait_picture(ask_render(api, id, step, snapshot_render_options(), true));

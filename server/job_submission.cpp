@@ -2,6 +2,7 @@
 
 #include <cmath>
 
+#include "json_path.hpp"
 #include "presets.hpp"
 #include "spec_json.hpp"
 
@@ -29,17 +30,6 @@ json ApiError::body() const {
 
 namespace {
 
-// "/" + the key as a JSON Pointer token (~ and / escaped).
-std::string pointer_to(const std::string& prefix, const std::string& key) {
-  std::string out = prefix;
-  for (char c : key) {
-    if (c == '~') out += "~0";
-    else if (c == '/') out += "~1";
-    else out += c;
-  }
-  return out;
-}
-
 std::optional<int> read_priority(const json& body, std::vector<SpecIssue>& issues) {
   auto it = body.find("priority");
   if (it == body.end()) return 0;
@@ -62,7 +52,7 @@ std::optional<int> read_priority(const json& body, std::vector<SpecIssue>& issue
 json preset_spec_json(const json& body, std::vector<SpecIssue>& issues) {
   for (const auto& [key, value] : body.items())
     if (key != "preset" && key != "set" && key != "priority")
-      issues.push_back({pointer_to("/", key),
+      issues.push_back({"/" + pointer_token(key),
                         "unknown key next to \"preset\"; expected preset, set, priority (change spec keys with "
                         "\"set\": {\"" + key + "\": ...} or send a full spec without \"preset\")"});
   const json& name = body.at("preset");
@@ -87,7 +77,7 @@ json preset_spec_json(const json& body, std::vector<SpecIssue>& issues) {
       try {
         set_path(spec, key, value.dump());
       } catch (const SpecError& e) {
-        for (const auto& i : e.issues()) issues.push_back({pointer_to("/set/", key), i.message});
+        for (const auto& i : e.issues()) issues.push_back({"/set/" + pointer_token(key), i.message});
       }
     }
   }
@@ -103,13 +93,9 @@ std::optional<std::string> set_key_behind(const json& body, const SpecIssue& iss
   if (issue.message.rfind("unknown key", 0) != 0) return std::nullopt;
   for (const auto& [key, value] : set->items()) {
     std::string pointer;
-    std::size_t start = 0;
-    while (true) {
-      const auto dot = key.find('.', start);
-      pointer += pointer_to("/", key.substr(start, dot == std::string::npos ? std::string::npos : dot - start));
+    for (const auto& k : split_dotted(key)) {
+      pointer += "/" + pointer_token(k);
       if (pointer == issue.path) return key;
-      if (dot == std::string::npos) break;
-      start = dot + 1;
     }
   }
   return std::nullopt;
@@ -157,7 +143,7 @@ Submission parse_submission(const json& body, const ApiLimits& limits) {
       spec = parse_spec(spec_json);
     } catch (const SpecError& e) {
       for (SpecIssue i : e.issues()) {
-        if (auto key = set_key_behind(body, i)) i.path = pointer_to("/set/", *key);
+        if (auto key = set_key_behind(body, i)) i.path = "/set/" + pointer_token(*key);
         issues.push_back(i);
       }
     }

@@ -11,6 +11,8 @@
 #include <set>
 #include <string_view>
 
+#include "json_path.hpp"
+
 namespace magalign {
 
 using nlohmann::json;
@@ -44,16 +46,6 @@ std::string approx(double x) {
 std::string got(const json& v) {
   if (v.is_number() || v.is_null()) return "got " + shown(v);
   return std::string("got ") + v.type_name() + (v.is_string() || v.is_boolean() ? " " + shown(v) : "");
-}
-
-std::string escape_pointer(std::string_view key) {
-  std::string out;
-  for (char c : key) {
-    if (c == '~') out += "~0";
-    else if (c == '/') out += "~1";
-    else out += c;
-  }
-  return out;
 }
 
 std::size_t edit_distance(std::string_view a, std::string_view b) {
@@ -128,7 +120,7 @@ class Reader {
       }
       std::string msg = "unknown key; expected one of: " + list;
       if (best_d <= std::max<std::size_t>(2, key.size() / 3)) msg += " (did you mean \"" + best + "\"?)";
-      add(path + "/" + escape_pointer(key), msg);
+      add(path + "/" + pointer_token(key), msg);
     }
     return true;
   }
@@ -637,19 +629,8 @@ json spec_to_json(const Spec& s) {
 }
 
 void set_path(json& j, const std::string& dotted, const std::string& value) {
-  std::vector<std::string> keys;
-  std::size_t start = 0;
-  while (true) {
-    std::size_t dot = dotted.find('.', start);
-    keys.push_back(dotted.substr(start, dot == std::string::npos ? std::string::npos : dot - start));
-    if (dot == std::string::npos) break;
-    start = dot + 1;
-  }
-  std::string pointer;
-  for (const auto& k : keys) {
-    pointer += '/';
-    pointer += escape_pointer(k);
-  }
+  const std::vector<std::string> keys = split_dotted(dotted);
+  const std::string pointer = pointer_of_dotted(dotted);
   if (std::any_of(keys.begin(), keys.end(), [](const std::string& k) { return k.empty(); })) {
     throw SpecError({{pointer, "cannot set \"" + dotted + "\": empty key; write e.g. alignment.field_T=0.5"}});
   }
@@ -664,7 +645,7 @@ void set_path(json& j, const std::string& dotted, const std::string& value) {
                                 type + ", not an object"}});
     }
     at += '/';
-    at += escape_pointer(keys[i]);
+    at += pointer_token(keys[i]);
     node = &(*node)[keys[i]];
     if (i + 1 < keys.size() && node->is_null()) *node = json::object();
   }

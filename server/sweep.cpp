@@ -4,6 +4,7 @@
 #include <map>
 #include <set>
 
+#include "json_path.hpp"
 #include "spec_json.hpp"
 
 namespace magalign {
@@ -11,24 +12,6 @@ namespace magalign {
 using nlohmann::json;
 
 namespace {
-
-// "/" + token for a JSON Pointer (~ and / escaped).
-std::string pointer_token(const std::string& key) {
-  std::string out = "/";
-  for (char c : key) out += c == '~' ? "~0" : c == '/' ? "~1" : std::string(1, c);
-  return out;
-}
-
-std::string pointer_of_path(const std::string& dotted) {
-  std::string out;
-  std::size_t start = 0;
-  while (true) {
-    const auto dot = dotted.find('.', start);
-    out += pointer_token(dotted.substr(start, dot == std::string::npos ? std::string::npos : dot - start));
-    if (dot == std::string::npos) return out;
-    start = dot + 1;
-  }
-}
 
 std::string last_key(const std::string& dotted) { return dotted.substr(dotted.rfind('.') + 1); }
 
@@ -48,7 +31,7 @@ std::vector<SweepAxis> read_axes(const json& body, std::vector<SpecIssue>& issue
       continue;
     }
     for (const auto& [key, v] : a.items())
-      if (key != "path" && key != "values") issues.push_back({at + pointer_token(key), "unknown key; an axis has path and values"});
+      if (key != "path" && key != "values") issues.push_back({at + "/" + pointer_token(key), "unknown key; an axis has path and values"});
     SweepAxis axis;
     const auto path = a.find("path");
     if (path == a.end() || !path->is_string() || path->get<std::string>().empty()) {
@@ -75,7 +58,7 @@ std::vector<SweepAxis> read_axes(const json& body, std::vector<SpecIssue>& issue
 SpecIssue locate(const SpecIssue& issue, const std::vector<SweepAxis>& axes, const std::vector<std::size_t>& index,
                  const std::string& label) {
   for (std::size_t a = 0; a < axes.size(); ++a) {
-    const std::string p = pointer_of_path(axes[a].path);
+    const std::string p = pointer_of_dotted(axes[a].path);
     if (issue.path == p || issue.path.rfind(p + "/", 0) == 0) {
       const bool unknown = issue.message.rfind("unknown key", 0) == 0;
       const std::string at = "/axes/" + std::to_string(a) + (unknown ? "/path" : "/values/" + std::to_string(index[a]));
@@ -99,7 +82,7 @@ SweepRequest parse_sweep(const json& body, const ApiLimits& limits) {
   std::vector<SpecIssue> issues;
   for (const auto& [key, v] : body.items())
     if (key != "name" && key != "base" && key != "axes")
-      issues.push_back({pointer_token(key), "unknown key; a sweep has name, base (a job as POST /jobs takes it) and axes"});
+      issues.push_back({"/" + pointer_token(key), "unknown key; a sweep has name, base (a job as POST /jobs takes it) and axes"});
   SweepRequest out;
   if (auto name = body.find("name"); name != body.end() && !name->is_string())
     issues.push_back({"/name", std::string("expected a string, got ") + name->type_name()});

@@ -4,6 +4,7 @@ add_executable(test_server
   test_result_files.cpp
   test_regression.cpp
   test_run_driver.cpp
+  test_text_helpers.cpp
 )
 target_link_libraries(test_server PRIVATE magalign_service GTest::gtest_main)
 target_compile_definitions(test_server PRIVATE MAGALIGN_FIXTURES="${CMAKE_CURRENT_SOURCE_DIR}/fixtures")
