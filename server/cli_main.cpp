@@ -626,7 +626,7 @@ int cmd_sweep(const std::vector<std::string>& argv) {
     none.max_particles = std::numeric_limits<int>::max();
     none.max_simulated_us = std::numeric_limits<double>::infinity();
     sweep = parse_sweep(read_json_file(a.positional[0]), none);
-  } catch (const ApiError& e) {
+  } catch (const RequestError& e) {
     std::vector<SpecIssue> issues;
     for (const auto& d : e.details) issues.push_back({d.value("path", ""), d.value("message", "")});
     if (issues.empty()) issues.push_back({"", e.what()});
@@ -733,14 +733,14 @@ int cmd_sweep(const std::vector<std::string>& argv) {
                       {"state", state},
                       {"alpha_final", alpha[i] ? json(*alpha[i]) : json()}});
   }
-  const auto rows = sweep_table(sweep.axes, runs);
+  const SweepTable table = sweep_table(sweep.axes, runs);
   json doc = sweep.definition;
   doc["packings"] = sweep.packings;
   doc["points"] = points;
-  doc["table"] = sweep_table_json(rows);
+  doc["table"] = table.to_json();
   write_file_atomic(out / "sweep.json", doc.dump(2) + "\n");
   std::ostringstream csv;
-  write_sweep_csv(csv, sweep.axes, rows);
+  table.write_csv(csv);
   write_file_atomic(out / "sweep.csv", csv.str());
   if (!a.quiet) std::cout << csv.str();
   for (int c : codes)

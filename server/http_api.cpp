@@ -29,6 +29,18 @@ using Clock = std::chrono::steady_clock;
 
 namespace {
 
+// An answer with a status >= 400 and RequestError's body. Only this file maps errors to
+// HTTP statuses: a RequestError from the service layer is a 400.
+struct ApiError : RequestError {
+  ApiError(int status, const std::string& message, json details = json::array())
+      : RequestError(message, std::move(details)), status(status) {}
+  ApiError& with_limit(const std::string& name, json value) {
+    RequestError::with_limit(name, std::move(value));
+    return *this;
+  }
+  int status;
+};
+
 std::string join(const std::vector<std::string>& v, const char* sep) {
   std::string out;
   for (const auto& s : v) out += (out.empty() ? "" : sep) + s;
@@ -233,6 +245,8 @@ struct HttpApi::Impl {
       throw ApiError(404, "no route " + req.method + " " + req.path + "; the API is under /api/v1 (docs/api.md)");
     } catch (const ApiError& e) {
       send_error(res, e);
+    } catch (const RequestError& e) {
+      send_json(res, 400, e.body());
     } catch (const QueueFull& e) {
       send_error(res, ApiError(429, e.what()).with_limit(e.name, e.limit));
     } catch (const std::bad_alloc&) {
@@ -497,20 +511,10 @@ struct HttpApi::Impl {
                         const Caller& caller) {
     const std::int64_t id = parse_sweep_id(id_text);
     const std::string format = query_choice(req, "format", "json", {"json", "csv"});
-    const json sweep = sweep_to_json(must_find_sweep(api, caller, id));
-    if (format == "json") return send_json(res, 200, sweep);
-    std::vector<SweepAxis> axes;
-    for (const auto& a : sweep["axes"]) axes.push_back({a.value("path", ""), a["values"].get<std::vector<json>>()});
-    std::vector<SweepRow> rows;
-    for (const auto& r : sweep["table"]) {
-      SweepRow row{r["values"], r["job_ids"].get<std::vector<std::int64_t>>(), r["alpha_final"].get<std::vector<double>>(),
-                   r.value("n_finished", 0), std::nullopt, std::nullopt};
-      if (r["alpha_final_mean"].is_number()) row.mean = r["alpha_final_mean"].get<double>();
-      if (r["alpha_final_std"].is_number()) row.std_dev = r["alpha_final_std"].get<double>();
-      rows.push_back(std::move(row));
-    }
+    const SweepRecord sweep = must_find_sweep(api, caller, id);
+    if (format == "json") return send_json(res, 200, sweep_to_json(sweep));
     std::ostringstream os;
-    write_sweep_csv(os, axes, rows);
+    sweep_table_of(sweep).write_csv(os);
     res.status = 200;
     res.set_header("Content-Disposition", "inline; filename=\"sweep-" + std::to_string(id) + ".csv\"");
     res.set_content(os.str(), "text/csv");

@@ -99,14 +99,21 @@ json snapshot_json(std::int64_t id, std::size_t index, const StoredFrame& frame)
   };
 }
 
-json sweep_to_json(const SweepRecord& s) {
+SweepTable sweep_table_of(const SweepRecord& s) {
   const json def = json::parse(s.definition_json, nullptr, false);
   std::vector<SweepAxis> axes;
   if (def.is_object())
     for (const auto& a : def.value("axes", json::array()))
       axes.push_back({a.value("path", ""), a.value("values", json::array()).get<std::vector<json>>()});
-  json jobs = json::array();
   std::vector<SweepRun> runs;
+  for (const SweepJob& j : s.jobs)
+    runs.push_back({json::parse(j.values_json, nullptr, false), j.id, job_state_name(j.state), j.alpha_final});
+  return sweep_table(axes, runs);
+}
+
+json sweep_to_json(const SweepRecord& s) {
+  const json def = json::parse(s.definition_json, nullptr, false);
+  json jobs = json::array();
   std::map<std::string, int> counts;
   for (JobState st : kAllJobStates) counts[job_state_name(st)] = 0;
   std::size_t packed = 0;
@@ -119,7 +126,6 @@ json sweep_to_json(const SweepRecord& s) {
                     {"values", values},
                     {"packing_from", opt(j.packing_from)},
                     {"alpha_final", opt(j.alpha_final)}});
-    runs.push_back({values, j.id, job_state_name(j.state), j.alpha_final});
     ++counts[job_state_name(j.state)];
     if (j.has_packing && !j.packing_from) ++packed;
     progress += j.progress;
@@ -138,7 +144,7 @@ json sweep_to_json(const SweepRecord& s) {
       {"counts", counts},
       {"packings", {{"planned", s.packings_planned}, {"run", packed}}},
       {"jobs", jobs},
-      {"table", sweep_table_json(sweep_table(axes, runs))},
+      {"table", sweep_table_of(s).to_json()},
   };
 }
 

@@ -7,6 +7,7 @@
 #include <nlohmann/json.hpp>
 
 #include "job_store.hpp"
+#include "sweep.hpp"
 
 namespace magalign {
 
@@ -29,5 +30,6 @@ nlohmann::json snapshot_json(std::int64_t id, std::size_t index, const StoredFra
 // GET /sweeps/{id}: the sweep, its jobs with their axis values, how many packings it ran,
 // and the alpha_final table (sweep_table).
 nlohmann::json sweep_to_json(const SweepRecord& sweep);
+SweepTable sweep_table_of(const SweepRecord& sweep);
 
 }  // namespace magalign

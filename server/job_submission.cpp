@@ -10,16 +10,16 @@ namespace magalign {
 
 using nlohmann::json;
 
-ApiError::ApiError(int status, const std::string& message, json details)
-    : std::runtime_error(message), status(status), details(std::move(details)) {}
+RequestError::RequestError(const std::string& message, json details)
+    : std::runtime_error(message), details(std::move(details)) {}
 
-ApiError& ApiError::with_limit(const std::string& name, json value) {
+RequestError& RequestError::with_limit(const std::string& name, json value) {
   limit = name;
   limit_value = std::move(value);
   return *this;
 }
 
-json ApiError::body() const {
+json RequestError::body() const {
   json b = {{"error", what()}, {"details", details.is_array() ? details : json::array()}};
   if (limit) {
     b["limit"] = *limit;
@@ -107,7 +107,7 @@ void check_limits(const Spec& spec, const ApiLimits& limits) {
   if (spec.particles.count > limits.max_particles) {
     const std::string msg = "particles.count is " + std::to_string(spec.particles.count) +
                             ", over the daemon's limit max_particles = " + std::to_string(limits.max_particles);
-    throw ApiError(400, "over a limit: " + msg, json::array({{{"path", "/particles/count"}, {"message", msg}}}))
+    throw RequestError("over a limit: " + msg, json::array({{{"path", "/particles/count"}, {"message", msg}}}))
         .with_limit("max_particles", limits.max_particles);
   }
   const double stage1_us = spec_figures(spec).packing_time_estimate_us;
@@ -118,7 +118,7 @@ void check_limits(const Spec& spec, const ApiLimits& limits) {
                   "the run would simulate up to %.6g us (stage 1 up to %.6g us, stage 2 %.6g us), over the "
                   "daemon's limit max_simulated_us = %.6g us",
                   total_us, stage1_us, spec.alignment.duration_us, limits.max_simulated_us);
-    throw ApiError(400, std::string("over a limit: ") + msg,
+    throw RequestError(std::string("over a limit: ") + msg,
                    json::array({{{"path", "/alignment/duration_us"}, {"message", msg}}}))
         .with_limit("max_simulated_us", limits.max_simulated_us);
   }
@@ -126,7 +126,7 @@ void check_limits(const Spec& spec, const ApiLimits& limits) {
 
 Submission parse_submission(const json& body, const ApiLimits& limits) {
   if (!body.is_object())
-    throw ApiError(400, std::string("the body must be a JSON object (a spec, or {\"preset\": NAME}), got ") +
+    throw RequestError(std::string("the body must be a JSON object (a spec, or {\"preset\": NAME}), got ") +
                             body.type_name());
   std::vector<SpecIssue> issues;
   const std::optional<int> priority = read_priority(body, issues);
@@ -148,7 +148,7 @@ Submission parse_submission(const json& body, const ApiLimits& limits) {
       }
     }
   }
-  if (!issues.empty() || !spec || !priority) throw ApiError(400, "invalid spec", issues_to_json(issues));
+  if (!issues.empty() || !spec || !priority) throw RequestError("invalid spec", issues_to_json(issues));
   check_limits(*spec, limits);
   return {*spec, *priority};
 }

@@ -1,6 +1,6 @@
 // What POST /jobs accepts (docs/api.md): a spec as the CLI reads it, or a preset with
 // overrides, each with an optional priority; checked against the daemon's limits. No
-// HTTP here: problems come back as ApiError with the status to answer.
+// HTTP here: problems come back as RequestError.
 #pragma once
 
 #include <cstddef>
@@ -14,15 +14,15 @@
 
 namespace magalign {
 
-// An answer with status >= 400: {"error": message, "details": [...]} plus, over a
-// limit, "limit" and "limit_value".
-class ApiError : public std::runtime_error {
+// A request the service cannot take, with what is wrong: {"error": message, "details":
+// [{"path", "message"}, ...]} plus, over a limit, "limit" and "limit_value". The HTTP layer
+// answers it with 400; the command line prints it.
+class RequestError : public std::runtime_error {
  public:
-  ApiError(int status, const std::string& message, nlohmann::json details = nlohmann::json::array());
-  ApiError& with_limit(const std::string& name, nlohmann::json value);
+  explicit RequestError(const std::string& message, nlohmann::json details = nlohmann::json::array());
+  RequestError& with_limit(const std::string& name, nlohmann::json value);
   nlohmann::json body() const;
 
-  int status;
   nlohmann::json details;
   std::optional<std::string> limit;
   nlohmann::json limit_value;
@@ -43,10 +43,10 @@ struct Submission {
   int priority = 0;
 };
 
-// Throws ApiError (400) listing every problem found.
+// Throws RequestError listing every problem found.
 Submission parse_submission(const nlohmann::json& body, const ApiLimits& limits);
 
-// Throws ApiError (400, with the limit named) when the spec is over one of limits.
+// Throws RequestError (with the limit named) when the spec is over one of limits.
 void check_limits(const Spec& spec, const ApiLimits& limits);
 
 }  // namespace magalign

@@ -78,7 +78,7 @@ std::string packing_key(const Spec& spec) {
 
 SweepRequest parse_sweep(const json& body, const ApiLimits& limits) {
   if (!body.is_object())
-    throw ApiError(400, std::string("the body must be a JSON object {\"name\", \"base\", \"axes\"}, got ") + body.type_name());
+    throw RequestError(std::string("the body must be a JSON object {\"name\", \"base\", \"axes\"}, got ") + body.type_name());
   std::vector<SpecIssue> issues;
   for (const auto& [key, v] : body.items())
     if (key != "name" && key != "base" && key != "axes")
@@ -94,7 +94,7 @@ SweepRequest parse_sweep(const json& body, const ApiLimits& limits) {
   } else {
     try {
       base = parse_submission(body.at("base"), limits);
-    } catch (const ApiError& e) {
+    } catch (const RequestError& e) {
       if (e.details.empty()) issues.push_back({"/base", e.what()});
       for (const auto& d : e.details) issues.push_back({"/base" + d.value("path", ""), d.value("message", "")});
     }
@@ -103,7 +103,7 @@ SweepRequest parse_sweep(const json& body, const ApiLimits& limits) {
   for (const auto& a : out.axes) count = std::min(count * std::max<std::size_t>(a.values.size(), 1), kMaxSweepPoints + 1);
   if (count > kMaxSweepPoints)
     issues.push_back({"/axes", "the axes make more than " + std::to_string(kMaxSweepPoints) + " points; split the sweep"});
-  if (!issues.empty()) throw ApiError(400, "invalid sweep", issues_to_json(issues));
+  if (!issues.empty()) throw RequestError("invalid sweep", issues_to_json(issues));
 
   out.name = body.value("name", base->spec.name + " sweep");
   out.priority = base->priority;
@@ -139,7 +139,7 @@ SweepRequest parse_sweep(const json& body, const ApiLimits& limits) {
         check_limits(point.spec, limits);
       } catch (const SpecError& e) {
         for (const auto& i : e.issues()) point_issues.push_back(locate(i, out.axes, index, label));
-      } catch (const ApiError& e) {
+      } catch (const RequestError& e) {
         for (const auto& d : e.details)
           point_issues.push_back(locate({d.value("path", ""), d.value("message", "")}, out.axes, index, label));
       }
@@ -157,11 +157,11 @@ SweepRequest parse_sweep(const json& body, const ApiLimits& limits) {
       index[a] = 0;
     }
   }
-  if (!issues.empty()) throw ApiError(400, "invalid sweep", issues_to_json(issues));
+  if (!issues.empty()) throw RequestError("invalid sweep", issues_to_json(issues));
   return out;
 }
 
-std::vector<SweepRow> sweep_table(const std::vector<SweepAxis>& axes, const std::vector<SweepRun>& runs) {
+SweepTable sweep_table(const std::vector<SweepAxis>& axes, const std::vector<SweepRun>& runs) {
   std::vector<SweepRow> rows;
   std::map<std::string, std::size_t> row_of;
   for (const SweepRun& run : runs) {
@@ -186,10 +186,10 @@ std::vector<SweepRow> sweep_table(const std::vector<SweepAxis>& axes, const std:
     for (double a : row.alpha_final) ss += (a - *row.mean) * (a - *row.mean);
     row.std_dev = std::sqrt(ss / (n - 1));
   }
-  return rows;
+  return {axes, std::move(rows)};
 }
 
-json sweep_table_json(const std::vector<SweepRow>& rows) {
+json SweepTable::to_json() const {
   json out = json::array();
   for (const SweepRow& r : rows)
     out.push_back({{"values", r.values},
@@ -203,7 +203,7 @@ json sweep_table_json(const std::vector<SweepRow>& rows) {
   return out;
 }
 
-void write_sweep_csv(std::ostream& os, const std::vector<SweepAxis>& axes, const std::vector<SweepRow>& rows) {
+void SweepTable::write_csv(std::ostream& os) const {
   // RFC 4180: a cell with a comma, a quote or a line break (a string, or a list such as
   // [0,0,1]) is quoted, its quotes doubled.
   auto cell = [](const json& v) {

@@ -41,7 +41,7 @@ struct SweepRequest {
 };
 
 // {"name", "base": a POST /jobs body (a spec, or {"preset", "set"}), "axes": [{"path",
-// "values": [...]}, ...], "priority"}. Throws ApiError (400) listing every problem, with
+// "values": [...]}, ...], "priority"}. Throws RequestError listing every problem, with
 // JSON-Pointer paths into the body (a bad value of an axis at /axes/I/values/J).
 SweepRequest parse_sweep(const nlohmann::json& body, const ApiLimits& limits);
 
@@ -66,9 +66,16 @@ struct SweepRow {
   int finished = 0;                 // succeeded, failed or cancelled
   std::optional<double> mean, std_dev;
 };
-std::vector<SweepRow> sweep_table(const std::vector<SweepAxis>& axes, const std::vector<SweepRun>& runs);
-nlohmann::json sweep_table_json(const std::vector<SweepRow>& rows);
-// Header: the non-seed axis paths, then n_jobs, n_succeeded, alpha_final_mean, alpha_final_std.
-void write_sweep_csv(std::ostream& os, const std::vector<SweepAxis>& axes, const std::vector<SweepRow>& rows);
+
+// A sweep's table, the one view its JSON ("table" of GET /sweeps/{id}, sweep.json) and its
+// CSV are written from.
+struct SweepTable {
+  std::vector<SweepAxis> axes;
+  std::vector<SweepRow> rows;
+  nlohmann::json to_json() const;
+  // Header: the non-seed axis paths, then n_jobs, n_succeeded, alpha_final_mean, alpha_final_std.
+  void write_csv(std::ostream& os) const;
+};
+SweepTable sweep_table(const std::vector<SweepAxis>& axes, const std::vector<SweepRun>& runs);
 
 }  // namespace magalign

@@ -17,20 +17,20 @@ namespace {
 
 using nlohmann::json;
 
-std::vector<std::string> paths_of(const ApiError& e) {
+std::vector<std::string> paths_of(const RequestError& e) {
   std::vector<std::string> out;
   for (const auto& d : e.details) out.push_back(d["path"]);
   return out;
 }
 
-ApiError error_of(const json& body, const ApiLimits& limits = {}) {
+RequestError error_of(const json& body, const ApiLimits& limits = {}) {
   try {
     parse_submission(body, limits);
-  } catch (const ApiError& e) {
+  } catch (const RequestError& e) {
     return e;
   }
   ADD_FAILURE() << "accepted " << body.dump();
-  return ApiError(0, "");
+  return RequestError("");
 }
 
 TEST(Submission, ASpecWithPriority) {
@@ -54,11 +54,10 @@ TEST(Submission, APresetWithOverrides) {
 }
 
 TEST(Submission, EveryProblemIsReportedWithItsPath) {
-  const ApiError e = error_of({{"preset", "quick"},
+  const RequestError e = error_of({{"preset", "quick"},
                                {"set", {{"alignment.field_T", -1}, {"a..b", 1}}},
                                {"priority", 2.5},
                                {"extra", true}});
-  EXPECT_EQ(e.status, 400);
   EXPECT_STREQ(e.what(), "invalid spec");
   const auto paths = paths_of(e);
   for (const char* p : {"/priority", "/extra", "/set/a..b", "/alignment/field_T"})
@@ -73,14 +72,12 @@ TEST(Submission, EveryProblemIsReportedWithItsPath) {
             std::vector<std::string>{"/set/alignment.feild_T"});
   EXPECT_EQ(paths_of(error_of({{"preset", "quick"}, {"set", {{"alignment.field_T", -1}}}})),
             std::vector<std::string>{"/alignment/field_T"});
-  EXPECT_EQ(error_of(json::array()).status, 400);
 }
 
 TEST(Submission, LimitsAreNamedWithTheirValues) {
   ApiLimits limits;
   limits.max_particles = 500;
-  const ApiError many = error_of({{"preset", "paper-1.4T"}}, limits);
-  EXPECT_EQ(many.status, 400);
+  const RequestError many = error_of({{"preset", "paper-1.4T"}}, limits);
   EXPECT_EQ(many.limit, "max_particles");
   EXPECT_EQ(many.limit_value, 500);
   EXPECT_EQ(paths_of(many), std::vector<std::string>{"/particles/count"});
@@ -88,7 +85,7 @@ TEST(Submission, LimitsAreNamedWithTheirValues) {
 
   limits = {};
   limits.max_simulated_us = 50;
-  const ApiError longer = error_of({{"preset", "quick"}}, limits);  // 100 us of settling
+  const RequestError longer = error_of({{"preset", "quick"}}, limits);  // 100 us of settling
   EXPECT_EQ(longer.limit, "max_simulated_us");
   EXPECT_EQ(paths_of(longer), std::vector<std::string>{"/alignment/duration_us"});
   EXPECT_NE(std::string(longer.what()).find("max_simulated_us = 50"), std::string::npos) << longer.what();

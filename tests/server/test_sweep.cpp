@@ -19,18 +19,18 @@ json base() {
           {"alignment", {{"duration_us", 0.2}}}};
 }
 
-ApiError error_of(const json& body) {
+RequestError error_of(const json& body) {
   try {
     parse_sweep(body, {});
-  } catch (const ApiError& e) {
+  } catch (const RequestError& e) {
     return e;
   }
   ADD_FAILURE() << "accepted " << body.dump();
-  return ApiError(0, "");
+  return RequestError("");
 }
 
 // Whether the error has a detail at path whose message contains text.
-bool has_detail(const ApiError& e, const std::string& path, const std::string& text = "") {
+bool has_detail(const RequestError& e, const std::string& path, const std::string& text = "") {
   for (const auto& d : e.details)
     if (d.value("path", "") == path && d.value("message", "").find(text) != std::string::npos) return true;
   return false;
@@ -84,20 +84,19 @@ TEST(Sweep, PointsThatDifferOnlyInStageTwoShareThePackingOfTheFirst) {
 }
 
 TEST(Sweep, EveryProblemIsReportedWhereItWasWritten) {
-  const ApiError e = error_of({{"base", base()},
+  const RequestError e = error_of({{"base", base()},
                                {"colour", 1},
                                {"axes",
                                 {{{"path", "alignment.field_T"}, {"values", {0.5, -1, "strong"}}},
                                  {{"path", "alignment.feild_T"}, {"values", {1}}},
                                  {{"path", "seed"}, {"values", json::array()}},
                                  {{"path", "alignment.field_T"}, {"values", {2}}, {"unit", "T"}}}}});
-  EXPECT_EQ(e.status, 400);
   EXPECT_TRUE(has_detail(e, "/colour", "unknown key")) << e.details.dump();
   EXPECT_TRUE(has_detail(e, "/axes/2/values", "non-empty")) << e.details.dump();
   EXPECT_TRUE(has_detail(e, "/axes/3/path", "already an axis")) << e.details.dump();
   EXPECT_TRUE(has_detail(e, "/axes/3/unit", "unknown key")) << e.details.dump();
 
-  const ApiError v = error_of({{"base", base()},
+  const RequestError v = error_of({{"base", base()},
                                {"axes",
                                 {{{"path", "alignment.field_T"}, {"values", {0.5, -1, "strong"}}},
                                  {{"path", "alignment.feild_T"}, {"values", {1}}}}}});
@@ -118,7 +117,6 @@ TEST(Sweep, EveryProblemIsReportedWhereItWasWritten) {
   EXPECT_TRUE(has_detail(error_of({{"axes", {{{"path", "seed"}, {"values", {1}}}}}}), "/base", "missing"));
   EXPECT_TRUE(has_detail(error_of({{"base", base()}}), "/axes"));
   EXPECT_TRUE(has_detail(error_of({{"base", base()}, {"axes", {{{"path", "name"}, {"values", {"x"}}}}}}), "/axes/0/path"));
-  EXPECT_EQ(error_of(json::array()).status, 400);
 
   json many = json::array();
   for (int i = 0; i < 1001; ++i) many.push_back(i + 1);
@@ -133,7 +131,7 @@ TEST(Sweep, OverALimitPointsAtTheAxis) {
     b["container"]["initial_height_d"] = 200;
     parse_sweep({{"base", b}, {"axes", {{{"path", "particles.count"}, {"values", {50, 500}}}}}}, limits);
     FAIL() << "accepted";
-  } catch (const ApiError& e) {
+  } catch (const RequestError& e) {
     EXPECT_TRUE(has_detail(e, "/axes/0/values/1", "max_particles")) << e.details.dump();
   }
 }
@@ -144,19 +142,19 @@ TEST(Sweep, TheTableAveragesOverSeedsWithTheSampleStandardDeviation) {
       {json({0.1, 1}), 1, "succeeded", 0.5}, {json({0.1, 2}), 2, "succeeded", 0.6}, {json({0.1, 3}), 3, "succeeded", 0.7},
       {json({1.0, 1}), 4, "succeeded", 0.9}, {json({1.0, 2}), 5, "failed", std::nullopt},
       {json({1.0, 3}), 6, "running", std::nullopt}};
-  const auto rows = sweep_table(axes, runs);
-  ASSERT_EQ(rows.size(), 2u);
-  EXPECT_EQ(rows[0].values, json({{"alignment.field_T", 0.1}}));
-  EXPECT_EQ(rows[0].job_ids, (std::vector<std::int64_t>{1, 2, 3}));
-  EXPECT_NEAR(*rows[0].mean, 0.6, 1e-15);
-  EXPECT_NEAR(*rows[0].std_dev, 0.1, 1e-15);  // sqrt(((0.1)^2 + 0 + (0.1)^2) / 2)
-  EXPECT_EQ(rows[0].finished, 3);
-  EXPECT_EQ(*rows[1].mean, 0.9);
-  EXPECT_FALSE(rows[1].std_dev) << "one succeeded run has no spread";
-  EXPECT_EQ(rows[1].finished, 2);
+  const SweepTable table = sweep_table(axes, runs);
+  ASSERT_EQ(table.rows.size(), 2u);
+  EXPECT_EQ(table.rows[0].values, json({{"alignment.field_T", 0.1}}));
+  EXPECT_EQ(table.rows[0].job_ids, (std::vector<std::int64_t>{1, 2, 3}));
+  EXPECT_NEAR(*table.rows[0].mean, 0.6, 1e-15);
+  EXPECT_NEAR(*table.rows[0].std_dev, 0.1, 1e-15);  // sqrt(((0.1)^2 + 0 + (0.1)^2) / 2)
+  EXPECT_EQ(table.rows[0].finished, 3);
+  EXPECT_EQ(*table.rows[1].mean, 0.9);
+  EXPECT_FALSE(table.rows[1].std_dev) << "one succeeded run has no spread";
+  EXPECT_EQ(table.rows[1].finished, 2);
 
   std::ostringstream csv;
-  write_sweep_csv(csv, axes, rows);
+  table.write_csv(csv);
   std::istringstream lines(csv.str());
   std::string header, first, second;
   std::getline(lines, header);
@@ -170,10 +168,10 @@ TEST(Sweep, TheTableAveragesOverSeedsWithTheSampleStandardDeviation) {
 TEST(Sweep, CsvCellsWithCommasOrQuotesAreQuoted) {
   const std::vector<SweepAxis> axes = {{"alignment.field_direction", {json({0, 0, 1}), json({1, 0, 0})}},
                                        {"name", {"plain", "say \"hi\", twice"}}};
-  const auto rows = sweep_table(axes, {{json({json({0, 0, 1}), "plain"}), 1, "succeeded", 0.5},
+  const SweepTable table = sweep_table(axes, {{json({json({0, 0, 1}), "plain"}), 1, "succeeded", 0.5},
                                        {json({json({1, 0, 0}), "say \"hi\", twice"}), 2, "queued", std::nullopt}});
   std::ostringstream csv;
-  write_sweep_csv(csv, axes, rows);
+  table.write_csv(csv);
   EXPECT_EQ(csv.str(),
             "alignment.field_direction,name,n_jobs,n_succeeded,alpha_final_mean,alpha_final_std\n"
             "\"[0,0,1]\",plain,1,1,0.5,\n"
@@ -182,11 +180,11 @@ TEST(Sweep, CsvCellsWithCommasOrQuotesAreQuoted) {
 
 TEST(Sweep, WithoutASeedAxisEachPointIsARow) {
   const std::vector<SweepAxis> axes = {{"material.friction", {0.1, 0.3}}};
-  const auto rows = sweep_table(axes, {{json({0.1}), 1, "succeeded", 0.8}, {json({0.3}), 2, "queued", std::nullopt}});
-  ASSERT_EQ(rows.size(), 2u);
-  EXPECT_EQ(*rows[0].mean, 0.8);
-  EXPECT_FALSE(rows[1].mean);
-  EXPECT_EQ(sweep_table_json(rows)[1]["alpha_final_mean"], nullptr);
+  const SweepTable table = sweep_table(axes, {{json({0.1}), 1, "succeeded", 0.8}, {json({0.3}), 2, "queued", std::nullopt}});
+  ASSERT_EQ(table.rows.size(), 2u);
+  EXPECT_EQ(*table.rows[0].mean, 0.8);
+  EXPECT_FALSE(table.rows[1].mean);
+  EXPECT_EQ(table.to_json()[1]["alpha_final_mean"], nullptr);
 }
 
 }  // namespace
