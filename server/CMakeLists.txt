@@ -13,6 +13,7 @@ add_library(magalign_service STATIC
   result_folder.cpp
   csv_table.cpp
   json_path.cpp
+  sweep_folder.cpp
 )
 target_include_directories(magalign_service PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(magalign_service PUBLIC magalign_core nlohmann_json::nlohmann_json)

@@ -13,10 +13,8 @@
 #include <limits>
 #include <map>
 #include <optional>
-#include <mutex>
 #include <sstream>
 #include <string>
-#include <thread>
 #include <vector>
 
 #include "csv_table.hpp"
@@ -27,11 +25,12 @@
 #include "renderer.hpp"
 #include "result_files.hpp"
 #include "result_folder.hpp"
+#include "run_driver.hpp"
 #include "scene.hpp"
 #include "simulation.hpp"
 #include "spec_json.hpp"
-#include "run_driver.hpp"
 #include "sweep.hpp"
+#include "sweep_folder.hpp"
 
 #ifndef MAGALIGN_VERSION
 #define MAGALIGN_VERSION "unknown"
@@ -125,8 +124,6 @@ struct UsageError : std::runtime_error {
   using std::runtime_error::runtime_error;
 };
 
-// --- signals --------------------------------------------------------------------------
-
 std::atomic<bool> g_stop_requested{false};
 static_assert(std::atomic<bool>::is_always_lock_free);
 
@@ -142,8 +139,6 @@ void install_stop_handlers() {
   sigaction(SIGINT, &sa, nullptr);
   sigaction(SIGTERM, &sa, nullptr);
 }
-
-// --- arguments ------------------------------------------------------------------------
 
 struct Args {
   std::vector<std::string> positional;
@@ -304,8 +299,6 @@ Spec parse_from(const SpecSource& src) {
   }
 }
 
-// --- progress -------------------------------------------------------------------------
-
 std::string clock_text(double s) {
   if (!(s >= 0) || !std::isfinite(s)) return "--";
   long t = static_cast<long>(s + 0.5);
@@ -364,8 +357,6 @@ class ProgressReport {
   Clock::time_point start_ = Clock::now(), last_line_ = start_;
   std::optional<double> first_fraction_;
 };
-
-// --- running --------------------------------------------------------------------------
 
 // The result folder, with the progress bar and Ctrl-C.
 class CliSink : public FolderSink {
@@ -512,8 +503,6 @@ int cmd_validate(const std::vector<std::string>& argv) {
   return kExitDone;
 }
 
-// --- pictures -------------------------------------------------------------------------
-
 int image_side(const char* flag, const std::string& value, int lo = kMinImageSide, int hi = kMaxImageSide) {
   auto v = whole_number_in<long>(value, lo, hi);
   if (!v)
@@ -612,8 +601,6 @@ int cmd_render(const std::vector<std::string>& argv) {
   return kExitDone;
 }
 
-// --- sweeps ---------------------------------------------------------------------------
-
 int cmd_sweep(const std::vector<std::string>& argv) {
   const Args a = parse_args(argv, "sweep", {"--out", "--jobs", "--quiet"});
   if (a.positional.size() != 1) throw UsageError("'magalign sweep' takes one SWEEP.json");
@@ -633,127 +620,45 @@ int cmd_sweep(const std::vector<std::string>& argv) {
     throw InvalidSpec(a.positional[0], issues);
   }
   const fs::path out = *a.out;
-  std::error_code ec;
-  fs::create_directories(out, ec);
-  if (ec) throw FileError(out, "cannot create the output folder: " + ec.message());
-  const std::size_t n = sweep.points.size();
-  auto point_dir = [&](std::size_t i) {
-    char name[32];
-    std::snprintf(name, sizeof name, "point-%03zu", i);
-    return out / name;
-  };
   if (!a.quiet)
-    std::cerr << "sweep \"" << sweep.name << "\": " << n << " points, " << sweep.packings << " packings, "
-              << *threads << " at a time, into " << out.string() << "\n";
-
-  // The points that pack their own bed first, then those that start from one; each phase
-  // on `threads` threads. A point whose packing source failed packs its own.
-  std::vector<int> codes(n, kExitDone);
-  std::vector<std::optional<double>> alpha(n);  // of the points that completed
-  std::vector<std::string> why(n);              // of the points that failed
-  std::vector<std::optional<FileError>> file_errors(n);
-  std::atomic<std::size_t> done{0};
-  std::mutex print;
-  auto run_point = [&](std::size_t i) {
-    const SweepPoint& p = sweep.points[i];
-    const ResultFolder folder(point_dir(i));
-    const auto t0 = std::chrono::steady_clock::now();
-    std::string how = "kept";
-    try {
-      if (folder.holds_finished_run_of(p.spec)) {
-        alpha[i] = folder.summary()->value("alpha_final", 0.0);
-      } else {
-        // The point's own checkpoint if it is of this spec, else the shared bed if there is one.
-        RunStart start;
-        if (folder.spec_json() == spec_to_json(p.spec)) start.checkpoint = folder.checkpoint();
-        const ResultFolder source = p.packing_from ? ResultFolder(point_dir(*p.packing_from)) : folder;
-        std::error_code e;
-        if (!start.checkpoint && p.packing_from && fs::exists(source.packing_file(), e)) {
-          start.packing = read_file(source.packing_file());
-          start.packing_source = fs::absolute(source.packing_file()).lexically_normal().string();
-        }
-        OpenedRun run = open_run(p.spec, start);
-        how = run.kind == StartKind::resumed        ? "resumed"
-              : run.kind == StartKind::from_packing ? "from the packing of point " + std::to_string(*p.packing_from)
-                                                    : "packed";
-        install_stop_handlers();
-        CliSink sink(folder.dir(), p.spec, true);
-        const RunOutcome o = drive_run(run, sink);
-        why[i] = o.result.reason;
-        codes[i] = o.result.status == RunStatus::completed ? kExitDone
-                   : o.result.status == RunStatus::failed  ? kExitFailed
-                                                           : kExitInterrupted;
-        if (codes[i] == kExitDone) alpha[i] = o.summary.alpha_final;
-      }
-    } catch (const FileError& e) {
-      file_errors[i] = e;
-      codes[i] = kExitFile;
-    } catch (const RunSetupError& e) {
-      why[i] = std::string("cannot set up the run: ") + e.what();
-      codes[i] = kExitFailed;
-    }
-    const std::size_t k = ++done;
+    std::cerr << "sweep \"" << sweep.name << "\": " << sweep.points.size() << " points, " << sweep.packings
+              << " packings, " << *threads << " at a time, into " << out.string() << "\n";
+  install_stop_handlers();
+  SweepFolderOptions options;
+  options.threads = static_cast<int>(*threads);
+  options.stop_requested = [] { return g_stop_requested.load(); };
+  options.on_point = [&](std::size_t i, std::size_t done, const SweepPointResult& r) {
     if (a.quiet) return;
-    std::lock_guard lock(print);
-    std::cerr << "[" << k << "/" << n << "] point " << i << " (" << p.spec.name << "): ";
-    if (codes[i] == kExitDone) {
-      std::cerr << "alpha_final " << g3(*alpha[i]) << ", " << how << ", "
-                << clock_text(std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count()) << "\n";
-    } else {
-      std::cerr << (codes[i] == kExitInterrupted ? "interrupted"
-                    : codes[i] == kExitFile      ? "file error"
-                                                 : "failed: " + why[i])
-                << "\n";
+    std::cerr << "[" << done << "/" << sweep.points.size() << "] point " << i << " (" << sweep.points[i].spec.name
+              << "): ";
+    using State = SweepPointResult::State;
+    switch (r.state) {
+      case State::succeeded:
+        std::cerr << "alpha_final " << g3(*r.alpha_final) << ", " << r.how << ", " << clock_text(r.wall_s) << "\n";
+        break;
+      case State::failed: std::cerr << "failed: " << r.why << "\n"; break;
+      case State::interrupted: std::cerr << "interrupted\n"; break;
+      case State::file_error: std::cerr << "file error: " << r.why << "\n"; break;
     }
   };
-  for (const bool followers : {false, true}) {
-    std::vector<std::size_t> todo;
-    for (std::size_t i = 0; i < n; ++i)
-      if (sweep.points[i].packing_from.has_value() == followers) todo.push_back(i);
-    std::atomic<std::size_t> next{0};
-    std::vector<std::jthread> pool;
-    for (long t = 0; t < std::min<long>(*threads, static_cast<long>(todo.size())); ++t)
-      pool.emplace_back([&] {
-        for (std::size_t k; (k = next++) < todo.size() && !g_stop_requested;) run_point(todo[k]);
-      });
-  }
-  for (const auto& e : file_errors)
-    if (e) throw *e;
-
-  // The table, from the points' outcomes (and the results kept from an earlier run).
-  json points = json::array();
-  std::vector<SweepRun> runs;
-  for (std::size_t i = 0; i < n; ++i) {
-    const char* state = alpha[i] ? "succeeded" : codes[i] == kExitFailed ? "failed" : "queued";
-    runs.push_back({sweep.points[i].values, static_cast<std::int64_t>(i), state, alpha[i]});
-    points.push_back({{"index", i},
-                      {"folder", point_dir(i).filename().string()},
-                      {"values", sweep.points[i].values},
-                      {"packing_from", sweep.points[i].packing_from ? json(*sweep.points[i].packing_from) : json()},
-                      {"state", state},
-                      {"alpha_final", alpha[i] ? json(*alpha[i]) : json()}});
-  }
-  const SweepTable table = sweep_table(sweep.axes, runs);
-  json doc = sweep.definition;
-  doc["packings"] = sweep.packings;
-  doc["points"] = points;
-  doc["table"] = table.to_json();
-  write_file_atomic(out / "sweep.json", doc.dump(2) + "\n");
+  const SweepFolderResult result = run_sweep_in_folder(sweep, out, options);
   std::ostringstream csv;
-  table.write_csv(csv);
-  write_file_atomic(out / "sweep.csv", csv.str());
+  result.table.write_csv(csv);
   if (!a.quiet) std::cout << csv.str();
-  for (int c : codes)
-    if (c == kExitInterrupted) {
-      std::cerr << "interrupted; run the same command again to finish the sweep\n";
-      return kExitInterrupted;
+  auto any = [&](SweepPointResult::State s) {
+    return std::any_of(result.points.begin(), result.points.end(), [&](const auto& r) { return r.state == s; });
+  };
+  if (any(SweepPointResult::State::interrupted)) {
+    std::cerr << "interrupted; run the same command again to finish the sweep\n";
+    return kExitInterrupted;
+  }
+  for (const auto& r : result.points)
+    if (r.state == SweepPointResult::State::file_error) {
+      std::cerr << "error: " << r.why << "\n";
+      return kExitFile;
     }
-  for (int c : codes)
-    if (c != kExitDone) return c;
-  return kExitDone;
+  return any(SweepPointResult::State::failed) ? kExitFailed : kExitDone;
 }
-
-// --- plots ----------------------------------------------------------------------------
 
 // A cell as a number; an empty cell is a gap.
 double cell_number(const std::string& cell, const fs::path& file, const std::string& column) {

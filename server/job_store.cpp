@@ -185,8 +185,6 @@ std::int64_t now_ms() {
 QueueFull::QueueFull(std::string name, std::size_t limit, const std::string& message)
     : std::runtime_error(message), name(std::move(name)), limit(limit) {}
 
-// --- statements and transactions ------------------------------------------------------
-
 class JobStore::Statement {
  public:
   Statement(sqlite3* db, const std::string& sql) : db_(db) {
@@ -284,8 +282,6 @@ void JobStore::exec(const char* sql) {
   }
 }
 
-// --- opening and migrating ------------------------------------------------------------
-
 JobStore::JobStore(const std::filesystem::path& path, Open mode) : path_(path) {
   std::error_code ec;
   if (path.has_parent_path()) {
@@ -365,8 +361,6 @@ void JobStore::set_transition_listener(TransitionListener listener) {
   listener_ = std::move(listener);
 }
 
-// --- helpers under the lock -----------------------------------------------------------
-
 std::optional<JobState> JobStore::state_locked(std::int64_t id) {
   Statement q(db_, "SELECT state FROM jobs WHERE id = ?");
   q.bind(1, id);
@@ -434,8 +428,6 @@ void JobStore::notify(std::int64_t id, const Transition& t) {
   listener(r, t);
 }
 
-// --- jobs -----------------------------------------------------------------------------
-
 void JobStore::check_room_locked(std::size_t adding, std::size_t max_queued, const std::optional<std::string>& owner,
                                  std::size_t max_owner_active) {
   const auto more = static_cast<std::int64_t>(adding);
@@ -480,8 +472,6 @@ std::int64_t JobStore::create_job(const std::string& name, const std::string& sp
   notify(job.first, job.second);
   return job.first;
 }
-
-// --- sweeps ---------------------------------------------------------------------------
 
 CreatedSweep JobStore::create_sweep(const NewSweep& sweep, std::size_t max_queued,
                                    const std::optional<std::string>& owner, std::size_t max_owner_active) {
@@ -548,8 +538,6 @@ std::vector<SweepRecord> JobStore::read_sweeps_locked(std::optional<std::int64_t
   }
   return out;
 }
-
-// --- shared packings ------------------------------------------------------------------
 
 namespace {
 template <class Query>
@@ -666,8 +654,6 @@ void JobStore::update_progress(std::int64_t id, Stage stage, double progress, st
   txn.commit();
 }
 
-// --- series ---------------------------------------------------------------------------
-
 void JobStore::append_series_locked(std::int64_t id, const std::vector<SeriesRow>& rows) {
   Statement ins(db_, series_insert_sql());
   for (const SeriesRow& r : rows) {
@@ -738,8 +724,6 @@ void JobStore::reset_run(std::int64_t id) {
   txn.commit();
 }
 
-// --- frames --------------------------------------------------------------------------
-
 void JobStore::save_frame(std::int64_t id, const StoredFrame& frame, const std::string& blob) {
   std::lock_guard lock(mutex_);
   Statement(db_,
@@ -787,8 +771,6 @@ std::vector<std::pair<std::int64_t, long>> JobStore::frames_without_png() {
   while (q.step()) out.emplace_back(q.int64(0), static_cast<long>(q.int64(1)));
   return out;
 }
-
-// --- packings and checkpoints ---------------------------------------------------------
 
 void JobStore::save_packing(std::int64_t id, const std::string& blob) {
   std::lock_guard lock(mutex_);
@@ -848,10 +830,9 @@ std::optional<StoredCheckpoint> JobStore::checkpoint(std::int64_t id) {
   return c;
 }
 
-// --- final transitions ----------------------------------------------------------------
-
 void JobStore::finish_succeeded(std::int64_t id, const Summary& summary, double wall_s, const std::string& summary_json) {
-  const std::optional<double> t90 = summary.t90_s >= 0 ? std::optional(summary.t90_s) : std::nullopt;
+  std::optional<double> t90;  // -1: alpha never reached 90 % of its rise
+  if (summary.t90_s >= 0) t90 = summary.t90_s;
   Transition t;
   {
     std::lock_guard lock(mutex_);
@@ -974,8 +955,6 @@ std::vector<std::int64_t> JobStore::recover_running(const std::string& note) {
   for (std::size_t i = 0; i < ids.size(); ++i) notify(ids[i], ts[i]);
   return ids;
 }
-
-// --- users ----------------------------------------------------------------------------
 
 std::vector<UserRecord> JobStore::read_users_locked(const std::string& where, const std::string& arg) {
   Statement q(db_, "SELECT name, admin, max_jobs, max_particles, max_simulated_us, created_ms, revoked_ms FROM users " +

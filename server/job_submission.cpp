@@ -52,7 +52,7 @@ std::optional<int> read_priority(const json& body, std::vector<SpecIssue>& issue
 json preset_spec_json(const json& body, std::vector<SpecIssue>& issues) {
   for (const auto& [key, value] : body.items())
     if (key != "preset" && key != "set" && key != "priority")
-      issues.push_back({"/" + pointer_token(key),
+      issues.push_back({std::string("/").append(pointer_token(key)),
                         "unknown key next to \"preset\"; expected preset, set, priority (change spec keys with "
                         "\"set\": {\"" + key + "\": ...} or send a full spec without \"preset\")"});
   const json& name = body.at("preset");
@@ -77,7 +77,8 @@ json preset_spec_json(const json& body, std::vector<SpecIssue>& issues) {
       try {
         set_path(spec, key, value.dump());
       } catch (const SpecError& e) {
-        for (const auto& i : e.issues()) issues.push_back({"/set/" + pointer_token(key), i.message});
+        const std::string at = std::string("/set/").append(pointer_token(key));
+        for (const auto& i : e.issues()) issues.push_back({at, i.message});
       }
     }
   }

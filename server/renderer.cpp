@@ -230,8 +230,6 @@ void instance_attribute(GLuint location, int size, int stride, int offset) {
   glVertexAttribDivisor(location, 1);
 }
 
-// --- the 2D legend, drawn on the final image ----------------------------------------
-
 void draw_colour_bar(Canvas& canvas, const Scene::ColourBar& bar) {
   if (!bar.show || bar.width <= 0 || bar.height <= 0 || bar.colours.empty()) return;
   const int n = static_cast<int>(bar.colours.size());

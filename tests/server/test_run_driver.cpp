@@ -15,6 +15,7 @@
 #include "result_files.hpp"
 #include "result_folder.hpp"
 #include "spec_json.hpp"
+#include "sweep_folder.hpp"
 
 namespace magalign {
 namespace {
@@ -255,6 +256,43 @@ TEST_F(ResultFolderTest, AGrowingFolderReadsBackAndAnInterruptedOneResumes) {
   EXPECT_EQ(folder.series(Stage::alignment).size(), resumed.sim.series(Stage::alignment).size());
   EXPECT_EQ(folder.frames().size(), 5u);
   EXPECT_EQ(folder.summary()->value("alpha_final", 0.0), o.summary.alpha_final);
+}
+
+// A sweep stopped after its first point picks up where it stopped: the finished point is
+// kept, the other starts from its packing, and the table has both.
+TEST_F(ResultFolderTest, AStoppedSweepFolderFinishesOnTheNextRun) {
+  nlohmann::json base = {{"preset", "quick"},
+                         {"set",
+                          {{"particles.count", 60},
+                           {"container.initial_height_d", 10.0},
+                           {"packing.settle_max_us", 5.0},
+                           {"alignment.duration_us", 0.02}}}};
+  ApiLimits limits;
+  const SweepRequest sweep =
+      parse_sweep({{"name", "f"}, {"base", base}, {"axes", {{{"path", "alignment.field_T"}, {"values", {0.5, 1.0}}}}}}, limits);
+  ASSERT_EQ(sweep.points.size(), 2u);
+  ASSERT_EQ(sweep.points[1].packing_from, 0u);
+  bool stop = false;
+  SweepFolderOptions options;
+  options.stop_requested = [&] { return stop; };
+  options.on_point = [&](std::size_t, std::size_t, const SweepPointResult&) { stop = true; };
+  const SweepFolderResult first = run_sweep_in_folder(sweep, dir_, options);
+  EXPECT_EQ(first.points[0].state, SweepPointResult::State::succeeded);
+  EXPECT_EQ(first.points[0].how, "packed");
+  EXPECT_EQ(first.points[1].state, SweepPointResult::State::interrupted);
+  EXPECT_TRUE(fs::exists(dir_ / "sweep.csv"));
+
+  stop = false;
+  options.on_point = nullptr;
+  const SweepFolderResult second = run_sweep_in_folder(sweep, dir_, options);
+  EXPECT_EQ(second.points[0].how, "kept");
+  EXPECT_EQ(second.points[0].alpha_final, first.points[0].alpha_final);
+  EXPECT_EQ(second.points[1].state, SweepPointResult::State::succeeded) << second.points[1].why;
+  EXPECT_EQ(second.points[1].how, "from the packing of point 0");
+  ASSERT_EQ(second.table.rows.size(), 2u);
+  EXPECT_EQ(*second.table.rows[1].mean, *second.points[1].alpha_final);
+  const auto summary = ResultFolder(sweep_point_folder(dir_, 1)).summary();
+  EXPECT_NE(summary->value("packing_source", "").find("point-000"), std::string::npos);
 }
 
 TEST_F(ResultFolderTest, ASeriesWithAnotherHeaderIsRefusedByName) {
