@@ -28,9 +28,9 @@ namespace {
 
 void print_row(const char* stage, int n, const StageTimes& t, double pairs) {
   const double per = t.total_s > 0 ? t.total_s / (double(t.steps) * n) * 1e9 : 0;
-  std::printf("| %6d | %-9s | %8ld | %10.3g | %7.1f | %5.1f | %6.2f | %6.2f | %6.2f | %6.2f | %6.2f | %6.2f |\n",
+  std::printf("| %6d | %-9s | %8ld | %10.3g | %7.1f | %5.1f | %6.2f | %6.2f | %6.2f | %6.2f | %6.2f | %6.2f | %6.2f |\n",
               n, stage, t.steps, t.particle_steps_per_s(n), per, pairs, t.total_s, t.neighbours_s,
-              t.pairs_s, t.walls_s, t.field_s, t.integrate_s);
+              t.contacts_s, t.dipoles_s, t.walls_s, t.field_s, t.integrate_s);
   std::fflush(stdout);
 }
 
@@ -51,8 +51,8 @@ int main(int argc, char** argv) {
   if (sizes.empty()) sizes = {1000, 8000, 64000};
   const long steps2 = 2000;
 
-  std::printf("| N | stage | steps | particle-steps/s | ns per particle-step | list pairs per sphere | total s | neighbours s | pairs s | walls s | field+gravity s | integrate s |\n");
-  std::printf("|---|---|---|---|---|---|---|---|---|---|---|---|\n");
+  std::printf("| N | stage | steps | particle-steps/s | ns per particle-step | list pairs per sphere | total s | neighbours s | contacts s | dipoles s | walls s | field+gravity s | integrate s |\n");
+  std::printf("|---|---|---|---|---|---|---|---|---|---|---|---|---|\n");
   for (int n : sizes) {
     Spec s;
     s.particles.count = n / per_body;

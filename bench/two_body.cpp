@@ -28,6 +28,7 @@ int main(int argc, char** argv) {
   Model m = build_model(spec);
   m.gravity = Vec3::Zero();
   m.side = m.initial_height = m.final_height = 100 * m.diameter;
+  m.walls = box_walls(m.side);
   const Vec3 centre(50 * m.diameter, 50 * m.diameter, 50 * m.diameter);
   State s = state_at_rest(m, {centre - Vec3(0.51 * m.diameter, 0, 0), centre + Vec3(0.51 * m.diameter, 0, 0)},
                           {Quat::Identity(), Quat::Identity()});

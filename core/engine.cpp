@@ -4,8 +4,12 @@
 #include <cassert>
 #include <chrono>
 #include <cmath>
+#include <limits>
 #include <numbers>
 #include <sstream>
+
+#include "evaluators.hpp"
+#include "observables.hpp"
 
 namespace magalign {
 namespace {
@@ -62,41 +66,6 @@ void free_rotation(Quat& q, Vec3& lb, const Vec3& inv_inertia, double dt) {
   q.normalize();
 }
 
-constexpr int kWalls = 6;
-
-// Dipole partners of one sphere, gathered into plain arrays so that the kernel vectorises.
-constexpr int kBatch = 64;
-struct DipoleBatch {
-  int n = 0;
-  int j[kBatch];
-  double rx[kBatch], ry[kBatch], rz[kBatch], mx[kBatch], my[kBatch], mz[kBatch];
-  double fx[kBatch], fy[kBatch], fz[kBatch], tix[kBatch], tiy[kBatch], tiz[kBatch];
-  double tjx[kBatch], tjy[kBatch], tjz[kBatch], u[kBatch];
-};
-
-// Evaluates a batch for sphere i and accumulates it in pair order (so the sums do not
-// depend on the vector width). The AVX2 clone uses no FMA: results are the same bits.
-__attribute__((target_clones("avx2", "default"))) void flush_dipoles(
-    DipoleBatch& b, const Vec3& mi, Vec3& fi, Vec3& ti, Vec3* f, Vec3* t, double& energy) {
-  const double ix = mi.x(), iy = mi.y(), iz = mi.z();
-  for (int p = 0; p < b.n; ++p) {
-    const auto o = DipoleDipole::kernel(b.rx[p], b.ry[p], b.rz[p], ix, iy, iz, b.mx[p],
-                                        b.my[p], b.mz[p]);
-    b.fx[p] = o.fx, b.fy[p] = o.fy, b.fz[p] = o.fz;
-    b.tix[p] = o.tix, b.tiy[p] = o.tiy, b.tiz[p] = o.tiz;
-    b.tjx[p] = o.tjx, b.tjy[p] = o.tjy, b.tjz[p] = o.tjz, b.u[p] = o.u;
-  }
-  for (int p = 0; p < b.n; ++p) {
-    const Vec3 force(b.fx[p], b.fy[p], b.fz[p]);
-    fi += force;
-    f[b.j[p]] -= force;
-    ti += Vec3(b.tix[p], b.tiy[p], b.tiz[p]);
-    t[b.j[p]] += Vec3(b.tjx[p], b.tjy[p], b.tjz[p]);
-    energy += b.u[p];
-  }
-  b.n = 0;
-}
-
 }  // namespace
 
 State state_at_rest(const Model& m, std::vector<Vec3> x, std::vector<Quat> q) {
@@ -132,7 +101,7 @@ void sort_spatially(const Model& m, State& s) {
   };
   permute(s.x, 1), permute(s.v, 1), permute(s.q, 1), permute(s.w, 1), permute(s.lb, 1);
   permute(s.f, 1), permute(s.tau, 1), permute(s.moment_sign, 1);
-  permute(s.wall_history, kWalls * per), permute(s.wall_touching, per);
+  permute(s.wall_history, static_cast<int>(m.walls.size()) * per), permute(s.wall_touching, per);
   renumber_touching(s.neighbours, new_sphere);
   s.dipole_neighbours = NeighbourList{};  // rebuilt before use
   s.dipole_neighbours.keeps_history = false;
@@ -159,7 +128,8 @@ Engine::Engine(const Model& model, State state, bool dipoles, bool field_on)
     for (auto* a : {&st_.xs, &st_.vs, &st_.ws, &st_.fs, &st_.ts}) a->assign(m.n_spheres, Vec3::Zero());
   }
   st_.ms.resize(m.n_spheres, Vec3::Zero());
-  st_.wall_history.resize(static_cast<size_t>(m.n_spheres) * kWalls, Vec3::Zero());
+  assert(m.walls.size() <= static_cast<size_t>(WallContacts::kMaxWalls));
+  st_.wall_history.resize(static_cast<size_t>(m.n_spheres) * m.walls.size(), Vec3::Zero());
   st_.wall_touching.resize(m.n_spheres, 0);
   for (int b = 0; b < m.n_bodies; ++b) {
     inv_mass_.push_back(1.0 / m.body_mass[b]);
@@ -182,13 +152,13 @@ void Engine::sync_spheres() {
   }
 }
 
-std::string Engine::rebuild_if_needed(StageTimes& times, bool force) {
+std::string Engine::rebuild_if_needed(StageTimes& times) {
   const Model& m = *model_;
   auto t0 = Clock::now();
-  const Vec3* x = xs();
+  const Vec3* x = sphere_positions(m, st_);
   // Both lists are built together from the same positions; the contact list's reference
   // positions stand for both.
-  const bool stale = force || static_cast<int>(st_.neighbours.x_ref.size()) != m.n_spheres ||
+  const bool stale = static_cast<int>(st_.neighbours.x_ref.size()) != m.n_spheres ||
                      st_.neighbours.cutoff != contact_cutoff_ ||
                      (dipoles_ && st_.dipole_neighbours.cutoff != dipole_cutoff_);
   const double d2 = stale ? 0 : max_displacement2(st_.neighbours, x, m.n_spheres);
@@ -222,17 +192,12 @@ std::string Engine::rebuild_if_needed(StageTimes& times, bool force) {
 }
 
 std::string Engine::compute_forces(double dt, StageTimes& times) {
-  sync_spheres();
-  if (auto err = rebuild_if_needed(times, true); !err.empty()) return err;
-  return forces(dt, times);
-}
-
-std::string Engine::forces(double dt, StageTimes& times) {
+  if (auto err = rebuild_if_needed(times); !err.empty()) return err;
   const Model& m = *model_;
   State& s = st_;
   auto t0 = Clock::now();
   const bool sab = m.spheres_are_bodies;
-  const Vec3* x = xs();
+  const Vec3* x = sphere_positions(m, s);
   const Vec3* v = sab ? s.v.data() : s.vs.data();
   const Vec3* w = sab ? s.w.data() : s.ws.data();
   Vec3* f = sab ? s.f.data() : s.fs.data();
@@ -240,112 +205,30 @@ std::string Engine::forces(double dt, StageTimes& times) {
   const int n = m.n_spheres;
   for (int i = 0; i < n; ++i) f[i].setZero(), t[i].setZero();
   ForceStats st;
-  const double rc2 = dipoles_ && m.dipole_cutoff ? *m.dipole_cutoff * *m.dipole_cutoff
-                                                 : std::numeric_limits<double>::infinity();
 
-  // Contacts over the short list with its springs (Newton's third law and accumulation
-  // written once for every pair evaluator)...
-  NeighbourList& nl = s.neighbours;
-  for (int i = 0; i < n; ++i) {
-    const Vec3 xi = x[i];
-    const double ri = m.sphere_radius[i];
-    const double mi = m.body_mass[m.sphere_body[i]];
-    Vec3 fi = Vec3::Zero(), ti = Vec3::Zero();
-    for (int k = nl.start[i]; k < nl.start[i + 1]; ++k) {
-      const int j = nl.j[k];
-      const Vec3 r = xi - x[j];
-      const double r2 = r.squaredNorm();
-      const double rj = m.sphere_radius[j];
-      const double reach = ri + rj;
-      if (r2 < reach * reach) {
-        const double dist = std::sqrt(r2);
-        const double delta = reach - dist;
-        const double mj = m.body_mass[m.sphere_body[j]];
-        const HertzContact::Input in{r / dist, delta, ri - 0.5 * delta, rj - 0.5 * delta,
-                                     ri * rj / reach, mi * mj / (mi + mj), v[i], v[j], w[i], w[j]};
-        nl.touching[k] = 1;
-        const auto c = HertzContact::evaluate(m.contact, in, nl.history[k], dt);
-        fi += c.force;
-        f[j] -= c.force;
-        ti += c.torque_i;
-        t[j] += c.torque_j;
-        st.e_elastic += c.energy;
-        ++st.contacts;
-        st.sliding += c.sliding;
-        if (delta > st.max_overlap) st.max_overlap = delta, st.worst_i = i, st.worst_j = j;
-      } else if (nl.touching[k]) {
-        nl.touching[k] = 0;
-        nl.history[k].setZero();
-      }
-    }
-    f[i] += fi;
-    t[i] += ti;
-  }
-  // ... and dipoles over the long list, gathered per sphere into a vectorisable batch.
+  // The forces of a step, each an evaluator handed to its loop: a new one is registered here
+  // (docs/extending.md). First the pair forces over their neighbour lists...
+  ContactPairs contacts{m, s.neighbours, v, w, dt, st};
+  pair_loop(s.neighbours, x, n, contacts, f, t, st.e_elastic);
+  times.contacts_s += seconds_since(t0);
   if (dipoles_) {
-    const NeighbourList& dl = s.dipole_neighbours;
-    DipoleBatch batch;
-    for (int i = 0; i < n; ++i) {
-      const Vec3 xi = x[i];
-      Vec3 fi = Vec3::Zero(), ti = Vec3::Zero();
-      for (int k = dl.start[i]; k < dl.start[i + 1]; ++k) {
-        const int j = dl.j[k];
-        const Vec3 r = xi - x[j];
-        if (r.squaredNorm() >= rc2) continue;
-        const int p = batch.n++;
-        batch.j[p] = j;
-        batch.rx[p] = r.x(), batch.ry[p] = r.y(), batch.rz[p] = r.z();
-        batch.mx[p] = s.ms[j].x(), batch.my[p] = s.ms[j].y(), batch.mz[p] = s.ms[j].z();
-        if (batch.n == kBatch) flush_dipoles(batch, s.ms[i], fi, ti, f, t, st.e_dipolar);
-      }
-      if (batch.n) flush_dipoles(batch, s.ms[i], fi, ti, f, t, st.e_dipolar);
-      f[i] += fi;
-      t[i] += ti;
-    }
+    const double rc2 = m.dipole_cutoff ? *m.dipole_cutoff * *m.dipole_cutoff
+                                       : std::numeric_limits<double>::infinity();
+    DipolePairs dipoles{s.ms.data(), rc2};
+    pair_loop(s.dipole_neighbours, x, n, dipoles, f, t, st.e_dipolar);
   }
-  times.pairs_s += seconds_since(t0);
-
-  // Walls: the same contact law against a partner of infinite mass and radius.
-  const Vec3 zero = Vec3::Zero();
-  for (int i = 0; i < n; ++i) {
-    const double ri = m.sphere_radius[i];
-    const double gaps[kWalls] = {x[i].x(), m.side - x[i].x(), x[i].y(),
-                                 m.side - x[i].y(), x[i].z(), s.lid_z - x[i].z()};
-    unsigned touching = s.wall_touching[i];
-    if (touching == 0 && *std::min_element(gaps, gaps + kWalls) >= ri) continue;
-    const double mi = m.body_mass[m.sphere_body[i]];
-    for (int k = 0; k < kWalls; ++k) {
-      const size_t slot = static_cast<size_t>(i) * kWalls + k;
-      const unsigned bit = 1u << k;
-      const double delta = ri - gaps[k];
-      if (delta <= 0) {
-        if (touching & bit) touching &= ~bit, s.wall_history[slot].setZero();
-        continue;
-      }
-      Vec3 normal = Vec3::Zero();
-      normal[k / 2] = (k % 2 == 0) ? 1.0 : -1.0;
-      const Vec3 wall_v = (k == 5) ? Vec3(0, 0, s.lid_vz) : zero;
-      const HertzContact::Input in{normal, delta, ri - 0.5 * delta, 0.0, ri, mi,
-                                   v[i], wall_v, w[i], zero};
-      touching |= bit;
-      const auto c = HertzContact::evaluate(m.wall_contact, in, s.wall_history[slot], dt);
-      f[i] += c.force;
-      t[i] += c.torque_i;
-      st.e_elastic += c.energy;
-      if (delta > st.max_overlap) st.max_overlap = delta, st.worst_i = i, st.worst_j = -1 - k;
-    }
-    s.wall_touching[i] = static_cast<std::uint8_t>(touching);
-  }
+  times.dipoles_s += seconds_since(t0);
+  // ... and the one-body forces on spheres.
+  WallContacts walls{m, x, v, w, s.lid_z, s.lid_vz, s.wall_history.data(), s.wall_touching.data(), dt, st};
+  one_body_loop(n, walls, f, t, st.e_elastic);
   times.walls_s += seconds_since(t0);
-
   if (field_on_) {
-    for (int i = 0; i < n; ++i) {
-      const auto z = FieldTorque::evaluate(s.ms[i], m.field);
-      t[i] += z.torque;
-      st.e_zeeman += z.energy;
-    }
+    FieldTorques field{s.ms.data(), m.field};
+    one_body_loop(n, field, f, t, st.e_zeeman);
   }
-  // Sum sphere forces into bodies (Box2D bodies owning shapes); then gravity on bodies.
+  times.field_s += seconds_since(t0);
+
+  // Sphere forces summed into their bodies (Box2D bodies owning shapes)...
   if (!sab) {
     for (int b = 0; b < m.n_bodies; ++b) s.f[b].setZero(), s.tau[b].setZero();
     for (int i = 0; i < n; ++i) {
@@ -354,6 +237,8 @@ std::string Engine::forces(double dt, StageTimes& times) {
       s.tau[b] += t[i] + (x[i] - s.x[b]).cross(f[i]);
     }
   }
+  times.integrate_s += seconds_since(t0);
+  // ... then gravity on the bodies.
   for (int b = 0; b < m.n_bodies; ++b) s.f[b] += m.body_mass[b] * m.gravity;
   times.field_s += seconds_since(t0);
   s.stats = st;
@@ -397,8 +282,7 @@ std::string Engine::step(double dt, StageTimes& times) {
   if (!m.spheres_are_bodies || dipoles_ || field_on_) sync_spheres();
   times.integrate_s += seconds_since(t0);
 
-  if (auto err = rebuild_if_needed(times, false); !err.empty()) return err;
-  if (auto err = forces(dt, times); !err.empty()) return err;
+  if (auto err = compute_forces(dt, times); !err.empty()) return err;
 
   t0 = Clock::now();
   for (int b = 0; b < m.n_bodies; ++b) {
@@ -417,97 +301,10 @@ std::string Engine::step(double dt, StageTimes& times) {
   return {};
 }
 
-double Engine::rms_speed() const {
-  double sum = 0;
-  for (const Vec3& v : st_.v) sum += v.squaredNorm();
-  return st_.v.empty() ? 0 : std::sqrt(sum / st_.v.size());
-}
-
-// Of the spheres: a turning clump's spheres outrun its centre.
-double Engine::max_speed() const {
-  double m = 0;
-  for (const Vec3& v : model_->spheres_are_bodies ? st_.v : st_.vs) m = std::max(m, v.squaredNorm());
-  return std::sqrt(m);
-}
-
-std::vector<double> Engine::cos_histogram(int bins) const {
-  const Model& m = *model_;
-  std::vector<double> h(bins, 0.0);
-  const Vec3 bhat = m.field.norm() > 0 ? Vec3(m.field.normalized()) : Vec3(0, 0, 1);
-  for (int b = 0; b < m.n_bodies; ++b) {
-    const double c = st_.moment_sign[b] * (st_.q[b] * m.easy_axis_body).dot(bhat);
-    const int k = std::clamp(static_cast<int>((c + 1) * 0.5 * bins), 0, bins - 1);
-    h[k] += 1;
-  }
-  return h;
-}
-
-Frame Engine::frame(Stage stage) const {
-  const Model& m = *model_;
-  Frame fr;
-  fr.stage = stage;
-  fr.step = st_.step;
-  fr.t_s = st_.time;
-  fr.side_m = m.side;
-  fr.lid_m = st_.lid_z;
-  const Vec3 bhat = m.field.norm() > 0 ? Vec3(m.field.normalized()) : Vec3(0, 0, 1);
-  fr.field_dir = {bhat.x(), bhat.y(), bhat.z()};
-  const Vec3* x = xs();
-  double weighted = 0, total = 0;  // alpha as Engine::observe defines it
-  for (int i = 0; i < m.n_spheres; ++i) {
-    const int b = m.sphere_body[i];
-    const Vec3 d = st_.moment_sign[b] * (st_.q[b] * m.easy_axis_body);
-    weighted += m.sphere_moment[i] * d.dot(bhat);
-    total += m.sphere_moment[i];
-    fr.centre_m.push_back({x[i].x(), x[i].y(), x[i].z()});
-    fr.moment_dir.push_back({d.x(), d.y(), d.z()});
-    fr.radius_m.push_back(m.sphere_radius[i]);
-    fr.body.push_back(b);
-  }
-  fr.alpha = total > 0 ? weighted / total : 0;
-  return fr;
-}
-
-Sample Engine::observe(Stage stage) const {
-  const Model& m = *model_;
-  const State& s = st_;
-  Sample o;
-  o.stage = stage;
-  o.step = s.step;
-  o.t_s = s.time;
-  const Vec3 bhat = m.field.norm() > 0 ? Vec3(m.field.normalized()) : Vec3(0, 0, 1);
-  double msum = 0, a = 0, p2 = 0;
-  for (int i = 0; i < m.n_spheres; ++i) {
-    const int b = m.sphere_body[i];
-    const double c = s.moment_sign[b] * (s.q[b] * m.easy_axis_body).dot(bhat);
-    const double mag = m.sphere_moment[i];
-    msum += mag;
-    a += mag * c;
-    p2 += mag * 0.5 * (3 * c * c - 1);
-  }
-  o.alpha = msum > 0 ? a / msum : 0;
-  o.p2 = msum > 0 ? p2 / msum : 0;
-  for (int b = 0; b < m.n_bodies; ++b) {
-    o.ke_trans_J += 0.5 * m.body_mass[b] * s.v[b].squaredNorm();
-    o.ke_rot_J += m.spheres_are_bodies ? 0.5 * m.body_inertia[b].x() * s.w[b].squaredNorm()
-                                       : 0.5 * s.lb[b].dot(inv_inertia_[b].cwiseProduct(s.lb[b]));
-    o.e_gravity_J -= m.body_mass[b] * m.gravity.dot(s.x[b]);
-  }
-  o.e_zeeman_J = st_.stats.e_zeeman;
-  o.e_dipolar_J = st_.stats.e_dipolar;
-  o.e_elastic_J = st_.stats.e_elastic;
-  o.coordination = m.n_bodies ? 2.0 * st_.stats.contacts / m.n_bodies : 0;
-  o.sliding_fraction = st_.stats.contacts ? double(st_.stats.sliding) / st_.stats.contacts : 0;
-  o.max_overlap_d = st_.stats.max_overlap / m.diameter;
-  const Vec3* x = xs();
-  double top = 0, volume = 0;
-  for (int i = 0; i < m.n_spheres; ++i) top = std::max(top, x[i].z() + m.sphere_radius[i]);
-  for (int b = 0; b < m.n_bodies; ++b) volume += m.body_volume[b];
-  o.bed_height_d = top / m.diameter;
-  o.packing_fraction = top > 0 ? volume / (m.side * m.side * top) : 0;
-  o.lid_height_d = s.lid_z / m.diameter;
-  o.rms_speed_m_s = rms_speed();
-  return o;
-}
+double Engine::rms_speed() const { return magalign::rms_speed(st_); }
+double Engine::max_speed() const { return magalign::max_speed(*model_, st_); }
+std::vector<double> Engine::cos_histogram(int bins) const { return magalign::cos_histogram(*model_, st_, bins); }
+Frame Engine::frame(Stage stage) const { return magalign::frame(*model_, st_, stage); }
+Sample Engine::observe(Stage stage) const { return magalign::observe(*model_, st_, stage); }
 
 }  // namespace magalign

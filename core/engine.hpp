@@ -1,5 +1,6 @@
-// The per-step state (MuJoCo's mjData) and the step: neighbours, pairs (contacts and
-// dipoles), walls, field, integrate. The hot loops live here and only here.
+// The per-step state (MuJoCo's mjData) and the step: neighbours, contacts, dipoles, walls,
+// field, integrate. The force loops are core/pair_loop.hpp, their evaluators
+// core/evaluators.hpp, the figures of a state core/observables.hpp.
 #pragma once
 
 #include <cstdint>
@@ -8,7 +9,7 @@
 
 #include "model.hpp"
 #include "neighbour_grid.hpp"
-#include "simulation.hpp"
+#include "records.hpp"
 
 namespace magalign {
 
@@ -33,8 +34,8 @@ struct State {
   // Spheres (empty when every body is one sphere: then the body arrays are used).
   std::vector<Vec3> xs, vs, ws, fs, ts;  // (n_spheres x 3)
   std::vector<Vec3> ms;     // (n_spheres x 3) world moments, A m^2 (always filled)
-  // Walls: x=0, x=side, y=0, y=side, z=0 (floor), z=lid.
-  std::vector<Vec3> wall_history;          // (n_spheres*6 x 3)
+  // Walls: Model::walls (x=0, x=side, y=0, y=side, z=0 (floor), z=lid).
+  std::vector<Vec3> wall_history;          // (n_spheres*walls x 3) tangential springs, m
   std::vector<std::uint8_t> wall_touching; // (n_spheres) bit k set while touching wall k
   double lid_z = 0, lid_vz = 0;
   NeighbourList neighbours;         // contact range (2 R_max + skin), with the springs
@@ -44,24 +45,31 @@ struct State {
   long step = 0;     // steps in this stage
 };
 
+// Sphere positions: the body arrays when every body is one sphere.
+inline const Vec3* sphere_positions(const Model& m, const State& s) {
+  return m.spheres_are_bodies ? s.x.data() : s.xs.data();
+}
+
 class Engine {
  public:
+  // dipoles: the dipole list and pair forces (stage 2); field_on: the field torque.
   Engine(const Model& model, State state, bool dipoles, bool field_on);
 
   const Model& model() const { return *model_; }
   const State& state() const { return st_; }
   State& state() { return st_; }
-  bool dipoles() const { return dipoles_; }
-  bool field_on() const { return field_on_; }
 
   // One velocity-Verlet step of length dt. Returns an empty string, or why it blew up.
   std::string step(double dt, StageTimes& times);
-  // Refresh sphere positions, velocities and moments from the bodies (after a load).
+  // Refresh sphere positions, velocities and moments from the bodies (after the state was
+  // changed from outside).
   void sync_spheres();
-  // Forces at the current positions without advancing (start of a stage); dt is the
-  // stage's step, by which the tangential springs advance.
+  // Forces and torques at the current positions, the neighbour lists rebuilt first where
+  // spheres have moved too far (at the start of a stage, and within each step); dt is the
+  // stage's step, by which the tangential springs advance. Empty, or why it blew up.
   std::string compute_forces(double dt, StageTimes& times);
 
+  // The figures of the state (core/observables.hpp).
   Sample observe(Stage stage) const;
   Frame frame(Stage stage) const;
   std::vector<double> cos_histogram(int bins) const;
@@ -69,9 +77,7 @@ class Engine {
   double max_speed() const;
 
  private:
-  std::string rebuild_if_needed(StageTimes& times, bool force);
-  std::string forces(double dt, StageTimes& times);
-  const Vec3* xs() const { return model_->spheres_are_bodies ? st_.x.data() : st_.xs.data(); }
+  std::string rebuild_if_needed(StageTimes& times);
 
   const Model* model_;
   State st_;

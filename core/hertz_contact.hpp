@@ -86,6 +86,16 @@ struct HertzContact {
     return res;
   }
 
+  // A contact at rest under a normal load (N): its overlap, from load = k_n sqrt(R_eff)
+  // delta^(3/2), and the linearised stiffness there, d load / d delta = 1.5 k_n sqrt(R_eff delta).
+  struct Resting {
+    double overlap, stiffness;
+  };
+  static Resting at_rest(double kn, double r_eff, double load) {
+    const double delta = std::pow(load / (kn * std::sqrt(r_eff)), 2.0 / 3.0);
+    return {delta, 1.5 * kn * std::sqrt(r_eff * delta)};
+  }
+
   // Duration of a head-on Hertz impact at relative speed v (SPEC §5):
   // tau_c = 3.218 (m_eff^2 / (k_n^2 R_eff v))^(1/5), from energy conservation with
   // F = k_n sqrt(R_eff) delta^(3/2).

@@ -10,66 +10,73 @@
 
 namespace magalign {
 
-Model build_model(const Spec& s) {
+Model build_model(const Spec& s, bool figures_only) {
   Model m;
   const double d = s.particles.diameter_um * 1e-6;
   const double R = 0.5 * d;
   const double rho = s.particles.density_g_cm3 * 1e3;
+  const double sigma = s.particles.specific_magnetization_Am2_kg;
 
   m.n_bodies = s.particles.count;
   m.shape = s.particles.shape;
   m.diameter = d;
-  double mass = 0;
+  // The body's spheres (offsets in the body frame, radii, moments) and inertia; then every
+  // body is a copy.
+  std::vector<Vec3> offset;
+  std::vector<double> radius, moment;
+  Vec3 inertia;
   if (s.particles.shape == "sphere") {
-    mass = rho * std::numbers::pi / 6.0 * d * d * d;
-    m.n_spheres = s.particles.count;
-    m.sphere_body.resize(m.n_spheres);
-    for (int i = 0; i < m.n_spheres; ++i) m.sphere_body[i] = i;
-    m.sphere_offset.assign(m.n_spheres, Vec3::Zero());
-    m.sphere_radius.assign(m.n_spheres, R);
-    m.sphere_moment.assign(m.n_spheres, s.particles.specific_magnetization_Am2_kg * mass);
-    m.body_inertia.assign(m.n_bodies, Vec3::Constant(0.4 * mass * R * R));
-    m.body_volume.assign(m.n_bodies, 4.0 / 3.0 * std::numbers::pi * R * R * R);
+    m.mass = rho * std::numbers::pi / 6.0 * d * d * d;
+    m.volume = 4.0 / 3.0 * std::numbers::pi * R * R * R;
+    offset = {Vec3::Zero()}, radius = {R}, moment = {sigma * m.mass};
+    inertia = Vec3::Constant(0.4 * m.mass * R * R);
     m.max_radius = m.contact_radius = R;
-    m.contact_mass = mass;
+    m.contact_mass = m.mass;
   } else {
     // A clump (docs/model.md): each sphere carries sigma x its share of the mass, shared by
     // volume, so that the body's moment is sigma M also where spheres overlap.
     const ClumpShape k = clump_shape(s.particles);
     const int per = static_cast<int>(k.offset.size());
-    mass = rho * k.volume * d * d * d;
+    m.mass = rho * k.volume * d * d * d;
+    m.volume = k.volume * d * d * d;
     double sum_v = 0;
     for (double r : k.radius) sum_v += r * r * r;
     m.spheres_are_bodies = false;
     m.spheres_per_body = per;
-    m.n_spheres = m.n_bodies * per;
-    const Vec3 inertia = rho * std::pow(d, 5) * k.inertia;
+    inertia = rho * std::pow(d, 5) * k.inertia;
     // A push n on a sphere at r moves it as a point of mass 1 / (1/M + (r x n)^T I^-1 (r x n));
     // the largest term over n is the top eigenvalue of S^T I^-1 S, S = [r]_x.
     double lever = 0;
     m.contact_radius = INFINITY;
-    for (int i = 0; i < m.n_spheres; ++i) {
-      const int j = i % per;
-      m.sphere_body.push_back(i / per);
-      m.sphere_offset.push_back(d * k.offset[j]);
-      m.sphere_radius.push_back(d * k.radius[j]);
-      m.sphere_moment.push_back(s.particles.specific_magnetization_Am2_kg * mass * k.radius[j] *
-                                k.radius[j] * k.radius[j] / sum_v);
+    for (int j = 0; j < per; ++j) {
+      offset.push_back(d * k.offset[j]);
+      radius.push_back(d * k.radius[j]);
+      moment.push_back(sigma * m.mass * k.radius[j] * k.radius[j] * k.radius[j] / sum_v);
       m.max_radius = std::max(m.max_radius, d * k.radius[j]);
       m.contact_radius = std::min(m.contact_radius, d * k.radius[j]);
-      const Vec3& r = m.sphere_offset.back();
+      const Vec3& r = offset.back();
       Eigen::Matrix3d S;
       S << 0, -r.z(), r.y(), r.z(), 0, -r.x(), -r.y(), r.x(), 0;
       const Eigen::Matrix3d A = S.transpose() * inertia.cwiseInverse().asDiagonal() * S;
       lever = std::max(lever, Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>(A).eigenvalues().maxCoeff());
     }
-    m.body_inertia.assign(m.n_bodies, inertia);
-    m.body_volume.assign(m.n_bodies, k.volume * d * d * d);
     m.easy_axis_body = k.easy_axis;
-    m.contact_mass = 1.0 / (1.0 / mass + lever);
+    m.contact_mass = 1.0 / (1.0 / m.mass + lever);
   }
-  m.body_mass.assign(m.n_bodies, mass);
-  const double moment = s.particles.specific_magnetization_Am2_kg * mass;
+  m.moment = sigma * m.mass;
+  const int per = m.spheres_per_body;
+  m.n_spheres = m.n_bodies * per;
+  if (!figures_only) {
+    for (int i = 0; i < m.n_spheres; ++i) {
+      m.sphere_body.push_back(i / per);
+      m.sphere_offset.push_back(offset[i % per]);
+      m.sphere_radius.push_back(radius[i % per]);
+      m.sphere_moment.push_back(moment[i % per]);
+    }
+    m.body_mass.assign(m.n_bodies, m.mass);
+    m.body_inertia.assign(m.n_bodies, inertia);
+    m.body_volume.assign(m.n_bodies, m.volume);
+  }
 
   const double E = s.material.youngs_modulus_GPa * 1e9;
   m.contact.kn = s.material.kn_over_E * E;
@@ -84,7 +91,8 @@ Model build_model(const Spec& s) {
   m.side = s.container.side_d * d;
   m.initial_height = s.container.initial_height_d * d;
   const double rho_f = s.packing.filling_density_g_cm3 * 1e3;
-  m.final_height = m.n_bodies * mass / (rho_f * m.side * m.side);
+  m.final_height = m.n_bodies * m.mass / (rho_f * m.side * m.side);
+  m.walls = box_walls(m.side);
 
   m.lid_speed = s.packing.lid_speed_m_s;
   m.lid_slow_speed = s.packing.lid_slow_speed_m_s;
@@ -92,6 +100,10 @@ Model build_model(const Spec& s) {
   m.settle_rms_speed = s.packing.settle_rms_speed_m_s;
   m.settle_max_time = s.packing.settle_max_us * 1e-6;
   m.packing_sample_every = s.output.packing_sample_every_us * 1e-6;
+  // The lid's travel at full speed, then the slow zone, then the longest settling.
+  const double slow = std::min(m.slow_zone, std::max(0.0, m.initial_height - m.final_height));
+  const double fast = std::max(0.0, m.initial_height - m.final_height - slow);
+  m.packing_time_estimate = fast / m.lid_speed + slow / m.lid_slow_speed + m.settle_max_time;
 
   Vec3 dir(s.alignment.field_direction[0], s.alignment.field_direction[1],
            s.alignment.field_direction[2]);
@@ -112,15 +124,14 @@ Model build_model(const Spec& s) {
   const double rc = m.contact_radius, mc = m.contact_mass;
   // Stage 1, resting-contact rule: a contact at the bottom of the bed, loaded by the weight
   // of the column above it (final height / d spheres), oscillates with the linearised Hertz
-  // stiffness k = 1.5 k_n sqrt(R_eff delta); its half period pi sqrt(m_eff / k) lasts
-  // contact_steps steps. Without gravity, the impact rule at the slow lid speed stands in.
+  // stiffness; its half period pi sqrt(m_eff / k) lasts contact_steps steps. Without
+  // gravity, the impact rule at the slow lid speed stands in.
   m.packing_impact_steps = s.packing.impact_steps;
   const double weight =
-      std::max(1.0, m.final_height / d) * (mass / m.spheres_per_body) * s.packing.gravity_m_s2;
+      std::max(1.0, m.final_height / d) * (m.mass / m.spheres_per_body) * s.packing.gravity_m_s2;
   double dt_rest = m.shortest_contact_time(2.0 * m.lid_slow_speed) / m.packing_impact_steps;
   if (weight > 0) {
-    const double delta = std::pow(weight / (m.contact.kn * std::sqrt(rc / 2)), 2.0 / 3.0);
-    const double k_lin = 1.5 * m.contact.kn * std::sqrt(rc / 2 * delta);
+    const double k_lin = HertzContact::at_rest(m.contact.kn, rc / 2, weight).stiffness;
     dt_rest = std::numbers::pi * std::sqrt(mc / 2 / k_lin) / steps;
   }
   m.dt_packing_fixed = s.packing.dt_s.has_value();
@@ -129,14 +140,38 @@ Model build_model(const Spec& s) {
   // Stage 2: the speed scale is that of a pair that turns all the magnetic energy it can
   // release (Zeeman |m|B plus a head-to-tail contact 2 mu0 m^2 / (4 pi d^3)) into relative
   // motion; the field rotation period must also be resolved by 100 steps.
-  const double e_mag = moment * s.alignment.field_T + 2.0 * kMu0Over4Pi * moment * moment / (d * d * d);
+  const double e_mag = m.moment * s.alignment.field_T + 2.0 * kMu0Over4Pi * m.moment * m.moment / (d * d * d);
   const double magnetic_speed = std::max(std::sqrt(2.0 * e_mag / (mc / 2)), 1e-3);
   m.contact_time_alignment = m.shortest_contact_time(magnetic_speed);
-  const double omega = std::sqrt(e_mag / m.body_inertia[0].minCoeff());
+  const double omega = std::sqrt(e_mag / inertia.minCoeff());
   const double dt_rot = omega > 0 ? 2.0 * std::numbers::pi / omega / 100.0 : m.dt_packing;
   m.dt_alignment =
       s.alignment.dt_s.value_or(std::min(m.contact_time_alignment / steps, dt_rot));
+
+  // Normal damping ratio zeta = c / (2 sqrt(k m_eff)) of a particle contact resting under a
+  // head-to-tail dipole pull 6 mu0 m^2 / (4 pi (2R)^4) (the moment of a body's first sphere)
+  // or its weight, whichever is larger: linearised Hertz stiffness k, dashpot
+  // c = m_eff gamma_n sqrt(R_eff delta) (SPEC §4 note).
+  const double r_eff = m.max_radius / 2, m_eff = m.mass / 2;
+  const double pull = std::max(6 * kMu0Over4Pi * moment[0] * moment[0] / std::pow(2 * m.max_radius, 4),
+                               m.mass * m.gravity.norm());
+  if (pull > 0 && m.contact.kn > 0) {
+    const HertzContact::Resting rest = HertzContact::at_rest(m.contact.kn, r_eff, pull);
+    const double c = m_eff * m.contact.gamma_n * std::sqrt(r_eff * rest.overlap);
+    m.normal_damping_ratio = c / (2 * std::sqrt(rest.stiffness * m_eff));
+  }
   return m;
+}
+
+std::vector<Wall> box_walls(double side) {
+  return {{0, 1, 0, false}, {0, -1, side, false}, {1, 1, 0, false},
+          {1, -1, side, false}, {2, 1, 0, false}, {2, -1, 0, true}};
+}
+
+double Model::lid_schedule(double lid_z) const {
+  const double gap = lid_z - final_height;
+  if (gap <= 0) return 0;
+  return gap > slow_zone ? lid_speed : lid_slow_speed;
 }
 
 double Model::shortest_contact_time(double v) const {

@@ -13,6 +13,24 @@
 
 namespace magalign {
 
+// A wall is a contact partner of infinite mass and radius (LAMMPS fix wall/gran): the plane
+// x[axis] = position, facing along +axis (sign +1) or -axis (sign -1), into the box. The lid
+// is the one that moves: its position and speed are the state's lid_z and lid_vz.
+struct Wall {
+  int axis = 0;
+  double sign = 1;
+  double position = 0;  // m; the lid's is the state's lid_z
+  bool lid = false;
+  Vec3 normal() const {  // unit, into the box
+    Vec3 n = Vec3::Zero();
+    n[axis] = sign;
+    return n;
+  }
+};
+// The walls of the box [0, side]^2 x [0, lid]: x = 0, x = side, y = 0, y = side, the floor,
+// the lid; the order of State::wall_history.
+std::vector<Wall> box_walls(double side);
+
 struct Model {
   // Bodies and the spheres they own. A sphere is the one-sphere clump; the pair and wall
   // loops work on spheres, forces are summed into bodies.
@@ -25,6 +43,8 @@ struct Model {
   std::vector<double> body_mass;     // (n_bodies) kg
   std::vector<Vec3> body_inertia;    // (n_bodies x 3) kg m^2, principal moments (body frame)
   std::vector<double> body_volume;   // (n_bodies) m^3, of the union of its spheres
+  // One body (all bodies are alike), also in a model built without its arrays.
+  double mass = 0, volume = 0, moment = 0;  // kg, m^3 (the union), |m| = sigma M in A m^2
   Vec3 easy_axis_body{0, 0, 1};      // unit, body frame
   bool spheres_are_bodies = true;    // every body is one sphere at its centre of mass
   std::string shape = "sphere";      // particles.shape; the spheres of body b are
@@ -47,9 +67,15 @@ struct Model {
   double side = 0;
   double initial_height = 0;
   double final_height = 0;  // lid stop: N m / (rho_f side^2)
+  std::vector<Wall> walls;  // box_walls(side)
 
   // Stage 1.
   double lid_speed = 0, lid_slow_speed = 0, slow_zone = 0;
+  // The lid's scheduled speed (> 0, downwards) at height lid_z: fast while far above its
+  // final height, slow within slow_zone of it, 0 once there.
+  double lid_schedule(double lid_z) const;
+  // Longest stage 1 expected, s: the lid's travel at its two speeds plus settle_max_time.
+  double packing_time_estimate = 0;
   double settle_rms_speed = 0, settle_max_time = 0;
   // Stage 1 dt: fixed if the spec sets it, else adapted every few steps so that an impact at
   // twice the current top speed lasts packing_impact_steps, but never above dt_packing (the
@@ -67,6 +93,9 @@ struct Model {
   double dt_alignment = 0;
   double sample_every = 0;
   double contact_time_alignment = 0;     // tau_c at the magnetic speed scale
+  // Normal damping ratio of a particle contact resting under a head-to-tail dipole pull (or
+  // its weight, if larger): SPEC §4 note, tiny; energy leaves by friction.
+  double normal_damping_ratio = 0;
 
   double skin = 0;
   double max_overlap = 0;
@@ -74,7 +103,9 @@ struct Model {
   std::uint64_t seed = 1;
 };
 
-// Derived constants and the `auto` time steps (docs/model.md).
-Model build_model(const Spec& spec);
+// Derived constants and the `auto` time steps (docs/model.md). With figures_only, every
+// constant but no per-body and per-sphere arrays: what validating a spec needs, without
+// allocating for two million spheres; such a model cannot be stepped.
+Model build_model(const Spec& spec, bool figures_only = false);
 
 }  // namespace magalign

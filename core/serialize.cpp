@@ -1,6 +1,64 @@
 #include "serialize.hpp"
 
 namespace magalign {
+namespace {
+
+// Each record's fields in their stored order, for writing and reading alike. The sizes are
+// a tripwire: a field added to a record must be added here too, with a new format version.
+static_assert(sizeof(Vec3) == 24 && sizeof(Quat) == 32, "Eigen types are stored raw");
+
+static_assert(sizeof(ForceStats) == 56, "a new ForceStats field: store it below");
+template <class S, class F>
+void force_stats_fields(S& s, F&& f) {
+  f(s.e_elastic), f(s.e_dipolar), f(s.e_zeeman), f(s.contacts), f(s.sliding), f(s.max_overlap);
+  f(s.worst_i), f(s.worst_j);
+}
+
+// Formats 4 and 5 store a sample as the raw struct was laid out: the stage and 4 bytes of
+// padding, then the step and the figures.
+static_assert(sizeof(Sample) == 144, "a new Sample field: store it below");
+template <class S, class F>
+void sample_fields(S& s, F&& f) {
+  f(s.step), f(s.t_s), f(s.alpha), f(s.p2), f(s.ke_trans_J), f(s.ke_rot_J), f(s.e_zeeman_J);
+  f(s.e_dipolar_J), f(s.e_elastic_J), f(s.e_gravity_J), f(s.coordination), f(s.max_overlap_d);
+  f(s.sliding_fraction), f(s.bed_height_d), f(s.packing_fraction), f(s.lid_height_d), f(s.rms_speed_m_s);
+}
+
+static_assert(sizeof(StageTimes) == 72, "a new StageTimes field: store it below");
+template <class S, class F>
+void stage_times_fields(S& s, F&& f) {
+  f(s.neighbours_s), f(s.contacts_s), f(s.dipoles_s), f(s.walls_s), f(s.field_s), f(s.integrate_s);
+  f(s.observe_s), f(s.total_s), f(s.steps);
+}
+// Format 4: one time for both pair loops, read as the contacts'.
+template <class S, class F>
+void stage_times_fields_v4(S& s, F&& f) {
+  f(s.neighbours_s), f(s.contacts_s), f(s.walls_s), f(s.field_s), f(s.integrate_s), f(s.observe_s);
+  f(s.total_s), f(s.steps);
+}
+
+static_assert(sizeof(Summary) == 368, "a new Summary field: store it below");
+template <class S, class F>
+void summary_scalars(S& s, F&& f) {
+  f(s.n_bodies), f(s.dt_packing_s), f(s.dt_packing_min_s), f(s.steps_packing), f(s.lid_height_d), f(s.bed_height_d);
+  f(s.packing_fraction_lid), f(s.packing_fraction_bed), f(s.coordination_packed);
+  f(s.settled), f(s.packing_time_s), f(s.rms_speed_packed_m_s);
+  f(s.dt_alignment_s), f(s.steps_alignment), f(s.alignment_time_s), f(s.plateaued);
+  f(s.alpha_initial), f(s.alpha_final), f(s.alpha_max), f(s.p2_final), f(s.t90_s);
+  f(s.coordination_final), f(s.sliding_fraction_final);
+  f(s.normal_damping_ratio), f(s.contact_time_alignment_s);
+}
+
+auto writer(BlobWriter& w) {
+  return [&w](const auto& v) { w.pod(v); };
+}
+auto reader(BlobReader& r) {
+  return [&r](auto& v) { v = r.pod<std::decay_t<decltype(v)>>(); };
+}
+
+}  // namespace
+
+static_assert(sizeof(NeighbourList) == 144 && sizeof(State) == 760, "a new State field: store it below");
 
 void write_state(BlobWriter& w, const State& s) {
   w.array(s.x), w.array(s.v), w.array(s.q), w.array(s.w), w.array(s.f), w.array(s.tau);
@@ -12,7 +70,8 @@ void write_state(BlobWriter& w, const State& s) {
   w.pod(n.cutoff), w.pod(n.builds);
   const NeighbourList& d = s.dipole_neighbours;
   w.array(d.start), w.array(d.j), w.array(d.x_ref), w.pod(d.cutoff), w.pod(d.builds);
-  w.pod(s.stats), w.pod(s.time), w.pod(s.step);
+  force_stats_fields(s.stats, writer(w));
+  w.pod(s.time), w.pod(s.step);
 }
 
 State read_state(BlobReader& r) {
@@ -30,33 +89,46 @@ State read_state(BlobReader& r) {
   d.keeps_history = false;
   d.start = r.array<int>(), d.j = r.array<int>(), d.x_ref = r.array<Vec3>();
   d.cutoff = r.pod<double>(), d.builds = r.pod<long>();
-  s.stats = r.pod<ForceStats>(), s.time = r.pod<double>(), s.step = r.pod<long>();
+  force_stats_fields(s.stats, reader(r));
+  s.time = r.pod<double>(), s.step = r.pod<long>();
   return s;
 }
 
-namespace {
-// Every scalar field of Summary, in one fixed order, for writing and reading alike.
-template <class S, class F>
-void summary_scalars(S& s, F&& f) {
-  f(s.n_bodies), f(s.dt_packing_s), f(s.dt_packing_min_s), f(s.steps_packing), f(s.lid_height_d), f(s.bed_height_d);
-  f(s.packing_fraction_lid), f(s.packing_fraction_bed), f(s.coordination_packed);
-  f(s.settled), f(s.packing_time_s), f(s.rms_speed_packed_m_s);
-  f(s.dt_alignment_s), f(s.steps_alignment), f(s.alignment_time_s), f(s.plateaued);
-  f(s.alpha_initial), f(s.alpha_final), f(s.alpha_max), f(s.p2_final), f(s.t90_s);
-  f(s.coordination_final), f(s.sliding_fraction_final);
-  f(s.normal_damping_ratio), f(s.contact_time_alignment_s);
-  f(s.time_packing), f(s.time_alignment);
+void write_samples(BlobWriter& w, const std::vector<Sample>& series) {
+  w.pod<std::uint64_t>(series.size());
+  for (const Sample& s : series) {
+    w.pod(s.stage), w.pod(std::uint32_t{0});
+    sample_fields(s, writer(w));
+  }
 }
-}  // namespace
+
+std::vector<Sample> read_samples(BlobReader& r) {
+  const auto n = r.pod<std::uint64_t>();
+  std::vector<Sample> series;
+  for (std::uint64_t k = 0; k < n; ++k) {
+    Sample s;
+    s.stage = r.pod<Stage>();
+    r.pod<std::uint32_t>();
+    sample_fields(s, reader(r));
+    series.push_back(s);
+  }
+  return series;
+}
 
 void write_summary(BlobWriter& w, const Summary& s) {
-  summary_scalars(s, [&](const auto& v) { w.pod(v); });
+  summary_scalars(s, writer(w));
+  stage_times_fields(s.time_packing, writer(w));
+  stage_times_fields(s.time_alignment, writer(w));
   w.array(s.cos_histogram);
 }
 
-Summary read_summary(BlobReader& r) {
+Summary read_summary(BlobReader& r, std::uint32_t version) {
   Summary s;
-  summary_scalars(s, [&](auto& v) { v = r.pod<std::decay_t<decltype(v)>>(); });
+  summary_scalars(s, reader(r));
+  for (StageTimes* t : {&s.time_packing, &s.time_alignment}) {
+    if (version == 4) stage_times_fields_v4(*t, reader(r));
+    else stage_times_fields(*t, reader(r));
+  }
   s.cos_histogram = r.array<double>();
   return s;
 }

@@ -1,5 +1,7 @@
 // Binary blobs for checkpoints and packings: little-endian raw values, length-prefixed
-// arrays. Lossless, so a resumed run continues bit for bit.
+// arrays. Lossless, so a resumed run continues bit for bit. Only numbers, enums and the
+// fixed Eigen vectors go in raw; records are written field by field (serialize.cpp), so a
+// field added to one cannot change a stored format unnoticed.
 #pragma once
 
 #include <cstdint>
@@ -13,15 +15,26 @@
 
 namespace magalign {
 
+// The format of checkpoints and packings. 4: clumps (the shape in packings, State::lb);
+// 5: the per-stage times of the summary count contacts and dipoles apart. Files of format 4
+// are still read (their one pairs time is counted as contacts).
+inline constexpr std::uint32_t kFormatVersion = 5;
+inline constexpr std::uint32_t kOldestFormatVersion = 4;
+
+template <class T>
+inline constexpr bool kRawValue =
+    std::is_arithmetic_v<T> || std::is_enum_v<T> || std::is_same_v<T, Vec3> || std::is_same_v<T, Quat>;
+
 class BlobWriter {
  public:
   template <class T>
   void pod(const T& v) {
-    static_assert(std::is_trivially_copyable_v<T>);
+    static_assert(kRawValue<T>, "write records field by field (serialize.cpp)");
     raw(&v, sizeof v);
   }
   template <class T>
   void array(const std::vector<T>& a) {
+    static_assert(kRawValue<T>, "write records field by field (serialize.cpp)");
     pod<std::uint64_t>(a.size());
     raw(a.data(), a.size() * sizeof(T));
   }
@@ -41,13 +54,14 @@ class BlobReader {
   explicit BlobReader(const std::string& in) : in_(in) {}
   template <class T>
   T pod() {
-    static_assert(std::is_trivially_copyable_v<T>);
+    static_assert(kRawValue<T>, "read records field by field (serialize.cpp)");
     T v;
     raw(&v, sizeof v);
     return v;
   }
   template <class T>
   std::vector<T> array() {
+    static_assert(kRawValue<T>, "read records field by field (serialize.cpp)");
     const auto n = pod<std::uint64_t>();
     if (n > (in_.size() - pos_) / sizeof(T)) fail();
     std::vector<T> a(n);
@@ -74,9 +88,13 @@ class BlobReader {
   size_t pos_ = 0;
 };
 
+// The same in formats 4 and 5.
 void write_state(BlobWriter& w, const State& s);
 State read_state(BlobReader& r);
+void write_samples(BlobWriter& w, const std::vector<Sample>& series);
+std::vector<Sample> read_samples(BlobReader& r);
+// version: of the file being read.
 void write_summary(BlobWriter& w, const Summary& s);
-Summary read_summary(BlobReader& r);
+Summary read_summary(BlobReader& r, std::uint32_t version = kFormatVersion);
 
 }  // namespace magalign

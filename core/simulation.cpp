@@ -19,8 +19,6 @@ using Clock = std::chrono::steady_clock;
 
 constexpr std::uint64_t kCheckpointMagic = 0x54504b43474c414dULL;  // "MALGCKPT"
 constexpr std::uint64_t kPackingMagic = 0x4b4341504c414d47ULL;     // "GMALPACK"
-// 2: one wall-contact mask per sphere; 3: a dipole list; 4: clumps (shape in packings, body angular momentum)
-constexpr std::uint32_t kFormatVersion = 4;
 constexpr int kPollSteps = 64;  // stop, progress and settle checks every this many steps
 
 // A portable stream of uniforms in [0, 1): mt19937_64's sequence is fixed by the standard,
@@ -112,7 +110,7 @@ void check_same(const char* what, const char* key, double packed, double asked) 
 void check_sizes(const Model& m, const State& s, bool dynamics) {
   const size_t nb = m.n_bodies, ns = m.n_spheres;
   const NeighbourList& l = s.neighbours;
-  bool ok = s.x.size() == nb && s.q.size() == nb && s.wall_history.size() == 6 * ns &&
+  bool ok = s.x.size() == nb && s.q.size() == nb && s.wall_history.size() == m.walls.size() * ns &&
             s.wall_touching.size() == ns && l.start.size() == ns + 1 &&
             l.j.size() == l.history.size() && l.j.size() == l.touching.size() &&
             static_cast<size_t>(l.start.back()) == l.j.size() && l.start.front() == 0;
@@ -152,19 +150,20 @@ struct PackedBed {
 PackedBed read_packing(const std::string& blob) {
   BlobReader r(blob);
   if (r.pod<std::uint64_t>() != kPackingMagic) throw std::invalid_argument("not a magalign packing file");
-  if (r.pod<std::uint32_t>() != kFormatVersion) throw std::invalid_argument("packing file of an unsupported version");
+  const auto version = r.pod<std::uint32_t>();
+  if (version < kOldestFormatVersion || version > kFormatVersion)
+    throw std::invalid_argument("packing file of an unsupported version");
   PackedBed p;
   p.n_bodies = r.pod<int>(), p.diameter = r.pod<double>(), p.body_mass = r.pod<double>();
   p.side = r.pod<double>(), p.final_height = r.pod<double>();
   p.shape = r.str(), p.offset = r.array<Vec3>(), p.radius = r.array<double>();
-  const auto e = r.pod<std::array<double, 3>>();
-  p.easy_axis = Vec3(e[0], e[1], e[2]);
+  p.easy_axis = r.pod<Vec3>();
   p.x = r.array<Vec3>(), p.q = r.array<Quat>();
   p.wall_history = r.array<Vec3>(), p.wall_touching = r.array<std::uint8_t>();
   p.lid_z = r.pod<double>();
   p.contacts.start = r.array<int>(), p.contacts.j = r.array<int>();
   p.contacts.history = r.array<Vec3>(), p.contacts.touching = r.array<std::uint8_t>();
-  p.figures = read_summary(r);
+  p.figures = read_summary(r, version);
   if (!r.at_end() || static_cast<int>(p.x.size()) != p.n_bodies || p.q.size() != p.x.size() ||
       p.offset.empty() || p.offset.size() != p.radius.size())
     throw std::invalid_argument("packing file is corrupt");
@@ -190,28 +189,6 @@ void check_shape(const PackedBed& p, const Model& m) {
 
 }  // namespace
 
-const char* stage_name(Stage s) {
-  switch (s) {
-    case Stage::packing: return "packing";
-    case Stage::alignment: return "alignment";
-    case Stage::done: return "done";
-  }
-  return "?";
-}
-
-const char* status_name(RunStatus s) {
-  switch (s) {
-    case RunStatus::completed: return "completed";
-    case RunStatus::cancelled: return "cancelled";
-    case RunStatus::failed: return "failed";
-  }
-  return "?";
-}
-
-double StageTimes::particle_steps_per_s(int n_bodies) const {
-  return total_s > 0 ? double(steps) * n_bodies / total_s : 0;
-}
-
 struct Simulation::Impl {
   Spec spec;
   Model model;
@@ -227,7 +204,6 @@ struct Simulation::Impl {
   long last_frame_step = -1; // the stage 2 step of the last frame handed out
   double dt1 = 0;            // current stage 1 step
   double next_sample_t = 0;  // stage 1 samples by time (its step varies)
-  double packing_time_estimate = 0;
 
   explicit Impl(const Spec& s) : spec(s), model(build_model(s)) {
     summary.n_bodies = model.n_bodies;
@@ -235,26 +211,8 @@ struct Simulation::Impl {
     summary.dt_packing_min_s = model.dt_packing;
     summary.dt_alignment_s = model.dt_alignment;
     summary.contact_time_alignment_s = model.contact_time_alignment;
-    summary.normal_damping_ratio = damping_ratio();
-    const double travel = std::max(model.initial_height - model.final_height - model.slow_zone, 0.0);
-    const double slow = std::min(model.slow_zone, model.initial_height - model.final_height);
-    packing_time_estimate = travel / model.lid_speed + slow / model.lid_slow_speed + model.settle_max_time;
+    summary.normal_damping_ratio = model.normal_damping_ratio;
     alignment_steps = std::max(1L, std::lround(model.duration / model.dt_alignment));
-  }
-
-  // Normal damping ratio of a particle contact resting under a head-to-tail dipole pull,
-  // zeta = c / (2 sqrt(k m)) with the linearised Hertz stiffness k = 1.5 k_n sqrt(R d) and
-  // dashpot c = m_eff gamma_n sqrt(R d) (SPEC §4 note: tiny; energy leaves by friction).
-  double damping_ratio() const {
-    const double R = model.max_radius, r_eff = R / 2, m_eff = model.body_mass[0] / 2;
-    const double mom = model.sphere_moment[0];
-    const double pull = std::max(6 * kMu0Over4Pi * mom * mom / std::pow(2 * R, 4),
-                                 model.body_mass[0] * model.gravity.norm());
-    if (pull <= 0 || model.contact.kn <= 0) return 0;
-    const double delta = std::pow(pull / (model.contact.kn * std::sqrt(r_eff)), 2.0 / 3.0);
-    const double k = 1.5 * model.contact.kn * std::sqrt(r_eff * delta);
-    const double c = m_eff * model.contact.gamma_n * std::sqrt(r_eff * delta);
-    return c / (2 * std::sqrt(k * m_eff));
   }
 
   void start_packing() {
@@ -271,10 +229,7 @@ struct Simulation::Impl {
   // lid) lasts packing_impact_steps, capped by the resting-contact step.
   double packing_dt() {
     if (model.dt_packing_fixed) return model.dt_packing;
-    const double lid = engine->state().lid_z > model.final_height
-                           ? (engine->state().lid_z - model.final_height > model.slow_zone ? model.lid_speed : model.lid_slow_speed)
-                           : 0.0;
-    const double v = 2.0 * std::max(engine->max_speed(), lid);
+    const double v = 2.0 * std::max(engine->max_speed(), model.lid_schedule(engine->state().lid_z));
     double dt = model.dt_packing;
     if (v > 0) {
       dt = std::min(dt, model.shortest_contact_time(v) / model.packing_impact_steps);
@@ -292,8 +247,7 @@ struct Simulation::Impl {
     const auto per = model.sphere_offset.begin() + model.spheres_per_body;
     w.str(model.shape), w.array(std::vector<Vec3>(model.sphere_offset.begin(), per));
     w.array(std::vector<double>(model.sphere_radius.begin(), model.sphere_radius.begin() + model.spheres_per_body));
-    const Vec3& e = model.easy_axis_body;
-    w.pod(std::array<double, 3>{e.x(), e.y(), e.z()});
+    w.pod(model.easy_axis_body);
     w.array(s.x), w.array(s.q), w.array(s.wall_history), w.array(s.wall_touching);
     w.pod(s.lid_z);
     w.array(s.neighbours.start), w.array(s.neighbours.j), w.array(s.neighbours.history);
@@ -433,7 +387,7 @@ struct Simulation::Impl {
     return std::abs(sum[0] / cnt[0] - sum[1] / cnt[1]) < model.plateau.tolerance;
   }
 
-  // Stage 1 lid: fast while far above its final height, slow in the last slow_zone, then held.
+  // Stage 1 lid: on its schedule, stopping exactly at its final height, then held there.
   void set_lid_speed() {
     State& s = engine->state();
     const double gap = s.lid_z - model.final_height;
@@ -442,15 +396,14 @@ struct Simulation::Impl {
       s.lid_vz = 0;
       return;
     }
-    const double speed = gap > model.slow_zone ? model.lid_speed : model.lid_slow_speed;
-    s.lid_vz = -std::min(speed, gap / dt1);
+    s.lid_vz = -std::min(model.lid_schedule(s.lid_z), gap / dt1);
   }
 
   // Whole-run progress, weighting each stage by its (estimated) number of steps.
   double fraction() const {
-    const double est1 = packing_time_estimate / model.dt_packing;
+    const double est1 = model.packing_time_estimate / model.dt_packing;
     const double w1 = stage == Stage::packing ? est1 : double(summary.steps_packing);
-    const double f1 = stage == Stage::packing ? std::min(engine->state().time / packing_time_estimate, 1.0) : 1.0;
+    const double f1 = stage == Stage::packing ? std::min(engine->state().time / model.packing_time_estimate, 1.0) : 1.0;
     const double f2 = stage == Stage::alignment ? double(engine->state().step) / alignment_steps
                                                  : (stage == Stage::done ? 1.0 : 0.0);
     return std::clamp((w1 * f1 + alignment_steps * f2) / (w1 + alignment_steps), 0.0, 1.0);
@@ -462,7 +415,7 @@ struct Simulation::Impl {
     w.pod(model.n_bodies), w.pod(model.seed), w.pod(model.dt_packing), w.pod(model.dt_alignment);
     w.pod(stage), w.pod(hold_time), w.pod(dt1), w.pod(next_sample_t);
     write_state(w, engine->state());
-    w.array(series_packing), w.array(series_alignment);
+    write_samples(w, series_packing), write_samples(w, series_alignment);
     write_summary(w, summary);
     w.str(packing_blob);
     return w.take();
@@ -491,7 +444,9 @@ Simulation Simulation::resume(const Spec& spec, const std::string& blob) {
   Impl& I = *sim.impl_;
   BlobReader r(blob);
   if (r.pod<std::uint64_t>() != kCheckpointMagic) throw std::invalid_argument("not a magalign checkpoint");
-  if (r.pod<std::uint32_t>() != kFormatVersion) throw std::invalid_argument("checkpoint of an unsupported version");
+  const auto version = r.pod<std::uint32_t>();
+  if (version < kOldestFormatVersion || version > kFormatVersion)
+    throw std::invalid_argument("checkpoint of an unsupported version");
   check_same("bodies", "particles.count", r.pod<int>(), I.model.n_bodies);
   if (r.pod<std::uint64_t>() != I.model.seed) throw std::invalid_argument("the checkpoint was made with another seed");
   check_same("stage 1 time step", "packing.dt_s", r.pod<double>(), I.model.dt_packing);
@@ -501,9 +456,9 @@ Simulation Simulation::resume(const Spec& spec, const std::string& blob) {
   I.dt1 = r.pod<double>();
   I.next_sample_t = r.pod<double>();
   State s = read_state(r);
-  I.series_packing = r.array<Sample>();
-  I.series_alignment = r.array<Sample>();
-  I.summary = read_summary(r);
+  I.series_packing = read_samples(r);
+  I.series_alignment = read_samples(r);
+  I.summary = read_summary(r, version);
   I.packing_blob = r.str();
   if (!r.at_end()) throw std::invalid_argument("checkpoint is corrupt");
   check_sizes(I.model, s, true);

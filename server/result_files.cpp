@@ -14,8 +14,9 @@ namespace {
 
 json stage_times_json(const StageTimes& t, int n_bodies) {
   return {
-      {"neighbours_s", t.neighbours_s}, {"pairs_s", t.pairs_s},     {"walls_s", t.walls_s},
-      {"field_s", t.field_s},           {"integrate_s", t.integrate_s}, {"observe_s", t.observe_s},
+      {"neighbours_s", t.neighbours_s}, {"contacts_s", t.contacts_s},   {"dipoles_s", t.dipoles_s},
+      {"walls_s", t.walls_s},           {"field_s", t.field_s},         {"integrate_s", t.integrate_s},
+      {"observe_s", t.observe_s},
       {"total_s", t.total_s},           {"steps", t.steps},
       {"particle_steps_per_s", t.particle_steps_per_s(n_bodies)},
   };

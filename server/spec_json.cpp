@@ -1,13 +1,12 @@
 #include "spec_json.hpp"
 
-#include "clump.hpp"  // core: no HTTP headers in this file, so Eigen is safe here
+#include "model.hpp"  // core: no HTTP headers in this file, so Eigen is safe here
 
 #include <algorithm>
 #include <charconv>
 #include <cmath>
 #include <cstdio>
 #include <limits>
-#include <numbers>
 #include <set>
 #include <string_view>
 
@@ -533,26 +532,19 @@ std::string summary_of(const std::vector<SpecIssue>& issues) {
 SpecError::SpecError(std::vector<SpecIssue> issues)
     : std::runtime_error(summary_of(issues)), issues_(std::move(issues)) {}
 
+// What the model derives, without its per-body arrays (a spec may ask for two million).
 SpecFigures spec_figures(const Spec& s) {
+  const Model m = build_model(s, /*figures_only=*/true);
+  const double d3 = m.diameter * m.diameter * m.diameter;
   SpecFigures f;
-  const double pi = std::numbers::pi;
-  const double side2 = s.container.side_d * s.container.side_d;
-  f.body_volume_d3 = s.particles.shape == "sphere" ? pi / 6 : clump_shape(s.particles).volume;
-  f.lid_height_d = s.particles.count * f.body_volume_d3 * s.particles.density_g_cm3 /
-                   (s.packing.filling_density_g_cm3 * side2);
+  f.body_volume_d3 = m.volume / d3;
+  f.lid_height_d = m.final_height / m.diameter;
   f.lid_height_um = f.lid_height_d * s.particles.diameter_um;
-  const double d_m = s.particles.diameter_um * 1e-6;
-  const double rho_kg_m3 = s.particles.density_g_cm3 * 1e3;
-  f.body_mass_kg = rho_kg_m3 * f.body_volume_d3 * d_m * d_m * d_m;
-  f.moment_Am2 = s.particles.specific_magnetization_Am2_kg * f.body_mass_kg;
+  f.body_mass_kg = m.mass;
+  f.moment_Am2 = m.moment;
   f.filling_fraction = s.packing.filling_density_g_cm3 / s.particles.density_g_cm3;
-  f.start_volume_fraction = s.particles.count * f.body_volume_d3 / (side2 * s.container.initial_height_d);
-  // Lid travel at the fast speed, then the slow zone, then the longest settling time.
-  const double slow_d = std::min(s.packing.slow_zone_d, std::max(0.0, s.container.initial_height_d - f.lid_height_d));
-  const double fast_d = std::max(0.0, s.container.initial_height_d - f.lid_height_d - slow_d);
-  f.packing_time_estimate_us = fast_d * s.particles.diameter_um / s.packing.lid_speed_m_s +
-                               slow_d * s.particles.diameter_um / s.packing.lid_slow_speed_m_s +
-                               s.packing.settle_max_us;
+  f.start_volume_fraction = m.n_bodies * m.volume / (m.side * m.side * m.initial_height);
+  f.packing_time_estimate_us = m.packing_time_estimate * 1e6;
   return f;
 }
 

@@ -42,7 +42,7 @@ nlohmann::json spec_to_json(const Spec& spec);
 // through a value that is not an object.
 void set_path(nlohmann::json& j, const std::string& dotted, const std::string& value);
 
-// Figures that follow from a spec alone (no simulation), in the units of their names.
+// Figures of the model a spec builds (build_model, no simulation), in the units of their names.
 struct SpecFigures {
   double lid_height_d = 0;           // final lid height h = N m / (rho_f side^2), SPEC §5
   double lid_height_um = 0;

@@ -108,6 +108,7 @@ struct OneBody {
     m = build_model(spec);
     m.gravity = Vec3::Zero();
     m.side = m.initial_height = m.final_height = 100 * kD;
+    m.walls = box_walls(m.side);
     m.field = field;
     State s = state_at_rest(m, {kCentre}, {q});
     s.lb[0] = lb;
@@ -271,6 +272,7 @@ TEST(ClumpEngine, OneSphereClumpFollowsTheSphereTrajectory) {
   for (Model& m : models) {
     m.gravity = Vec3::Zero();
     m.side = m.initial_height = m.final_height = 100 * kD;
+    m.walls = box_walls(m.side);
     m.field = Vec3(0, 0.5, 0.5);
   }
   ASSERT_NEAR(models[1].body_inertia[0][0] / models[0].body_inertia[0][0], 1, 1e-15);

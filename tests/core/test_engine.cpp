@@ -27,6 +27,7 @@ Model free_space_model(int n) {
   Model m = build_model(spec);
   m.gravity = Vec3::Zero();
   m.side = 100 * kD;
+  m.walls = box_walls(m.side);
   m.initial_height = 100 * kD;
   m.final_height = 100 * kD;
   return m;

@@ -21,7 +21,8 @@ TEST(SummaryToJson, KeysCarryTheirUnits) {
   s.time_packing.steps = 100;
   s.time_alignment.total_s = 2.0;
   s.time_alignment.steps = 300;
-  s.time_alignment.pairs_s = 1.5;
+  s.time_alignment.contacts_s = 1.5;
+  s.time_alignment.dipoles_s = 0.25;
   Spec spec;
   spec.name = "t";
   json j = summary_to_json(s, spec, 4.5);
@@ -33,11 +34,12 @@ TEST(SummaryToJson, KeysCarryTheirUnits) {
   EXPECT_EQ(j["cos_histogram"]["counts"], json::array({0, 1, 9}));
   EXPECT_EQ(j["wall_time_s"], 4.5);
   for (const char* stage : {"time_packing", "time_alignment"}) {
-    for (const char* key : {"neighbours_s", "pairs_s", "walls_s", "field_s", "integrate_s", "observe_s", "total_s",
-                            "steps", "particle_steps_per_s"})
+    for (const char* key : {"neighbours_s", "contacts_s", "dipoles_s", "walls_s", "field_s", "integrate_s",
+                            "observe_s", "total_s", "steps", "particle_steps_per_s"})
       EXPECT_TRUE(j[stage].contains(key)) << stage << "." << key;
   }
-  EXPECT_EQ(j["time_alignment"]["pairs_s"], 1.5);
+  EXPECT_EQ(j["time_alignment"]["contacts_s"], 1.5);
+  EXPECT_EQ(j["time_alignment"]["dipoles_s"], 0.25);
   EXPECT_EQ(j["time_alignment"]["steps"], 300);
   // 10 bodies x 400 steps in 4 s of stepping.
   EXPECT_DOUBLE_EQ(j["particle_steps_per_s"].get<double>(), 1000.0);

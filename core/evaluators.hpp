@@ -1,0 +1,154 @@
+// The forces of a step as evaluators for the loops of core/pair_loop.hpp: each reads what it
+// needs of the model and the state and hands the physics to its stateless kernel
+// (HertzContact, DipoleDipole, FieldTorque). Engine::compute_forces registers them.
+#pragma once
+
+#include <algorithm>
+#include <cmath>
+#include <cstdint>
+#include <vector>
+
+#include "engine.hpp"
+#include "model.hpp"
+#include "pair_loop.hpp"
+
+namespace magalign {
+
+// Hertz contacts over the contact list, with its tangential springs (SPEC §4).
+struct ContactPairs {
+  const Model& m;
+  NeighbourList& list;  // springs and touching flags, by list slot
+  const Vec3* v;        // (n_spheres x 3)
+  const Vec3* w;        // (n_spheres x 3)
+  double dt;            // the springs advance by v_t dt
+  ForceStats& stats;
+  static constexpr const Vec3* partner_vector = nullptr;
+
+  bool interacts(int i, int j, int k, double r2) {
+    const double reach = m.sphere_radius[i] + m.sphere_radius[j];
+    if (r2 < reach * reach) return true;
+    if (list.touching[k]) list.touching[k] = 0, list.history[k].setZero();  // parted
+    return false;
+  }
+
+  void evaluate(int i, PairBatch& b) {
+    const double ri = m.sphere_radius[i];
+    const double mi = m.body_mass[m.sphere_body[i]];
+    for (int p = 0; p < b.n; ++p) {
+      const int j = b.j[p], k = b.k[p];
+      const double rj = m.sphere_radius[j];
+      const double reach = ri + rj;
+      const double dist = std::sqrt(b.r2[p]);
+      const double delta = reach - dist;
+      const double mj = m.body_mass[m.sphere_body[j]];
+      const Vec3 r(b.rx[p], b.ry[p], b.rz[p]);
+      const HertzContact::Input in{r / dist, delta, ri - 0.5 * delta, rj - 0.5 * delta,
+                                   ri * rj / reach, mi * mj / (mi + mj), v[i], v[j], w[i], w[j]};
+      list.touching[k] = 1;
+      const auto c = HertzContact::evaluate(m.contact, in, list.history[k], dt);
+      b.set(p, c.force, c.torque_i, c.torque_j, c.energy);
+      ++stats.contacts;
+      stats.sliding += c.sliding;
+      if (delta > stats.max_overlap) stats.max_overlap = delta, stats.worst_i = i, stats.worst_j = j;
+    }
+  }
+};
+
+// Point dipoles over the dipole list, within the cutoff (SPEC §3).
+struct DipolePairs {
+  const Vec3* partner_vector;  // (n_spheres x 3) world moments, A m^2
+  double cutoff2;              // m^2; infinity: every listed pair
+
+  bool interacts(int, int, int, double r2) const { return r2 < cutoff2; }
+  void evaluate(int i, PairBatch& b) const;  // vectorised (evaluators.cpp)
+};
+
+// The walls of the model, each a Hertz contact partner of infinite mass and radius with its
+// own spring per sphere (docs/model.md).
+class WallContacts {
+ public:
+  static constexpr int kMaxWalls = 8;  // the bits of a touching mask
+
+  WallContacts(const Model& m, const Vec3* x, const Vec3* v, const Vec3* w, double lid_z, double lid_vz,
+               Vec3* history, std::uint8_t* touching, double dt, ForceStats& stats)
+      : m_(m), radius_(m.sphere_radius.data()), x_(x), v_(v), w_(w), history_(history), touching_(touching), dt_(dt), stats_(stats),
+        walls_(static_cast<int>(m.walls.size())) {
+    // Where each wall is and how fast it moves in this evaluation: the lid's from the state.
+    for (int k = 0; k < walls_; ++k) {
+      const Wall& wall = m.walls[k];
+      axis_[k] = wall.axis;
+      sign_[k] = wall.sign;
+      position_[k] = wall.lid ? lid_z : wall.position;
+      normal_[k] = wall.normal();
+      velocity_[k] = wall.lid ? Vec3(0, 0, lid_vz) : Vec3::Zero();
+      if (wall.sign > 0) low_[wall.axis] = std::max(low_[wall.axis], position_[k]);
+      else high_[wall.axis] = std::min(high_[wall.axis], position_[k]);
+    }
+  }
+
+  // Spheres touching a wall, or within their radius of one.
+  bool acts_on(int i) const {
+    const Vec3& p = x_[i];
+    const double room = std::min(std::min(std::min(p.x() - low_.x(), high_.x() - p.x()),
+                                          std::min(p.y() - low_.y(), high_.y() - p.y())),
+                                 std::min(p.z() - low_.z(), high_.z() - p.z()));
+    return (touching_[i] != 0) | (room < radius_[i]);
+  }
+
+  void evaluate(int i, Vec3& f, Vec3& t, double& energy) {
+    const double ri = radius_[i];
+    unsigned bits = touching_[i];
+    const Vec3& p = x_[i];
+    const double mi = m_.body_mass[m_.sphere_body[i]];
+    Vec3* springs = history_ + static_cast<size_t>(i) * walls_;
+    for (int k = 0; k < walls_; ++k) {
+      const unsigned bit = 1u << k;
+      const double delta = ri - sign_[k] * (p[axis_[k]] - position_[k]);
+      if (delta <= 0) {
+        if (bits & bit) bits &= ~bit, springs[k].setZero();
+        continue;
+      }
+      const HertzContact::Input in{normal_[k], delta, ri - 0.5 * delta, 0.0, ri, mi,
+                                   v_[i], velocity_[k], w_[i], Vec3::Zero()};
+      bits |= bit;
+      const auto c = HertzContact::evaluate(m_.wall_contact, in, springs[k], dt_);
+      f += c.force;
+      t += c.torque_i;
+      energy += c.energy;
+      if (delta > stats_.max_overlap) stats_.max_overlap = delta, stats_.worst_i = i, stats_.worst_j = -1 - k;
+    }
+    touching_[i] = static_cast<std::uint8_t>(bits);
+  }
+
+ private:
+  const Model& m_;
+  const double* radius_;  // (n_spheres)
+  const Vec3* x_;  // (n_spheres x 3)
+  const Vec3* v_;
+  const Vec3* w_;
+  Vec3* history_;           // (n_spheres * walls x 3)
+  std::uint8_t* touching_;  // (n_spheres) bit k while touching wall k
+  double dt_;
+  ForceStats& stats_;
+  int walls_;
+  int axis_[kMaxWalls];
+  double sign_[kMaxWalls], position_[kMaxWalls];
+  Vec3 normal_[kMaxWalls], velocity_[kMaxWalls];
+  // The box the walls leave free, per axis: the innermost wall facing + and facing -.
+  Vec3 low_ = Vec3::Constant(-INFINITY), high_ = Vec3::Constant(INFINITY);
+};
+
+// Torque and Zeeman energy of every moment in the applied field (SPEC §2).
+struct FieldTorques {
+  const Vec3* moment;  // (n_spheres x 3)
+  Vec3 field;          // T
+
+  bool acts_on(int) const { return true; }
+  void evaluate(int i, Vec3&, Vec3& t, double& energy) const {
+    const auto z = FieldTorque::evaluate(moment[i], field);
+    t += z.torque;
+    energy += z.energy;
+  }
+};
+
+}  // namespace magalign

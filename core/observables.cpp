@@ -1,0 +1,108 @@
+#include "observables.hpp"
+
+#include <algorithm>
+#include <cmath>
+
+namespace magalign {
+
+Vec3 field_axis(const Model& m) { return m.field.norm() > 0 ? Vec3(m.field.normalized()) : Vec3(0, 0, 1); }
+
+double cos_phi(const Model& m, const State& s, int body, const Vec3& bhat) {
+  return s.moment_sign[body] * (s.q[body] * m.easy_axis_body).dot(bhat);
+}
+
+double alpha(const Model& m, const State& s) {
+  const Vec3 bhat = field_axis(m);
+  double msum = 0, a = 0;
+  for (int i = 0; i < m.n_spheres; ++i) {
+    const double mag = m.sphere_moment[i];
+    msum += mag;
+    a += mag * cos_phi(m, s, m.sphere_body[i], bhat);
+  }
+  return msum > 0 ? a / msum : 0;
+}
+
+std::vector<double> cos_histogram(const Model& m, const State& s, int bins) {
+  std::vector<double> h(bins, 0.0);
+  const Vec3 bhat = field_axis(m);
+  for (int b = 0; b < m.n_bodies; ++b) {
+    const double c = cos_phi(m, s, b, bhat);
+    h[std::clamp(static_cast<int>((c + 1) * 0.5 * bins), 0, bins - 1)] += 1;
+  }
+  return h;
+}
+
+double rms_speed(const State& s) {
+  double sum = 0;
+  for (const Vec3& v : s.v) sum += v.squaredNorm();
+  return s.v.empty() ? 0 : std::sqrt(sum / s.v.size());
+}
+
+double max_speed(const Model& m, const State& s) {
+  double v2 = 0;
+  for (const Vec3& v : m.spheres_are_bodies ? s.v : s.vs) v2 = std::max(v2, v.squaredNorm());
+  return std::sqrt(v2);
+}
+
+Sample observe(const Model& m, const State& s, Stage stage) {
+  Sample o;
+  o.stage = stage;
+  o.step = s.step;
+  o.t_s = s.time;
+  o.alpha = alpha(m, s);
+  const Vec3 bhat = field_axis(m);
+  double msum = 0, p2 = 0;
+  for (int i = 0; i < m.n_spheres; ++i) {
+    const double c = cos_phi(m, s, m.sphere_body[i], bhat);
+    const double mag = m.sphere_moment[i];
+    msum += mag;
+    p2 += mag * 0.5 * (3 * c * c - 1);
+  }
+  o.p2 = msum > 0 ? p2 / msum : 0;
+  for (int b = 0; b < m.n_bodies; ++b) {
+    o.ke_trans_J += 0.5 * m.body_mass[b] * s.v[b].squaredNorm();
+    o.ke_rot_J += m.spheres_are_bodies
+                      ? 0.5 * m.body_inertia[b].x() * s.w[b].squaredNorm()
+                      : 0.5 * s.lb[b].dot(m.body_inertia[b].cwiseInverse().cwiseProduct(s.lb[b]));
+    o.e_gravity_J -= m.body_mass[b] * m.gravity.dot(s.x[b]);
+  }
+  o.e_zeeman_J = s.stats.e_zeeman;
+  o.e_dipolar_J = s.stats.e_dipolar;
+  o.e_elastic_J = s.stats.e_elastic;
+  o.coordination = m.n_bodies ? 2.0 * s.stats.contacts / m.n_bodies : 0;
+  o.sliding_fraction = s.stats.contacts ? double(s.stats.sliding) / s.stats.contacts : 0;
+  o.max_overlap_d = s.stats.max_overlap / m.diameter;
+  const Vec3* x = sphere_positions(m, s);
+  double top = 0, volume = 0;
+  for (int i = 0; i < m.n_spheres; ++i) top = std::max(top, x[i].z() + m.sphere_radius[i]);
+  for (int b = 0; b < m.n_bodies; ++b) volume += m.body_volume[b];
+  o.bed_height_d = top / m.diameter;
+  o.packing_fraction = top > 0 ? volume / (m.side * m.side * top) : 0;
+  o.lid_height_d = s.lid_z / m.diameter;
+  o.rms_speed_m_s = rms_speed(s);
+  return o;
+}
+
+Frame frame(const Model& m, const State& s, Stage stage) {
+  Frame fr;
+  fr.stage = stage;
+  fr.step = s.step;
+  fr.t_s = s.time;
+  fr.side_m = m.side;
+  fr.lid_m = s.lid_z;
+  const Vec3 bhat = field_axis(m);
+  fr.field_dir = {bhat.x(), bhat.y(), bhat.z()};
+  fr.alpha = alpha(m, s);
+  const Vec3* x = sphere_positions(m, s);
+  for (int i = 0; i < m.n_spheres; ++i) {
+    const int b = m.sphere_body[i];
+    const Vec3 d = s.moment_sign[b] * (s.q[b] * m.easy_axis_body);
+    fr.centre_m.push_back({x[i].x(), x[i].y(), x[i].z()});
+    fr.moment_dir.push_back({d.x(), d.y(), d.z()});
+    fr.radius_m.push_back(m.sphere_radius[i]);
+    fr.body.push_back(b);
+  }
+  return fr;
+}
+
+}  // namespace magalign

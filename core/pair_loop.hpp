@@ -1,0 +1,105 @@
+// The force loops, written once (HOOMD-blue's PotentialPair idea). pair_loop walks a half
+// neighbour list, asks an evaluator which listed pairs interact, has it evaluate them a batch
+// at a time, and applies Newton's third law and the accumulation; one_body_loop hands each
+// sphere to an evaluator of a force that acts on one body (a wall, an applied field).
+// The evaluators are in core/evaluators.hpp; docs/extending.md shows how to add one.
+#pragma once
+
+#include <algorithm>
+
+#include "neighbour_grid.hpp"
+#include "vec.hpp"
+
+namespace magalign {
+
+// The interacting partners of one sphere i, gathered into plain arrays so that an evaluator
+// can vectorise over them, and what the evaluator made of each.
+struct PairBatch {
+  static constexpr int kSize = 64;
+  int n = 0;                                       // pairs held
+  int j[kSize];                                    // partner
+  int k[kSize];                                    // its slot in the list (for per-pair history)
+  double rx[kSize], ry[kSize], rz[kSize], r2[kSize];  // r = x_i - x_j, m; |r|^2
+  // The partner's per-sphere vector, for an evaluator that asks for one (a dipole's moment;
+  // HOOMD-blue's needsCharge), gathered with the pair so that the evaluation can vectorise.
+  double qx[kSize], qy[kSize], qz[kSize];
+  // Filled by the evaluator: the force on i (j gets minus it), the torques on i and on j,
+  // the pair's energy.
+  double fx[kSize], fy[kSize], fz[kSize];
+  double tix[kSize], tiy[kSize], tiz[kSize], tjx[kSize], tjy[kSize], tjz[kSize];
+  double u[kSize];
+
+  void set(int p, const Vec3& force, const Vec3& torque_i, const Vec3& torque_j, double energy) {
+    fx[p] = force.x(), fy[p] = force.y(), fz[p] = force.z();
+    tix[p] = torque_i.x(), tiy[p] = torque_i.y(), tiz[p] = torque_i.z();
+    tjx[p] = torque_j.x(), tjy[p] = torque_j.y(), tjz[p] = torque_j.z();
+    u[p] = energy;
+  }
+};
+
+// A pair evaluator provides
+//   bool interacts(int i, int j, int k, double r2);  // the pair at list slot k, |x_i - x_j|^2 = r2
+//   void evaluate(int i, PairBatch& b);             // fill the outputs of b's n pairs
+//   const Vec3* partner_vector;                     // (n_spheres x 3) to gather into q, or nullptr
+// interacts may update the pair's history (a contact that has parted forgets its spring).
+//
+// Adds each pair's contributions in list order, i's own sum last for each i, so that the
+// result does not depend on the batch size or on how an evaluator vectorises (pair_loop.cpp).
+void accumulate_pairs(const PairBatch& b, Vec3& fi, Vec3& ti, Vec3* f, Vec3* t, double& energy);
+
+template <class Pair>
+void flush_pairs(Pair& pair, PairBatch& b, int i, Vec3& fi, Vec3& ti, Vec3* f, Vec3* t, double& energy) {
+  pair.evaluate(i, b);
+  accumulate_pairs(b, fi, ti, f, t, energy);
+}
+
+// Forces and torques of every interacting pair of `list` (n spheres at x) added to f and t
+// (n x 3 each), their energies to `energy`.
+template <class Pair>
+void pair_loop(const NeighbourList& list, const Vec3* x, int n, Pair& pair, Vec3* f, Vec3* t,
+               double& energy) {
+  PairBatch b;
+  const int* start = list.start.data();
+  const int* partner = list.j.data();
+  const Vec3* q = pair.partner_vector;
+  for (int i = 0; i < n; ++i) {
+    const Vec3 xi = x[i];
+    Vec3 fi = Vec3::Zero(), ti = Vec3::Zero();
+    int p = 0;  // pairs in the batch
+    for (int k = start[i]; k < start[i + 1]; ++k) {
+      const int j = partner[k];
+      const Vec3 r = xi - x[j];
+      const double r2 = r.squaredNorm();
+      if (!pair.interacts(i, j, k, r2)) continue;
+      b.j[p] = j, b.k[p] = k;
+      b.rx[p] = r.x(), b.ry[p] = r.y(), b.rz[p] = r.z(), b.r2[p] = r2;
+      if (q) b.qx[p] = q[j].x(), b.qy[p] = q[j].y(), b.qz[p] = q[j].z();
+      if (++p == PairBatch::kSize) b.n = p, p = 0, flush_pairs(pair, b, i, fi, ti, f, t, energy);
+    }
+    if (p) b.n = p, flush_pairs(pair, b, i, fi, ti, f, t, energy);
+    f[i] += fi;
+    t[i] += ti;
+  }
+}
+
+// A one-body evaluator provides
+//   bool acts_on(int i) const;                                  // cheap: whether to evaluate i
+//   void evaluate(int i, Vec3& f_i, Vec3& t_i, double& energy);  // adds its part for sphere i
+// The spheres it acts on are gathered a batch at a time by the cheap test alone, which then
+// runs without the stores of the evaluation in between (most spheres touch no wall).
+template <class Body>
+void one_body_loop(int n, Body& body, Vec3* f, Vec3* t, double& energy) {
+  constexpr int kSize = 64;
+  int take[kSize];
+  for (int start = 0; start < n; start += kSize) {
+    const int end = std::min(n, start + kSize);
+    int count = 0;
+    for (int i = start; i < end; ++i) {
+      take[count] = i;
+      count += body.acts_on(i);
+    }
+    for (int k = 0; k < count; ++k) body.evaluate(take[k], f[take[k]], t[take[k]], energy);
+  }
+}
+
+}  // namespace magalign
