@@ -64,6 +64,18 @@ TEST(HertzContact, NormalForceAtRest) {
   EXPECT_EQ(h.norm(), 0.0);  // no tangential motion: the spring stays unstretched
 }
 
+// The resting overlap carries the load, and the stiffness there is the slope of the force
+// (a central difference of the Hertz law).
+TEST(HertzContact, RestingOverlapAndItsStiffness) {
+  const double r_eff = kR / 2, load = 3e-9;  // N
+  const auto rest = HertzContact::at_rest(kKn, r_eff, load);
+  auto force = [&](double delta) { return kKn * std::sqrt(r_eff) * std::pow(delta, 1.5); };
+  EXPECT_NEAR(force(rest.overlap), load, 1e-12 * load);
+  const double h = 1e-4 * rest.overlap;
+  const double slope = (force(rest.overlap + h) - force(rest.overlap - h)) / (2 * h);
+  EXPECT_NEAR(rest.stiffness, slope, 1e-7 * slope);
+}
+
 TEST(HertzContact, TangentialSpringForceOfAGivenHistory) {
   const double delta = 2e-9;
   auto c = pair_input(kN, delta);

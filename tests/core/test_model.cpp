@@ -134,6 +134,64 @@ TEST(ModelFromSpec, ContainerPackingAndAlignmentFollowTheSpec) {
   EXPECT_FALSE(build_model(all_pairs).dipole_cutoff.has_value());
 }
 
+// The box as walls: inward normals, positions, the lid the one that moves; in the order of
+// State::wall_history (x = 0, x = side, y = 0, y = side, floor, lid).
+TEST(ModelFromSpec, WallsAreTheBoxInTheirStoredOrder) {
+  const Model m = build_model(odd_spec());
+  ASSERT_EQ(m.walls.size(), 6u);
+  const Vec3 normals[6] = {Vec3(1, 0, 0), Vec3(-1, 0, 0), Vec3(0, 1, 0), Vec3(0, -1, 0), Vec3(0, 0, 1), Vec3(0, 0, -1)};
+  const double positions[6] = {0, m.side, 0, m.side, 0, 0};
+  for (int k = 0; k < 6; ++k) {
+    EXPECT_EQ(m.walls[k].normal(), normals[k]) << "wall " << k;
+    EXPECT_EQ(m.walls[k].position, positions[k]) << "wall " << k;
+    EXPECT_EQ(m.walls[k].lid, k == 5) << "wall " << k;
+  }
+}
+
+// The lid's schedule (docs/model.md, Stage 1) and the longest stage 1 it implies.
+TEST(ModelFromSpec, LidScheduleAndPackingTimeEstimate) {
+  const Model m = build_model(odd_spec());
+  const double d = 2.5e-6, h = m.final_height;
+  EXPECT_EQ(m.lid_schedule(150 * d), 4.1);
+  EXPECT_EQ(m.lid_schedule(h + 3.6 * d), 4.1);
+  EXPECT_EQ(m.lid_schedule(h + 3.4 * d), 0.35);
+  EXPECT_EQ(m.lid_schedule(h), 0.0);
+  EXPECT_EQ(m.lid_schedule(h - d), 0.0);
+  const double estimate = (150 * d - h - 3.5 * d) / 4.1 + 3.5 * d / 0.35 + 1234e-6;
+  expect_rel(m.packing_time_estimate, estimate, 1e-12, "stage 1 estimate");
+}
+
+// A model built for its figures alone has every constant of the full one and no arrays.
+TEST(ModelFromSpec, FiguresOnlyModelHasTheSameConstants) {
+  for (const char* shape : {"sphere", "rod"}) {
+    Spec s = odd_spec();
+    s.particles.shape = shape;
+    const Model full = build_model(s), figures = build_model(s, true);
+    EXPECT_TRUE(figures.sphere_radius.empty() && figures.body_mass.empty()) << shape;
+    EXPECT_EQ(figures.n_spheres, full.n_spheres) << shape;
+    for (auto [a, b] : {std::pair{figures.mass, full.body_mass[0]}, {figures.volume, full.body_volume[0]},
+                        {figures.final_height, full.final_height}, {figures.dt_packing, full.dt_packing},
+                        {figures.dt_alignment, full.dt_alignment}, {figures.packing_time_estimate, full.packing_time_estimate},
+                        {figures.normal_damping_ratio, full.normal_damping_ratio}, {figures.contact_mass, full.contact_mass}})
+      EXPECT_EQ(a, b) << shape;
+    double moment = 0;
+    for (int k = 0; k < full.spheres_per_body; ++k) moment += full.sphere_moment[k];
+    expect_rel(figures.moment, moment, 1e-14, "moment sigma M = sum of the sphere moments");
+  }
+}
+
+// zeta = c / (2 sqrt(k m_eff)) at the overlap under the larger of a head-to-tail dipole pull
+// and the weight, written out (SPEC §4 note).
+TEST(ModelFromSpec, NormalDampingRatioOfTheRestingContact) {
+  const Model m = build_model(odd_spec());
+  const double d = 2.5e-6, R = d / 2, kn = 0.61 * 170e9;
+  const double mass = 6100.0 * kPi / 6 * d * d * d, moment = 120.0 * mass;
+  const double pull = std::max(6e-7 * moment * moment / std::pow(d, 4), mass * 7.3);
+  const double delta = std::pow(pull / (kn * std::sqrt(R / 2)), 2.0 / 3.0);
+  const double k = 1.5 * kn * std::sqrt(R / 2 * delta), c = mass / 2 * 3.3e7 * std::sqrt(R / 2 * delta);
+  expect_rel(m.normal_damping_ratio, c / (2 * std::sqrt(k * mass / 2)), 1e-12, "damping ratio");
+}
+
 // The auto steps from docs/model.md ("Time steps"), written out with the spec's numbers.
 TEST(ModelFromSpec, AutoTimeStepsFollowTheirRules) {
   const Spec s = odd_spec();

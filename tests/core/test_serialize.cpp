@@ -219,6 +219,11 @@ TEST(StoredFormat, Format4CheckpointsAreMidStage) {
     const Stage want = std::string(c.name) == "checkpoint_packing" ? Stage::packing : Stage::alignment;
     EXPECT_EQ(sim.stage(), want) << c.name;
     EXPECT_GT(sim.engine().state().step, 0) << c.name;
+    // Format 4 kept one time for both pair loops: it is read as the contacts'.
+    const StageTimes& t = want == Stage::packing ? sim.summary().time_packing : sim.summary().time_alignment;
+    EXPECT_GT(t.contacts_s, 0) << c.name;
+    EXPECT_EQ(t.dipoles_s, 0) << c.name;
+    EXPECT_GT(t.steps, 0) << c.name;
   }
   const Frame f = Simulation::packing_frame(read_file(kDir + "/format4_packing.bin"));
   EXPECT_EQ(f.centre_m.size(), 30u);
