@@ -67,6 +67,8 @@ Model build_model(const Spec& s, bool figures_only) {
   const int per = m.spheres_per_body;
   m.n_spheres = m.n_bodies * per;
   if (!figures_only) {
+    m.sphere_body.reserve(m.n_spheres), m.sphere_offset.reserve(m.n_spheres);
+    m.sphere_radius.reserve(m.n_spheres), m.sphere_moment.reserve(m.n_spheres);
     for (int i = 0; i < m.n_spheres; ++i) {
       m.sphere_body.push_back(i / per);
       m.sphere_offset.push_back(offset[i % per]);

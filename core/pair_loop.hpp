@@ -1,7 +1,7 @@
 // The force loops, written once (HOOMD-blue's PotentialPair idea). pair_loop walks a half
 // neighbour list, asks an evaluator which listed pairs interact, has it evaluate them a batch
-// at a time, and applies Newton's third law and the accumulation; one_body_loop hands each
-// sphere to an evaluator of a force that acts on one body (a wall, an applied field).
+// at a time, and applies Newton's third law and the accumulation; one_body_loop hands the
+// spheres an evaluator of a force on one body (a wall, an applied field) acts on to it.
 // The evaluators are in core/evaluators.hpp; docs/extending.md shows how to add one.
 #pragma once
 
@@ -42,7 +42,7 @@ struct PairBatch {
 //   void evaluate(int i, PairBatch& b);             // fill the outputs of b's n pairs
 //   const Vec3* partner_vector;                     // (n_spheres x 3) to gather into q, or nullptr
 // interacts may update the pair's history (a contact that has parted forgets its spring).
-//
+
 // Adds each pair's contributions in list order, i's own sum last for each i, so that the
 // result does not depend on the batch size or on how an evaluator vectorises (pair_loop.cpp).
 void accumulate_pairs(const PairBatch& b, Vec3& fi, Vec3& ti, Vec3* f, Vec3* t, double& energy);

@@ -3,13 +3,13 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
-#include <numbers>
 #include <random>
 #include <sstream>
 #include <stdexcept>
 
 #include "engine.hpp"
 #include "model.hpp"
+#include "observables.hpp"
 #include "serialize.hpp"
 
 namespace magalign {
@@ -281,7 +281,7 @@ struct Simulation::Impl {
     // drawn anew from this run's seed; then each moment points along its axis the way that
     // has a positive projection on the field, so cos(phi) is uniform in [0, 1] (SPEC §5).
     Uniform u(model.seed, 2);
-    const Vec3 bhat = model.field.norm() > 0 ? Vec3(model.field.normalized()) : Vec3(0, 0, 1);
+    const Vec3 bhat = field_axis(model);
     for (int b = 0; b < n; ++b) {
       if (model.spheres_are_bodies) {
         const double u1 = u(), u2 = u(), u3 = u();
