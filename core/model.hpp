@@ -15,7 +15,8 @@ namespace magalign {
 
 // A wall is a contact partner of infinite mass and radius (LAMMPS fix wall/gran): the plane
 // x[axis] = position, facing along +axis (sign +1) or -axis (sign -1), into the box. The lid
-// is the one that moves: its position and speed are the state's lid_z and lid_vz.
+// is the one that moves: its position and speed are the state's lid_z and lid_vz. Walls are
+// axis-aligned, as the box's are, so that most spheres leave the wall loop after one box test.
 struct Wall {
   int axis = 0;
   double sign = 1;
