@@ -1,5 +1,6 @@
 // The plain records a run hands out: samples, frames, progress, per-stage times, the summary
-// and the run's status. No behaviour beyond names; the engine and the protocol fill them.
+// and the run's status. No behaviour but their names and a rate; the engine and the
+// protocol fill them.
 #pragma once
 
 #include <array>

@@ -15,9 +15,10 @@
 
 namespace magalign {
 
-// The format of checkpoints and packings. 4: clumps (the shape in packings, State::lb);
-// 5: the per-stage times of the summary count contacts and dipoles apart. Files of format 4
-// are still read (their one pairs time is counted as contacts).
+// The format of checkpoints and packings. 2: one wall-contact mask per sphere; 3: a dipole
+// list; 4: clumps (the shape in packings, State::lb); 5: the per-stage times of the summary
+// count contacts and dipoles apart. Files of format 4 are still read (their one pairs time
+// is counted as the contacts').
 inline constexpr std::uint32_t kFormatVersion = 5;
 inline constexpr std::uint32_t kOldestFormatVersion = 4;
 
