@@ -25,7 +25,7 @@ std::vector<std::string> split_dotted(std::string_view dotted) {
 
 std::string pointer_of_dotted(std::string_view dotted) {
   std::string out;
-  for (const auto& k : split_dotted(dotted)) out += "/" + pointer_token(k);
+  for (const auto& k : split_dotted(dotted)) out.append("/").append(pointer_token(k));
   return out;
 }
 

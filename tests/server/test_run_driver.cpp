@@ -64,7 +64,9 @@ void expect_whole_series(const FakeSink& sink, const Simulation& sim) {
   for (Stage stage : {Stage::packing, Stage::alignment}) {
     long next = 0;
     for (const auto& [s, index] : sink.samples)
-      if (s == stage) EXPECT_EQ(index, next++) << stage_name(stage);
+      if (s == stage) {
+        EXPECT_EQ(index, next++) << stage_name(stage);
+      }
     EXPECT_EQ(next, static_cast<long>(sim.series(stage).size())) << stage_name(stage);
   }
 }
