@@ -103,14 +103,14 @@ std::optional<std::string> set_key_behind(const json& body, const SpecIssue& iss
 
 }  // namespace
 
-void check_limits(const Spec& spec, const ApiLimits& limits) {
+void check_limits(const Spec& spec, const ApiLimits& limits, ShapeVolumes* volumes) {
   if (spec.particles.count > limits.max_particles) {
     const std::string msg = "particles.count is " + std::to_string(spec.particles.count) +
                             ", over the daemon's limit max_particles = " + std::to_string(limits.max_particles);
     throw RequestError("over a limit: " + msg, json::array({{{"path", "/particles/count"}, {"message", msg}}}))
         .with_limit("max_particles", limits.max_particles);
   }
-  const double stage1_us = spec_figures(spec).packing_time_estimate_us;
+  const double stage1_us = spec_figures(spec, volumes).packing_time_estimate_us;
   const double total_us = stage1_us + spec.alignment.duration_us;
   if (total_us > limits.max_simulated_us) {
     char msg[400];
@@ -124,10 +124,12 @@ void check_limits(const Spec& spec, const ApiLimits& limits) {
   }
 }
 
-Submission parse_submission(const json& body, const ApiLimits& limits) {
+Submission parse_submission(const json& body, const ApiLimits& limits, ShapeVolumes* volumes) {
   if (!body.is_object())
     throw RequestError(std::string("the body must be a JSON object (a spec, or {\"preset\": NAME}), got ") +
                             body.type_name());
+  ShapeVolumes own_volumes;  // parse_spec and check_limits share the clump's volume
+  if (!volumes) volumes = &own_volumes;
   std::vector<SpecIssue> issues;
   const std::optional<int> priority = read_priority(body, issues);
   json spec_json;
@@ -140,7 +142,7 @@ Submission parse_submission(const json& body, const ApiLimits& limits) {
   std::optional<Spec> spec;
   if (!spec_json.is_null()) {
     try {
-      spec = parse_spec(spec_json);
+      spec = parse_spec(spec_json, volumes);
     } catch (const SpecError& e) {
       for (SpecIssue i : e.issues()) {
         if (auto key = set_key_behind(body, i)) i.path = "/set/" + pointer_token(*key);
@@ -149,7 +151,7 @@ Submission parse_submission(const json& body, const ApiLimits& limits) {
     }
   }
   if (!issues.empty() || !spec || !priority) throw RequestError("invalid spec", issues_to_json(issues));
-  check_limits(*spec, limits);
+  check_limits(*spec, limits, volumes);
   return {*spec, *priority};
 }
 

@@ -43,10 +43,13 @@ struct Submission {
   int priority = 0;
 };
 
-// Throws RequestError listing every problem found.
-Submission parse_submission(const nlohmann::json& body, const ApiLimits& limits);
+class ShapeVolumes;
+
+// Throws RequestError listing every problem found. volumes: as parse_spec takes it (none:
+// this call's own).
+Submission parse_submission(const nlohmann::json& body, const ApiLimits& limits, ShapeVolumes* volumes = nullptr);
 
 // Throws RequestError (with the limit named) when the spec is over one of limits.
-void check_limits(const Spec& spec, const ApiLimits& limits);
+void check_limits(const Spec& spec, const ApiLimits& limits, ShapeVolumes* volumes = nullptr);
 
 }  // namespace magalign

@@ -445,12 +445,12 @@ void read_top(Reader& r, const json& j, Spec& s) {
 
 // Checks that tie several keys together; each runs only when its inputs were read cleanly,
 // so one typo does not cascade into a list of follow-up complaints.
-void cross_check(Reader& r, const Spec& s) {
+void cross_check(Reader& r, const Spec& s, ShapeVolumes* volumes) {
   const std::size_t read_issues = r.issues.size();  // judge inputs by the reading only
   auto clean = [&](std::initializer_list<const char*> paths) {
     return std::none_of(paths.begin(), paths.end(), [&](const char* p) { return r.bad(p, read_issues); });
   };
-  const SpecFigures f = spec_figures(s);
+  const SpecFigures f = spec_figures(s, volumes);
 
   if (clean({"/packing/lid_speed_m_s", "/packing/lid_slow_speed_m_s"}) &&
       s.packing.lid_slow_speed_m_s > s.packing.lid_speed_m_s) {
@@ -525,11 +525,24 @@ std::string summary_of(const std::vector<SpecIssue>& issues) {
 SpecError::SpecError(std::vector<SpecIssue> issues)
     : std::runtime_error(summary_of(issues)), issues_(std::move(issues)) {}
 
-SpecFigures spec_figures(const Spec& s) {
+double ShapeVolumes::volume_d3(const ParticlesSpec& p) {
+  json key = {p.shape, p.spacing_d, p.rod_spheres, p.plate_kind, json::array()};
+  for (const CustomSphere& c : p.custom_spheres) key.back().push_back({c.offset_d, c.radius_d});
+  auto [it, fresh] = volumes_.try_emplace(key.dump(), 0.0);
+  if (fresh) {
+    it->second = clump_shape(p).volume;
+    ++computed_;
+  }
+  return it->second;
+}
+
+SpecFigures spec_figures(const Spec& s, ShapeVolumes* volumes) {
   SpecFigures f;
   const double pi = std::numbers::pi;
   const double side2 = s.container.side_d * s.container.side_d;
-  f.body_volume_d3 = s.particles.shape == "sphere" ? pi / 6 : clump_shape(s.particles).volume;
+  f.body_volume_d3 = s.particles.shape == "sphere" ? pi / 6
+                     : volumes                    ? volumes->volume_d3(s.particles)
+                                                  : clump_shape(s.particles).volume;
   f.lid_height_d = s.particles.count * f.body_volume_d3 * s.particles.density_g_cm3 /
                    (s.packing.filling_density_g_cm3 * side2);
   f.lid_height_um = f.lid_height_d * s.particles.diameter_um;
@@ -548,11 +561,11 @@ SpecFigures spec_figures(const Spec& s) {
   return f;
 }
 
-Spec parse_spec(const json& j) {
+Spec parse_spec(const json& j, ShapeVolumes* volumes) {
   Reader r;
   Spec s{};
   read_top(r, j, s);
-  if (j.is_object()) cross_check(r, s);
+  if (j.is_object()) cross_check(r, s, volumes);
   if (!r.issues.empty()) throw SpecError(std::move(r.issues));
   return s;
 }

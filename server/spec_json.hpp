@@ -3,6 +3,7 @@
 // reported as data in a SpecError.
 #pragma once
 
+#include <map>
 #include <stdexcept>
 #include <string>
 #include <vector>
@@ -28,9 +29,23 @@ class SpecError : public std::runtime_error {
   std::vector<SpecIssue> issues_;
 };
 
+// The volume of each clump shape asked for, computed once: clump_shape integrates the
+// union of overlapping spheres, and the points of a sweep share a few shapes. For the
+// checks of one request (not shared between threads).
+class ShapeVolumes {
+ public:
+  double volume_d3(const ParticlesSpec& p);
+  int computed() const { return computed_; }  // clump shapes computed so far
+
+ private:
+  std::map<std::string, double> volumes_;  // by the keys that make the shape
+  int computed_ = 0;
+};
+
 // Spec{} overlaid with the keys of j (names and nesting exactly as in core/spec.hpp),
-// range-checked and cross-checked. Throws SpecError listing all problems.
-Spec parse_spec(const nlohmann::json& j);
+// range-checked and cross-checked. Throws SpecError listing all problems. volumes: where
+// to find a clump's volume (none: computed here).
+Spec parse_spec(const nlohmann::json& j, ShapeVolumes* volumes = nullptr);
 
 // The full resolved spec, every key present: parse_spec(spec_to_json(s)) == s.
 // Unset optionals are written as "auto" (dt_s), "none" (dipole_cutoff_d), null (wall_friction).
@@ -53,7 +68,7 @@ struct SpecFigures {
   double start_volume_fraction = 0;  // sphere volume / container volume at the sparse start
   double packing_time_estimate_us = 0;  // lid travel (fast, then slow zone) plus settle_max_us: the longest stage 1 expected
 };
-SpecFigures spec_figures(const Spec& spec);
+SpecFigures spec_figures(const Spec& spec, ShapeVolumes* volumes = nullptr);
 
 // Limits the parser enforces that are not plain ranges of one key.
 inline constexpr double kRandomClosePacking = 0.64;  // filling_density / density must stay below

@@ -76,13 +76,15 @@ std::string packing_key(const Spec& spec) {
   return j.dump();
 }
 
-SweepRequest parse_sweep(const json& body, const ApiLimits& limits) {
+SweepRequest parse_sweep(const json& body, const ApiLimits& limits, ShapeVolumes* volumes) {
   if (!body.is_object())
     throw RequestError(std::string("the body must be a JSON object {\"name\", \"base\", \"axes\"}, got ") + body.type_name());
   std::vector<SpecIssue> issues;
   for (const auto& [key, v] : body.items())
     if (key != "name" && key != "base" && key != "axes")
       issues.push_back({"/" + pointer_token(key), "unknown key; a sweep has name, base (a job as POST /jobs takes it) and axes"});
+  ShapeVolumes own_volumes;
+  if (!volumes) volumes = &own_volumes;
   SweepRequest out;
   if (auto name = body.find("name"); name != body.end() && !name->is_string())
     issues.push_back({"/name", std::string("expected a string, got ") + name->type_name()});
@@ -93,7 +95,7 @@ SweepRequest parse_sweep(const json& body, const ApiLimits& limits) {
     issues.push_back({"/base", "missing: the spec every point starts from, e.g. {\"preset\": \"paper-1.4T\"}"});
   } else {
     try {
-      base = parse_submission(body.at("base"), limits);
+      base = parse_submission(body.at("base"), limits, volumes);
     } catch (const RequestError& e) {
       if (e.details.empty()) issues.push_back({"/base", e.what()});
       for (const auto& d : e.details) issues.push_back({"/base" + d.value("path", ""), d.value("message", "")});
@@ -135,8 +137,8 @@ SweepRequest parse_sweep(const json& body, const ApiLimits& limits) {
     j["name"] = out.name + label;
     if (point_issues.empty()) {
       try {
-        point.spec = parse_spec(j);
-        check_limits(point.spec, limits);
+        point.spec = parse_spec(j, volumes);
+        check_limits(point.spec, limits, volumes);
       } catch (const SpecError& e) {
         for (const auto& i : e.issues()) point_issues.push_back(locate(i, out.axes, index, label));
       } catch (const RequestError& e) {

@@ -42,8 +42,9 @@ struct SweepRequest {
 
 // {"name", "base": a POST /jobs body (a spec, or {"preset", "set"}), "axes": [{"path",
 // "values": [...]}, ...], "priority"}. Throws RequestError listing every problem, with
-// JSON-Pointer paths into the body (a bad value of an axis at /axes/I/values/J).
-SweepRequest parse_sweep(const nlohmann::json& body, const ApiLimits& limits);
+// JSON-Pointer paths into the body (a bad value of an axis at /axes/I/values/J). Each
+// distinct clump shape is computed once (in volumes when given).
+SweepRequest parse_sweep(const nlohmann::json& body, const ApiLimits& limits, ShapeVolumes* volumes = nullptr);
 
 // What stage 1 depends on: the spec without its name, alignment and output. Two specs with
 // the same key pack the same bed (the core is deterministic).

@@ -53,6 +53,14 @@ TEST(Submission, APresetWithOverrides) {
             spec_to_json(parse_spec(find_preset("quick").overlay)));
 }
 
+// The spec's checks and the limits both need the clump's volume: it is computed once.
+TEST(Submission, TheClumpShapeIsComputedOnce) {
+  ShapeVolumes volumes;
+  const Submission s = parse_submission({{"preset", "quick-rod"}}, {}, &volumes);
+  EXPECT_EQ(s.spec.particles.shape, "rod");
+  EXPECT_EQ(volumes.computed(), 1);
+}
+
 TEST(Submission, EveryProblemIsReportedWithItsPath) {
   const RequestError e = error_of({{"preset", "quick"},
                                {"set", {{"alignment.field_T", -1}, {"a..b", 1}}},

@@ -7,6 +7,8 @@
 
 #include <gtest/gtest.h>
 
+#include "spec_json.hpp"
+
 namespace magalign {
 namespace {
 
@@ -54,6 +56,30 @@ TEST(Sweep, TheProductOfTheAxesInOrderWithNamesFromTheValues) {
   EXPECT_EQ(s.points[3].spec.particles.count, 300) << "the rest comes from the preset";
   EXPECT_EQ(s.definition["axes"][0]["path"], "alignment.field_T");
   EXPECT_EQ(s.definition["base"]["particles"]["count"], 300) << "the base is stored resolved";
+}
+
+// clump_shape integrates the union of overlapping spheres: a sweep computes each distinct
+// shape once, not once per point (and per check).
+TEST(Sweep, EachDistinctClumpShapeIsComputedOnce) {
+  json rods = base();
+  rods["particles"]["shape"] = "rod";
+  rods["particles"]["spacing_d"] = 0.8;
+  json fields = json::array();
+  for (int i = 1; i <= 100; ++i) fields.push_back(0.01 * i);
+  ShapeVolumes volumes;
+  const SweepRequest s = parse_sweep(
+      {{"base", rods},
+       {"axes", {{{"path", "alignment.field_T"}, {"values", fields}}, {{"path", "seed"}, {"values", {1, 2}}}}}},
+      {}, &volumes);
+  ASSERT_EQ(s.points.size(), 200u);
+  EXPECT_EQ(volumes.computed(), 1);
+  EXPECT_EQ(spec_figures(s.points[0].spec, &volumes).body_volume_d3, spec_figures(s.points[0].spec).body_volume_d3);
+
+  ShapeVolumes per_spacing;
+  parse_sweep({{"base", rods},
+               {"axes", {{{"path", "particles.spacing_d"}, {"values", {0.6, 0.8, 1.0}}}, {{"path", "seed"}, {"values", {1, 2, 3}}}}}},
+              {}, &per_spacing);
+  EXPECT_EQ(per_spacing.computed(), 3);
 }
 
 TEST(Sweep, PointsThatDifferOnlyInStageTwoShareThePackingOfTheFirst) {
