@@ -368,9 +368,13 @@ struct HttpApi::Impl {
     send_json(res, 200, job_to_json(must_find(api, caller, parse_id(id_text))));
   }
 
+  // A running job is only asked to stop (it ends at its next poll, within a second): the
+  // answer does not wait for that. 202 then, with "cancel_requested"; the final state comes
+  // on the job's event stream.
   static void cancel(HttpApi& api, const Request&, Response& res, const std::string& id_text, const Caller& caller) {
     const std::int64_t id = parse_id(id_text);
     must_find(api, caller, id);
+    bool requested = false;
     switch (api.store_.cancel_if_queued(id)) {
       case JobStore::CancelResult::not_found:
         throw ApiError(404, job_not_found(id));
@@ -378,7 +382,7 @@ struct HttpApi::Impl {
         api.queue_.remove(id);
         break;
       case JobStore::CancelResult::running:
-        if (api.workers_.cancel(id)) api.workers_.wait_not_running(id, api.options_.cancel_wait);
+        requested = api.workers_.cancel(id);  // false: it has just ended
         break;
       case JobStore::CancelResult::already_cancelled:
         break;
@@ -388,7 +392,9 @@ struct HttpApi::Impl {
                                 "; only queued or running jobs can be cancelled");
       }
     }
-    send_json(res, 200, job_to_json(must_find(api, caller, id)));
+    json answer = job_to_json(must_find(api, caller, id));
+    if (requested) answer["cancel_requested"] = true;
+    send_json(res, requested ? 202 : 200, answer);
   }
 
   static void remove(HttpApi& api, const Request&, Response& res, const std::string& id_text, const Caller& caller) {
@@ -520,15 +526,23 @@ struct HttpApi::Impl {
     res.set_content(os.str(), "text/csv");
   }
 
+  // As cancel, for every job of the sweep that has not finished; the queued ones first, so
+  // that no worker freed by a running one starts another job of the sweep.
   static void cancel_sweep(HttpApi& api, const Request&, Response& res, const std::string& id_text,
                            const Caller& caller) {
     const std::int64_t id = parse_sweep_id(id_text);
+    std::vector<std::int64_t> running;
     for (const SweepJob& j : must_find_sweep(api, caller, id).jobs) {
       if (is_finished(j.state)) continue;
-      if (api.store_.cancel_if_queued(j.id) == JobStore::CancelResult::cancelled) api.queue_.remove(j.id);
-      else if (api.workers_.cancel(j.id)) api.workers_.wait_not_running(j.id, api.options_.cancel_wait);
+      const auto result = api.store_.cancel_if_queued(j.id);
+      if (result == JobStore::CancelResult::cancelled) api.queue_.remove(j.id);
+      else if (result == JobStore::CancelResult::running) running.push_back(j.id);
     }
-    send_json(res, 200, sweep_to_json(must_find_sweep(api, caller, id)));
+    bool requested = false;
+    for (const std::int64_t j : running) requested = api.workers_.cancel(j) || requested;
+    json answer = sweep_to_json(must_find_sweep(api, caller, id));
+    if (requested) answer["cancel_requested"] = true;
+    send_json(res, requested ? 202 : 200, answer);
   }
 
   // --- frames and pictures -------------------------------------------------------------
@@ -543,12 +557,21 @@ struct HttpApi::Impl {
     send_json(res, 200, {{"job_id", id}, {"snapshots", list}});
   }
 
-  // Waits for the render thread (the handler never draws).
-  static std::string wait_picture(std::future<std::string> picture) {
-    if (picture.wait_for(std::chrono::seconds(60)) != std::future_status::ready)
-      throw ApiError(503, "the picture is not drawn yet: the renderer is busy; ask again later");
+  // Pictures answer at once (DESIGN §9): the render thread gets kPictureBudget to draw one,
+  // which covers a snapshot-sized picture of a small bed (0.05 s for 300 spheres at
+  // 640 x 480, docs/PERFORMANCE.md) and holds an HTTP thread a tenth of a second at most.
+  // Otherwise 202: the drawing goes on, and the retry finds it (or its error) kept.
+  static constexpr std::chrono::milliseconds kPictureBudget{100};
+  static constexpr int kPictureRetryAfterS = 1;
+
+  static void send_picture(HttpApi& api, Response& res, std::int64_t id, long step, const RenderOptions& o,
+                           bool store) {
+    std::optional<std::string> png;
     try {
-      return picture.get();
+      png = api.render_.picture(id, step, o, store, kPictureBudget);
+    } catch (const RenderBusy& e) {
+      res.set_header("Retry-After", std::to_string(kPictureRetryAfterS));
+      throw ApiError(503, std::string("the renderer is busy: ") + e.what() + "; ask again in a moment");
     } catch (const FrameGone& e) {
       throw ApiError(404, std::string(e.what()) + " (the job was deleted or started over)");
     } catch (const std::invalid_argument& e) {
@@ -556,15 +579,14 @@ struct HttpApi::Impl {
     } catch (const RenderError& e) {
       throw ApiError(500, std::string("cannot draw the picture: ") + e.what());
     }
-  }
-
-  static std::future<std::string> ask_render(HttpApi& api, std::int64_t id, long step, const RenderOptions& o,
-                                             bool store) {
-    try {
-      return api.render_.render(id, step, o, store);
-    } catch (const RenderBusy& e) {
-      throw ApiError(503, std::string("the renderer is busy: ") + e.what() + "; ask again in a moment");
+    if (!png) {
+      res.set_header("Retry-After", std::to_string(kPictureRetryAfterS));
+      return send_json(res, 202,
+                       {{"status", "drawing"},
+                        {"message", "the picture is being drawn; ask again after Retry-After seconds"},
+                        {"retry_after_s", kPictureRetryAfterS}});
     }
+    send_png(res, std::move(*png));
   }
 
   static void send_png(Response& res, std::string png) {
@@ -588,10 +610,9 @@ struct HttpApi::Impl {
                               std::to_string(frames.size()) + (frames.empty() ? " (they begin with stage 2)" :
                               ", numbered 0 to " + std::to_string(frames.size() - 1)));
     const long step = frames[*found].step;
-    std::optional<std::string> png = api.store_.frame_png(id, step);
-    // Not drawn yet (the job is young): drawn now, ahead of the background work, and kept.
-    if (!png) png = wait_picture(ask_render(api, id, step, snapshot_render_options(), true));
-    send_png(res, std::move(*png));
+    // Not drawn yet (the job is young): drawn now, ahead of the background work, and stored.
+    if (auto png = api.store_.frame_png(id, step)) return send_png(res, std::move(*png));
+    send_picture(api, res, id, step, snapshot_render_options(), true);
   }
 
   static void render_png(HttpApi& api, const Request& req, Response& res,
@@ -621,7 +642,7 @@ struct HttpApi::Impl {
     std::string t_text;  // shortest round trip: std::to_string's six decimals read 0 below 0.5 us
     put_number(t_text, nearest->t_s);
     res.set_header("X-Frame-Time-S", t_text);
-    send_png(res, wait_picture(ask_render(api, id, nearest->step, o, false)));
+    send_picture(api, res, id, nearest->step, o, false);
   }
 
   static void events(HttpApi& api, const Request&, Response& res, const std::string& id_text, const Caller& caller) {

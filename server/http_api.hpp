@@ -32,7 +32,6 @@ struct ApiOptions {
   long rate_limit = 0;  // requests per second per client (a user, or an address); 0: none
   std::filesystem::path web_root = "web";
   std::string version = "unknown";
-  std::chrono::milliseconds cancel_wait{2000};       // POST /cancel waits this long for a running job
   std::chrono::milliseconds keep_alive_every{15000};  // comment line on a silent event stream
 };
 

@@ -1,9 +1,38 @@
 #include "render_service.hpp"
 
+#include <algorithm>
+#include <charconv>
+
 #include "frame_file.hpp"
 #include "renderer.hpp"
 
 namespace magalign {
+
+namespace {
+
+// Everything that tells one picture from another.
+std::string picture_key(std::int64_t job, long step, const RenderOptions& o, bool store) {
+  char slab[32];
+  char* slab_end = std::to_chars(slab, slab + sizeof slab, o.slab_d).ptr;
+  return std::to_string(job) + " " + std::to_string(step) + " " + view_name(o.view) + " " + std::to_string(o.width) +
+         "x" + std::to_string(o.height) + " slab " + std::string(slab, slab_end) + (o.arrows ? " arrows" : "") +
+         (o.legend ? " legend" : "") + (store ? " stored" : "");
+}
+
+bool is_ready(const std::shared_future<std::string>& f) {
+  return f.wait_for(std::chrono::seconds(0)) == std::future_status::ready;
+}
+
+std::size_t bytes_of(const std::shared_future<std::string>& f) {
+  if (!is_ready(f)) return 0;
+  try {
+    return f.get().size();
+  } catch (...) {
+    return 0;
+  }
+}
+
+}  // namespace
 
 RenderOptions snapshot_render_options() {
   RenderOptions o;
@@ -12,8 +41,10 @@ RenderOptions snapshot_render_options() {
   return o;
 }
 
-RenderService::RenderService(JobStore& store, std::size_t max_waiting, Log log)
-    : store_(store), max_waiting_(max_waiting), log_(std::move(log)) {
+RenderService::RenderService(JobStore& store, std::size_t max_waiting, Log log, std::size_t kept_pictures,
+                             std::size_t kept_bytes)
+    : store_(store), max_waiting_(max_waiting), log_(std::move(log)), kept_pictures_(kept_pictures),
+      kept_bytes_(kept_bytes) {
   if (!log_) log_ = [](const std::string&) {};
 }
 
@@ -63,6 +94,44 @@ std::future<std::string> RenderService::render(std::int64_t job, long step, cons
   }
   wake_.notify_one();
   return answer;
+}
+
+std::optional<std::string> RenderService::picture(std::int64_t job, long step, const RenderOptions& options,
+                                                  bool store_as_snapshot, std::chrono::milliseconds budget) {
+  const std::string key = picture_key(job, step, options, store_as_snapshot);
+  std::shared_future<std::string> png;
+  {
+    std::lock_guard lock(kept_mutex_);
+    auto it = std::find_if(kept_.begin(), kept_.end(), [&](const Kept& k) { return k.key == key; });
+    if (it == kept_.end()) {
+      png = render(job, step, options, store_as_snapshot).share();
+      make_room();
+      it = kept_.insert(kept_.end(), Kept{key, png});
+    }
+    it->asked = ++asks_;
+    png = it->png;
+  }
+  if (png.wait_for(budget) != std::future_status::ready) return std::nullopt;
+  try {
+    return png.get();
+  } catch (...) {
+    std::lock_guard lock(kept_mutex_);
+    std::erase_if(kept_, [&](const Kept& k) { return k.key == key; });
+    throw;
+  }
+}
+
+void RenderService::make_room() {
+  std::size_t bytes = 0;
+  for (const Kept& k : kept_) bytes += bytes_of(k.png);
+  while (kept_.size() >= kept_pictures_ || bytes > kept_bytes_) {
+    auto oldest = kept_.end();
+    for (auto it = kept_.begin(); it != kept_.end(); ++it)
+      if (is_ready(it->png) && (oldest == kept_.end() || it->asked < oldest->asked)) oldest = it;
+    if (oldest == kept_.end()) return;  // all still being drawn: at most max_waiting of them
+    bytes -= bytes_of(oldest->png);
+    kept_.erase(oldest);
+  }
 }
 
 std::size_t RenderService::depth() const {

@@ -4,6 +4,7 @@
 // the background work (the snapshot picture of every new frame).
 #pragma once
 
+#include <chrono>
 #include <condition_variable>
 #include <cstdint>
 #include <deque>
@@ -15,6 +16,7 @@
 #include <stop_token>
 #include <string>
 #include <thread>
+#include <vector>
 
 #include "job_store.hpp"
 #include "scene.hpp"
@@ -44,7 +46,9 @@ class RenderService {
   // Called on the render thread once a snapshot picture is stored.
   using SnapshotListener = std::function<void(std::int64_t job, long step)>;
 
-  RenderService(JobStore& store, std::size_t max_waiting = 16, Log log = {});
+  // kept_pictures, kept_bytes: the pictures of picture() kept for the next ask.
+  RenderService(JobStore& store, std::size_t max_waiting = 16, Log log = {}, std::size_t kept_pictures = 32,
+                std::size_t kept_bytes = std::size_t{64} << 20);
   ~RenderService();  // stop()
   RenderService(const RenderService&) = delete;
   RenderService& operator=(const RenderService&) = delete;
@@ -61,6 +65,15 @@ class RenderService {
   // (options), RenderError; this call throws RenderBusy when the queue is full.
   std::future<std::string> render(std::int64_t job, long step, const RenderOptions& options,
                                   bool store_as_snapshot = false);
+  // render() for someone who must not wait long (an HTTP thread): the PNG when it is drawn
+  // within budget, or was drawn for an earlier ask of the same job, step, options and
+  // store_as_snapshot; nullopt while it is being drawn. The drawing goes on and is kept for
+  // the next ask: at most kept_pictures finished ones of together kept_bytes (checked when
+  // a drawing starts; the least recently asked for go first). A drawing that failed throws
+  // its error (as render()'s future) to the ask that sees it and is forgotten, so the ask
+  // after that draws again. Throws RenderBusy as render().
+  std::optional<std::string> picture(std::int64_t job, long step, const RenderOptions& options,
+                                     bool store_as_snapshot, std::chrono::milliseconds budget);
 
   std::size_t depth() const;
   std::int64_t rendered_total() const;
@@ -75,10 +88,21 @@ class RenderService {
   };
   void loop(std::stop_token stop);
   void run(Task& task, Renderer* renderer, const std::string& renderer_problem);
+  void make_room();  // kept_mutex_ held
+
+  struct Kept {
+    std::string key;  // job, step, options, store_as_snapshot
+    std::shared_future<std::string> png;
+    std::uint64_t asked = 0;  // the number of the last ask for it
+  };
 
   JobStore& store_;
   std::size_t max_waiting_;
   Log log_;
+  std::size_t kept_pictures_, kept_bytes_;
+  std::mutex kept_mutex_;
+  std::vector<Kept> kept_;
+  std::uint64_t asks_ = 0;
   SnapshotListener listener_;
   mutable std::mutex mutex_;
   std::condition_variable_any wake_;

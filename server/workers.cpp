@@ -63,11 +63,6 @@ bool WorkerPool::cancel(std::int64_t id) {
   return true;
 }
 
-bool WorkerPool::wait_not_running(std::int64_t id, std::chrono::milliseconds timeout) {
-  std::unique_lock lock(mutex_);
-  return changed_.wait_for(lock, timeout, [&] { return running_.count(id) == 0; });
-}
-
 int WorkerPool::busy() const {
   std::lock_guard lock(mutex_);
   return static_cast<int>(running_.size());
@@ -96,11 +91,8 @@ void WorkerPool::run_job(std::int64_t id, std::stop_token stop) {
     WorkerPool& pool;
     std::int64_t id;
     ~Unregister() {
-      {
-        std::lock_guard lock(pool.mutex_);
-        pool.running_.erase(id);
-      }
-      pool.changed_.notify_all();
+      std::lock_guard lock(pool.mutex_);
+      pool.running_.erase(id);
     }
   } unregister{*this, id};
 

@@ -6,7 +6,6 @@
 
 #include <atomic>
 #include <chrono>
-#include <condition_variable>
 #include <cstdint>
 #include <deque>
 #include <functional>
@@ -67,10 +66,9 @@ class WorkerPool {
   // Running jobs checkpoint and go back to the queue; returns once every thread ended.
   void stop();
 
-  // Asks the running job to stop and end cancelled; false if no worker runs it.
+  // Asks the running job to stop and end cancelled (at its next poll); false if no worker
+  // runs it. Does not wait.
   bool cancel(std::int64_t id);
-  // Waits until no worker runs the job; true if that happened within timeout.
-  bool wait_not_running(std::int64_t id, std::chrono::milliseconds timeout);
 
   int busy() const;
   int size() const { return options_.threads; }
@@ -91,7 +89,6 @@ class WorkerPool {
   PackingListener on_packing_;
   std::vector<std::jthread> threads_;
   mutable std::mutex mutex_;
-  std::condition_variable changed_;
   std::map<std::int64_t, std::shared_ptr<std::atomic<bool>>> running_;  // job id -> cancel flag
   RateMeter particle_steps_;
   std::atomic<std::int64_t> steps_total_{0};

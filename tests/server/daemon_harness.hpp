@@ -11,6 +11,7 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstdint>
@@ -367,6 +368,27 @@ class Daemon {
         "finished", timeout);
   }
 
+  // POST /jobs/{id}/cancel, which must answer 200 (queued: cancelled at once) or 202 (running:
+  // asked to stop); then waits for the job to be cancelled, and returns it.
+  json cancel(std::int64_t id, std::chrono::milliseconds timeout = 10s) const {
+    const Reply r = post_empty("/jobs/" + std::to_string(id) + "/cancel");
+    if (r.status != 200 && r.status != 202)
+      throw std::runtime_error("POST /jobs/" + std::to_string(id) + "/cancel: " + describe(r));
+    return wait_state(id, "cancelled", timeout);
+  }
+
+  // GET of a picture (the whole path, /api/v1/..., as a snapshot's url gives it): while the
+  // answer is 202 (being drawn), asks again after its Retry-After seconds, for up to
+  // timeout. The last answer.
+  Reply picture(const std::string& raw_path, std::chrono::milliseconds timeout = 60s) const {
+    const auto deadline = Clock::now() + timeout;
+    for (;;) {
+      Reply r = raw_get(raw_path);
+      if (r.status != 202 || Clock::now() >= deadline) return r;
+      std::this_thread::sleep_for(std::chrono::seconds(std::max(1, std::atoi(r.header("Retry-After").c_str()))));
+    }
+  }
+
   json health() const {
     const Reply r = get("/health");
     if (r.status != 200 || !r.j.is_object()) throw std::runtime_error("GET /health: " + describe(r));
@@ -478,6 +500,31 @@ inline ::testing::AssertionResult names_limit(const Reply& r, const std::string&
   if (!r.j.contains("limit_value") || !r.j["limit_value"].is_number() || r.j["limit_value"].get<double>() != value)
     return ::testing::AssertionFailure() << "expected \"limit_value\": " << value << ": " << r.body;
   return ::testing::AssertionSuccess();
+}
+
+// The value of the first sample line of metric whose labels contain every one of labels
+// (each written as name="value"); nullopt when there is none.
+inline std::optional<double> metric(const std::string& text, const std::string& name,
+                             const std::vector<std::string>& labels = {}) {
+  std::istringstream in(text);
+  std::string line;
+  while (std::getline(in, line)) {
+    if (line.empty() || line[0] == '#') continue;
+    const auto sp = line.rfind(' ');
+    if (sp == std::string::npos) continue;
+    const std::string key = line.substr(0, sp);
+    const auto brace = key.find('{');
+    if (key.substr(0, brace) != name) continue;
+    bool all = true;
+    for (const auto& l : labels) all = all && brace != std::string::npos && key.find(l, brace) != std::string::npos;
+    if (!all) continue;
+    try {
+      return std::stod(line.substr(sp + 1));
+    } catch (...) {
+      return std::nullopt;
+    }
+  }
+  return std::nullopt;
 }
 
 // Where two texts first differ, line by line, for readable failures of long bodies.

@@ -141,9 +141,7 @@ TEST_F(DaemonAuth, TokensOwnersAdminsAndRevoke) {
   EXPECT_EQ(all.j["total"], 3) << "an admin sees every job";
   EXPECT_EQ(d.get("/sweeps").j["sweeps"].size(), 1u) << "and every sweep";
   EXPECT_EQ(d.get(sweep_path).status, 200);
-  const Reply cancelled = d.post_empty("/jobs/" + std::to_string(b) + "/cancel");
-  EXPECT_EQ(cancelled.status, 200) << describe(cancelled);
-  EXPECT_EQ(d.wait_finished(b).value("state", ""), "cancelled") << "an admin cancels anyone's job";
+  EXPECT_EQ(d.cancel(b).value("state", ""), "cancelled") << "an admin cancels anyone's job";
   EXPECT_EQ(d.wait_finished(a).value("state", ""), "succeeded");
 
   ASSERT_EQ(magalignd(d, {"user", "revoke", "alice"}), 0);
@@ -265,7 +263,7 @@ TEST_F(DaemonAuth, OneUsersHundredJobSweepDoesNotStarveAnothersJob) {
   const auto single = d.submit(small_spec("single"));
   // The one worker frees up: bob's job is next, not alice's 99 others.
   d.token = alice;
-  ASSERT_EQ(d.post_empty("/jobs/" + std::to_string(first) + "/cancel").status, 200);
+  d.cancel(first);
   d.token = bob;
   const std::string bob_started = d.wait_finished(single).value("started_at", "");
   d.token = alice;
@@ -275,7 +273,7 @@ TEST_F(DaemonAuth, OneUsersHundredJobSweepDoesNotStarveAnothersJob) {
   for (const json& j : mine.j["jobs"])
     if (j["started_at"].is_string() && j["started_at"].get<std::string>() < bob_started) before_bob.push_back(j["id"]);
   EXPECT_EQ(before_bob, std::vector<std::int64_t>{first}) << "only the sweep job already running started before bob's";
-  EXPECT_EQ(d.post_empty("/sweeps/" + std::to_string(sweep.j.value("id", 0)) + "/cancel").status, 200);
+  EXPECT_EQ(d.post_empty("/sweeps/" + std::to_string(sweep.j.value("id", 0)) + "/cancel").status / 100, 2);
 }
 
 TEST_F(DaemonAuth, RateLimitAndSecurityHeaders) {

@@ -227,8 +227,7 @@ TEST_F(DaemonErrors, StateConflictsAndTheQueueLimit) {
   EXPECT_EQ(d.job(queued).value("state", ""), "queued");
 
   ASSERT_EQ(d.post_empty(id_path(queued, "/cancel")).status, 200);
-  ASSERT_EQ(d.post_empty(id_path(run, "/cancel")).status, 200);
-  d.wait_state(run, "cancelled", 5s);
+  d.cancel(run);
   // The queue has room again.
   const Reply again = d.post_json("/jobs", small_spec("room again"));
   EXPECT_EQ(again.status, 201) << describe(again);

@@ -243,9 +243,7 @@ TEST_F(DaemonJobs, SubmitAnswersTheJobAsQueuedToAnIdleWorker) {
     EXPECT_EQ(sub.j.value("stage", ""), "packing");
     EXPECT_TRUE(sub.j["alpha"].is_null());
     EXPECT_EQ(sub.j.value("has_packing", true), false);
-    const auto id = sub.j.value("id", std::int64_t{0});
-    ASSERT_EQ(d.post_empty(id_path(id, "/cancel")).status, 200);
-    d.wait_finished(id, 10s);
+    d.cancel(sub.j.value("id", std::int64_t{0}));
   }
   EXPECT_EQ(late, 0) << "of 200 answers, " << late << " showed the job already started";
 }
@@ -303,7 +301,7 @@ TEST_F(DaemonJobs, TwoWorkersRunTwoJobsAtOnce) {
   EXPECT_EQ(h.value("queue_depth", -1), 0);
   for (auto id : {a, b}) {
     const Reply c = d.post_empty(id_path(id, "/cancel"));
-    EXPECT_EQ(c.status, 200) << describe(c);
+    EXPECT_EQ(c.status, 202) << "running: asked to stop; " << describe(c);
   }
   for (auto id : {a, b}) EXPECT_EQ(d.wait_finished(id, 10s).value("state", ""), "cancelled");
   EXPECT_TRUE(poll_until([&] { return d.health().value("busy_workers", -1) == 0; }, 10s));
@@ -332,15 +330,20 @@ TEST_F(DaemonJobs, CancelQueuedAndRunningJobs) {
   EXPECT_EQ(c2.j["transitions"], c1.j["transitions"]);
   EXPECT_EQ(c2.j["finished_at"], c1.j["finished_at"]);
 
-  // running: stops at its next poll, well within a second. An event stream open on it
-  // ends with the cancelled state.
+  // running: asked to stop, and answered at once with 202, before it has stopped (at its
+  // next poll, well within a second). An event stream open on it ends with the cancelled
+  // state.
   ASSERT_EQ(d.job(run).value("state", ""), "running");
   SseStream stream;
   std::thread reader([&] { stream = read_events(d, id_path(run, "/events"), 20s); });
   std::this_thread::sleep_for(400ms);
   const auto t0 = Clock::now();
   const Reply c3 = d.post_empty(id_path(run, "/cancel"));
-  ASSERT_EQ(c3.status, 200) << describe(c3);
+  ASSERT_EQ(c3.status, 202) << describe(c3);
+  EXPECT_EQ(c3.j.value("id", std::int64_t{0}), run);
+  EXPECT_EQ(c3.j.value("cancel_requested", false), true) << c3.body.substr(0, 300);
+  const std::string answered_as = c3.j.value("state", "");
+  EXPECT_TRUE(answered_as == "running" || answered_as == "cancelled") << answered_as;
   const json j = d.wait_state(run, "cancelled", 5s);
   const double took = seconds_since(t0);
   reader.join();
@@ -349,7 +352,6 @@ TEST_F(DaemonJobs, CancelQueuedAndRunningJobs) {
   EXPECT_EQ(stream.events.back().event, "state");
   EXPECT_EQ(stream.events.back().j.value("state", ""), "cancelled") << stream.events.back().data;
   EXPECT_LT(took, 1.5) << "the running job took " << took << " s to end cancelled";
-  EXPECT_EQ(c3.j.value("state", ""), "cancelled") << "the cancel answer (it may wait 2 s) normally shows cancelled";
   EXPECT_TRUE(j["summary"].is_null());
   EXPECT_TRUE(is_error(d.get(id_path(run, "/summary")), 404)) << "a cancelled job has no summary";
   EXPECT_TRUE(j["error"].is_null());
@@ -371,7 +373,8 @@ TEST_F(DaemonJobs, CancelQueuedAndRunningJobs) {
 }
 
 // Cancels that arrive at every moment of a short job's life, also around its end: each
-// answer is 200 or (once it has succeeded) 409, and the job ends in exactly one final state
+// answer is 200 (queued), 202 (running) or, once it has succeeded, 409, and the job ends in
+// exactly one final state
 // that fits its results.
 TEST_F(DaemonJobs, CancelsRacingTheEndOfAJobLeaveOneConsistentEnd) {
   Daemon& d = start_daemon();
@@ -395,7 +398,8 @@ TEST_F(DaemonJobs, CancelsRacingTheEndOfAJobLeaveOneConsistentEnd) {
     const Reply c = d.post_empty(id_path(id, "/cancel"));
     const json j = d.wait_finished(id, 10s);
     const std::string state = j.value("state", "");
-    EXPECT_TRUE(c.status == 200 || (c.status == 409 && state == "succeeded")) << describe(c) << "; ended " << state;
+    EXPECT_TRUE(c.status == 200 || c.status == 202 || (c.status == 409 && state == "succeeded"))
+        << describe(c) << "; ended " << state;
     int finals = 0;
     for (const auto& t : j["transitions"]) {
       const std::string ts = t.value("state", "");
@@ -467,8 +471,9 @@ TEST_F(DaemonJobs, ManyClientsAtOnceAreAllAnswered) {
   EXPECT_EQ(d.get("/jobs").j.value("total", -1), kClients * kRounds + 1);
   EXPECT_EQ(d.health().value("queue_depth", -1), kClients * kRounds);
 
-  ASSERT_EQ(d.post_empty(id_path(blocker, "/cancel")).status, 200);
-  for (const auto id : unique) EXPECT_EQ(d.post_empty(id_path(id, "/cancel")).status, 200);
+  // Once the blocker stops, the worker may start one of them before its cancel.
+  d.cancel(blocker);
+  for (const auto id : unique) d.cancel(id);
   for (auto& t : readers) t.join();
   for (const auto& st : streams) {
     EXPECT_TRUE(st.ended_by_server);
@@ -493,7 +498,7 @@ TEST_F(DaemonJobs, PrioritiesOrderTheQueue) {
   EXPECT_EQ(h.value("queue_depth", -1), 4) << h.dump();
   EXPECT_EQ(h.value("busy_workers", -1), 1) << h.dump();
   EXPECT_EQ(d.get("/jobs?state=queued").j.value("total", -1), 4);
-  ASSERT_EQ(d.post_empty(id_path(blocker, "/cancel")).status, 200);
+  d.cancel(blocker);
 
   std::vector<std::pair<std::string, std::string>> started;  // (started_at, name)
   std::map<std::string, json> jobs;
@@ -546,8 +551,7 @@ TEST_F(DaemonJobs, SeriesGrowsWhileTheJobRuns) {
   EXPECT_TRUE(j["finished_at"].is_null());
   EXPECT_TRUE(j["summary"].is_null());
   EXPECT_EQ(d.get(id_path(id, "/packing")).status, 200) << "stage 1 has ended: the bed is there";
-  ASSERT_EQ(d.post_empty(id_path(id, "/cancel")).status, 200);
-  d.wait_state(id, "cancelled", 5s);
+  d.cancel(id);
 }
 
 TEST_F(DaemonJobs, EventStreamSendsProgressAndAFinalStateThenCloses) {

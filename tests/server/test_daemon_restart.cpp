@@ -244,8 +244,7 @@ TEST_F(DaemonRestart, JobsAndResultsAreAllListedAfterARestart) {
   for (const auto& [name, jid] : id) d.wait_finished(jid);
   id["cancelled"] = d.submit(long_spec("cancelled"));
   d.wait_state(id["cancelled"], "running");
-  ASSERT_EQ(d.post_empty(id_path(id["cancelled"], "/cancel")).status, 200);
-  d.wait_state(id["cancelled"], "cancelled", 5s);
+  d.cancel(id["cancelled"]);
 
   const json failed = d.job(id["failed"]);
   ASSERT_EQ(failed.value("state", ""), "failed") << failed.dump();

@@ -7,31 +7,6 @@
 namespace e2e {
 namespace {
 
-// The value of the first sample line of metric whose labels contain every one of labels
-// (each written as name="value"); nullopt when there is none.
-std::optional<double> metric(const std::string& text, const std::string& name,
-                             const std::vector<std::string>& labels = {}) {
-  std::istringstream in(text);
-  std::string line;
-  while (std::getline(in, line)) {
-    if (line.empty() || line[0] == '#') continue;
-    const auto sp = line.rfind(' ');
-    if (sp == std::string::npos) continue;
-    const std::string key = line.substr(0, sp);
-    const auto brace = key.find('{');
-    if (key.substr(0, brace) != name) continue;
-    bool all = true;
-    for (const auto& l : labels) all = all && brace != std::string::npos && key.find(l, brace) != std::string::npos;
-    if (!all) continue;
-    try {
-      return std::stod(line.substr(sp + 1));
-    } catch (...) {
-      return std::nullopt;
-    }
-  }
-  return std::nullopt;
-}
-
 class DaemonService : public DaemonTest {};
 
 TEST_F(DaemonService, HealthAndMetricsAnswer) {
@@ -129,7 +104,7 @@ TEST_F(DaemonService, AnEventStreamHoldsOneHttpThreadTheRestAnswer) {
   EXPECT_GT(metric(m, "magalign_particle_steps_per_second").value_or(0), 0.0) << "a job runs: steps per second > 0";
   EXPECT_EQ(metric(m, "magalign_busy_workers"), 1.0);
   EXPECT_EQ(metric(m, "magalign_jobs", {"state=\"running\""}), 1.0);
-  EXPECT_EQ(d.post_empty("/jobs/" + std::to_string(id) + "/cancel").status, 200);
+  d.cancel(id);
   reader.join();
   EXPECT_TRUE(stream.ended_by_server);
   EXPECT_GE(stream.events.size(), 2u);

@@ -94,7 +94,7 @@ TEST_F(DaemonSnapshots, AFinishedJobListsItsFramesWithTimeAndAlphaAndServesTheir
     }
     const std::string url = snaps[i].value("url", "");
     EXPECT_EQ(url, "/api/v1" + id_path(id, "/snapshots/" + std::to_string(i) + ".png"));
-    EXPECT_TRUE(is_png(d.raw_get(url), 512, 512));
+    EXPECT_TRUE(is_png(d.picture(url), 512, 512));
   }
   // The end frame is the state the summary describes; the field turns the bed towards it.
   EXPECT_DOUBLE_EQ(snaps[4].value("alpha", 0.0), job["summary"].value("alpha_final", 0.0));
@@ -114,17 +114,18 @@ TEST_F(DaemonSnapshots, RenderDrawsTheNearestFrameOnDemandAtTheAskedSize) {
   ASSERT_EQ(list.j["snapshots"].size(), 3u) << list.body;
   const auto step_of = [&](int i) { return std::to_string(list.j["snapshots"][i].value("step", -1)); };
 
-  const Reply a = d.get(id_path(id, "/render.png?t=0.03e-6&view=front&width=320&height=200"));
+  const auto render = [&](const std::string& query) { return d.picture(kApi + id_path(id, "/render.png" + query)); };
+  const Reply a = render("?t=0.03e-6&view=front&width=320&height=200");
   EXPECT_TRUE(is_png(a, 320, 200));
   EXPECT_EQ(a.header("X-Frame-Step"), step_of(0));
-  const Reply b = d.get(id_path(id, "/render.png?t=0.08e-6&view=top&width=64&height=4096&slab=2&arrows=1&legend=0"));
+  const Reply b = render("?t=0.08e-6&view=top&width=64&height=4096&slab=2&arrows=1&legend=0");
   EXPECT_TRUE(is_png(b, 64, 4096));
   EXPECT_EQ(b.header("X-Frame-Step"), step_of(1));
-  const Reply c = d.get(id_path(id, "/render.png"));  // the latest frame, 1024 x 1024
+  const Reply c = render("");  // the latest frame, 1024 x 1024
   EXPECT_TRUE(is_png(c, 1024, 1024));
   EXPECT_EQ(c.header("X-Frame-Step"), step_of(2));
   // The same frame and options give the same picture.
-  EXPECT_EQ(d.get(id_path(id, "/render.png?t=0.03e-6&view=front&width=320&height=200")).body, a.body);
+  EXPECT_EQ(render("?t=0.03e-6&view=front&width=320&height=200").body, a.body);
 }
 
 // docs/rendering.md: spheres coloured by cos phi on viridis. Read back from the pixels, the
@@ -145,7 +146,7 @@ TEST_F(DaemonSnapshots, EachPictureShowsItsFramesAlignmentAndTheLastTheMapsAlign
   std::vector<picture_pixels::SphereColours> read;
   for (std::size_t i = 0; i < snaps.size(); ++i) {
     SCOPED_TRACE("snapshot " + std::to_string(i));
-    const Reply png = d.raw_get(snaps[i].value("url", ""));
+    const Reply png = d.picture(snaps[i].value("url", ""));
     ASSERT_TRUE(is_png(png, 512, 512));
     read.push_back(picture_pixels::read_spheres(png.body));
     const auto& r = read.back();
@@ -158,7 +159,7 @@ TEST_F(DaemonSnapshots, EachPictureShowsItsFramesAlignmentAndTheLastTheMapsAlign
   EXPECT_GT(read.back().share_at_least(0.9), 0.9) << read.back().describe();
 
   // Without the legend, drawn on demand: the same.
-  const Reply bare = d.get(id_path(id, "/render.png?legend=0&width=400&height=300"));
+  const Reply bare = d.picture(kApi + id_path(id, "/render.png?legend=0&width=400&height=300"));
   ASSERT_TRUE(is_png(bare, 400, 300));
   EXPECT_EQ(bare.header("X-Frame-Step"), std::to_string(snaps.back().value("step", -1)));
   const auto r = picture_pixels::read_spheres(bare.body);
@@ -178,9 +179,9 @@ TEST_F(DaemonSnapshots, RenderBetweenTwoFramesDrawsTheNearerOne) {
   const json snaps = rendered_snapshots(d, id);
   ASSERT_EQ(snaps.size(), 5u) << snaps.dump();
   const auto t_of = [&](int i) { return snaps[i].value("t_s", 0.0); };
-  const auto snapshot = [&](int i) { return png_reader::decode_png(d.raw_get(snaps[i].value("url", "")).body); };
+  const auto snapshot = [&](int i) { return png_reader::decode_png(d.picture(snaps[i].value("url", "")).body); };
   const auto render = [&](double t_s, const std::string& options) {
-    const Reply r = d.get(id_path(id, "/render.png?t=" + t_query(t_s) + options));
+    const Reply r = d.picture(kApi + id_path(id, "/render.png?t=" + t_query(t_s) + options));
     EXPECT_EQ(r.status, 200) << describe(r);
     return r;
   };
@@ -203,6 +204,86 @@ TEST_F(DaemonSnapshots, RenderBetweenTwoFramesDrawsTheNearerOne) {
     EXPECT_EQ(differing_pixels(bare_between, png_reader::decode_png(render(t_of(nearer), bare).body)), 0);
     EXPECT_GT(differing_pixels(bare_between, png_reader::decode_png(render(t_of(other), bare).body)), 500);
   }
+}
+
+// The "being drawn" answer of docs/api.md: 202, Retry-After in whole seconds, a JSON body.
+::testing::AssertionResult is_drawing(const Reply& r) {
+  if (r.status != 202) return ::testing::AssertionFailure() << "expected 202, got " << describe(r);
+  if (std::atoi(r.header("Retry-After").c_str()) < 1)
+    return ::testing::AssertionFailure() << "Retry-After \"" << r.header("Retry-After") << "\"";
+  if (r.content_type().rfind("application/json", 0) != 0 || r.j.value("status", "") != "drawing")
+    return ::testing::AssertionFailure() << "not the drawing body: " << r.content_type() << " " << r.body;
+  return ::testing::AssertionSuccess();
+}
+
+double renders_total(const Daemon& d) { return metric(d.raw_get("/metrics").body, "magalign_renders_total").value_or(-1); }
+
+// Pictures answer at once: one that takes longer than a tenth of a second (4096 x 4096:
+// about a second here) is a 202 while the render thread goes on; the retry gets it, drawn
+// once and kept. A full render queue is a 503 with Retry-After.
+TEST_F(DaemonSnapshots, APictureNotDrawnAtOnceIsA202AndTheRetryGetsItDrawnOnce) {
+  Daemon& d = start_daemon();
+  const auto id = d.submit(snapshot_spec(1));
+  ASSERT_EQ(d.wait_finished(id).value("state", ""), "succeeded");
+  rendered_snapshots(d, id);
+  const double drawn_before = renders_total(d);
+  const std::string big = kApi + id_path(id, "/render.png?width=4096&height=4096");
+  const Reply first = d.raw_get(big);
+  ASSERT_TRUE(is_drawing(first));
+  EXPECT_FALSE(first.header("X-Frame-Step").empty()) << "the frame being drawn is named";
+  const Reply retried = d.picture(big);
+  EXPECT_TRUE(is_png(retried, 4096, 4096));
+  const Reply again = d.raw_get(big);
+  EXPECT_TRUE(is_png(again, 4096, 4096)) << "kept for the next ask";
+  EXPECT_EQ(again.body, retried.body);
+  EXPECT_EQ(renders_total(d), drawn_before + 1) << "drawn once for all three asks";
+
+  // Each ask of another picture starts a drawing; once 16 wait behind the one in hand, the
+  // next is refused.
+  std::vector<Reply> burst;
+  for (int slab = 1; slab <= 24; ++slab) burst.push_back(d.raw_get(big + "&slab=" + std::to_string(slab)));
+  int refused = 0;
+  for (const Reply& r : burst) {
+    if (r.status == 503) {
+      ++refused;
+      EXPECT_TRUE(is_error(r, 503, "", "busy"));
+      EXPECT_GE(std::atoi(r.header("Retry-After").c_str()), 1) << "Retry-After \"" << r.header("Retry-After") << "\"";
+    } else {
+      EXPECT_TRUE(is_drawing(r));
+    }
+  }
+  EXPECT_GT(refused, 0);
+}
+
+// A snapshot whose picture is not stored yet (the render thread is busy, here with large
+// pictures of another job) is a 202 too; its picture is drawn ahead of the background work
+// and stored, and the retry gets it.
+TEST_F(DaemonSnapshots, ASnapshotNotDrawnYetIsA202AndTheRetryGetsItsStoredPicture) {
+  Daemon& d = start_daemon();
+  const auto done = d.submit(snapshot_spec(1));
+  ASSERT_EQ(d.wait_finished(done).value("state", ""), "succeeded");
+  json young_spec = long_spec("young");
+  young_spec["output"]["snapshot_count"] = 100;  // a frame every 0.3 us of stage 2
+  const auto young = d.submit(young_spec);
+  d.wait_job(young, [](const json& j) { return j.value("stage", "") == "alignment"; }, "in stage 2", 60s);
+  for (int slab = 1; slab <= 3; ++slab)
+    ASSERT_TRUE(is_drawing(d.get(id_path(done, "/render.png?width=4096&height=4096&slab=" + std::to_string(slab)))));
+  json waiting;
+  ASSERT_TRUE(poll_until(
+      [&] {
+        const Reply list = d.get(id_path(young, "/snapshots"));
+        for (const json& s : list.j["snapshots"])
+          if (!s.value("rendered", true)) waiting = s;
+        return !waiting.is_null();
+      },
+      10s))
+      << "no frame waited for its picture";
+  const std::string url = waiting.value("url", "");
+  EXPECT_TRUE(is_drawing(d.raw_get(url)));
+  EXPECT_TRUE(is_png(d.picture(url), 512, 512));
+  const json listed = d.get(id_path(young, "/snapshots")).j["snapshots"][waiting.value("index", 0)];
+  EXPECT_TRUE(listed.value("rendered", false)) << "stored: " << listed.dump();
+  d.cancel(young);
 }
 
 TEST_F(DaemonSnapshots, EveryBadRenderParameterIsA400NamingIt) {
@@ -257,7 +338,7 @@ TEST_F(DaemonSnapshots, EachStoredPictureIsAnnouncedOnTheJobsEventStream) {
       ++snapshots;
       EXPECT_EQ(e.j.value("job_id", 0), id) << e.data;
       EXPECT_TRUE(e.j.value("rendered", false)) << e.data;
-      EXPECT_TRUE(is_png(d.raw_get(e.j.value("url", "")), 512, 512));
+      EXPECT_TRUE(is_png(d.picture(e.j.value("url", "")), 512, 512));
     }
   EXPECT_GE(snapshots, 1) << "no snapshot event among " << stream.events.size() << " events";
 }

@@ -128,11 +128,22 @@ TEST_F(DaemonSweeps, CancellingASweepCancelsItsRunningQueuedAndWaitingJobs) {
   const auto id = created.value("id", 0);
   const std::int64_t first = created["jobs"][0].value("id", 0);
   d.wait_state(first, "running");
+  // Answered at once: the running job is asked to stop, the others are cancelled.
   const Reply r = d.post_empty("/sweeps/" + std::to_string(id) + "/cancel");
-  ASSERT_EQ(r.status, 200) << describe(r);
+  ASSERT_EQ(r.status, 202) << describe(r);
+  EXPECT_EQ(r.j.value("id", 0), id);
+  EXPECT_EQ(r.j.value("cancel_requested", false), true) << r.body.substr(0, 300);
   const json s = wait_sweep(d, id, 20s);
   EXPECT_EQ(s["counts"]["cancelled"], 4) << s["counts"].dump();
   EXPECT_EQ(d.health().value("queue_depth", -1), 0);
+  // The queued and waiting ones never started: the worker freed by the first took none.
+  for (std::size_t i = 1; i < created["jobs"].size(); ++i) {
+    const json j = d.job(created["jobs"][i].value("id", 0));
+    EXPECT_EQ(j["transitions"].size(), 2u) << j["transitions"].dump();
+  }
+  const Reply again = d.post_empty("/sweeps/" + std::to_string(id) + "/cancel");
+  EXPECT_EQ(again.status, 200) << "nothing left to stop: " << describe(again);
+  EXPECT_FALSE(again.j.contains("cancel_requested"));
 }
 
 TEST_F(DaemonSweeps, AfterARestartWaitingJobsStillStartFromTheirSharedPacking) {

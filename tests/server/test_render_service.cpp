@@ -126,5 +126,73 @@ TEST_F(RenderServiceTest, AFullQueueRefusesAtOnce) {
   EXPECT_THROW(first.get(), RenderBusy) << "waiting requests are answered when the service stops";
 }
 
+// picture() answers an HTTP handler, which must not wait: a picture not drawn within the
+// budget is drawn on and kept, so that the next ask gets it, drawn once.
+TEST_F(RenderServiceTest, APictureNotDrawnWithinTheBudgetIsKeptForTheNextAsk) {
+  store_frame(0, 0);
+  RenderService render(*store_);  // not started yet: nothing is drawn
+  const RenderOptions o = snapshot_render_options();
+  EXPECT_EQ(render.picture(job_, 0, o, false, 0ms), std::nullopt);
+  EXPECT_EQ(render.picture(job_, 0, o, false, 0ms), std::nullopt) << "still being drawn";
+  EXPECT_EQ(render.depth(), 1u) << "one drawing for both asks";
+  render.start();
+  const auto png = render.picture(job_, 0, o, false, 30s);
+  ASSERT_TRUE(png);
+  EXPECT_EQ(png_reader::decode_png(*png).width, 512);
+  EXPECT_EQ(render.picture(job_, 0, o, false, 0ms), png) << "kept";
+  EXPECT_EQ(render.rendered_total(), 1);
+
+  RenderOptions bare = o;
+  bare.legend = false;
+  EXPECT_NE(render.picture(job_, 0, bare, false, 30s), png) << "other options, another picture";
+  EXPECT_FALSE(store_->frame_png(job_, 0));
+  EXPECT_EQ(render.picture(job_, 0, o, true, 30s), png) << "drawn again to be stored";
+  EXPECT_EQ(store_->frame_png(job_, 0), png);
+  EXPECT_EQ(render.rendered_total(), 3);
+}
+
+// A drawing that failed is not a picture still being drawn: the next ask gets its error,
+// and the ask after that draws again.
+TEST_F(RenderServiceTest, AFailedPictureReachesTheNextAskThenIsDrawnAgain) {
+  RenderService render(*store_);
+  const RenderOptions o = snapshot_render_options();
+  EXPECT_EQ(render.picture(job_, 5, o, false, 0ms), std::nullopt);  // there is no frame 5 (yet)
+  render.start();
+  EXPECT_THROW(render.picture(job_, 5, o, false, 30s), FrameGone);
+  store_frame(5, 1e-9);
+  const auto png = render.picture(job_, 5, o, false, 30s);
+  ASSERT_TRUE(png) << "drawn again, now that the frame is there";
+  EXPECT_EQ(png_reader::decode_png(*png).width, 512);
+}
+
+TEST_F(RenderServiceTest, OnlySoManyPicturesAreKeptTheLeastRecentlyAskedForGoFirst) {
+  store_frame(0, 0);
+  const auto ask = [&](RenderService& render, int width) {
+    RenderOptions o = snapshot_render_options();
+    o.width = width;
+    ASSERT_TRUE(render.picture(job_, 0, o, false, 30s));
+  };
+  RenderService two(*store_, 16, {}, 2);  // two pictures kept
+  two.start();
+  ask(two, 100);
+  ask(two, 200);
+  ask(two, 100);
+  EXPECT_EQ(two.rendered_total(), 2);
+  ask(two, 300);  // 200 was asked for longest ago: it goes
+  ask(two, 100);
+  EXPECT_EQ(two.rendered_total(), 3) << "100 kept";
+  ask(two, 200);
+  EXPECT_EQ(two.rendered_total(), 4) << "200 dropped and drawn again";
+
+  RenderService one_byte(*store_, 16, {}, 32, 1);  // a finished picture stays until another drawing starts
+  one_byte.start();
+  ask(one_byte, 100);
+  ask(one_byte, 100);
+  EXPECT_EQ(one_byte.rendered_total(), 1);
+  ask(one_byte, 200);
+  ask(one_byte, 100);
+  EXPECT_EQ(one_byte.rendered_total(), 3);
+}
+
 }  // namespace
 }  // namespace magalign

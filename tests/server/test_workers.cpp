@@ -218,10 +218,11 @@ TEST_F(WorkersTest, ACancelledRunningJobStopsWithinASecond) {
   ASSERT_EQ(store_->cancel_if_queued(id), JobStore::CancelResult::running);
   const auto t0 = std::chrono::steady_clock::now();
   ASSERT_TRUE(pool.cancel(id));
-  EXPECT_TRUE(pool.wait_not_running(id, 1s));
+  EXPECT_TRUE(wait_for(id, [](const JobRecord& j) { return j.state == JobState::cancelled; }, 1s));
   EXPECT_LT(std::chrono::steady_clock::now() - t0, 1s);
-  const auto job = store_->job(id);
-  EXPECT_EQ(job->state, JobState::cancelled);
+  const auto freed = std::chrono::steady_clock::now() + 1s;
+  while (pool.busy() > 0 && std::chrono::steady_clock::now() < freed) std::this_thread::sleep_for(2ms);
+  EXPECT_EQ(pool.busy(), 0);
   EXPECT_FALSE(store_->checkpoint(id));
   EXPECT_FALSE(pool.cancel(id));
 }

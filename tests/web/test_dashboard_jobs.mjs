@@ -43,12 +43,22 @@ test('a job submitted through the form lands on its page and is followed until i
   assert.equal(await t.page.locator('.gallery figcaption').first().textContent(), `t = 0 µs, α = ${Number(snapshots[0].alpha.toPrecision(4))}`);
   await screenshot(t.page, 'job');
 
-  // A snapshot drawn again, larger and from the top; a bad slab is refused by name.
+  // A snapshot drawn again, larger and from the top; a bad slab is refused by name. The
+  // first two answers are 202 (still being drawn; played by the browser): the picture is
+  // asked for again after Retry-After, and shown.
+  const render = (url) => url.pathname.endsWith('/render.png');
+  let asked = 0;
+  await t.page.route(render, (route) => (asked++ < 2
+    ? route.fulfill({ status: 202, headers: { 'Retry-After': '1' }, contentType: 'application/json',
+      body: JSON.stringify({ status: 'drawing', message: 'the picture is being drawn', retry_after_s: 1 }) })
+    : route.continue()));
   await t.page.locator('.gallery .thumb').first().click();
   const dialog = t.page.getByRole('dialog');
   const big = dialog.locator('img');
   const loaded = () => big.evaluate((i) => i.complete && i.naturalWidth === 800);
   await waitFor(loaded, 10000, 'the frame drawn at 800 px');
+  assert.ok(asked >= 3, `asked ${asked} times`);  // the daemon itself may answer 202 too
+  await t.page.unroute(render);
   const iso = await big.getAttribute('src');
   await dialog.getByLabel('View').selectOption('top');
   await waitFor(async () => (await big.getAttribute('src')) !== iso && loaded(), 10000, 'the top view');
@@ -109,10 +119,22 @@ test('the jobs table follows running jobs live, without a reload', async () => {
   await t.page.getByText('No failed jobs.').waitFor();
   assert.equal(await t.page.evaluate(() => window.notReloaded), true);
 
-  // Cancel from the job's t.page.
+  // Cancel from the job's page: a running job answers 202 (played by the browser here, so
+  // that the job runs on meanwhile), the button says "Cancelling…" until the job's event
+  // stream brings its end (the real cancel, sent past the browser).
   await t.page.goto(`${t.d.url}/#/jobs/${c.id}`);
+  await t.page.locator('h1 .badge', { hasText: 'running' }).waitFor({ timeout: 30000 });
+  const running = (await t.d.api(`/api/v1/jobs/${c.id}`)).body;
+  await t.page.route('**/api/v1/jobs/*/cancel', (route) => route.fulfill({ status: 202, contentType: 'application/json',
+    body: JSON.stringify({ ...running, cancel_requested: true }) }), { times: 1 });
   await t.page.getByRole('button', { name: 'Cancel job' }).click();
+  const cancelling = t.page.getByRole('button', { name: 'Cancelling…' });
+  await cancelling.waitFor();
+  assert.equal(await cancelling.isDisabled(), true);
+  assert.equal(await t.page.locator('h1 .badge').textContent(), 'running');
+  assert.equal((await t.d.api(`/api/v1/jobs/${c.id}/cancel`, { method: 'POST' })).status, 202);
   await t.page.locator('h1 .badge', { hasText: 'cancelled' }).waitFor();
+  await cancelling.waitFor({ state: 'hidden' });
   assert.equal((await t.d.api(`/api/v1/jobs/${c.id}`)).body.state, 'cancelled');
   assert.deepEqual(t.page.errors, []);
 });

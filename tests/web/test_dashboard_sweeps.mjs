@@ -99,8 +99,10 @@ test('two axes besides the seed give a curve per value of the second; cancel sto
     axes: [{ path: 'seed', values: [1, 2] }] });
   await t.page.goto(`${t.d.url}/#/sweeps/${long.id}`);
   await t.page.getByText('Only the seed varies').waitFor();
+  await t.d.waitState(long.jobs[0].id, 'running');
   await t.page.getByRole('button', { name: 'Cancel sweep' }).click();
   await t.page.locator('h1 .badge', { hasText: 'finished' }).waitFor();
+  await t.page.locator('.view-head button.danger').waitFor({ state: 'hidden' });
   assert.equal((await t.d.api(`/api/v1/sweeps/${long.id}`)).body.counts.cancelled, 2);
   await t.page.locator('table.points tbody td', { hasText: /^2 of 2$/ }).waitFor();
   assert.deepEqual(t.page.errors, []);

@@ -51,9 +51,28 @@ export function postJson(path, body) {
   return apiJson(path, { method: 'POST', headers: { 'Content-Type': 'application/json' }, body: JSON.stringify(body) });
 }
 
+// A picture still being drawn answers 202 with Retry-After (docs/api.md): it is asked for
+// again after that many seconds, at most PICTURE_TRIES times in all.
+const PICTURE_TRIES = 30;
+
+function pause(seconds, signal) {
+  return new Promise((resolve, reject) => {
+    const timer = setTimeout(resolve, seconds * 1000);
+    signal?.addEventListener('abort', () => {
+      clearTimeout(timer);
+      reject(signal.reason);
+    }, { once: true });
+  });
+}
+
 // A blob: URL for an image or download behind the token (an <img src> cannot send it).
 export async function blobUrl(path, signal) {
-  return URL.createObjectURL(await (await api(path, { signal })).blob());
+  for (let tries = 1; ; tries++) {
+    const res = await api(path, { signal });
+    if (res.status !== 202) return URL.createObjectURL(await res.blob());
+    if (tries === PICTURE_TRIES) throw new ApiError(202, null, 'the picture is still being drawn; try again later');
+    await pause(Number(res.headers.get('Retry-After')) || 1, signal);
+  }
 }
 
 export async function download(path, filename) {

@@ -59,13 +59,19 @@ export const reporting = (notice) => (f) => () => {
 };
 
 // A red button running post() through act, disabled meanwhile; its answer goes to then().
+// An answer with cancel_requested (202: running jobs were asked to stop) leaves it
+// disabled as "Cancelling…": the view hides it once the end has come.
 export function cancelButton(label, act, post, then) {
   const button = h('button.danger', { type: 'button', onclick: act(async () => {
     button.disabled = true;
+    let requested = false;
     try {
-      await then(await post());
+      const answer = await post();
+      requested = answer.cancel_requested === true;
+      if (requested) button.textContent = 'Cancelling…';
+      await then(answer);
     } finally {
-      button.disabled = false;
+      button.disabled = requested;
     }
   }) }, label);
   return button;

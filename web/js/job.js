@@ -48,7 +48,10 @@ export async function jobView(main, route, signal) {
     h('section', { 'aria-labelledby': 'h-spec' }, h('h2', { id: 'h-spec' }, 'Spec'),
       h('details', {}, h('summary', {}, 'The full resolved spec'), h('pre', {}, JSON.stringify(job.spec, null, 2)))));
 
+  // A finished job stays finished: an answer read before its end (a cancel's 202 that
+  // arrives after the final event) changes nothing.
   function update(next) {
+    if (isFinal(job.state) && !isFinal(next.state)) return;
     const ended = !isFinal(job.state) && isFinal(next.state);
     job = { ...job, ...next };
     title.replaceChildren(`Job #${id} ${job.name || ''} `, stateBadge(job.state));
