@@ -10,7 +10,7 @@
 
 namespace magalign {
 
-Model build_model(const Spec& s, bool figures_only) {
+Model build_model(const Spec& s, bool figures_only, const ClumpShape* shape) {
   Model m;
   const double d = s.particles.diameter_um * 1e-6;
   const double R = 0.5 * d;
@@ -35,7 +35,7 @@ Model build_model(const Spec& s, bool figures_only) {
   } else {
     // A clump (docs/model.md): each sphere carries sigma x its share of the mass, shared by
     // volume, so that the body's moment is sigma M also where spheres overlap.
-    const ClumpShape k = clump_shape(s.particles);
+    const ClumpShape k = shape ? *shape : clump_shape(s.particles);
     const int per = static_cast<int>(k.offset.size());
     m.mass = rho * k.volume * d * d * d;
     m.volume = k.volume * d * d * d;

@@ -13,6 +13,8 @@
 
 namespace magalign {
 
+struct ClumpShape;  // clump.hpp
+
 // A wall is a contact partner of infinite mass and radius (LAMMPS fix wall/gran): the plane
 // x[axis] = position, facing along +axis (sign +1) or -axis (sign -1), into the box. The lid
 // is the one that moves: its position and speed are the state's lid_z and lid_vz. Walls are
@@ -106,7 +108,8 @@ struct Model {
 
 // Derived constants and the `auto` time steps (docs/model.md). With figures_only, every
 // constant but no per-body and per-sphere arrays: what validating a spec needs, without
-// allocating for two million spheres; such a model cannot be stepped.
-Model build_model(const Spec& spec, bool figures_only = false);
+// allocating for two million spheres; such a model cannot be stepped. shape: the clump's
+// shape when the caller has it already (clump_shape(spec.particles)), else computed here.
+Model build_model(const Spec& spec, bool figures_only = false, const ClumpShape* shape = nullptr);
 
 }  // namespace magalign

@@ -1,6 +1,7 @@
 #include "spec_json.hpp"
 
-#include "model.hpp"  // core: no HTTP headers in this file, so Eigen is safe here
+#include "clump.hpp"  // core: no HTTP headers in this file, so Eigen is safe here
+#include "model.hpp"
 
 #include <algorithm>
 #include <charconv>
@@ -444,12 +445,12 @@ void read_top(Reader& r, const json& j, Spec& s) {
 
 // Checks that tie several keys together; each runs only when its inputs were read cleanly,
 // so one typo does not cascade into a list of follow-up complaints.
-void cross_check(Reader& r, const Spec& s) {
+void cross_check(Reader& r, const Spec& s, ShapeVolumes* volumes) {
   const std::size_t read_issues = r.issues.size();  // judge inputs by the reading only
   auto clean = [&](std::initializer_list<const char*> paths) {
     return std::none_of(paths.begin(), paths.end(), [&](const char* p) { return r.bad(p, read_issues); });
   };
-  const SpecFigures f = spec_figures(s);
+  const SpecFigures f = spec_figures(s, volumes);
 
   if (clean({"/packing/lid_speed_m_s", "/packing/lid_slow_speed_m_s"}) &&
       s.packing.lid_slow_speed_m_s > s.packing.lid_speed_m_s) {
@@ -524,9 +525,21 @@ std::string summary_of(const std::vector<SpecIssue>& issues) {
 SpecError::SpecError(std::vector<SpecIssue> issues)
     : std::runtime_error(summary_of(issues)), issues_(std::move(issues)) {}
 
+const ClumpShape& ShapeVolumes::shape(const ParticlesSpec& p) {
+  json key = {p.shape, p.spacing_d, p.rod_spheres, p.plate_kind, json::array()};
+  for (const CustomSphere& c : p.custom_spheres) key.back().push_back({c.offset_d, c.radius_d});
+  auto [it, fresh] = shapes_.try_emplace(key.dump());
+  if (fresh) {
+    it->second = std::make_shared<const ClumpShape>(clump_shape(p));
+    ++computed_;
+  }
+  return *it->second;
+}
+
 // What the model derives, without its per-body arrays (a spec may ask for two million).
-SpecFigures spec_figures(const Spec& s) {
-  const Model m = build_model(s, /*figures_only=*/true);
+SpecFigures spec_figures(const Spec& s, ShapeVolumes* volumes) {
+  const ClumpShape* shape = s.particles.shape != "sphere" && volumes ? &volumes->shape(s.particles) : nullptr;
+  const Model m = build_model(s, /*figures_only=*/true, shape);
   const double d3 = m.diameter * m.diameter * m.diameter;
   SpecFigures f;
   f.body_volume_d3 = m.volume / d3;
@@ -540,11 +553,11 @@ SpecFigures spec_figures(const Spec& s) {
   return f;
 }
 
-Spec parse_spec(const json& j) {
+Spec parse_spec(const json& j, ShapeVolumes* volumes) {
   Reader r;
   Spec s{};
   read_top(r, j, s);
-  if (j.is_object()) cross_check(r, s);
+  if (j.is_object()) cross_check(r, s, volumes);
   if (!r.issues.empty()) throw SpecError(std::move(r.issues));
   return s;
 }
