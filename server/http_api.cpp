@@ -258,8 +258,6 @@ struct HttpApi::Impl {
     }
   }
 
-  // --- who is asking ------------------------------------------------------------------
-
   // With auth off, or on an open path, everyone is an anonymous admin with the daemon's
   // limits; with auth on, the user of the bearer token, or nothing for a missing or
   // wrong token (or one of a revoked user).
@@ -320,8 +318,6 @@ struct HttpApi::Impl {
   static JobRecord must_find(HttpApi& api, const Caller& caller, std::int64_t id) {
     return visible(caller, api.store_.job(id), "job", id);
   }
-
-  // --- jobs ---------------------------------------------------------------------------
 
   static void submit(HttpApi& api, const Request& req, Response& res, const std::string&, const Caller& caller) {
     if (api.shutting_down_) throw ApiError(503, "the daemon is shutting down; submit again once it is back");
@@ -475,8 +471,6 @@ struct HttpApi::Impl {
     res.set_content(*blob, "application/octet-stream");
   }
 
-  // --- sweeps -------------------------------------------------------------------------
-
   static std::int64_t parse_sweep_id(const std::string& text) {
     const auto id = whole_number_in<std::int64_t>(text, 1, std::numeric_limits<std::int64_t>::max());
     if (!id) throw ApiError(404, "no sweep \"" + text + "\": sweep ids are positive integers");
@@ -544,8 +538,6 @@ struct HttpApi::Impl {
     if (requested) answer["cancel_requested"] = true;
     send_json(res, requested ? 202 : 200, answer);
   }
-
-  // --- frames and pictures -------------------------------------------------------------
 
   static void snapshots(HttpApi& api, const Request&, Response& res,
                         const std::string& id_text, const Caller& caller) {
@@ -705,8 +697,6 @@ struct HttpApi::Impl {
         [&hub = api.hub_, id, st](bool) { hub.unsubscribe(id, st->sub); });
   }
 
-  // --- the rest -----------------------------------------------------------------------
-
   static void presets(HttpApi&, const Request&, Response& res, const std::string&, const Caller&) {
     json list = json::array();
     for (const Preset& p : magalign::presets())
@@ -773,8 +763,6 @@ struct HttpApi::Impl {
     res.status = 200;
     res.set_content(kOpenApiJson, "application/json");
   }
-
-  // --- everything that is not a route -------------------------------------------------
 
   // Static files of the web root; false when there is no such file.
   static bool serve_static(HttpApi& api, const Request& req, Response& res) {
