@@ -128,14 +128,14 @@ void WorkerPool::execute(const JobRecord& job, const std::shared_ptr<std::atomic
   // same stage 1 if that is still there, else from the spec.
   RunStart start;
   start.checkpoint_must_fit = false;
-  const auto checkpoint = store_.checkpoint(id);
-  if (checkpoint) {
-    start.checkpoint = RunStart::Checkpoint{checkpoint->blob, checkpoint->wall_s, std::nullopt};
-    if (job.packing_from) start.checkpoint->packing_source = "job " + std::to_string(*job.packing_from);
-  }
   if (job.packing_from) {
     start.packing = store_.packing(*job.packing_from);
     start.packing_source = "job " + std::to_string(*job.packing_from);
+  }
+  const auto checkpoint = store_.checkpoint(id);
+  if (checkpoint) {
+    start.checkpoint = RunStart::Checkpoint{checkpoint->blob, checkpoint->wall_s, std::nullopt};
+    if (job.packing_from) start.checkpoint->packing_source = start.packing_source;
   }
   std::optional<OpenedRun> run;
   std::string setup_error;
