@@ -53,7 +53,10 @@ add_library(magalign_jobs STATIC
   job_store.cpp
   job_queue.cpp
   event_hub.cpp
+  executor.cpp
   workers.cpp
+  command.cpp
+  slurm_executor.cpp
   store_sink.cpp
   job_json.cpp
   daemon_config.cpp

@@ -51,13 +51,14 @@ constexpr int kExitInterrupted = 130;
 const char* const kUsage = R"(magalign - DEM simulation of the magnetic alignment of Nd-Fe-B powders
 
 Usage:
-  magalign run [SPEC.json] [--preset NAME] [--set key.path=value]... [--packing FILE]
-               --out DIR [--quiet] [--checkpoint-every SECONDS]
+  magalign run [SPEC.json] [--preset NAME] [--set key.path=value]... [--packing FILE
+               [--packing-source NAME]] --out DIR [--quiet] [--checkpoint-every SECONDS]
       Pack a bed (stage 1), switch the field on and follow the alignment (stage 2).
       The spec comes from SPEC.json or from a preset (one of the two), then each --set
       overrides one key, e.g. --set alignment.field_T=0.5 --set material.friction=0.2.
       --packing FILE starts stage 2 from a packing.bin of an earlier run (same particles,
-      container and filling density) instead of packing anew.
+      container and filling density) instead of packing anew; summary.json names it by
+      its path, or by NAME ("job 12", as magalignd does).
       Writes into DIR: spec.json (the full resolved spec), summary.json, series.csv
       (stage 2; t_s = 0 when the field switches on), packing_series.csv (stage 1),
       packing.bin (the packed bed, reusable with --packing) and frames/frame-STEP.bin
@@ -142,7 +143,7 @@ void install_stop_handlers() {
 
 struct Args {
   std::vector<std::string> positional;
-  std::optional<std::string> preset, packing, out;
+  std::optional<std::string> preset, packing, packing_source, out;
   std::vector<std::string> sets;
   bool quiet = false;
   double checkpoint_every_s = 0;
@@ -193,6 +194,8 @@ Args parse_args(const std::vector<std::string>& argv, const std::string& command
       a.sets.push_back(value);
     } else if (name == "--packing") {
       a.packing = value;
+    } else if (name == "--packing-source") {
+      a.packing_source = value;
     } else if (name == "--out") {
       a.out = value;
     } else if (name == "--frame") {
@@ -439,13 +442,15 @@ int drive(OpenedRun& run, const fs::path& dir, const Spec& spec, bool quiet, dou
 }
 
 int cmd_run(const std::vector<std::string>& argv) {
-  const Args a = parse_args(argv, "run", {"--preset", "--set", "--packing", "--out", "--quiet", "--checkpoint-every"});
+  const Args a = parse_args(argv, "run",
+                            {"--preset", "--set", "--packing", "--packing-source", "--out", "--quiet", "--checkpoint-every"});
   if (!a.out) throw UsageError("'magalign run' needs --out DIR, the folder for the results");
+  if (a.packing_source && !a.packing) throw UsageError("--packing-source names a --packing FILE; give both");
   const Spec spec = parse_from(load_spec_json(a, "run"));
   RunStart start;
   if (a.packing) {
     start.packing = read_file(*a.packing);
-    start.packing_source = fs::absolute(*a.packing).lexically_normal().string();
+    start.packing_source = a.packing_source.value_or(fs::absolute(*a.packing).lexically_normal().string());
   }
   std::optional<OpenedRun> run;
   try {

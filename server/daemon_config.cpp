@@ -5,6 +5,7 @@
 #include <cmath>
 #include <functional>
 #include <limits>
+#include <sstream>
 #include <thread>
 
 #include <nlohmann/json.hpp>
@@ -48,6 +49,27 @@ Options (each also a key of the --config file, without the dashes and with _ for
                              0 with auth off)
   --http-threads N           threads answering HTTP; an open event stream holds one
                              (default 32)
+  --max-time-limit-min N     largest resources.time_limit_min a job may ask for (default
+                             10080, a week)
+  --max-cpus N               largest resources.cpus a job may ask for (default 64)
+  --executor local|slurm     where jobs run: this machine's worker threads (default), or
+                             a Slurm cluster, each job a batch job running 'magalign run'
+                             (docs/deploy.md, "Running on a Slurm cluster")
+  --slurm-workdir DIR        a folder the daemon and the nodes share; one job-ID folder
+                             per job (needed with --executor slurm)
+  --slurm-partition NAME     sbatch --partition (default: Slurm's)
+  --slurm-account NAME       sbatch --account (default: Slurm's)
+  --slurm-time-limit-min N   sbatch --time of a job without resources.time_limit_min
+                             (default 60)
+  --slurm-cpus N             sbatch --cpus-per-task of a job without resources.cpus
+                             (default 1)
+  --slurm-sbatch-options S   more sbatch options, split at spaces (default none)
+  --slurm-magalign PATH      the magalign command on the nodes (default magalign)
+  --slurm-poll-s SECONDS     how often squeue is asked and the job folders read (default 2)
+  --slurm-max-submissions N  submissions of one job, counting resubmissions after
+                             TIMEOUT, NODE_FAIL or PREEMPTED (default 4)
+  --slurm-max-jobs N         jobs submitted to Slurm at once; more wait in the daemon's
+                             fair queue (default 100)
   --config FILE              a JSON object of the settings above, e.g.
                              {"listen": "0.0.0.0:8080", "workers": 4, "max_particles": 50000};
                              options given on the command line win
@@ -157,6 +179,47 @@ const std::vector<Option>& options() {
        }},
       {"--rate-limit", "rate_limit",
        [](DaemonConfig& c, const std::string& f, const std::string& v) { c.rate_limit = parse_long(f, v, 0, 1000000); }},
+      {"--max-time-limit-min", "max_time_limit_min",
+       [](DaemonConfig& c, const std::string& f, const std::string& v) {
+         c.limits.max_time_limit_min = int(parse_long(f, v, 1, 525600));
+       }},
+      {"--max-cpus", "max_cpus",
+       [](DaemonConfig& c, const std::string& f, const std::string& v) { c.limits.max_cpus = int(parse_long(f, v, 1, 4096)); }},
+      {"--executor", "executor",
+       [](DaemonConfig& c, const std::string& f, const std::string& v) {
+         if (v != "local" && v != "slurm") throw ConfigError(f + " needs local or slurm, got \"" + v + "\"");
+         c.executor = v;
+       }},
+      {"--slurm-workdir", "slurm_workdir",
+       [](DaemonConfig& c, const std::string&, const std::string& v) { c.slurm.workdir = v; }},
+      {"--slurm-partition", "slurm_partition",
+       [](DaemonConfig& c, const std::string&, const std::string& v) { c.slurm.partition = v; }},
+      {"--slurm-account", "slurm_account",
+       [](DaemonConfig& c, const std::string&, const std::string& v) { c.slurm.account = v; }},
+      {"--slurm-time-limit-min", "slurm_time_limit_min",
+       [](DaemonConfig& c, const std::string& f, const std::string& v) {
+         c.slurm.time_limit_min = int(parse_long(f, v, 1, 525600));
+       }},
+      {"--slurm-cpus", "slurm_cpus",
+       [](DaemonConfig& c, const std::string& f, const std::string& v) { c.slurm.cpus = int(parse_long(f, v, 1, 4096)); }},
+      {"--slurm-sbatch-options", "slurm_sbatch_options",
+       [](DaemonConfig& c, const std::string&, const std::string& v) {
+         c.slurm.sbatch_options.clear();
+         std::istringstream words(v);
+         for (std::string w; words >> w;) c.slurm.sbatch_options.push_back(w);
+       }},
+      {"--slurm-magalign", "slurm_magalign",
+       [](DaemonConfig& c, const std::string&, const std::string& v) { c.slurm.magalign = v; }},
+      {"--slurm-poll-s", "slurm_poll_s",
+       [](DaemonConfig& c, const std::string& f, const std::string& v) { c.slurm.poll_every_s = parse_positive(f, v); }},
+      {"--slurm-max-submissions", "slurm_max_submissions",
+       [](DaemonConfig& c, const std::string& f, const std::string& v) {
+         c.slurm.max_submissions = int(parse_long(f, v, 1, 100));
+       }},
+      {"--slurm-max-jobs", "slurm_max_jobs",
+       [](DaemonConfig& c, const std::string& f, const std::string& v) {
+         c.slurm.max_jobs = int(parse_long(f, v, 1, 100000));
+       }},
       {"--http-threads", "http_threads",
        [](DaemonConfig& c, const std::string& f, const std::string& v) {
          c.http_threads = int(parse_long(f, v, 2, 1024));
@@ -237,6 +300,9 @@ DaemonConfig parse_daemon_args(const std::vector<std::string>& args) {
   }
   if (config) apply_config_file(c, *config);
   for (const auto& [flag, value] : given) find_flag(flag)->set(c, flag, value);
+  if (c.executor == "slurm" && c.slurm.workdir.empty())
+    throw ConfigError("--executor slurm needs --slurm-workdir DIR, a folder the daemon and the nodes share");
+  c.slurm.checkpoint_every_s = c.checkpoint_every_s;
   return c;
 }
 

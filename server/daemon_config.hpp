@@ -10,6 +10,7 @@
 #include <vector>
 
 #include "job_submission.hpp"
+#include "slurm_executor.hpp"
 
 namespace magalign {
 
@@ -25,6 +26,8 @@ struct DaemonConfig {
   std::optional<bool> auth;  // unset: on unless host is a loopback address
   std::optional<long> rate_limit;  // requests per second per client, 0: none; unset: 100 with auth on, else 0
   int http_threads = 32;
+  std::string executor = "local";  // or "slurm"
+  SlurmOptions slurm;              // with executor "slurm"
   bool help = false, version = false;
 };
 

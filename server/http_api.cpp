@@ -188,9 +188,9 @@ std::string sse_event(const JobEvent& e) { return "event: " + e.name + "\ndata: 
 
 }  // namespace
 
-HttpApi::HttpApi(JobStore& store, JobQueue& queue, WorkerPool& workers, EventHub& hub, RenderService& render,
+HttpApi::HttpApi(JobStore& store, JobQueue& queue, Executor& executor, EventHub& hub, RenderService& render,
                  ApiOptions options)
-    : store_(store), queue_(queue), workers_(workers), hub_(hub), render_(render), options_(std::move(options)) {
+    : store_(store), queue_(queue), executor_(executor), hub_(hub), render_(render), options_(std::move(options)) {
   if (options_.rate_limit > 0) limiter_ = std::make_unique<RateLimiter>(options_.rate_limit);
 }
 
@@ -324,7 +324,7 @@ struct HttpApi::Impl {
     const Submission sub = parse_submission(json_body(api, req), caller.limits);
     const std::int64_t id = api.store_.create_job(sub.spec.name, spec_to_json(sub.spec).dump(), sub.priority,
                                                   caller.limits.max_queued_jobs, caller.name,
-                                                  caller.name ? caller.limits.max_jobs : 0);
+                                                  caller.name ? caller.limits.max_jobs : 0, sub.resources);
     // Read before a worker can take it: the answer is the job as submitted.
     const json answer = job_to_json(must_find(api, caller, id));
     api.queue_.push(id, sub.priority, caller.name.value_or(""));
@@ -378,7 +378,7 @@ struct HttpApi::Impl {
         api.queue_.remove(id);
         break;
       case JobStore::CancelResult::running:
-        requested = api.workers_.cancel(id);  // false: it has just ended
+        requested = api.executor_.cancel(id);  // false: it has just ended
         break;
       case JobStore::CancelResult::already_cancelled:
         break;
@@ -533,7 +533,7 @@ struct HttpApi::Impl {
       else if (result == JobStore::CancelResult::running) running.push_back(j.id);
     }
     bool requested = false;
-    for (const std::int64_t j : running) requested = api.workers_.cancel(j) || requested;
+    for (const std::int64_t j : running) requested = api.executor_.cancel(j) || requested;
     json answer = sweep_to_json(must_find_sweep(api, caller, id));
     if (requested) answer["cancel_requested"] = true;
     send_json(res, requested ? 202 : 200, answer);
@@ -720,13 +720,14 @@ struct HttpApi::Impl {
   }
 
   static void health(HttpApi& api, const Request&, Response& res, const std::string&, const Caller&) {
-    send_json(res, 200,
-              {{"status", "ok"},
-               {"version", api.options_.version},
-               {"uptime_s", uptime_s(api)},
-               {"queue_depth", api.queue_.size()},
-               {"busy_workers", api.workers_.busy()},
-               {"workers", api.workers_.size()}});
+    json answer = {{"status", "ok"},
+                   {"version", api.options_.version},
+                   {"uptime_s", uptime_s(api)},
+                   {"queue_depth", api.queue_.size()},
+                   {"busy_workers", api.executor_.busy()},
+                   {"workers", api.executor_.size()}};
+    answer.update(api.executor_.health());
+    send_json(res, 200, answer);
   }
 
   static void metrics(HttpApi& api, const Request&, Response& res, const std::string&, const Caller&) {
@@ -738,15 +739,15 @@ struct HttpApi::Impl {
     os << "# HELP magalign_queue_depth Jobs waiting for a worker.\n# TYPE magalign_queue_depth gauge\n"
        << "magalign_queue_depth " << api.queue_.size() << "\n"
        << "# HELP magalign_busy_workers Workers running a job.\n# TYPE magalign_busy_workers gauge\n"
-       << "magalign_busy_workers " << api.workers_.busy() << "\n"
+       << "magalign_busy_workers " << api.executor_.busy() << "\n"
        << "# HELP magalign_workers Worker threads.\n# TYPE magalign_workers gauge\n"
-       << "magalign_workers " << api.workers_.size() << "\n"
+       << "magalign_workers " << api.executor_.size() << "\n"
        << "# HELP magalign_particle_steps_per_second Bodies times steps per second of wall time, all workers, "
           "last 10 s.\n# TYPE magalign_particle_steps_per_second gauge\n"
-       << "magalign_particle_steps_per_second " << api.workers_.particle_steps_per_s() << "\n"
+       << "magalign_particle_steps_per_second " << api.executor_.particle_steps_per_s() << "\n"
        << "# HELP magalign_steps_total Simulation steps done since the daemon started.\n"
        << "# TYPE magalign_steps_total counter\n"
-       << "magalign_steps_total " << api.workers_.steps_total() << "\n"
+       << "magalign_steps_total " << api.executor_.steps_total() << "\n"
        << "# HELP magalign_render_queue_depth Pictures waiting for the render thread.\n"
        << "# TYPE magalign_render_queue_depth gauge\n"
        << "magalign_render_queue_depth " << api.render_.depth() << "\n"
@@ -754,7 +755,7 @@ struct HttpApi::Impl {
        << "magalign_renders_total " << api.render_.rendered_total() << "\n"
        << "# HELP magalign_uptime_seconds Seconds since the daemon started.\n# TYPE magalign_uptime_seconds gauge\n"
        << "magalign_uptime_seconds " << uptime_s(api) << "\n"
-       << api.metrics_.prometheus_text();
+       << api.executor_.metrics_text() << api.metrics_.prometheus_text();
     res.status = 200;
     res.set_content(os.str(), "text/plain; version=0.0.4; charset=utf-8");
   }

@@ -18,7 +18,7 @@
 #include "job_submission.hpp"
 #include "rate_limiter.hpp"
 #include "render_service.hpp"
-#include "workers.hpp"
+#include "executor.hpp"
 
 namespace httplib {
 class Server;
@@ -48,7 +48,7 @@ struct Caller {
 
 class HttpApi {
  public:
-  HttpApi(JobStore& store, JobQueue& queue, WorkerPool& workers, EventHub& hub, RenderService& render,
+  HttpApi(JobStore& store, JobQueue& queue, Executor& executor, EventHub& hub, RenderService& render,
           ApiOptions options);
   // Registers every route, the 404/405 answers, the error and exception handlers, the
   // body limit, and request metrics on server.
@@ -69,7 +69,7 @@ class HttpApi {
  private:
   JobStore& store_;
   JobQueue& queue_;
-  WorkerPool& workers_;
+  Executor& executor_;
   EventHub& hub_;
   RenderService& render_;
   ApiOptions options_;

@@ -55,6 +55,7 @@ json job_to_json(const JobRecord& r) {
       {"has_packing", r.has_packing},
       {"sweep_id", opt(r.sweep_id)},
       {"packing_from", opt(r.packing_from)},
+      {"resources", {{"time_limit_min", opt(r.resources.time_limit_min)}, {"cpus", opt(r.resources.cpus)}}},
       {"spec", spec.is_discarded() ? json(nullptr) : spec},
       {"summary", r.state == JobState::succeeded ? parse_or_null(r.summary_json) : json(nullptr)},
       {"error", r.state == JobState::failed ? opt(r.error) : json(nullptr)},

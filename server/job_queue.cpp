@@ -7,7 +7,7 @@ namespace magalign {
 void JobQueue::push(std::int64_t id, int priority, const std::string& owner) {
   {
     std::lock_guard lock(mutex_);
-    if (queued_.count(id)) return;
+    if (queued_.count(id) || running_.count(id)) return;
     const Key key{-priority, id};
     owners_[owner].queued.insert(key);
     queued_.emplace(id, std::pair{owner, key});

@@ -22,7 +22,8 @@ namespace magalign {
 
 class JobQueue {
  public:
-  // Adds a job; a job already queued keeps its place (its priority is not changed).
+  // Adds a job; a job already queued keeps its place (its priority is not changed), and a
+  // popped one that is not done is left alone.
   void push(std::int64_t id, int priority, const std::string& owner = "");
   // Blocks until a job is available, the queue is stopped, or stop is requested. The job
   // counts as running for its owner until done(id).

@@ -16,6 +16,8 @@
 
 namespace magalign {
 
+using nlohmann::json;
+
 namespace {
 
 // Numbered migrations: entry i takes the schema from version i to i + 1. Never edit one
@@ -138,6 +140,18 @@ CREATE TABLE users (
 ALTER TABLE jobs ADD COLUMN owner TEXT;
 ALTER TABLE sweeps ADD COLUMN owner TEXT;
 CREATE INDEX jobs_by_owner ON jobs (owner, state);
+)sql",
+    // 5: per-job resources for a cluster (NULL: the daemon's default), and the Slurm job
+    // that runs each job submitted to Slurm.
+    R"sql(
+ALTER TABLE jobs ADD COLUMN time_limit_min INTEGER;
+ALTER TABLE jobs ADD COLUMN cpus INTEGER;
+CREATE TABLE slurm_jobs (
+  job_id INTEGER PRIMARY KEY REFERENCES jobs (id) ON DELETE CASCADE,
+  slurm_id INTEGER NOT NULL,
+  submissions INTEGER NOT NULL,
+  cancel_requested INTEGER NOT NULL DEFAULT 0
+);
 )sql",
 };
 
@@ -384,7 +398,8 @@ JobRecord JobStore::read_job_locked(std::int64_t id, bool with_transitions) {
               "SELECT j.id, j.name, j.spec_json, j.priority, j.state, j.stage, j.progress, j.alpha, j.error, "
               "j.created_ms, j.started_ms, j.finished_ms, "
               "EXISTS (SELECT 1 FROM packings p WHERE p.job_id = j.id), "
-              "(SELECT s.summary_json FROM summaries s WHERE s.job_id = j.id), j.sweep_id, j.packing_from, j.owner "
+              "(SELECT s.summary_json FROM summaries s WHERE s.job_id = j.id), j.sweep_id, j.packing_from, j.owner, "
+              "j.time_limit_min, j.cpus "
               "FROM jobs j WHERE j.id = ?");
   q.bind(1, id);
   if (!q.step()) throw StoreError("job " + std::to_string(id) + " vanished while being read");
@@ -406,6 +421,8 @@ JobRecord JobStore::read_job_locked(std::int64_t id, bool with_transitions) {
   r.sweep_id = q.opt_int64(14);
   r.packing_from = q.opt_int64(15);
   r.owner = q.opt_text(16);
+  if (const auto v = q.opt_int64(17)) r.resources.time_limit_min = static_cast<int>(*v);
+  if (const auto v = q.opt_int64(18)) r.resources.cpus = static_cast<int>(*v);
   if (with_transitions) {
     Statement t(db_, "SELECT state, at_ms, note FROM transitions WHERE job_id = ? ORDER BY id");
     t.bind(1, id);
@@ -449,9 +466,13 @@ void JobStore::check_room_locked(std::size_t adding, std::size_t max_queued, con
 }
 
 std::pair<std::int64_t, Transition> JobStore::insert_job_locked(const std::string& name, const std::string& spec_json,
-                                                                int priority, const std::optional<std::string>& owner) {
-  Statement ins(db_, "INSERT INTO jobs (name, spec_json, priority, state, created_ms, owner) VALUES (?, ?, ?, 'queued', ?, ?)");
-  ins.bind(1, name).bind(2, spec_json).bind(3, priority).bind(4, now_ms()).bind(5, owner).run();
+                                                                int priority, const std::optional<std::string>& owner,
+                                                                const JobResources& resources) {
+  Statement ins(db_,
+                "INSERT INTO jobs (name, spec_json, priority, state, created_ms, owner, time_limit_min, cpus) "
+                "VALUES (?, ?, ?, 'queued', ?, ?, ?, ?)");
+  ins.bind(1, name).bind(2, spec_json).bind(3, priority).bind(4, now_ms()).bind(5, owner);
+  ins.bind(6, resources.time_limit_min).bind(7, resources.cpus).run();
   const std::int64_t id = sqlite3_last_insert_rowid(db_);
   const Transition t = transition_locked(id, JobState::queued, "submitted");
   Statement(db_, "UPDATE jobs SET created_ms = ? WHERE id = ?").bind(1, t.at_ms).bind(2, id).run();
@@ -460,13 +481,13 @@ std::pair<std::int64_t, Transition> JobStore::insert_job_locked(const std::strin
 
 std::int64_t JobStore::create_job(const std::string& name, const std::string& spec_json, int priority,
                                   std::size_t max_queued, const std::optional<std::string>& owner,
-                                  std::size_t max_owner_active) {
+                                  std::size_t max_owner_active, const JobResources& resources) {
   std::pair<std::int64_t, Transition> job;
   {
     std::lock_guard lock(mutex_);
     Transaction txn(*this);
     check_room_locked(1, max_queued, owner, max_owner_active);
-    job = insert_job_locked(name, spec_json, priority, owner);
+    job = insert_job_locked(name, spec_json, priority, owner, resources);
     txn.commit();
   }
   notify(job.first, job.second);
@@ -490,7 +511,7 @@ CreatedSweep JobStore::create_sweep(const NewSweep& sweep, std::size_t max_queue
         .run();
     out.id = sqlite3_last_insert_rowid(db_);
     for (const NewSweepJob& j : sweep.jobs) {
-      const auto [id, t] = insert_job_locked(j.name, j.spec_json, sweep.priority, owner);
+      const auto [id, t] = insert_job_locked(j.name, j.spec_json, sweep.priority, owner, {});
       Statement set(db_, "UPDATE jobs SET sweep_id = ?, sweep_values = ?, packing_from = ? WHERE id = ?");
       set.bind(1, out.id).bind(2, j.values_json);
       if (j.packing_from) set.bind(3, out.job_ids.at(*j.packing_from));
@@ -830,9 +851,15 @@ std::optional<StoredCheckpoint> JobStore::checkpoint(std::int64_t id) {
   return c;
 }
 
-void JobStore::finish_succeeded(std::int64_t id, const Summary& summary, double wall_s, const std::string& summary_json) {
-  std::optional<double> t90;  // -1: alpha never reached 90 % of its rise
-  if (summary.t90_s >= 0) t90 = summary.t90_s;
+void JobStore::finish_succeeded(std::int64_t id, const std::string& summary_json) {
+  const json summary = json::parse(summary_json, nullptr, false);
+  if (!summary.is_object()) throw StoreError("job " + std::to_string(id) + ": the summary is not a JSON object");
+  auto figure = [&](const char* key) -> std::optional<double> {
+    const auto it = summary.find(key);
+    if (it == summary.end() || !it->is_number()) return std::nullopt;
+    return it->get<double>();
+  };
+  const std::optional<double> alpha_final = figure("alpha_final"), t90 = figure("t90_s");  // null: never reached
   Transition t;
   {
     std::lock_guard lock(mutex_);
@@ -842,10 +869,10 @@ void JobStore::finish_succeeded(std::int64_t id, const Summary& summary, double 
               "particle_steps_per_s) VALUES (?, ?, ?, ?, ?, ?)")
         .bind(1, id)
         .bind(2, summary_json)
-        .bind(3, summary.alpha_final)
+        .bind(3, alpha_final.value_or(0))
         .bind(4, t90)
-        .bind(5, wall_s)
-        .bind(6, overall_particle_steps_per_s(summary))
+        .bind(5, figure("wall_time_s").value_or(0))
+        .bind(6, figure("particle_steps_per_s").value_or(0))
         .run();
     t = transition_locked(id, JobState::succeeded, "completed");
     Statement(db_,
@@ -853,7 +880,7 @@ void JobStore::finish_succeeded(std::int64_t id, const Summary& summary, double 
               "alpha = COALESCE(?, alpha), error = NULL WHERE id = ?")
         .bind(1, static_cast<int>(Stage::done))
         .bind(2, t.at_ms)
-        .bind(3, summary.alpha_final)
+        .bind(3, alpha_final)
         .bind(4, id)
         .run();
     Statement(db_, "DELETE FROM checkpoints WHERE job_id = ?").bind(1, id).run();
@@ -954,6 +981,29 @@ std::vector<std::int64_t> JobStore::recover_running(const std::string& note) {
   }
   for (std::size_t i = 0; i < ids.size(); ++i) notify(ids[i], ts[i]);
   return ids;
+}
+
+void JobStore::save_slurm_job(const SlurmJobRecord& r) {
+  std::lock_guard lock(mutex_);
+  Statement(db_, "INSERT OR REPLACE INTO slurm_jobs (job_id, slurm_id, submissions, cancel_requested) VALUES (?, ?, ?, ?)")
+      .bind(1, r.job)
+      .bind(2, r.slurm_id)
+      .bind(3, r.submissions)
+      .bind(4, r.cancel_requested ? 1 : 0)
+      .run();
+}
+
+std::vector<SlurmJobRecord> JobStore::slurm_jobs() {
+  std::lock_guard lock(mutex_);
+  Statement q(db_, "SELECT job_id, slurm_id, submissions, cancel_requested FROM slurm_jobs ORDER BY job_id");
+  std::vector<SlurmJobRecord> out;
+  while (q.step()) out.push_back({q.int64(0), q.int64(1), static_cast<int>(q.int64(2)), q.int64(3) != 0});
+  return out;
+}
+
+void JobStore::forget_slurm_job(std::int64_t job) {
+  std::lock_guard lock(mutex_);
+  Statement(db_, "DELETE FROM slurm_jobs WHERE job_id = ?").bind(1, job).run();
 }
 
 std::vector<UserRecord> JobStore::read_users_locked(const std::string& where, const std::string& arg) {

@@ -16,6 +16,7 @@
 #include <vector>
 
 #include "auth.hpp"
+#include "job_resources.hpp"
 #include "simulation.hpp"
 
 struct sqlite3;
@@ -54,6 +55,7 @@ struct JobRecord {
   std::optional<std::string> summary_json;  // only once succeeded
   std::optional<std::int64_t> sweep_id;
   std::optional<std::int64_t> packing_from;  // stage 2 starts from this job's packing
+  JobResources resources;
   std::vector<Transition> transitions;      // oldest first
 };
 
@@ -63,6 +65,15 @@ struct StoredCheckpoint {
   long step = 0;
   double wall_s = 0;  // wall time the job had run when the checkpoint was taken
   std::int64_t at_ms = 0;
+};
+
+// The Slurm job that runs a job of the store: the latest of its submissions.
+struct SlurmJobRecord {
+  std::int64_t job = 0;
+  std::int64_t slurm_id = 0;
+  int submissions = 1;            // the first and every resubmission after a node failure
+  bool cancel_requested = false;  // through the API: scancel it, and it ends cancelled
+  bool operator==(const SlurmJobRecord&) const = default;
 };
 
 // Per-user overrides of the daemon's quotas; unset: the daemon's default.
@@ -180,7 +191,7 @@ class JobStore {
   // max_owner_active > 0 when the owner has that many queued or running.
   std::int64_t create_job(const std::string& name, const std::string& spec_json, int priority,
                           std::size_t max_queued = 0, const std::optional<std::string>& owner = std::nullopt,
-                          std::size_t max_owner_active = 0);
+                          std::size_t max_owner_active = 0, const JobResources& resources = {});
 
   // A sweep's jobs, all queued in one transaction (all or none; QueueFull as create_job).
   // A job with packing_from waits (queued_jobs leaves it out) until that job's packing is
@@ -245,9 +256,10 @@ class JobStore {
   std::optional<StoredCheckpoint> checkpoint(std::int64_t id);
 
   // Final transitions of a running job. The checkpoint is dropped: nothing to resume.
-  // summary_json is what GET /summary answers (outcome_json); the table's columns come from
-  // the typed summary.
-  void finish_succeeded(std::int64_t id, const Summary& summary, double wall_s, const std::string& summary_json);
+  // summary_json is what GET /summary answers (outcome_json); the table's columns
+  // (alpha_final, t90_s, wall_time_s, particle_steps_per_s) are read from it, so a run
+  // read back from its result folder is stored as the run itself would store it.
+  void finish_succeeded(std::int64_t id, const std::string& summary_json);
   void finish_failed(std::int64_t id, const std::string& reason);
   void finish_cancelled(std::int64_t id, const std::string& note);
   // running -> queued, storing the checkpoint in the same transaction when given.
@@ -261,6 +273,12 @@ class JobStore {
   enum class DeleteResult { not_found, deleted, not_finished };
   // Removes a finished job and everything stored with it.
   DeleteResult delete_job(std::int64_t id);
+
+  // The Slurm executor's record of its submissions, kept across restarts. A row goes with
+  // its job.
+  void save_slurm_job(const SlurmJobRecord& record);
+  std::vector<SlurmJobRecord> slurm_jobs();  // by job id
+  void forget_slurm_job(std::int64_t job);
 
   // At start: jobs left running by a crash go back to the queue. Returns their ids.
   std::vector<std::int64_t> recover_running(const std::string& note);
@@ -291,7 +309,8 @@ class JobStore {
   void check_room_locked(std::size_t adding, std::size_t max_queued, const std::optional<std::string>& owner,
                          std::size_t max_owner_active);
   std::pair<std::int64_t, Transition> insert_job_locked(const std::string& name, const std::string& spec_json,
-                                                        int priority, const std::optional<std::string>& owner);
+                                                        int priority, const std::optional<std::string>& owner,
+                                                        const JobResources& resources);
   std::vector<SweepRecord> read_sweeps_locked(std::optional<std::int64_t> id, const std::optional<std::string>& owner,
                                               int limit, int offset);
   std::vector<UserRecord> read_users_locked(const std::string& where, const std::string& arg);

@@ -1,5 +1,6 @@
 #include "job_submission.hpp"
 
+#include <algorithm>
 #include <cmath>
 
 #include "json_path.hpp"
@@ -48,12 +49,43 @@ std::optional<int> read_priority(const json& body, std::vector<SpecIssue>& issue
   return static_cast<int>(v);
 }
 
+// {"time_limit_min": N, "cpus": N}, each optional, each an integer in [1, its cap].
+JobResources read_resources(const json& body, const ApiLimits& limits, std::vector<SpecIssue>& issues) {
+  JobResources r;
+  auto it = body.find("resources");
+  if (it == body.end()) return r;
+  if (!it->is_object()) {
+    issues.push_back({"/resources", "expected an object such as {\"time_limit_min\": 60, \"cpus\": 2}, got " +
+                                        std::string(it->type_name())});
+    return r;
+  }
+  const std::pair<const char*, std::pair<std::optional<int>*, int>> fields[] = {
+      {"time_limit_min", {&r.time_limit_min, limits.max_time_limit_min}}, {"cpus", {&r.cpus, limits.max_cpus}}};
+  for (const auto& [key, value] : it->items()) {
+    const std::string at = std::string("/resources/").append(pointer_token(key));
+    const auto field = std::find_if(std::begin(fields), std::end(fields), [&](const auto& f) { return key == f.first; });
+    if (field == std::end(fields)) {
+      issues.push_back({at, "unknown key; expected time_limit_min, cpus"});
+      continue;
+    }
+    const int cap = field->second.second;
+    const std::string range = "[1, " + std::to_string(cap) + "]";
+    if (!value.is_number() || std::floor(value.get<double>()) != value.get<double>() || value.get<double>() < 1 ||
+        value.get<double>() > cap) {
+      issues.push_back({at, "expected an integer in " + range + " (the daemon's max_" + key + "), got " + value.dump()});
+      continue;
+    }
+    *field->second.first = static_cast<int>(value.get<double>());
+  }
+  return r;
+}
+
 // {"preset": NAME, "set": {...}, "priority": N} -> the spec JSON; problems into issues.
 json preset_spec_json(const json& body, std::vector<SpecIssue>& issues) {
   for (const auto& [key, value] : body.items())
-    if (key != "preset" && key != "set" && key != "priority")
+    if (key != "preset" && key != "set" && key != "priority" && key != "resources")
       issues.push_back({std::string("/").append(pointer_token(key)),
-                        "unknown key next to \"preset\"; expected preset, set, priority (change spec keys with "
+                        "unknown key next to \"preset\"; expected preset, set, priority, resources (change spec keys with "
                         "\"set\": {\"" + key + "\": ...} or send a full spec without \"preset\")"});
   const json& name = body.at("preset");
   if (!name.is_string()) {
@@ -133,12 +165,14 @@ Submission parse_submission(const json& body, const ApiLimits& limits, ShapeVolu
   if (!volumes) volumes = &own_volumes;
   std::vector<SpecIssue> issues;
   const std::optional<int> priority = read_priority(body, issues);
+  const JobResources resources = read_resources(body, limits, issues);
   json spec_json;
   if (body.contains("preset")) {
     spec_json = preset_spec_json(body, issues);
   } else {
     spec_json = body;
     spec_json.erase("priority");
+    spec_json.erase("resources");
   }
   std::optional<Spec> spec;
   if (!spec_json.is_null()) {
@@ -153,7 +187,7 @@ Submission parse_submission(const json& body, const ApiLimits& limits, ShapeVolu
   }
   if (!issues.empty() || !spec || !priority) throw RequestError("invalid spec", issues_to_json(issues));
   check_limits(*spec, limits, volumes);
-  return {*spec, *priority};
+  return {*spec, *priority, resources};
 }
 
 }  // namespace magalign

@@ -10,6 +10,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "job_resources.hpp"
 #include "spec.hpp"
 
 namespace magalign {
@@ -34,6 +35,8 @@ struct ApiLimits {
   std::size_t max_body_bytes = 1 << 20;
   std::size_t max_queued_jobs = 1000;  // all users together
   std::size_t max_jobs = 100;          // queued plus running per user (auth on); a user's quota may override it
+  int max_time_limit_min = 7 * 24 * 60;  // largest resources.time_limit_min
+  int max_cpus = 64;                     // largest resources.cpus
 };
 
 inline constexpr int kMaxPriority = 1000;
@@ -41,6 +44,7 @@ inline constexpr int kMaxPriority = 1000;
 struct Submission {
   Spec spec;
   int priority = 0;
+  JobResources resources;
 };
 
 class ShapeVolumes;

@@ -10,6 +10,7 @@
 #include <chrono>
 #include <cstdio>
 #include <iostream>
+#include <memory>
 #include <mutex>
 #include <thread>
 
@@ -22,6 +23,7 @@
 #include "job_store.hpp"
 #include "render_service.hpp"
 #include "result_files.hpp"
+#include "slurm_executor.hpp"
 #include "workers.hpp"
 
 #ifndef MAGALIGN_VERSION
@@ -67,10 +69,16 @@ int run_daemon(const DaemonConfig& cfg) {
     log_line("auth is on and there are no users yet: every API call answers 401 until an admin adds one with "
              "magalignd user add NAME --admin --db " + cfg.db.string());
 
-  WorkerOptions wopts;
-  wopts.threads = cfg.workers;
-  wopts.checkpoint_every_s = cfg.checkpoint_every_s;
-  WorkerPool workers(store, queue, hub, wopts, log_line);
+  std::unique_ptr<Executor> executor;
+  if (cfg.executor == "slurm") {
+    executor = std::make_unique<SlurmExecutor>(store, queue, hub, cfg.slurm, log_line);
+  } else {
+    WorkerOptions wopts;
+    wopts.threads = cfg.workers;
+    wopts.checkpoint_every_s = cfg.checkpoint_every_s;
+    executor = std::make_unique<WorkerPool>(store, queue, hub, wopts, log_line);
+  }
+  Executor& workers = *executor;
 
   // Snapshot pictures are drawn on the render thread as frames arrive (and, after a crash,
   // for the frames stored without one); each stored picture is announced on the job's
@@ -140,7 +148,8 @@ int run_daemon(const DaemonConfig& cfg) {
               port);
   std::fflush(stdout);
   log_line(std::string("version ") + MAGALIGN_VERSION + ", database " + cfg.db.string() + ", " +
-           std::to_string(cfg.workers) + " workers, " + std::to_string(queued.size()) + " jobs queued, auth " +
+           (cfg.executor == "slurm" ? "Slurm executor in " + cfg.slurm.workdir.string()
+                                    : std::to_string(cfg.workers) + " workers") + ", " + std::to_string(queued.size()) + " jobs queued, auth " +
            (auth ? "on" : "off"));
 
   int sig = 0;
@@ -148,7 +157,7 @@ int run_daemon(const DaemonConfig& cfg) {
   if (!listen_failed) log_line(std::string("received ") + (sig == SIGINT ? "SIGINT" : "SIGTERM") +
                                ": checkpointing running jobs and stopping");
   api.set_shutting_down();
-  workers.stop();   // running jobs checkpoint and go back to the queue
+  workers.stop();   // local jobs checkpoint and go back to the queue; Slurm jobs go on
   render.stop();    // frames without a picture get one at the next start
   hub.close_all();  // ends the event streams
   server.stop();

@@ -71,29 +71,33 @@ void StoreSink::checkpoint(const RunCheckpoint& c) {
 }
 
 void StoreSink::end(const RunOutcome& o, const Simulation&) {
+  if (o.sink_error) return flush();  // rethrown by the driver: the worker records the failure
+  const RunResult& r = o.result;
+  if (r.status == RunStatus::cancelled && !cancel_->load()) {
+    flush();
+    store_.requeue(id_, "daemon shutdown: checkpointed at " + where_in_run(r.stage, r.step),
+                   StoredCheckpoint{o.checkpoint->blob, r.stage, r.step, o.wall_s, 0});
+    on_.log("job " + std::to_string(id_) + " checkpointed at " + where_in_run(r.stage, r.step) +
+            " and put back in the queue");
+    return;
+  }
+  finish(outcome_json(o, spec_));
+}
+
+void StoreSink::finish(const nlohmann::json& outcome) {
   flush();
   const std::string job = "job " + std::to_string(id_);
-  const RunResult& r = o.result;
-  if (o.sink_error) return;  // rethrown by the driver: the worker records the failure
-  switch (r.status) {
-    case RunStatus::completed:
-      store_.finish_succeeded(id_, o.summary, o.wall_s, outcome_json(o, spec_).dump());
-      on_.log(job + " succeeded: alpha_final " + std::to_string(o.summary.alpha_final));
-      break;
-    case RunStatus::failed:
-      store_.finish_failed(id_, r.reason);
-      on_.log(job + " failed: " + r.reason);
-      break;
-    case RunStatus::cancelled:
-      if (cancel_->load()) {
-        store_.finish_cancelled(id_, "cancelled while running (" + where_in_run(r.stage, r.step) + ")");
-        on_.log(job + " cancelled");
-      } else {
-        store_.requeue(id_, "daemon shutdown: checkpointed at " + where_in_run(r.stage, r.step),
-                       StoredCheckpoint{o.checkpoint->blob, r.stage, r.step, o.wall_s, 0});
-        on_.log(job + " checkpointed at " + where_in_run(r.stage, r.step) + " and put back in the queue");
-      }
-      break;
+  const std::string status = outcome.value("status", "");
+  if (status == status_name(RunStatus::completed)) {
+    store_.finish_succeeded(id_, outcome.dump());
+    on_.log(job + " succeeded: alpha_final " + std::to_string(outcome.value("alpha_final", 0.0)));
+  } else if (status == status_name(RunStatus::failed)) {
+    store_.finish_failed(id_, outcome.value("reason", ""));
+    on_.log(job + " failed: " + outcome.value("reason", ""));
+  } else {
+    const Stage stage = outcome.value("stage", "") == stage_name(Stage::packing) ? Stage::packing : Stage::alignment;
+    store_.finish_cancelled(id_, "cancelled while running (" + where_in_run(stage, outcome.value("step", 0L)) + ")");
+    on_.log(job + " cancelled");
   }
 }
 

@@ -14,29 +14,6 @@ namespace magalign {
 
 using nlohmann::json;
 
-void RateMeter::add(double amount) {
-  std::lock_guard lock(mutex_);
-  const auto now = Clock::now();
-  events_.emplace_back(now, amount);
-  prune(now);
-}
-
-void RateMeter::prune(Clock::time_point now) const {
-  while (!events_.empty() && std::chrono::duration<double>(now - events_.front().first).count() > window_s_)
-    events_.pop_front();
-}
-
-double RateMeter::per_second() const {
-  std::lock_guard lock(mutex_);
-  const auto now = Clock::now();
-  prune(now);
-  double sum = 0;
-  for (const auto& e : events_) sum += e.second;
-  // A daemon younger than the window divides by its age.
-  const double span = std::min(window_s_, std::chrono::duration<double>(now - start_).count());
-  return span > 0 ? sum / span : 0.0;
-}
-
 WorkerPool::WorkerPool(JobStore& store, JobQueue& queue, EventHub& hub, WorkerOptions options, Log log)
     : store_(store), queue_(queue), hub_(hub), options_(options), log_(std::move(log)) {
   if (!log_) log_ = [](const std::string&) {};
@@ -161,15 +138,8 @@ void WorkerPool::execute(const JobRecord& job, const std::shared_ptr<std::atomic
     return;
   }
 
-  StoreSink::Listeners listeners;
-  listeners.on_steps = [this, bodies = spec.particles.count](long steps) {
-    particle_steps_.add(double(bodies) * static_cast<double>(steps));
-    steps_total_ += steps;
-  };
-  listeners.on_packing = on_packing_;
-  listeners.on_frame = on_frame_;
-  listeners.log = log_;
-  StoreSink sink(store_, hub_, id, spec, {options_.flush_every_s, options_.flush_rows}, cancel, stop, listeners);
+  StoreSink sink(store_, hub_, id, spec, {options_.flush_every_s, options_.flush_rows}, cancel, stop,
+                 sink_listeners(spec.particles.count, log_));
   RunOptions options;
   options.progress_every_s = options_.progress_every_s;
   options.checkpoint_every_s = options_.checkpoint_every_s;

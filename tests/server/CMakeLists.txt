@@ -41,6 +41,19 @@ if(TARGET magalignd)
                         GTest::gtest_main Threads::Threads)
   add_dependencies(test_daemon magalignd magalign)
   gtest_discover_tests(test_daemon DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 120)
+
+  # The Slurm executor against a real one-node Slurm the test starts on loopback and stops
+  # (root, slurm-wlm and munge): one test process, so one cluster serves every test.
+  add_executable(test_daemon_slurm test_daemon_slurm.cpp)
+  target_include_directories(test_daemon_slurm PRIVATE ${PROJECT_SOURCE_DIR}/server)
+  target_compile_definitions(test_daemon_slurm PRIVATE
+    MAGALIGND_PATH="$<TARGET_FILE:magalignd>"
+    MAGALIGN_CLI_PATH="$<TARGET_FILE:magalign>")
+  target_link_libraries(test_daemon_slurm PRIVATE PkgConfig::E2E_HTTPLIB nlohmann_json::nlohmann_json
+                        GTest::gtest_main Threads::Threads)
+  add_dependencies(test_daemon_slurm magalignd magalign)
+  add_test(NAME daemon_slurm COMMAND test_daemon_slurm)
+  set_tests_properties(daemon_slurm PROPERTIES TIMEOUT 600)
 endif()
 
 # The daemon's parts without HTTP: store, queue, workers, tokens, request bodies and flags.
@@ -53,6 +66,7 @@ add_executable(test_jobs
   test_job_submission.cpp
   test_render_service.cpp
   test_sweep.cpp
+  test_slurm_executor.cpp
 )
 find_package(PNG REQUIRED)
 target_link_libraries(test_jobs PRIVATE magalign_jobs SQLite::SQLite3 PNG::PNG GTest::gtest_main)

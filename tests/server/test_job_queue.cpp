@@ -47,6 +47,20 @@ TEST(JobQueue, PushingTwiceKeepsOneEntry) {
   EXPECT_EQ(q.size(), 1u);
 }
 
+// The Slurm executor keeps a popped job until its batch job ends; the packing listener may
+// push it again meanwhile.
+TEST(JobQueue, APoppedJobIsNotQueuedAgainUntilDone) {
+  JobQueue q;
+  std::stop_source never;
+  q.push(1, 0);
+  ASSERT_EQ(q.pop(never.get_token()), 1);
+  q.push(1, 0);
+  EXPECT_EQ(q.size(), 0u);
+  q.done(1);
+  q.push(1, 0);
+  EXPECT_EQ(q.size(), 1u);
+}
+
 TEST(JobQueue, RemoveTakesAQueuedJobOut) {
   JobQueue q;
   q.push(1, 0);

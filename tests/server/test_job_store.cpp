@@ -188,9 +188,7 @@ TEST_F(JobStoreTest, TransitionsAreRecordedInOrderWithTheirNotes) {
   EXPECT_EQ(cp->stage, Stage::alignment);
   EXPECT_DOUBLE_EQ(cp->wall_s, 1.5);
   EXPECT_TRUE(store.start_job(id, "resumed"));
-  Summary summary;
-  summary.alpha_final = 0.97;  // the store's columns come from the typed summary, not the text
-  store.finish_succeeded(id, summary, 2.5, R"({"alpha_final": 0.97, "t90_s": null})");
+  store.finish_succeeded(id, R"({"alpha_final": 0.97, "t90_s": null, "wall_time_s": 2.5})");
   EXPECT_FALSE(store.checkpoint(id)) << "a finished job keeps no checkpoint";
 
   const auto job = store.job(id);
@@ -230,6 +228,37 @@ TEST_F(JobStoreTest, FailedJobsKeepTheirReason) {
   EXPECT_FALSE(store.checkpoint(id));
 }
 
+// The summary's figures fill the table's columns: a run read back from its folder is
+// stored as the run itself stores it.
+TEST_F(JobStoreTest, SummaryColumnsComeFromTheSummary) {
+  JobStore store(db());
+  const auto id = store.create_job("s", "{}", 0);
+  store.start_job(id, "started");
+  store.finish_succeeded(id, R"({"alpha_final": 0.5, "t90_s": 1e-4, "wall_time_s": 3, "particle_steps_per_s": 7})");
+  EXPECT_EQ(store.job(id)->alpha, 0.5);
+  EXPECT_THROW(store.finish_succeeded(store.create_job("t", "{}", 0), "[1]"), StoreError);
+}
+
+TEST_F(JobStoreTest, ResourcesAndSlurmJobsAreKept) {
+  const SlurmJobRecord rec{0, 4242, 2, true};
+  std::int64_t id = 0;
+  {
+    JobStore store(db());
+    id = store.create_job("r", "{}", 0, 0, std::nullopt, 0, JobResources{30, 4});
+    store.create_job("plain", "{}", 0);
+    SlurmJobRecord r = rec;
+    r.job = id;
+    store.save_slurm_job(r);
+  }
+  JobStore store(db());
+  EXPECT_EQ(store.job(id)->resources, (JobResources{30, 4}));
+  EXPECT_EQ(store.job(id + 1)->resources, JobResources{});
+  ASSERT_EQ(store.slurm_jobs().size(), 1u);
+  EXPECT_EQ(store.slurm_jobs()[0], (SlurmJobRecord{id, 4242, 2, true}));
+  store.forget_slurm_job(id);
+  EXPECT_TRUE(store.slurm_jobs().empty());
+}
+
 TEST_F(JobStoreTest, CancelDeleteAndRecovery) {
   JobStore store(db());
   const auto queued = store.create_job("q", "{}", 0);
@@ -237,7 +266,7 @@ TEST_F(JobStoreTest, CancelDeleteAndRecovery) {
   const auto done = store.create_job("d", "{}", 0);
   store.start_job(running, "started");
   store.start_job(done, "started");
-  store.finish_succeeded(done, Summary{}, 0, "{}");
+  store.finish_succeeded(done, "{}");
 
   EXPECT_EQ(store.cancel_if_queued(queued), JobStore::CancelResult::cancelled);
   EXPECT_EQ(store.cancel_if_queued(queued), JobStore::CancelResult::already_cancelled);

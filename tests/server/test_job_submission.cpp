@@ -99,6 +99,40 @@ TEST(Submission, LimitsAreNamedWithTheirValues) {
   EXPECT_NE(std::string(longer.what()).find("max_simulated_us = 50"), std::string::npos) << longer.what();
 }
 
+TEST(Submission, ResourcesAreReadAndCapped) {
+  ApiLimits limits;
+  limits.max_cpus = 8;
+  limits.max_time_limit_min = 120;
+  const Submission s = parse_submission({{"preset", "quick"}, {"resources", {{"cpus", 4}, {"time_limit_min", 90}}}}, limits);
+  EXPECT_EQ(s.resources, (JobResources{90, 4}));
+  const Submission spec = parse_submission({{"name", "r"}, {"resources", {{"cpus", 2}}}}, limits);
+  EXPECT_EQ(spec.resources, (JobResources{std::nullopt, 2})) << "not a spec key";
+  EXPECT_EQ(parse_submission(json::object(), limits).resources, JobResources{});
+  const RequestError over = error_of({{"preset", "quick"}, {"resources", {{"cpus", 9}}}}, limits);
+  EXPECT_EQ(paths_of(over), std::vector<std::string>{"/resources/cpus"});
+  EXPECT_NE(over.details[0]["message"].get<std::string>().find("[1, 8]"), std::string::npos);
+  EXPECT_EQ(paths_of(error_of({{"resources", {{"time_limit_min", 1.5}}}}, limits)),
+            std::vector<std::string>{"/resources/time_limit_min"});
+  EXPECT_EQ(paths_of(error_of({{"resources", {{"memory", 1}}}}, limits)), std::vector<std::string>{"/resources/memory"});
+  EXPECT_EQ(paths_of(error_of({{"resources", 4}}, limits)), std::vector<std::string>{"/resources"});
+}
+
+TEST(DaemonConfig, TheSlurmExecutor) {
+  EXPECT_EQ(parse_daemon_args({}).executor, "local");
+  const DaemonConfig c = parse_daemon_args({"--executor", "slurm", "--slurm-workdir", "/shared/mag", "--slurm-cpus", "4",
+                                            "--slurm-sbatch-options", "--qos=lab  --mem=2G", "--slurm-partition", "p",
+                                            "--max-cpus", "16", "--checkpoint-every", "10"});
+  EXPECT_EQ(c.executor, "slurm");
+  EXPECT_EQ(c.slurm.workdir, "/shared/mag");
+  EXPECT_EQ(c.slurm.cpus, 4);
+  EXPECT_EQ(c.slurm.partition, "p");
+  EXPECT_EQ(c.slurm.sbatch_options, (std::vector<std::string>{"--qos=lab", "--mem=2G"}));
+  EXPECT_EQ(c.slurm.checkpoint_every_s, 10);
+  EXPECT_EQ(c.limits.max_cpus, 16);
+  EXPECT_THROW(parse_daemon_args({"--executor", "slurm"}), ConfigError) << "no workdir";
+  EXPECT_THROW(parse_daemon_args({"--executor", "cloud"}), ConfigError);
+}
+
 TEST(DaemonConfig, DefaultsFlagsAndConfigFile) {
   const DaemonConfig d = parse_daemon_args({});
   EXPECT_EQ(d.host, "127.0.0.1");
