@@ -71,6 +71,13 @@ std::optional<RunStart::Checkpoint> ResultFolder::checkpoint() const {
   return c;
 }
 
+std::optional<std::pair<Stage, long>> ResultFolder::checkpoint_at() const {
+  const auto j = read_json(checkpoint_info_file());
+  const auto stage = j && j->is_object() ? stage_named(j->value("stage", "")) : std::nullopt;
+  if (!stage) return std::nullopt;
+  return std::pair{*stage, j->value("step", 0L)};
+}
+
 std::optional<Progress> ResultFolder::progress() const {
   const auto j = read_json(progress_file());
   if (!j) return std::nullopt;

@@ -45,6 +45,8 @@ class ResultFolder {
   // spec.json is this spec and the summary says the run completed.
   bool holds_finished_run_of(const Spec& spec) const;
   std::optional<RunStart::Checkpoint> checkpoint() const;
+  // The stage and step of the checkpoint, from checkpoint.json.
+  std::optional<std::pair<Stage, long>> checkpoint_at() const;
   std::optional<Progress> progress() const;
   // The rows of a stage's series from row `from` on; a last line still being written is
   // left out.

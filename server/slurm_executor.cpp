@@ -98,6 +98,7 @@ struct SlurmExecutor::Tracked {
   };
   std::unique_ptr<Import> import;
   bool scancel_sent = false;
+  std::string start_note;  // of a resubmission: where it starts from
 };
 
 SlurmExecutor::SlurmExecutor(JobStore& store, JobQueue& queue, EventHub& hub, SlurmOptions options, Log log)
@@ -264,6 +265,14 @@ bool SlurmExecutor::submit(const JobRecord& job, Tracked& t, const std::string& 
   ++t.record.submissions;
   t.slurm.reset();
   t.scancel_sent = false;
+  t.start_note.clear();
+  if (!first) {
+    const ResultFolder folder(dir);
+    const auto at = fs::exists(folder.checkpoint_file()) ? folder.checkpoint_at() : std::nullopt;
+    t.start_note = ", resubmission " + std::to_string(t.record.submissions - 1) +
+                   (at ? ", resumed from the checkpoint in its folder (" + where_in_run(at->first, at->second) + ")"
+                       : ", started over (no checkpoint in its folder)");
+  }
   store_.save_slurm_job(t.record);
   log_("job " + std::to_string(job.id) + ": submitted as Slurm job " + std::to_string(slurm_id) +
        (after ? " after Slurm job " + *after : "") + why);
@@ -341,10 +350,7 @@ void SlurmExecutor::follow(Tracked& t, const std::optional<SlurmJobState>& seen)
   }
   const bool ran = fate == SlurmFate::running || fate == SlurmFate::ended;
   if (ran && job->state == JobState::queued &&
-      !store_.start_job(id, "running as Slurm job " + sid +
-                                (t.record.submissions > 1 ? ", resubmission " + std::to_string(t.record.submissions - 1) +
-                                                                ", from the checkpoint in its folder"
-                                                          : "")))
+      !store_.start_job(id, "running as Slurm job " + sid + t.start_note))
     return;
   if (!t.import) {
     const Spec spec = parse_spec(json::parse(job->spec_json));

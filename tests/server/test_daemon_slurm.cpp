@@ -39,13 +39,20 @@ class DaemonSlurm : public DaemonTest {
     return d;
   }
 
-  // The Slurm id of a job, from its folder's submission in squeue (by the job name).
-  std::string slurm_line(std::int64_t job) {
-    const std::string out = cluster().command({"squeue", "--me", "--noheader", "--states=all", "--format=%i|%j|%T"}).second;
+  // "SLURM_ID|NAME|STATE|REASON|WORKDIR" of the latest Slurm job of a daemon's job (each test's
+  // daemon counts its jobs from 1: the folder tells them apart).
+  std::string slurm_line(const Daemon& d, std::int64_t job) {
+    const std::string out =
+        cluster().command({"squeue", "--me", "--noheader", "--states=all", "--format=%i|%j|%T|%r|%Z"}).second;
+    const std::string folder = std::string("|").append((d.dir() / "work" / ("job-" + std::to_string(job))).string());
     std::stringstream ss(out);
+    std::string latest;
     for (std::string line; std::getline(ss, line);)
-      if (line.find("|magalign-" + std::to_string(job) + "|") != std::string::npos) return line;
-    return "";
+      if (line.size() > folder.size() && line.compare(line.size() - folder.size(), folder.size(), folder) == 0 &&
+          line.find("|magalign-" + std::to_string(job) + "|") != std::string::npos &&
+          (latest.empty() || std::stol(line) > std::stol(latest)))
+        latest = line;
+    return latest;
   }
 };
 
@@ -98,7 +105,7 @@ TEST_F(DaemonSlurm, TheQuickPresetRunsThereAsItRunsHere) {
   EXPECT_TRUE(seen_running);
   EXPECT_TRUE(seen_progress) << "progress flows from the growing folder";
   EXPECT_TRUE(any_note(job, "running as Slurm job")) << ::testing::PrintToString(notes(job));
-  EXPECT_NE(slurm_line(there).find("|COMPLETED"), std::string::npos) << "named magalign-ID: " << slurm_line(there);
+  EXPECT_NE(slurm_line(d, there).find("|COMPLETED"), std::string::npos) << "named magalign-ID: " << slurm_line(d, there);
   for (const char* stage : {"packing", "alignment"}) {
     const std::string a = csv(local, here, stage), b = csv(d, there, stage);
     EXPECT_GT(std::count(a.begin(), a.end(), '\n'), 2) << stage;
@@ -120,12 +127,12 @@ TEST_F(DaemonSlurm, CancelThroughTheApiAndScancelFromOutside) {
   const json cancelled = d.cancel(a, 30s);
   EXPECT_NE(cancelled["transitions"].back().value("note", "").find("cancelled while running"), std::string::npos)
       << ::testing::PrintToString(notes(cancelled));
-  const std::string line = slurm_line(b);
+  const std::string line = slurm_line(d, b);
   ASSERT_FALSE(line.empty());
   cluster().command({"scancel", line.substr(0, line.find('|'))});
   const json outside = d.wait_state(b, "cancelled", 30s);
   EXPECT_TRUE(any_note(outside, "cancelled outside magalignd")) << ::testing::PrintToString(notes(outside));
-  EXPECT_NE(slurm_line(a).find("|CANCELLED"), std::string::npos) << slurm_line(a);
+  EXPECT_NE(slurm_line(d, a).find("|CANCELLED"), std::string::npos) << slurm_line(d, a);
 }
 
 TEST_F(DaemonSlurm, ANodeFailureResumesFromTheCheckpointWithTheSameResult) {
@@ -141,7 +148,8 @@ TEST_F(DaemonSlurm, ANodeFailureResumesFromTheCheckpointWithTheSameResult) {
   const json job = d.wait_finished(id, 120s);
   ASSERT_EQ(job.value("state", ""), "succeeded") << ::testing::PrintToString(notes(job));
   EXPECT_TRUE(any_note(job, "NODE_FAIL")) << ::testing::PrintToString(notes(job));
-  EXPECT_TRUE(any_note(job, "resubmission 1, from the checkpoint")) << ::testing::PrintToString(notes(job));
+  EXPECT_TRUE(any_note(job, "resubmission 1, resumed from the checkpoint in its folder (alignment step"))
+      << ::testing::PrintToString(notes(job));
   local.wait_finished(reference, 120s);
   for (const char* stage : {"packing", "alignment"}) EXPECT_EQ(csv(local, reference, stage), csv(d, id, stage)) << stage;
   EXPECT_EQ(figures(local, reference), figures(d, id));
@@ -151,10 +159,11 @@ TEST_F(DaemonSlurm, KilledWithJobsPendingAndRunningItFindsThemAllAgain) {
   Daemon& d = slurm_daemon();
   std::vector<std::int64_t> ids;
   const unsigned cpus = std::max(1u, std::thread::hardware_concurrency());
-  for (unsigned i = 0; i <= cpus; ++i) ids.push_back(d.submit(small_spec("k" + std::to_string(i), 1.5, 3 + i)));
+  for (unsigned i = 0; i <= cpus; ++i)  // one more than the node runs at once
+    ids.push_back(d.submit(small_spec(std::string("k").append(std::to_string(i)), 1.5, 3 + i)));
   d.wait_job(ids[0], [](const json& j) { return j.value("state", "") == "running"; }, "running", 60s);
-  ASSERT_TRUE(poll_until([&] { return slurm_line(ids.back()).find("|PENDING") != std::string::npos; }, 30s))
-      << slurm_line(ids.back());
+  ASSERT_TRUE(poll_until([&] { return slurm_line(d, ids.back()).find("|PENDING") != std::string::npos; }, 30s))
+      << slurm_line(d, ids.back());
   d.kill9();
   std::this_thread::sleep_for(3s);  // jobs go on, and some may finish meanwhile
   d.start();
@@ -182,7 +191,7 @@ TEST_F(DaemonSlurm, ASixPointSweepSharesOnePackingThroughADependency) {
   poll_until(
       [&] {
         for (std::size_t i = 1; i < ids.size(); ++i)
-          waited_on_dependency = waited_on_dependency || slurm_line(ids[i]).find("|PENDING") != std::string::npos;
+          waited_on_dependency = waited_on_dependency || slurm_line(d, ids[i]).find("|PENDING|Dependency|") != std::string::npos;
         return waited_on_dependency || d.job(ids[0]).value("state", "") == "succeeded";
       },
       60s, 100ms);
@@ -191,7 +200,7 @@ TEST_F(DaemonSlurm, ASixPointSweepSharesOnePackingThroughADependency) {
   ASSERT_TRUE(poll_until([&] { last = d.get("/sweeps/" + std::to_string(sweep)).j; return last.value("state", "") == "finished"; },
                          180s, 200ms))
       << last.dump();
-  const std::string packer = "job " + std::to_string(ids[0]);
+  const std::string packer = std::string("job ").append(std::to_string(ids[0]));
   for (std::size_t i = 0; i < ids.size(); ++i) {
     const json job = d.job(ids[i]);
     ASSERT_EQ(job.value("state", ""), "succeeded") << ::testing::PrintToString(notes(job));
@@ -208,12 +217,13 @@ TEST_F(DaemonSlurm, ASlurmThatDoesNotAnswerMakesJobsWait) {
   json h;
   const bool said = poll_until([&] { h = d.health(); return !h["slurm"].value("reachable", true); }, 40s, 200ms);
   const json waiting = d.job(id);
+  const std::string metrics = d.raw_get("/metrics").body;
   cluster().start_controller();
   ASSERT_TRUE(said) << h.dump();
   EXPECT_TRUE(h["slurm"]["last_error"].is_string()) << h.dump();
   EXPECT_EQ(h["slurm"]["waiting_to_submit"], id) << h.dump();
   EXPECT_EQ(waiting.value("state", ""), "queued");
-  EXPECT_NE(d.raw_get("/metrics").body.find("magalign_slurm_up 0"), std::string::npos);
+  EXPECT_NE(metrics.find("magalign_slurm_up 0"), std::string::npos) << metrics;
   const json job = d.wait_finished(id, 120s);
   EXPECT_EQ(job.value("state", ""), "succeeded") << ::testing::PrintToString(notes(job));
 }
@@ -227,9 +237,8 @@ TEST_F(DaemonSlurm, ResourcesAreCappedAndPassedToSbatch) {
   EXPECT_TRUE(is_error(d.post_json("/jobs", {{"preset", "quick"}, {"resources", {{"gpus", 1}}}}), 400, "/resources/gpus"));
   const auto id = d.submit({{"preset", "quick"}, {"resources", {{"time_limit_min", 7}, {"cpus", 2}}}});
   EXPECT_EQ(d.job(id)["resources"], (json{{"time_limit_min", 7}, {"cpus", 2}}));
-  std::string line;
-  ASSERT_TRUE(poll_until([&] { return !slurm_line(id).empty(); }, 30s));
-  const std::string sid = slurm_line(id).substr(0, slurm_line(id).find('|'));
+  ASSERT_TRUE(poll_until([&] { return !slurm_line(d, id).empty(); }, 30s));
+  const std::string sid = slurm_line(d, id).substr(0, slurm_line(d, id).find('|'));
   const std::string shown = cluster().command({"scontrol", "show", "job", sid}).second;
   EXPECT_NE(shown.find("TimeLimit=00:07:00"), std::string::npos) << shown;
   EXPECT_NE(shown.find("NumCPUs=2"), std::string::npos) << shown;
