@@ -142,6 +142,22 @@ struct Option {
   std::function<void(DaemonConfig&, const std::string& flag, const std::string& value)> set;
 };
 
+constexpr long kMinutesPerYear = 525600, kMaxCpus = 4096;
+
+// An integer option in [1, hi] at c.*part.*field.
+template <class Part>
+Option int_option(const char* flag, const char* key, Part DaemonConfig::*part, int Part::*field, long hi) {
+  return {flag, key, [=](DaemonConfig& c, const std::string& f, const std::string& v) {
+            (c.*part).*field = static_cast<int>(parse_long(f, v, 1, hi));
+          }};
+}
+
+// A text option of the Slurm executor.
+template <class T>
+Option text_option(const char* flag, const char* key, T SlurmOptions::*field) {
+  return {flag, key, [=](DaemonConfig& c, const std::string&, const std::string& v) { c.slurm.*field = T(v); }};
+}
+
 const std::vector<Option>& options() {
   static const std::vector<Option> all = {
       {"--listen", "listen", parse_listen},
@@ -179,47 +195,32 @@ const std::vector<Option>& options() {
        }},
       {"--rate-limit", "rate_limit",
        [](DaemonConfig& c, const std::string& f, const std::string& v) { c.rate_limit = parse_long(f, v, 0, 1000000); }},
-      {"--max-time-limit-min", "max_time_limit_min",
-       [](DaemonConfig& c, const std::string& f, const std::string& v) {
-         c.limits.max_time_limit_min = int(parse_long(f, v, 1, 525600));
-       }},
-      {"--max-cpus", "max_cpus",
-       [](DaemonConfig& c, const std::string& f, const std::string& v) { c.limits.max_cpus = int(parse_long(f, v, 1, 4096)); }},
+      int_option("--max-time-limit-min", "max_time_limit_min", &DaemonConfig::limits, &ApiLimits::max_time_limit_min,
+                 kMinutesPerYear),
+      int_option("--max-cpus", "max_cpus", &DaemonConfig::limits, &ApiLimits::max_cpus, kMaxCpus),
       {"--executor", "executor",
        [](DaemonConfig& c, const std::string& f, const std::string& v) {
          if (v != "local" && v != "slurm") throw ConfigError(f + " needs local or slurm, got \"" + v + "\"");
          c.executor = v;
        }},
-      {"--slurm-workdir", "slurm_workdir",
-       [](DaemonConfig& c, const std::string&, const std::string& v) { c.slurm.workdir = v; }},
-      {"--slurm-partition", "slurm_partition",
-       [](DaemonConfig& c, const std::string&, const std::string& v) { c.slurm.partition = v; }},
-      {"--slurm-account", "slurm_account",
-       [](DaemonConfig& c, const std::string&, const std::string& v) { c.slurm.account = v; }},
-      {"--slurm-time-limit-min", "slurm_time_limit_min",
-       [](DaemonConfig& c, const std::string& f, const std::string& v) {
-         c.slurm.time_limit_min = int(parse_long(f, v, 1, 525600));
-       }},
-      {"--slurm-cpus", "slurm_cpus",
-       [](DaemonConfig& c, const std::string& f, const std::string& v) { c.slurm.cpus = int(parse_long(f, v, 1, 4096)); }},
+      text_option("--slurm-workdir", "slurm_workdir", &SlurmOptions::workdir),
+      text_option("--slurm-partition", "slurm_partition", &SlurmOptions::partition),
+      text_option("--slurm-account", "slurm_account", &SlurmOptions::account),
+      int_option("--slurm-time-limit-min", "slurm_time_limit_min", &DaemonConfig::slurm, &SlurmOptions::time_limit_min,
+                 kMinutesPerYear),
+      int_option("--slurm-cpus", "slurm_cpus", &DaemonConfig::slurm, &SlurmOptions::cpus, kMaxCpus),
       {"--slurm-sbatch-options", "slurm_sbatch_options",
        [](DaemonConfig& c, const std::string&, const std::string& v) {
          c.slurm.sbatch_options.clear();
          std::istringstream words(v);
          for (std::string w; words >> w;) c.slurm.sbatch_options.push_back(w);
        }},
-      {"--slurm-magalign", "slurm_magalign",
-       [](DaemonConfig& c, const std::string&, const std::string& v) { c.slurm.magalign = v; }},
+      text_option("--slurm-magalign", "slurm_magalign", &SlurmOptions::magalign),
       {"--slurm-poll-s", "slurm_poll_s",
        [](DaemonConfig& c, const std::string& f, const std::string& v) { c.slurm.poll_every_s = parse_positive(f, v); }},
-      {"--slurm-max-submissions", "slurm_max_submissions",
-       [](DaemonConfig& c, const std::string& f, const std::string& v) {
-         c.slurm.max_submissions = int(parse_long(f, v, 1, 100));
-       }},
-      {"--slurm-max-jobs", "slurm_max_jobs",
-       [](DaemonConfig& c, const std::string& f, const std::string& v) {
-         c.slurm.max_jobs = int(parse_long(f, v, 1, 100000));
-       }},
+      int_option("--slurm-max-submissions", "slurm_max_submissions", &DaemonConfig::slurm, &SlurmOptions::max_submissions,
+                 100),
+      int_option("--slurm-max-jobs", "slurm_max_jobs", &DaemonConfig::slurm, &SlurmOptions::max_jobs, 100000),
       {"--http-threads", "http_threads",
        [](DaemonConfig& c, const std::string& f, const std::string& v) {
          c.http_threads = int(parse_long(f, v, 2, 1024));

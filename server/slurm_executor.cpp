@@ -261,9 +261,14 @@ bool SlurmExecutor::submit(const JobRecord& job, Tracked& t, const std::string& 
     log_("job " + std::to_string(job.id) + " waits: Slurm did not take it (" + r.describe("sbatch") + ")");
     return false;
   }
-  t.record.slurm_id = slurm_id;
-  ++t.record.submissions;
-  t.slurm.reset();
+  SlurmJobRecord saved;
+  {
+    std::lock_guard lock(mutex_);
+    t.record.slurm_id = slurm_id;
+    ++t.record.submissions;
+    t.slurm.reset();
+    saved = t.record;
+  }
   t.scancel_sent = false;
   t.start_note.clear();
   if (!first) {
@@ -273,7 +278,7 @@ bool SlurmExecutor::submit(const JobRecord& job, Tracked& t, const std::string& 
                    (at ? ", resumed from the checkpoint in its folder (" + where_in_run(at->first, at->second) + ")"
                        : ", started over (no checkpoint in its folder)");
   }
-  store_.save_slurm_job(t.record);
+  store_.save_slurm_job(saved);
   log_("job " + std::to_string(job.id) + ": submitted as Slurm job " + std::to_string(slurm_id) +
        (after ? " after Slurm job " + *after : "") + why);
   if (first) return true;
@@ -326,8 +331,13 @@ void SlurmExecutor::poll() {
 }
 
 void SlurmExecutor::follow(Tracked& t, const std::optional<SlurmJobState>& seen) {
-  const std::int64_t id = t.record.job;
-  const std::string sid = std::to_string(t.record.slurm_id);
+  SlurmJobRecord rec;  // cancel() may set cancel_requested meanwhile
+  {
+    std::lock_guard lock(mutex_);
+    rec = t.record;
+  }
+  const std::int64_t id = rec.job;
+  const std::string sid = std::to_string(rec.slurm_id);
   const auto job = store_.job(id);
   // Not listed any more (it ended longer than MinJobAge ago): the folder decides, and a
   // run without a summary was lost.
@@ -341,7 +351,7 @@ void SlurmExecutor::follow(Tracked& t, const std::optional<SlurmJobState>& seen)
     if (active) slurm({"scancel", sid});
     return forget(id);
   }
-  if (t.record.cancel_requested && active && !t.scancel_sent) t.scancel_sent = slurm({"scancel", sid}).ok();
+  if (rec.cancel_requested && active && !t.scancel_sent) t.scancel_sent = slurm({"scancel", sid}).ok();
   const std::string said = seen ? "Slurm job " + sid + " " + seen->state + " (" + seen->reason + ")"
                                : "Slurm job " + sid + " is no longer listed by squeue";
   if (fate == SlurmFate::waiting) {
@@ -365,7 +375,7 @@ void SlurmExecutor::follow(Tracked& t, const std::optional<SlurmJobState>& seen)
   const auto summary = in.folder.summary();
   const std::string status = summary ? summary->value("status", "") : "";
   const bool done = status == status_name(RunStatus::completed) || status == status_name(RunStatus::failed);
-  if (done || (fate == SlurmFate::cancelled && t.record.cancel_requested)) {
+  if (done || (fate == SlurmFate::cancelled && rec.cancel_requested)) {
     store_.replace_series(id, in.folder.series(Stage::packing), in.folder.series(Stage::alignment));
     if (done || status == status_name(RunStatus::cancelled)) in.sink.finish(*summary);
     else store_.finish_cancelled(id, "cancelled (" + said + ")");
@@ -373,8 +383,8 @@ void SlurmExecutor::follow(Tracked& t, const std::optional<SlurmJobState>& seen)
     store_.finish_cancelled(id, "cancelled outside magalignd: " + said);
   } else if (fate == SlurmFate::ended) {
     store_.finish_failed(id, said + "; its output is in " + (in.folder.dir() / "slurm.out").string());
-  } else if (t.record.submissions >= options_.max_submissions) {
-    store_.finish_failed(id, said + " after " + std::to_string(t.record.submissions) + " submissions (the limit)");
+  } else if (rec.submissions >= options_.max_submissions) {
+    store_.finish_failed(id, said + " after " + std::to_string(rec.submissions) + " submissions (the limit)");
   } else {
     // Lost (TIMEOUT, NODE_FAIL, PREEMPTED, or gone without a summary): once more, from the
     // checkpoint in its folder.
