@@ -39,20 +39,24 @@ class DaemonSlurm : public DaemonTest {
     return d;
   }
 
-  // "SLURM_ID|NAME|STATE|REASON|WORKDIR" of the latest Slurm job of a daemon's job (each test's
-  // daemon counts its jobs from 1: the folder tells them apart).
-  std::string slurm_line(const Daemon& d, std::int64_t job) {
+  // "SLURM_ID|NAME|STATE|REASON|WORKDIR" of each Slurm job of a daemon's job, oldest first
+  // (each test's daemon counts its jobs from 1: the folder tells them apart).
+  std::vector<std::string> slurm_lines(const Daemon& d, std::int64_t job) {
     const std::string out =
         cluster().command({"squeue", "--me", "--noheader", "--states=all", "--format=%i|%j|%T|%r|%Z"}).second;
     const std::string folder = std::string("|").append((d.dir() / "work" / ("job-" + std::to_string(job))).string());
     std::stringstream ss(out);
-    std::string latest;
+    std::vector<std::string> lines;
     for (std::string line; std::getline(ss, line);)
       if (line.size() > folder.size() && line.compare(line.size() - folder.size(), folder.size(), folder) == 0 &&
-          line.find("|magalign-" + std::to_string(job) + "|") != std::string::npos &&
-          (latest.empty() || std::stol(line) > std::stol(latest)))
-        latest = line;
-    return latest;
+          line.find("|magalign-" + std::to_string(job) + "|") != std::string::npos)
+        lines.push_back(line);
+    std::sort(lines.begin(), lines.end(), [](const auto& a, const auto& b) { return std::stol(a) < std::stol(b); });
+    return lines;
+  }
+  std::string slurm_line(const Daemon& d, std::int64_t job) {
+    const auto lines = slurm_lines(d, job);
+    return lines.empty() ? "" : lines.back();
   }
 };
 
@@ -170,7 +174,7 @@ TEST_F(DaemonSlurm, KilledWithJobsPendingAndRunningItFindsThemAllAgain) {
   for (auto id : ids) {
     const json job = d.wait_finished(id, 120s);
     EXPECT_EQ(job.value("state", ""), "succeeded") << ::testing::PrintToString(notes(job));
-    EXPECT_FALSE(any_note(job, "resubmitting")) << "the same Slurm job, followed again";
+    EXPECT_EQ(slurm_lines(d, id).size(), 1u) << "the same Slurm job, followed again";
     EXPECT_GT(csv(d, id, "alignment").size(), 100u);
   }
   EXPECT_EQ(d.health()["slurm"]["jobs"], json::object()) << "nothing left to follow";
