@@ -60,6 +60,8 @@ class Executor {
   virtual nlohmann::json health() const = 0;
   // Lines /metrics adds, in the Prometheus text format.
   virtual std::string metrics_text() const = 0;
+  // What GET /jobs/{id} adds about where the job runs (an object, maybe empty).
+  virtual nlohmann::json job_json(std::int64_t id) const = 0;
 
  protected:
   // A StoreSink's listeners: steps counted for the figures above, the listeners set here.

@@ -361,7 +361,10 @@ struct HttpApi::Impl {
   }
 
   static void get(HttpApi& api, const Request&, Response& res, const std::string& id_text, const Caller& caller) {
-    send_json(res, 200, job_to_json(must_find(api, caller, parse_id(id_text))));
+    const std::int64_t id = parse_id(id_text);
+    json answer = job_to_json(must_find(api, caller, id));
+    answer.update(api.executor_.job_json(id));
+    send_json(res, 200, answer);
   }
 
   // A running job is only asked to stop (it ends at its next poll, within a second): the

@@ -422,6 +422,19 @@ json SlurmExecutor::health() const {
   return {{"executor", "slurm"}, {"slurm", s}};
 }
 
+json SlurmExecutor::job_json(std::int64_t id) const {
+  std::lock_guard lock(mutex_);
+  if (waiting_to_submit_ == id) return {{"slurm", {{"job_id", nullptr}, {"waiting", "Slurm has not taken it: " + last_error_}}}};
+  const auto it = tracked_.find(id);
+  if (it == tracked_.end()) return json::object();
+  const Tracked& t = *it->second;
+  return {{"slurm",
+           {{"job_id", t.record.slurm_id},
+            {"state", t.slurm ? json(t.slurm->state) : json(nullptr)},
+            {"reason", t.slurm ? json(t.slurm->reason) : json(nullptr)},
+            {"submissions", t.record.submissions}}}};
+}
+
 std::string SlurmExecutor::metrics_text() const {
   const json h = health()["slurm"];
   std::string out =

@@ -80,6 +80,9 @@ class SlurmExecutor : public Executor {
   int size() const override { return options_.max_jobs; }
   nlohmann::json health() const override;
   std::string metrics_text() const override;
+  // {"slurm": {"job_id", "state", "reason", "submissions"}} while it is in Slurm, or
+  // {"slurm": {"job_id": null, "waiting": WHY}} while Slurm does not take it.
+  nlohmann::json job_json(std::int64_t id) const override;
 
   struct Tracked;
 

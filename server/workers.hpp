@@ -50,6 +50,7 @@ class WorkerPool : public Executor {
   int size() const override { return options_.threads; }
   nlohmann::json health() const override { return {{"executor", "local"}}; }
   std::string metrics_text() const override { return {}; }
+  nlohmann::json job_json(std::int64_t) const override { return nlohmann::json::object(); }
 
  private:
   void loop(std::stop_token stop);

@@ -104,11 +104,13 @@ TEST_F(DaemonSlurm, TheQuickPresetRunsThereAsItRunsHere) {
       },
       "finished", 120s);
   local.wait_finished(here, 120s);
+  EXPECT_FALSE(local.job(here).contains("slurm"));
   const json job = d.job(there);
   ASSERT_EQ(job.value("state", ""), "succeeded") << job.dump().substr(0, 2000);
   EXPECT_TRUE(seen_running);
   EXPECT_TRUE(seen_progress) << "progress flows from the growing folder";
   EXPECT_TRUE(any_note(job, "running as Slurm job")) << ::testing::PrintToString(notes(job));
+  EXPECT_FALSE(job.contains("slurm")) << "finished: nothing to follow";
   EXPECT_NE(slurm_line(d, there).find("|COMPLETED"), std::string::npos) << "named magalign-ID: " << slurm_line(d, there);
   for (const char* stage : {"packing", "alignment"}) {
     const std::string a = csv(local, here, stage), b = csv(d, there, stage);
@@ -191,15 +193,19 @@ TEST_F(DaemonSlurm, ASixPointSweepSharesOnePackingThroughADependency) {
   std::vector<std::int64_t> ids;
   for (const auto& j : r.j["jobs"]) ids.push_back(j.value("id", 0));
   ASSERT_EQ(ids.size(), 6u);
-  bool waited_on_dependency = false;
+  bool waited_on_dependency = false, said_so = false;
   poll_until(
       [&] {
-        for (std::size_t i = 1; i < ids.size(); ++i)
-          waited_on_dependency = waited_on_dependency || slurm_line(d, ids[i]).find("|PENDING|Dependency|") != std::string::npos;
-        return waited_on_dependency || d.job(ids[0]).value("state", "") == "succeeded";
+        for (std::size_t i = 1; i < ids.size(); ++i) {
+          waited_on_dependency |= slurm_line(d, ids[i]).find("|PENDING|Dependency|") != std::string::npos;
+          const json slurm = d.job(ids[i]).value("slurm", json::object());
+          said_so |= slurm.contains("reason") && slurm["reason"] == "Dependency";
+        }
+        return (waited_on_dependency && said_so) || d.job(ids[0]).value("state", "") == "succeeded";
       },
       60s, 100ms);
   EXPECT_TRUE(waited_on_dependency) << "followers wait in Slurm for the packing";
+  EXPECT_TRUE(said_so) << "GET /jobs/{id} says what Slurm says";
   json last;
   ASSERT_TRUE(poll_until([&] { last = d.get("/sweeps/" + std::to_string(sweep)).j; return last.value("state", "") == "finished"; },
                          180s, 200ms))
@@ -227,6 +233,8 @@ TEST_F(DaemonSlurm, ASlurmThatDoesNotAnswerMakesJobsWait) {
   EXPECT_TRUE(h["slurm"]["last_error"].is_string()) << h.dump();
   EXPECT_EQ(h["slurm"]["waiting_to_submit"], id) << h.dump();
   EXPECT_EQ(waiting.value("state", ""), "queued");
+  EXPECT_NE(waiting["slurm"].value("waiting", "").find("Unable to contact slurm controller"), std::string::npos)
+      << waiting.dump().substr(0, 600);
   EXPECT_NE(metrics.find("magalign_slurm_up 0"), std::string::npos) << metrics;
   const json job = d.wait_finished(id, 120s);
   EXPECT_EQ(job.value("state", ""), "succeeded") << ::testing::PrintToString(notes(job));
