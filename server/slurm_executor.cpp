@@ -164,7 +164,7 @@ int SlurmExecutor::busy() const {
 }
 
 void SlurmExecutor::submit_loop(std::stop_token stop) {
-  auto interval = std::chrono::duration<double>(options_.poll_every_s);
+  const auto interval = std::chrono::duration<double>(options_.poll_every_s);
   while (!stop.stop_requested()) {
     {
       std::unique_lock lock(mutex_);
@@ -181,22 +181,15 @@ void SlurmExecutor::submit_loop(std::stop_token stop) {
     t->record.submissions = 0;
     for (;;) {
       const auto job = store_.job(*id);
-      if (!job || job->state != JobState::queued) {  // cancelled or deleted meanwhile
-        queue_.done(*id);
-        break;
-      }
-      {
-        std::lock_guard lock(mutex_);
-        waiting_to_submit_ = *id;
-      }
-      if (submit(*job, *t, "")) {
-        std::lock_guard lock(mutex_);
-        waiting_to_submit_.reset();
-        tracked_[*id] = std::move(t);
-        break;
-      }
+      const bool gone = !job || job->state != JobState::queued;  // cancelled or deleted meanwhile
+      const bool taken = !gone && submit(*job, *t, "");
       std::unique_lock lock(mutex_);
-      room_.wait_for(lock, stop, interval, [] { return false; });  // Slurm did not take it: again later
+      waiting_to_submit_.reset();
+      if (gone) queue_.done(*id);
+      if (taken) tracked_[*id] = std::move(t);
+      if (gone || taken) break;
+      waiting_to_submit_ = *id;  // Slurm did not take it: again later
+      room_.wait_for(lock, stop, interval, [] { return false; });
       if (stop.stop_requested()) return;
     }
     // Its followers wait for it in Slurm (a dependency), not here.
