@@ -69,6 +69,11 @@ P="$WORK/from_packing"
 expect 0 "$M" run "${TINY[@]}" --set alignment.field_T=0.1 --packing "$R/packing.bin" --out "$P" --quiet
 grep -q '"packing_source"' "$P/summary.json" || fail "no packing_source in summary.json"
 cmp -s "$R/packing.bin" "$P/packing.bin" || fail "a run from a packing keeps no copy of the bed it aligned"
+# The name summary.json gives the packing (magalignd's Slurm jobs say "job 12").
+expect 0 "$M" run "${TINY[@]}" --packing "$R/packing.bin" --packing-source "job 12" --out "$WORK/named" --quiet
+grep -q '"packing_source": "job 12"' "$WORK/named/summary.json" || fail "--packing-source is not the summary's packing_source"
+expect 2 "$M" run "${TINY[@]}" --packing-source "job 12" --out "$WORK/y" --quiet
+says "--packing-source names a --packing FILE"
 expect 2 "$M" run --preset quick --packing "$R/packing.bin" --out "$WORK/y" --quiet
 says "cannot start from the packing"
 expect 3 "$M" run "${TINY[@]}" --packing "$WORK/none.bin" --out "$WORK/y" --quiet
