@@ -8,11 +8,17 @@ namespace e2e {
 namespace {
 
 SlurmCluster* g_cluster = nullptr;
+std::string g_cluster_error;  // why it did not start
 
 class DaemonSlurm : public DaemonTest {
  protected:
   static void SetUpTestSuite() {
-    if (slurm_missing().empty()) g_cluster = new SlurmCluster();
+    if (!slurm_missing().empty()) return;
+    try {
+      g_cluster = new SlurmCluster();
+    } catch (const std::exception& e) {
+      g_cluster_error = e.what();
+    }
   }
   static void TearDownTestSuite() {
     delete g_cluster;
@@ -21,6 +27,7 @@ class DaemonSlurm : public DaemonTest {
   void SetUp() override {
     if (const std::string missing = slurm_missing(); !missing.empty())
       GTEST_SKIP() << "Slurm is not installed here (" << missing << " missing); scripts/install-deps.sh installs it";
+    if (!g_cluster) GTEST_FAIL() << "the test cluster did not start (it needs root): " << g_cluster_error;
   }
   void TearDown() override {
     DaemonTest::TearDown();
