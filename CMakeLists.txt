@@ -9,8 +9,10 @@ if(NOT CMAKE_BUILD_TYPE)
 endif()
 # Results must not depend on the build machine: no -march=native, no fast-math.
 set(CMAKE_CXX_FLAGS_RELEASE "-O3 -DNDEBUG")
-# sqrt without errno lets the pair kernels vectorise; it changes no result.
-add_compile_options(-fno-math-errno)
+# sqrt without errno lets the pair kernels vectorise; it changes no result. No fused
+# multiply-add anywhere, so that the kernels' run-time clones (AVX-512, AVX2, default) give
+# the same bits.
+add_compile_options(-fno-math-errno -ffp-contract=off)
 add_compile_options(-Wall -Wextra)
 
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)

@@ -9,6 +9,7 @@ add_library(magalign_core STATIC
   neighbour_grid.cpp
   serialize.cpp
   records.cpp
+  thread_team.cpp
 )
 target_include_directories(magalign_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
-target_link_libraries(magalign_core PUBLIC Eigen3::Eigen)
+target_link_libraries(magalign_core PUBLIC Eigen3::Eigen Threads::Threads)

@@ -82,12 +82,19 @@ State state_at_rest(const Model& m, std::vector<Vec3> x, std::vector<Quat> q) {
 
 void sort_spatially(const Model& m, State& s) {
   const int n = m.n_bodies, per = m.spheres_per_body;
-  auto cell = [&](double v) { return static_cast<long>(std::floor(v / m.diameter)); };
-  const long nx = cell(m.side) + 3, ny = nx;
+  // Cells of one diameter, numbered with the bed's longest axis slowest, so that a block of
+  // consecutive bodies is a slab of the bed and its partners lie in the next few slabs.
+  Vec3 lo = Vec3::Constant(INFINITY), hi = -lo;
+  for (const Vec3& p : s.x) lo = lo.cwiseMin(p), hi = hi.cwiseMax(p);
+  int axis[3] = {0, 1, 2};
+  std::stable_sort(axis, axis + 3, [&](int a, int b) { return hi[a] - lo[a] > hi[b] - lo[b]; });
+  auto cell = [&](const Vec3& p, int a) { return static_cast<long>(std::floor((p[a] - lo[a]) / m.diameter)); };
+  long dims[3];
+  for (int a = 0; a < 3; ++a) dims[a] = n ? cell(hi, a) + 1 : 1;
   std::vector<std::pair<long, int>> key(n);
   for (int b = 0; b < n; ++b) {
     const Vec3& p = s.x[b];
-    key[b] = {((cell(p.z()) + 1) * ny + cell(p.y()) + 1) * nx + cell(p.x()) + 1, b};
+    key[b] = {(cell(p, axis[0]) * dims[axis[1]] + cell(p, axis[1])) * dims[axis[2]] + cell(p, axis[2]), b};
   }
   std::sort(key.begin(), key.end());
   std::vector<int> new_index(n), new_sphere(m.n_spheres);
@@ -100,7 +107,7 @@ void sort_spatially(const Model& m, State& s) {
       for (int k = 0; k < per_body; ++k) a[static_cast<size_t>(new_index[b]) * per_body + k] = old[static_cast<size_t>(b) * per_body + k];
   };
   permute(s.x, 1), permute(s.v, 1), permute(s.q, 1), permute(s.w, 1), permute(s.lb, 1);
-  permute(s.f, 1), permute(s.tau, 1), permute(s.moment_sign, 1);
+  permute(s.f, 1), permute(s.tau, 1), permute(s.f_slow, 1), permute(s.tau_slow, 1), permute(s.moment_sign, 1);
   permute(s.wall_history, static_cast<int>(m.walls.size()) * per), permute(s.wall_touching, per);
   renumber_touching(s.neighbours, new_sphere);
   s.dipole_neighbours = NeighbourList{};  // rebuilt before use
@@ -113,8 +120,9 @@ Quat random_rotation(double u1, double u2, double u3) {
   return Quat(b * std::cos(t3), a * std::sin(t2), a * std::cos(t2), b * std::sin(t3));
 }
 
-Engine::Engine(const Model& model, State state, bool dipoles, bool field_on)
-    : model_(&model), st_(std::move(state)), dipoles_(dipoles), field_on_(field_on) {
+Engine::Engine(const Model& model, State state, bool dipoles, bool field_on, int threads)
+    : model_(&model), st_(std::move(state)), dipoles_(dipoles), field_on_(field_on), gravity_(model.gravity),
+      team_(threads) {
   const Model& m = model;
   contact_cutoff_ = 2 * m.max_radius + m.skin;
   dipole_cutoff_ = 0;
@@ -126,6 +134,7 @@ Engine::Engine(const Model& model, State state, bool dipoles, bool field_on)
   st_.dipole_neighbours.keeps_history = false;
   if (!m.spheres_are_bodies) {
     for (auto* a : {&st_.xs, &st_.vs, &st_.ws, &st_.fs, &st_.ts}) a->assign(m.n_spheres, Vec3::Zero());
+    if (dipoles_) fd_.assign(m.n_spheres, Vec3::Zero()), td_.assign(m.n_spheres, Vec3::Zero());
   }
   st_.ms.resize(m.n_spheres, Vec3::Zero());
   assert(m.walls.size() <= static_cast<size_t>(WallContacts::kMaxWalls));
@@ -135,24 +144,45 @@ Engine::Engine(const Model& model, State state, bool dipoles, bool field_on)
     inv_mass_.push_back(1.0 / m.body_mass[b]);
     inv_inertia_.push_back(m.body_inertia[b].cwiseInverse());
   }
+  // Blocks of about 64 spheres, at most 64 blocks: enough to share among threads, few enough
+  // that the per-block sums stay small.
+  const int count = std::clamp(m.n_spheres / 64, 1, 64);
+  const int bodies_per_block = (m.n_bodies + count - 1) / std::max(count, 1);
+  for (int b = 0; b < m.n_bodies; b += bodies_per_block) block_body_.push_back(b);
+  block_body_.push_back(m.n_bodies);
+  if (m.n_bodies == 0) block_body_ = {0, 0};
+  const int k = blocks();
+  wall_stats_.resize(k), wall_energy_.resize(k), zeeman_energy_.resize(k), moved2_.resize(k), block_s_.resize(k);
   sync_spheres();
+  if (dipoles_ && (st_.f_slow.size() != static_cast<size_t>(m.n_bodies))) {
+    // A stage 2 state stored before the dipole forces were kept apart: its forces hold them;
+    // take them out again at these positions.
+    const bool held = st_.f.size() == static_cast<size_t>(m.n_bodies) && st_.step > 0;
+    st_.f_slow.assign(m.n_bodies, Vec3::Zero()), st_.tau_slow.assign(m.n_bodies, Vec3::Zero());
+    if (held && rebuild_if_needed(0, scratch_times_).empty()) {
+      dipole_forces();
+      for (int b = 0; b < m.n_bodies; ++b) st_.f[b] -= st_.f_slow[b], st_.tau[b] -= st_.tau_slow[b];
+    }
+  }
 }
 
 void Engine::sync_spheres() {
   const Model& m = *model_;
-  for (int s = 0; s < m.n_spheres; ++s) {
-    const int b = m.sphere_body[s];
-    if (!m.spheres_are_bodies) {
-      const Vec3 off = st_.q[b] * m.sphere_offset[s];
-      st_.xs[s] = st_.x[b] + off;
-      st_.vs[s] = st_.v[b] + st_.w[b].cross(off);
-      st_.ws[s] = st_.w[b];
+  team_.run(blocks(), [&](int blk) {
+    for (int s = first_sphere(blk); s < first_sphere(blk + 1); ++s) {
+      const int b = m.sphere_body[s];
+      if (!m.spheres_are_bodies) {
+        const Vec3 off = st_.q[b] * m.sphere_offset[s];
+        st_.xs[s] = st_.x[b] + off;
+        st_.vs[s] = st_.v[b] + st_.w[b].cross(off);
+        st_.ws[s] = st_.w[b];
+      }
+      st_.ms[s] = (m.sphere_moment[s] * st_.moment_sign[b]) * (st_.q[b] * m.easy_axis_body);
     }
-    st_.ms[s] = (m.sphere_moment[s] * st_.moment_sign[b]) * (st_.q[b] * m.easy_axis_body);
-  }
+  });
 }
 
-std::string Engine::rebuild_if_needed(StageTimes& times) {
+std::string Engine::rebuild_if_needed(double displacement2, StageTimes& times) {
   const Model& m = *model_;
   auto t0 = Clock::now();
   const Vec3* x = sphere_positions(m, st_);
@@ -161,9 +191,12 @@ std::string Engine::rebuild_if_needed(StageTimes& times) {
   const bool stale = static_cast<int>(st_.neighbours.x_ref.size()) != m.n_spheres ||
                      st_.neighbours.cutoff != contact_cutoff_ ||
                      (dipoles_ && st_.dipole_neighbours.cutoff != dipole_cutoff_);
-  const double d2 = stale ? 0 : max_displacement2(st_.neighbours, x, m.n_spheres);
   const double half_skin = 0.5 * m.skin;
-  if (!stale && d2 <= half_skin * half_skin) {
+  if (!stale && !(displacement2 > half_skin * half_skin)) {
+    if (contact_sums_.at.empty()) {  // lists of a resumed state
+      size_sums(contact_sums_, st_.neighbours);
+      if (dipoles_) size_sums(dipole_sums_, st_.dipole_neighbours);
+    }
     times.neighbours_s += seconds_since(t0);
     return {};
   }
@@ -183,18 +216,115 @@ std::string Engine::rebuild_if_needed(StageTimes& times) {
       return os.str();
     }
   }
+  std::vector<int> rows(block_body_.size());
+  for (size_t b = 0; b < rows.size(); ++b) rows[b] = block_body_[b] * m.spheres_per_body;
   const Vec3 hi(m.side, m.side, st_.lid_z);
-  build_neighbours(st_.neighbours, x, m.n_spheres, m.sphere_body, contact_cutoff_, Vec3::Zero(), hi);
-  if (dipoles_)
-    build_neighbours(st_.dipole_neighbours, x, m.n_spheres, m.sphere_body, dipole_cutoff_, Vec3::Zero(), hi);
+  build_neighbours(st_.neighbours, x, m.n_spheres, m.sphere_body, contact_cutoff_, Vec3::Zero(), hi, team_, rows);
+  size_sums(contact_sums_, st_.neighbours);
+  if (dipoles_) {
+    build_neighbours(st_.dipole_neighbours, x, m.n_spheres, m.sphere_body, dipole_cutoff_, Vec3::Zero(), hi, team_, rows);
+    size_sums(dipole_sums_, st_.dipole_neighbours);
+  }
   times.neighbours_s += seconds_since(t0);
   return {};
 }
 
-std::string Engine::compute_forces(double dt, StageTimes& times) {
-  if (auto err = rebuild_if_needed(times); !err.empty()) return err;
+void Engine::size_sums(PairSums& sums, const NeighbourList& list) const {
+  const int k = blocks();
+  sums.at.assign(k + 1, 0);
+  sums.end.assign(k, 0);
+  sums.stats.assign(k, ForceStats{});
+  sums.energy.assign(k, 0);
+  for (int b = 0; b < k; ++b) {
+    int end = first_sphere(b + 1);
+    for (int i = first_sphere(b); i < first_sphere(b + 1); ++i)
+      if (list.start[i + 1] > list.start[i]) end = std::max(end, list.j[list.start[i + 1] - 1] + 1);
+    sums.end[b] = end;
+    sums.at[b + 1] = sums.at[b] + static_cast<size_t>(end - first_sphere(b));
+  }
+  sums.f.resize(sums.at[k]);
+  sums.t.resize(sums.at[k]);
+}
+
+// Each block's pair loop into its own sums, make_pair(block) giving the block's evaluator.
+template <class MakePair>
+void Engine::pair_sums(const NeighbourList& list, PairSums& sums, MakePair make_pair) {
+  const Vec3* x = sphere_positions(*model_, st_);
+  team_.run(blocks(), [&](int b) {
+    Vec3* f = sums.f.data() + sums.at[b];
+    Vec3* t = sums.t.data() + sums.at[b];
+    std::fill(f, sums.f.data() + sums.at[b + 1], Vec3::Zero());
+    std::fill(t, sums.t.data() + sums.at[b + 1], Vec3::Zero());
+    sums.stats[b] = ForceStats{};
+    sums.energy[b] = 0;
+    auto pair = make_pair(b);
+    pair_loop(list, x, first_sphere(b), first_sphere(b + 1), pair, f, t, first_sphere(b), sums.energy[b]);
+  });
+}
+
+// The pair sums of every block that reaches block `block`'s spheres, added to f and t (those
+// spheres' entries) in block order.
+void Engine::add_sums(const PairSums& sums, int block, Vec3* f, Vec3* t) const {
+  const int begin = first_sphere(block), end = first_sphere(block + 1);
+  for (int b = 0; b <= block; ++b) {
+    const int stop = std::min(end, sums.end[b]);
+    const int base = first_sphere(b);
+    const Vec3* fb = sums.f.data() + sums.at[b];
+    const Vec3* tb = sums.t.data() + sums.at[b];
+    for (int i = begin; i < stop; ++i) f[i] += fb[i - base], t[i] += tb[i - base];
+  }
+}
+
+// A half-kick of body b: its forces (and, with slow, its dipole forces as the impulse of a
+// cycle of dipole_every steps).
+void Engine::kick(int b, double half, bool slow) {
   const Model& m = *model_;
   State& s = st_;
+  const double cycle = half * m.dipole_every;
+  s.v[b] += (half * inv_mass_[b]) * s.f[b];
+  if (slow) s.v[b] += (cycle * inv_mass_[b]) * s.f_slow[b];
+  if (m.spheres_are_bodies) {
+    s.w[b] += (half * inv_inertia_[b].x()) * s.tau[b];
+    if (slow) s.w[b] += (cycle * inv_inertia_[b].x()) * s.tau_slow[b];
+  } else {
+    Vec3 torque = half * s.tau[b];
+    if (slow) torque += cycle * s.tau_slow[b];
+    s.lb[b] += s.q[b].conjugate() * torque;
+    s.w[b] = s.q[b] * inv_inertia_[b].cwiseProduct(s.lb[b]);
+  }
+}
+
+// The dipole forces and torques on the bodies, into State::f_slow and tau_slow.
+void Engine::dipole_forces() {
+  const Model& m = *model_;
+  State& s = st_;
+  const bool sab = m.spheres_are_bodies;
+  const Vec3* x = sphere_positions(m, s);
+  const double rc2 = m.dipole_cutoff ? *m.dipole_cutoff * *m.dipole_cutoff
+                                     : std::numeric_limits<double>::infinity();
+  pair_sums(s.dipole_neighbours, dipole_sums_, [&](int) { return DipolePairs{s.ms.data(), rc2}; });
+  Vec3* fd = sab ? s.f_slow.data() : fd_.data();
+  Vec3* td = sab ? s.tau_slow.data() : td_.data();
+  team_.run(blocks(), [&](int b) {
+    for (int i = first_sphere(b); i < first_sphere(b + 1); ++i) fd[i].setZero(), td[i].setZero();
+    add_sums(dipole_sums_, b, fd, td);
+    if (sab) return;
+    for (int body = block_body_[b]; body < block_body_[b + 1]; ++body) {
+      s.f_slow[body].setZero(), s.tau_slow[body].setZero();
+      for (int i = body * m.spheres_per_body; i < (body + 1) * m.spheres_per_body; ++i) {
+        s.f_slow[body] += fd[i];
+        s.tau_slow[body] += td[i] + (x[i] - s.x[body]).cross(fd[i]);
+      }
+    }
+  });
+}
+
+std::string Engine::forces(double dt, StageTimes& times, bool dipoles_due, double kick_dt) {
+  const Model& m = *model_;
+  State& s = st_;
+  double moved2 = 0;
+  for (double d : moved2_) moved2 = std::isnan(d) || std::isnan(moved2) ? NAN : std::max(moved2, d);
+  if (auto err = rebuild_if_needed(moved2, times); !err.empty()) return err;
   auto t0 = Clock::now();
   const bool sab = m.spheres_are_bodies;
   const Vec3* x = sphere_positions(m, s);
@@ -202,45 +332,78 @@ std::string Engine::compute_forces(double dt, StageTimes& times) {
   const Vec3* w = sab ? s.w.data() : s.ws.data();
   Vec3* f = sab ? s.f.data() : s.fs.data();
   Vec3* t = sab ? s.tau.data() : s.ts.data();
-  const int n = m.n_spheres;
-  for (int i = 0; i < n; ++i) f[i].setZero(), t[i].setZero();
-  ForceStats st;
 
   // The forces of a step, each an evaluator handed to its loop: a new one is registered here
-  // (docs/extending.md). First the pair forces over their neighbour lists...
-  ContactPairs contacts{m, s.neighbours, v, w, dt, st};
-  pair_loop(s.neighbours, x, n, contacts, f, t, st.e_elastic);
+  // (docs/extending.md). First the pair forces over their neighbour lists, each block into its
+  // own sums...
+  pair_sums(s.neighbours, contact_sums_, [&](int b) {
+    return ContactPairs{m, s.neighbours, v, w, dt, contact_sums_.stats[b]};
+  });
   times.contacts_s += seconds_since(t0);
-  if (dipoles_) {
-    const double rc2 = m.dipole_cutoff ? *m.dipole_cutoff * *m.dipole_cutoff
-                                       : std::numeric_limits<double>::infinity();
-    DipolePairs dipoles{s.ms.data(), rc2};
-    pair_loop(s.dipole_neighbours, x, n, dipoles, f, t, st.e_dipolar);
+  if (dipoles_due) {
+    dipole_forces();
+    times.dipoles_s += seconds_since(t0);
   }
-  times.dipoles_s += seconds_since(t0);
-  // ... and the one-body forces on spheres.
-  WallContacts walls{m, x, v, w, s.lid_z, s.lid_vz, s.wall_history.data(), s.wall_touching.data(), dt, st};
-  one_body_loop(n, walls, f, t, st.e_elastic);
-  times.walls_s += seconds_since(t0);
-  if (field_on_) {
-    FieldTorques field{s.ms.data(), m.field};
-    one_body_loop(n, field, f, t, st.e_zeeman);
-  }
-  times.field_s += seconds_since(t0);
 
-  // Sphere forces summed into their bodies (Box2D bodies owning shapes)...
-  if (!sab) {
-    for (int b = 0; b < m.n_bodies; ++b) s.f[b].setZero(), s.tau[b].setZero();
-    for (int i = 0; i < n; ++i) {
-      const int b = m.sphere_body[i];
-      s.f[b] += f[i];
-      s.tau[b] += t[i] + (x[i] - s.x[b]).cross(f[i]);
+  // ... then, per block, the pair sums added up, the one-body forces on spheres, the sums
+  // into bodies (Box2D bodies owning shapes), gravity, and the closing half-kick.
+  team_.run(blocks(), [&](int b) {
+    const int begin = first_sphere(b), end = first_sphere(b + 1);
+    auto c0 = Clock::now();
+    for (int i = begin; i < end; ++i) f[i].setZero(), t[i].setZero();
+    add_sums(contact_sums_, b, f, t);
+    auto c1 = Clock::now();
+    wall_stats_[b] = ForceStats{};
+    wall_energy_[b] = zeeman_energy_[b] = 0;
+    WallContacts walls{m, x, v, w, s.lid_z, s.lid_vz, s.wall_history.data(), s.wall_touching.data(), dt, wall_stats_[b]};
+    one_body_loop(begin, end, walls, f, t, wall_energy_[b]);
+    auto c2 = Clock::now();
+    if (field_on_) {
+      FieldTorques field{s.ms.data(), m.field};
+      one_body_loop(begin, end, field, f, t, zeeman_energy_[b]);
     }
+    for (int body = block_body_[b]; body < block_body_[b + 1]; ++body) {
+      if (!sab) {
+        s.f[body].setZero(), s.tau[body].setZero();
+        for (int i = body * m.spheres_per_body; i < (body + 1) * m.spheres_per_body; ++i) {
+          s.f[body] += f[i];
+          s.tau[body] += t[i] + (x[i] - s.x[body]).cross(f[i]);
+        }
+      }
+      s.f[body] += m.body_mass[body] * gravity_;
+      if (kick_dt > 0) kick(body, 0.5 * kick_dt, dipoles_due);
+    }
+    auto c3 = Clock::now();
+    block_s_[b] = {std::chrono::duration<double>(c1 - c0).count(), std::chrono::duration<double>(c2 - c1).count(),
+                   std::chrono::duration<double>(c3 - c2).count()};
+  });
+  // The phase's time shared among contacts (their sums), walls, and field, gravity and the
+  // kick, by the thread time each took.
+  const double phase = seconds_since(t0);
+  double part[3] = {0, 0, 0};
+  for (const auto& bs : block_s_)
+    for (int k = 0; k < 3; ++k) part[k] += bs[k];
+  const double whole = part[0] + part[1] + part[2];
+  if (whole > 0) {
+    times.contacts_s += phase * part[0] / whole;
+    times.walls_s += phase * part[1] / whole;
+    times.field_s += phase * part[2] / whole;
   }
-  times.integrate_s += seconds_since(t0);
-  // ... then gravity on the bodies.
-  for (int b = 0; b < m.n_bodies; ++b) s.f[b] += m.body_mass[b] * m.gravity;
-  times.field_s += seconds_since(t0);
+
+  // The figures in block order: contacts, then walls, as one loop over all would find them.
+  ForceStats st;
+  if (!dipoles_due) st.e_dipolar = s.stats.e_dipolar;  // of the last dipole evaluation
+  else st.e_dipolar = 0;
+  auto merge = [&st](const ForceStats& b, double energy) {
+    st.e_elastic += energy;
+    st.contacts += b.contacts, st.sliding += b.sliding;
+    if (b.max_overlap > st.max_overlap) st.max_overlap = b.max_overlap, st.worst_i = b.worst_i, st.worst_j = b.worst_j;
+  };
+  for (int b = 0; b < blocks(); ++b) merge(contact_sums_.stats[b], contact_sums_.energy[b]);
+  for (int b = 0; b < blocks(); ++b) merge(wall_stats_[b], wall_energy_[b]);
+  if (dipoles_due)
+    for (double e : dipole_sums_.energy) st.e_dipolar += e;
+  for (double e : zeeman_energy_) st.e_zeeman += e;
   s.stats = st;
 
   if (st.max_overlap > m.max_overlap) {
@@ -262,42 +425,49 @@ std::string Engine::step(double dt, StageTimes& times) {
   State& s = st_;
   auto t0 = Clock::now();
   const double half = 0.5 * dt;
-  for (int b = 0; b < m.n_bodies; ++b) {
-    s.v[b] += (half * inv_mass_[b]) * s.f[b];
-    s.x[b] += dt * s.v[b];
-  }
-  if (m.spheres_are_bodies) {
-    for (int b = 0; b < m.n_bodies; ++b) {
-      s.w[b] += (half * inv_inertia_[b].x()) * s.tau[b];
-      s.q[b] = rotate(s.q[b], s.w[b], dt);
+  const int k = std::max(1, m.dipole_every);
+  const bool cycle_starts = dipoles_ && s.step % k == 0, cycle_ends = dipoles_ && (s.step + 1) % k == 0;
+  const bool sync = !m.spheres_are_bodies || dipoles_ || field_on_;
+  team_.run(blocks(), [&](int blk) {
+    for (int b = block_body_[blk]; b < block_body_[blk + 1]; ++b) {
+      kick(b, half, cycle_starts);
+      s.x[b] += dt * s.v[b];
+      if (m.spheres_are_bodies) {
+        s.q[b] = rotate(s.q[b], s.w[b], dt);
+      } else {
+        free_rotation(s.q[b], s.lb[b], inv_inertia_[b], dt);
+        s.w[b] = s.q[b] * inv_inertia_[b].cwiseProduct(s.lb[b]);
+      }
     }
-  } else {
-    for (int b = 0; b < m.n_bodies; ++b) {
-      s.lb[b] += half * (s.q[b].conjugate() * s.tau[b]);
-      free_rotation(s.q[b], s.lb[b], inv_inertia_[b], dt);
-      s.w[b] = s.q[b] * inv_inertia_[b].cwiseProduct(s.lb[b]);
+    for (int i = first_sphere(blk); sync && i < first_sphere(blk + 1); ++i) {
+      const int b = m.sphere_body[i];
+      if (!m.spheres_are_bodies) {
+        const Vec3 off = s.q[b] * m.sphere_offset[i];
+        s.xs[i] = s.x[b] + off;
+        s.vs[i] = s.v[b] + s.w[b].cross(off);
+        s.ws[i] = s.w[b];
+      }
+      s.ms[i] = (m.sphere_moment[i] * s.moment_sign[b]) * (s.q[b] * m.easy_axis_body);
     }
-  }
+    // How far the spheres have moved since the lists were built.
+    double d2 = 0;
+    const NeighbourList& l = s.neighbours;
+    if (l.x_ref.size() == static_cast<size_t>(m.n_spheres)) {
+      const Vec3* x = sphere_positions(m, s);
+      for (int i = first_sphere(blk); i < first_sphere(blk + 1); ++i) {
+        const double e = (x[i] - l.x_ref[i]).squaredNorm();
+        d2 = std::isnan(e) || std::isnan(d2) ? NAN : std::max(d2, e);  // NaN forces a rebuild, which reports it
+      }
+    }
+    moved2_[blk] = d2;
+  });
   s.lid_z += dt * s.lid_vz;
-  if (!m.spheres_are_bodies || dipoles_ || field_on_) sync_spheres();
   times.integrate_s += seconds_since(t0);
 
-  if (auto err = compute_forces(dt, times); !err.empty()) return err;
-
-  t0 = Clock::now();
-  for (int b = 0; b < m.n_bodies; ++b) {
-    s.v[b] += (half * inv_mass_[b]) * s.f[b];
-    if (m.spheres_are_bodies) {
-      s.w[b] += (half * inv_inertia_[b].x()) * s.tau[b];
-    } else {
-      s.lb[b] += half * (s.q[b].conjugate() * s.tau[b]);
-      s.w[b] = s.q[b] * inv_inertia_[b].cwiseProduct(s.lb[b]);
-    }
-  }
+  if (auto err = forces(dt, times, cycle_ends, dt); !err.empty()) return err;
   s.time += dt;
   ++s.step;
   ++times.steps;
-  times.integrate_s += seconds_since(t0);
   return {};
 }
 

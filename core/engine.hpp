@@ -3,6 +3,7 @@
 // core/evaluators.hpp, the figures of a state core/observables.hpp.
 #pragma once
 
+#include <array>
 #include <cstdint>
 #include <string>
 #include <vector>
@@ -10,6 +11,7 @@
 #include "model.hpp"
 #include "neighbour_grid.hpp"
 #include "records.hpp"
+#include "thread_team.hpp"
 
 namespace magalign {
 
@@ -28,8 +30,11 @@ struct State {
   std::vector<Quat> q;      // (n_bodies) body-to-world rotation
   std::vector<Vec3> w;      // (n_bodies x 3) angular velocity, rad/s
   std::vector<Vec3> lb;     // (n_bodies x 3) clumps: angular momentum in the body frame, kg m^2/s (empty for spheres)
-  std::vector<Vec3> f;      // (n_bodies x 3) force of the last evaluation, N
-  std::vector<Vec3> tau;    // (n_bodies x 3) torque about the centre of mass, N m
+  std::vector<Vec3> f;      // (n_bodies x 3) force of the last evaluation, N: every force but the dipoles'
+  std::vector<Vec3> tau;    // (n_bodies x 3) torque about the centre of mass, N m: likewise
+  // The dipole forces and torques of their last evaluation (stage 2; empty otherwise): with
+  // Model::dipole_every = k they act as impulses every k steps (r-RESPA, docs/model.md).
+  std::vector<Vec3> f_slow, tau_slow;  // (n_bodies x 3)
   std::vector<double> moment_sign;  // (n_bodies) +1/-1: which way along the easy axis m points
   // Spheres (empty when every body is one sphere: then the body arrays are used).
   std::vector<Vec3> xs, vs, ws, fs, ts;  // (n_spheres x 3)
@@ -52,22 +57,31 @@ inline const Vec3* sphere_positions(const Model& m, const State& s) {
 
 class Engine {
  public:
-  // dipoles: the dipole list and pair forces (stage 2); field_on: the field torque.
-  Engine(const Model& model, State state, bool dipoles, bool field_on);
+  // dipoles: the dipole list and pair forces (stage 2); field_on: the field torque; threads:
+  // how many threads share the loops (the result does not depend on it).
+  Engine(const Model& model, State state, bool dipoles, bool field_on, int threads = 1);
 
   const Model& model() const { return *model_; }
   const State& state() const { return st_; }
   State& state() { return st_; }
 
-  // One velocity-Verlet step of length dt. Returns an empty string, or why it blew up.
+  void set_threads(int threads) { team_.resize(threads); }
+  // The gravity on the bodies (the model's stage 2 gravity unless set; stage 1 sets its own).
+  void set_gravity(const Vec3& g) { gravity_ = g; }
+  int threads() const { return team_.size(); }
+
+  // One velocity-Verlet step of length dt; with dipoles, the dipole forces kick at the start
+  // and end of every cycle of Model::dipole_every steps (State::step counts them). Returns an
+  // empty string, or why it blew up.
   std::string step(double dt, StageTimes& times);
   // Refresh sphere positions, velocities and moments from the bodies (after the state was
   // changed from outside).
   void sync_spheres();
-  // Forces and torques at the current positions, the neighbour lists rebuilt first where
-  // spheres have moved too far (at the start of a stage, and within each step); dt is the
-  // stage's step, by which the tangential springs advance. Empty, or why it blew up.
-  std::string compute_forces(double dt, StageTimes& times);
+  // Forces and torques at the current positions, the dipoles' too, the neighbour lists
+  // rebuilt first where spheres have moved too far (at the start of a stage; steps do the
+  // same within); dt is the stage's step, by which the tangential springs advance. Empty, or
+  // why it blew up.
+  std::string compute_forces(double dt, StageTimes& times) { return forces(dt, times, dipoles_, 0.0); }
 
   // The figures of the state (core/observables.hpp).
   Sample observe(Stage stage) const;
@@ -77,7 +91,28 @@ class Engine {
   double max_speed() const;
 
  private:
-  std::string rebuild_if_needed(StageTimes& times);
+  // The sums of one pair loop per block of rows (core/pair_loop.hpp), over the spheres from
+  // the block's first row to its last partner; added up per sphere in block order, so that
+  // the sums never depend on which thread ran a block.
+  struct PairSums {
+    std::vector<Vec3> f, t;       // the blocks' ranges one after another
+    std::vector<size_t> at;       // (blocks + 1) where block b's range starts in f and t
+    std::vector<int> end;         // (blocks) one past block b's last partner
+    std::vector<ForceStats> stats;  // (blocks)
+    std::vector<double> energy;     // (blocks)
+  };
+
+  // forces, and with kick_dt > 0 the closing half-kick of a step of that length.
+  std::string forces(double dt, StageTimes& times, bool dipoles_due, double kick_dt);
+  std::string rebuild_if_needed(double displacement2, StageTimes& times);
+  void dipole_forces();
+  void size_sums(PairSums& sums, const NeighbourList& list) const;
+  template <class MakePair>
+  void pair_sums(const NeighbourList& list, PairSums& sums, MakePair make_pair);
+  void add_sums(const PairSums& sums, int block, Vec3* f, Vec3* t) const;
+  void kick(int body, double half, bool slow);
+  int blocks() const { return static_cast<int>(block_body_.size()) - 1; }
+  int first_sphere(int block) const { return block_body_[block] * model_->spheres_per_body; }
 
   const Model* model_;
   State st_;
@@ -85,14 +120,25 @@ class Engine {
   double contact_cutoff_, dipole_cutoff_;  // list ranges including the skin
   std::vector<double> inv_mass_;    // (n_bodies)
   std::vector<Vec3> inv_inertia_;   // (n_bodies x 3) principal, body frame
+  Vec3 gravity_;
+  ThreadTeam team_;
+  // The fixed partition of the loops: block b holds bodies block_body_[b] ... block_body_[b+1]-1
+  // and their spheres. It depends on the bed only (DESIGN §14).
+  std::vector<int> block_body_;
+  PairSums contact_sums_, dipole_sums_;
+  std::vector<Vec3> fd_, td_;          // clumps: dipole forces and torques per sphere (n_spheres x 3)
+  std::vector<ForceStats> wall_stats_;  // (blocks)
+  std::vector<double> wall_energy_, zeeman_energy_, moved2_;  // (blocks)
+  std::vector<std::array<double, 3>> block_s_;  // (blocks) thread seconds of a task's parts
+  StageTimes scratch_times_;                    // of work outside the stages' clocks
 };
 
 // Bodies at rest at x with orientations q (n_bodies each), moments along +ê, the lid at the
 // container's initial height.
 State state_at_rest(const Model& m, std::vector<Vec3> x, std::vector<Quat> q);
 
-// Renumbers the bodies in the order of a grid of one-diameter cells (z, then y, then x), so
-// that neighbours sit close in memory; a body's spheres move with it.
+// Renumbers the bodies in the order of a grid of one-diameter cells, the bed's longest axis
+// slowest, so that neighbours sit close in memory; a body's spheres move with it.
 void sort_spatially(const Model& m, State& s);
 
 // A uniformly random rotation from three uniforms in [0, 1) (Shoemake).

@@ -61,10 +61,18 @@ struct Model {
   double contact_radius = 0, contact_mass = 0;
   // Duration of the shortest Hertz impact (particle-particle or wall) at relative speed v.
   double shortest_contact_time(double v) const;
+  // Duration of the Hertz impact (particle-particle or wall, whichever is shorter) that
+  // reaches this overlap, at the speed v of (2/5) k_n sqrt(R_eff) delta^(5/2) = m_eff v^2 / 2.
+  double overlap_contact_time(double overlap) const;
 
   HertzContact::Params contact;       // particle-particle
   HertzContact::Params wall_contact;  // particle-wall (wall friction)
-  Vec3 gravity{0, 0, 0};              // m/s^2
+  Vec3 gravity{0, 0, 0};              // m/s^2 (stage 2)
+  // Stage 1 settles the bed under gravity times gravity_scale, then unloads it to gravity in
+  // unload_time (geometrically, so that every decade of load takes as long).
+  double gravity_scale = 1, unload_time = 0;
+  // The gravity unload_elapsed after the unloading began (< 0: not yet).
+  Vec3 settling_gravity(double unload_elapsed) const;
 
   // Container [0, side] x [0, side] x [0, lid].
   double side = 0;
@@ -79,6 +87,8 @@ struct Model {
   double lid_schedule(double lid_z) const;
   // Longest stage 1 expected, s: the lid's travel at its two speeds plus settle_max_time.
   double packing_time_estimate = 0;
+  // Both scaled with the settling gravity: by sqrt(gravity_scale), its speed scale sqrt(g d),
+  // and by its inverse, its time scale sqrt(d / g).
   double settle_rms_speed = 0, settle_max_time = 0;
   // Stage 1 dt: fixed if the spec sets it, else adapted every few steps so that an impact at
   // twice the current top speed lasts packing_impact_steps, but never above dt_packing (the
@@ -102,6 +112,7 @@ struct Model {
 
   double skin = 0;
   double max_overlap = 0;
+  int dipole_every = 1;  // stage 2 steps per dipole evaluation (r-RESPA)
   int histogram_bins = 20;
   std::uint64_t seed = 1;
 };

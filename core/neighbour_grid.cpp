@@ -7,6 +7,13 @@ namespace magalign {
 
 void build_neighbours(NeighbourList& list, const Vec3* x, int n, const std::vector<int>& body,
                       double cutoff, const Vec3& lo, const Vec3& hi) {
+  ThreadTeam one;
+  build_neighbours(list, x, n, body, cutoff, lo, hi, one, {0, n});
+}
+
+void build_neighbours(NeighbourList& list, const Vec3* x, int n, const std::vector<int>& body,
+                      double cutoff, const Vec3& lo, const Vec3& hi, ThreadTeam& team,
+                      const std::vector<int>& row_start) {
   // Cells at least `cutoff` wide, so all partners are in the 27 surrounding cells.
   // A sparse box would need far more cells than spheres: widen the cells so that there
   // are at most about two per sphere (the list is the same, only the search is wider).
@@ -46,34 +53,44 @@ void build_neighbours(NeighbourList& list, const Vec3* x, int n, const std::vect
   std::swap(old.touching, list.touching);
   const bool have_old = static_cast<int>(old.start.size()) == n + 1;
 
+  // Each block's rows into a list of its own, then the blocks one after another.
+  const int blocks = static_cast<int>(row_start.size()) - 1;
+  std::vector<std::vector<int>> partners(blocks);
   list.start.assign(n + 1, 0);
-  list.j.clear();
-  list.history.clear();
-  list.touching.clear();
   const double rc2 = cutoff * cutoff;
-  for (int i = 0; i < n; ++i) {
-    const int cx = coord(x[i], 0), cy = coord(x[i], 1), cz = coord(x[i], 2);
-    const int begin = static_cast<int>(list.j.size());
-    for (int z = std::max(cz - 1, 0); z <= std::min(cz + 1, dims[2] - 1); ++z)
-      for (int y = std::max(cy - 1, 0); y <= std::min(cy + 1, dims[1] - 1); ++y)
-        for (int xx = std::max(cx - 1, 0); xx <= std::min(cx + 1, dims[0] - 1); ++xx) {
-          const int c = (z * dims[1] + y) * dims[0] + xx;
-          for (int k = cell_start[c]; k < cell_start[c + 1]; ++k) {
-            const int jj = cell_items[k];
-            if (jj <= i || body[jj] == body[i]) continue;
-            if ((x[i] - x[jj]).squaredNorm() < rc2) list.j.push_back(jj);
+  team.run(blocks, [&](int blk) {
+    std::vector<int>& js = partners[blk];
+    for (int i = row_start[blk]; i < row_start[blk + 1]; ++i) {
+      const int cx = coord(x[i], 0), cy = coord(x[i], 1), cz = coord(x[i], 2);
+      const auto begin = js.size();
+      for (int z = std::max(cz - 1, 0); z <= std::min(cz + 1, dims[2] - 1); ++z)
+        for (int y = std::max(cy - 1, 0); y <= std::min(cy + 1, dims[1] - 1); ++y)
+          for (int xx = std::max(cx - 1, 0); xx <= std::min(cx + 1, dims[0] - 1); ++xx) {
+            const int c = (z * dims[1] + y) * dims[0] + xx;
+            for (int k = cell_start[c]; k < cell_start[c + 1]; ++k) {
+              const int jj = cell_items[k];
+              if (jj <= i || body[jj] == body[i]) continue;
+              if ((x[i] - x[jj]).squaredNorm() < rc2) js.push_back(jj);
+            }
           }
-        }
-    // Ascending partners: a cache-friendly order that does not depend on the grid.
-    std::sort(list.j.begin() + begin, list.j.end());
-    list.start[i + 1] = static_cast<int>(list.j.size());
-  }
+      // Ascending partners: a cache-friendly order that does not depend on the grid.
+      std::sort(js.begin() + begin, js.end());
+      list.start[i + 1] = static_cast<int>(js.size() - begin);
+    }
+  });
+  for (int i = 0; i < n; ++i) list.start[i + 1] += list.start[i];
+  list.j.resize(list.start[n]);
+  const bool carry = have_old && list.keeps_history && old.touching.size() == old.j.size();
   if (list.keeps_history) {
     list.history.assign(list.j.size(), Vec3::Zero());
     list.touching.assign(list.j.size(), 0);
+  } else {
+    list.history.clear(), list.touching.clear();
   }
-  if (have_old && list.keeps_history && old.touching.size() == old.j.size()) {
-    for (int i = 0; i < n; ++i) {
+  team.run(blocks, [&](int blk) {
+    std::copy(partners[blk].begin(), partners[blk].end(), list.j.begin() + list.start[row_start[blk]]);
+    if (!carry) return;
+    for (int i = row_start[blk]; i < row_start[blk + 1]; ++i) {
       int k = list.start[i];
       const int k_end = list.start[i + 1];
       for (int o = old.start[i]; o < old.start[i + 1]; ++o) {
@@ -86,7 +103,7 @@ void build_neighbours(NeighbourList& list, const Vec3* x, int n, const std::vect
         }
       }
     }
-  }
+  });
   list.x_ref.assign(x, x + n);
   list.cutoff = cutoff;
   ++list.builds;

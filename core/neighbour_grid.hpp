@@ -6,6 +6,7 @@
 #include <cstdint>
 #include <vector>
 
+#include "thread_team.hpp"
 #include "vec.hpp"
 
 namespace magalign {
@@ -24,7 +25,13 @@ struct NeighbourList {
 };
 
 // Rebuilds `list` for positions x (n spheres) inside the box [lo, hi] (spheres slightly
-// outside are binned at the edge), keeping history for pairs that were touching.
+// outside are binned at the edge), keeping history for pairs that were touching. The rows
+// are built in blocks (row_start: (blocks + 1) first rows, 0 ... n) on the team's threads;
+// the list does not depend on either.
+void build_neighbours(NeighbourList& list, const Vec3* x, int n, const std::vector<int>& body,
+                      double cutoff, const Vec3& lo, const Vec3& hi, ThreadTeam& team,
+                      const std::vector<int>& row_start);
+// The same on this thread, in one block.
 void build_neighbours(NeighbourList& list, const Vec3* x, int n, const std::vector<int>& body,
                       double cutoff, const Vec3& lo, const Vec3& hi);
 

@@ -45,24 +45,27 @@ struct PairBatch {
 
 // Adds each pair's contributions in list order, i's own sum last for each i, so that the
 // result does not depend on the batch size or on how an evaluator vectorises (pair_loop.cpp).
-void accumulate_pairs(const PairBatch& b, Vec3& fi, Vec3& ti, Vec3* f, Vec3* t, double& energy);
+// f and t hold the spheres from `base` on.
+void accumulate_pairs(const PairBatch& b, Vec3& fi, Vec3& ti, Vec3* f, Vec3* t, int base, double& energy);
 
 template <class Pair>
-void flush_pairs(Pair& pair, PairBatch& b, int i, Vec3& fi, Vec3& ti, Vec3* f, Vec3* t, double& energy) {
+void flush_pairs(Pair& pair, PairBatch& b, int i, Vec3& fi, Vec3& ti, Vec3* f, Vec3* t, int base, double& energy) {
   pair.evaluate(i, b);
-  accumulate_pairs(b, fi, ti, f, t, energy);
+  accumulate_pairs(b, fi, ti, f, t, base, energy);
 }
 
-// Forces and torques of every interacting pair of `list` (n spheres at x) added to f and t
-// (n x 3 each), their energies to `energy`.
+// Forces and torques of every interacting pair of `list` owned by the spheres begin ... end-1
+// (positions x) added to f and t, which hold the spheres from `base` on (base <= begin, and
+// past the last partner), their energies to `energy`. The engine runs blocks of rows on
+// threads, each into sums of its own.
 template <class Pair>
-void pair_loop(const NeighbourList& list, const Vec3* x, int n, Pair& pair, Vec3* f, Vec3* t,
-               double& energy) {
+void pair_loop(const NeighbourList& list, const Vec3* x, int begin, int end, Pair& pair, Vec3* f, Vec3* t,
+               int base, double& energy) {
   PairBatch b;
   const int* start = list.start.data();
   const int* partner = list.j.data();
   const Vec3* q = pair.partner_vector;
-  for (int i = 0; i < n; ++i) {
+  for (int i = begin; i < end; ++i) {
     const Vec3 xi = x[i];
     Vec3 fi = Vec3::Zero(), ti = Vec3::Zero();
     int p = 0;  // pairs in the batch
@@ -74,11 +77,11 @@ void pair_loop(const NeighbourList& list, const Vec3* x, int n, Pair& pair, Vec3
       b.j[p] = j, b.k[p] = k;
       b.rx[p] = r.x(), b.ry[p] = r.y(), b.rz[p] = r.z(), b.r2[p] = r2;
       if (q) b.qx[p] = q[j].x(), b.qy[p] = q[j].y(), b.qz[p] = q[j].z();
-      if (++p == PairBatch::kSize) b.n = p, p = 0, flush_pairs(pair, b, i, fi, ti, f, t, energy);
+      if (++p == PairBatch::kSize) b.n = p, p = 0, flush_pairs(pair, b, i, fi, ti, f, t, base, energy);
     }
-    if (p) b.n = p, flush_pairs(pair, b, i, fi, ti, f, t, energy);
-    f[i] += fi;
-    t[i] += ti;
+    if (p) b.n = p, flush_pairs(pair, b, i, fi, ti, f, t, base, energy);
+    f[i - base] += fi;
+    t[i - base] += ti;
   }
 }
 
@@ -87,14 +90,15 @@ void pair_loop(const NeighbourList& list, const Vec3* x, int n, Pair& pair, Vec3
 //   void evaluate(int i, Vec3& f_i, Vec3& t_i, double& energy);  // adds its part for sphere i
 // The spheres it acts on are gathered a batch at a time by the cheap test alone, which then
 // runs without the stores of the evaluation in between (most spheres touch no wall).
+// Spheres begin ... end-1.
 template <class Body>
-void one_body_loop(int n, Body& body, Vec3* f, Vec3* t, double& energy) {
+void one_body_loop(int begin, int end, Body& body, Vec3* f, Vec3* t, double& energy) {
   constexpr int kSize = 64;
   int take[kSize];
-  for (int start = 0; start < n; start += kSize) {
-    const int end = std::min(n, start + kSize);
+  for (int start = begin; start < end; start += kSize) {
+    const int stop = std::min(end, start + kSize);
     int count = 0;
-    for (int i = start; i < end; ++i) {
+    for (int i = start; i < stop; ++i) {
       take[count] = i;
       count += body.acts_on(i);
     }

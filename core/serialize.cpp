@@ -58,10 +58,11 @@ auto reader(BlobReader& r) {
 
 }  // namespace
 
-static_assert(sizeof(NeighbourList) == 144 && sizeof(State) == 760, "a new State field: store it below");
+static_assert(sizeof(NeighbourList) == 144 && sizeof(State) == 808, "a new State field: store it below");
 
 void write_state(BlobWriter& w, const State& s) {
   w.array(s.x), w.array(s.v), w.array(s.q), w.array(s.w), w.array(s.f), w.array(s.tau);
+  w.array(s.f_slow), w.array(s.tau_slow);
   w.array(s.lb), w.array(s.moment_sign);
   w.array(s.wall_history), w.array(s.wall_touching);
   w.pod(s.lid_z), w.pod(s.lid_vz);
@@ -74,10 +75,11 @@ void write_state(BlobWriter& w, const State& s) {
   w.pod(s.time), w.pod(s.step);
 }
 
-State read_state(BlobReader& r) {
+State read_state(BlobReader& r, std::uint32_t version) {
   State s;
   s.x = r.array<Vec3>(), s.v = r.array<Vec3>(), s.q = r.array<Quat>(), s.w = r.array<Vec3>();
   s.f = r.array<Vec3>(), s.tau = r.array<Vec3>();
+  if (version >= 6) s.f_slow = r.array<Vec3>(), s.tau_slow = r.array<Vec3>();  // format 5: in f and tau
   s.lb = r.array<Vec3>(), s.moment_sign = r.array<double>();
   s.wall_history = r.array<Vec3>(), s.wall_touching = r.array<std::uint8_t>();
   s.lid_z = r.pod<double>(), s.lid_vz = r.pod<double>();

@@ -17,9 +17,11 @@ namespace magalign {
 
 // The format of checkpoints and packings. 2: one wall-contact mask per sphere; 3: a dipole
 // list; 4: clumps (the shape in packings, State::lb); 5: the per-stage times of the summary
-// count contacts and dipoles apart. Files of format 4 are still read (their one pairs time
-// is counted as the contacts').
-inline constexpr std::uint32_t kFormatVersion = 5;
+// count contacts and dipoles apart; 6: the dipole forces kept apart in the state
+// (State::f_slow, tau_slow). Files of formats 4 and 5 are still read (format 4's one pairs
+// time is counted as the contacts'; the dipole forces of a format 5 stage 2 state are taken
+// out of its forces again when it is resumed).
+inline constexpr std::uint32_t kFormatVersion = 6;
 inline constexpr std::uint32_t kOldestFormatVersion = 4;
 
 template <class T>
@@ -89,9 +91,8 @@ class BlobReader {
   size_t pos_ = 0;
 };
 
-// The same in formats 4 and 5.
 void write_state(BlobWriter& w, const State& s);
-State read_state(BlobReader& r);
+State read_state(BlobReader& r, std::uint32_t version = kFormatVersion);
 void write_samples(BlobWriter& w, const std::vector<Sample>& series);
 std::vector<Sample> read_samples(BlobReader& r);
 // version: of the file being read.

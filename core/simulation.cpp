@@ -19,7 +19,7 @@ using Clock = std::chrono::steady_clock;
 
 constexpr std::uint64_t kCheckpointMagic = 0x54504b43474c414dULL;  // "MALGCKPT"
 constexpr std::uint64_t kPackingMagic = 0x4b4341504c414d47ULL;     // "GMALPACK"
-constexpr int kPollSteps = 64;  // stop, progress and settle checks every this many steps
+constexpr int kPollSteps = 64;  // stop, progress and settle checks about every this many steps
 
 // A portable stream of uniforms in [0, 1): mt19937_64's sequence is fixed by the standard,
 // unlike the library distributions.
@@ -117,6 +117,7 @@ void check_sizes(const Model& m, const State& s, bool dynamics) {
   if (dynamics)
     ok = ok && s.v.size() == nb && s.w.size() == nb && s.f.size() == nb && s.tau.size() == nb &&
          s.moment_sign.size() == nb && s.lb.size() == (m.spheres_are_bodies ? 0 : nb) &&
+         (s.f_slow.empty() || s.f_slow.size() == nb) && s.tau_slow.size() == s.f_slow.size() &&
          (l.x_ref.empty() || l.x_ref.size() == ns);
   for (size_t k = 0; ok && k < l.j.size(); ++k) ok = l.j[k] >= 0 && static_cast<size_t>(l.j[k]) < ns;
   const NeighbourList& d = s.dipole_neighbours;
@@ -195,6 +196,7 @@ struct Simulation::Impl {
   std::unique_ptr<Engine> engine;
   Stage stage = Stage::packing;
   double hold_time = 0;  // stage 1: time with the lid at its final height
+  double unload_time = -1;  // stage 1: time since the settled bed began to unload (< 0: not yet)
   std::vector<Sample> series_packing, series_alignment;
   Summary summary;
   std::string packing_blob;
@@ -212,12 +214,24 @@ struct Simulation::Impl {
     summary.dt_alignment_s = model.dt_alignment;
     summary.contact_time_alignment_s = model.contact_time_alignment;
     summary.normal_damping_ratio = model.normal_damping_ratio;
-    alignment_steps = std::max(1L, std::lround(model.duration / model.dt_alignment));
+    alignment_steps = cycle_steps(model.duration);
   }
+
+  // Stage 2 counts its steps in whole cycles of dipole_every steps (the dipole forces kick at
+  // a cycle's ends), so that samples, frames, checkpoints and the end fall between cycles.
+  long cycle_steps(double interval) const {
+    const double k = std::max(1, model.dipole_every);
+    const double cycles = std::clamp(std::round(interval / (k * model.dt_alignment)), 1.0, 1e15);
+    return static_cast<long>(k * cycles);
+  }
+  long poll_steps() const { return stage == Stage::packing ? kPollSteps : cycle_steps(kPollSteps * model.dt_alignment); }
+
+  int threads = 1;
 
   void start_packing() {
     State s = place_bodies(model);
-    engine = std::make_unique<Engine>(model, std::move(s), false, false);
+    engine = std::make_unique<Engine>(model, std::move(s), false, false, threads);
+    engine->set_gravity(model.settling_gravity(unload_time));
     stage = Stage::packing;
     dt1 = packing_dt();
     failure = engine->compute_forces(dt1, summary.time_packing);
@@ -230,7 +244,10 @@ struct Simulation::Impl {
   double packing_dt() {
     if (model.dt_packing_fixed) return model.dt_packing;
     const double v = 2.0 * std::max(engine->max_speed(), model.lid_schedule(engine->state().lid_z));
-    double dt = model.dt_packing;
+    // ... and the stiffest contact now, as an impact that reaches its overlap: a bed squeezed
+    // by the lid holds overlaps far beyond those of its weight.
+    double dt = std::min(model.dt_packing, model.overlap_contact_time(engine->state().stats.max_overlap) /
+                                               model.packing_impact_steps);
     if (v > 0) {
       dt = std::min(dt, model.shortest_contact_time(v) / model.packing_impact_steps);
     }
@@ -298,11 +315,11 @@ struct Simulation::Impl {
     summary.normal_damping_ratio = keep.normal_damping_ratio;
     summary.time_alignment = {};
 
-    engine = std::make_unique<Engine>(model, std::move(s), true, model.field.norm() > 0);
+    engine = std::make_unique<Engine>(model, std::move(s), true, model.field.norm() > 0, threads);
     stage = Stage::alignment;
     packing_blob = blob;
     failure = engine->compute_forces(model.dt_alignment, summary.time_alignment);
-    sample_steps = std::max(1L, std::lround(model.sample_every / model.dt_alignment));
+    sample_steps = cycle_steps(model.sample_every);
     frame_steps = snapshot_steps();
     frame_due = true;
     record(engine->observe(Stage::alignment));
@@ -311,17 +328,17 @@ struct Simulation::Impl {
   long snapshot_steps() const {
     const double every = spec.output.snapshot_every_us ? *spec.output.snapshot_every_us * 1e-6
                                                        : model.duration / spec.output.snapshot_count;
-    return std::max(1L, std::lround(every / model.dt_alignment));
+    return cycle_steps(every);
   }
 
   // A stage 2 step that gets a frame: the k-th of snapshot_count evenly spaced ones (rounded
   // to steps, so the last is the end), or multiples of snapshot_every_us when that is set.
   bool frame_step(long step) const {
     if (spec.output.snapshot_every_us) return step % frame_steps == 0;
-    const long count = spec.output.snapshot_count;
+    const long count = spec.output.snapshot_count, cycle = std::max(1, model.dipole_every);
     const long k = std::lround(double(step) * count / alignment_steps);
     for (long c = std::max(0L, k - 1); c <= k + 1; ++c)
-      if (std::lround(double(c) * alignment_steps / count) == step) return true;
+      if (cycle * std::lround(double(c) * alignment_steps / count / cycle) == step) return true;
     return false;
   }
 
@@ -409,11 +426,18 @@ struct Simulation::Impl {
     return std::clamp((w1 * f1 + alignment_steps * f2) / (w1 + alignment_steps), 0.0, 1.0);
   }
 
+  // allowed: what the machine or the daemon gives this run; numerics.threads may take fewer.
+  void set_threads(int allowed) {
+    allowed = std::max(1, allowed);
+    threads = spec.numerics.threads > 0 ? std::min(spec.numerics.threads, allowed) : allowed;
+    if (engine && engine->threads() != threads) engine->set_threads(threads);
+  }
+
   std::string checkpoint() const {
     BlobWriter w;
     w.pod(kCheckpointMagic), w.pod(kFormatVersion);
     w.pod(model.n_bodies), w.pod(model.seed), w.pod(model.dt_packing), w.pod(model.dt_alignment);
-    w.pod(stage), w.pod(hold_time), w.pod(dt1), w.pod(next_sample_t);
+    w.pod(stage), w.pod(hold_time), w.pod(unload_time), w.pod(dt1), w.pod(next_sample_t);
     write_state(w, engine->state());
     write_samples(w, series_packing), write_samples(w, series_alignment);
     write_summary(w, summary);
@@ -427,21 +451,24 @@ Simulation::Simulation(Simulation&&) noexcept = default;
 Simulation& Simulation::operator=(Simulation&&) noexcept = default;
 Simulation::~Simulation() = default;
 
-Simulation::Simulation(const Spec& spec) : impl_(std::make_unique<Impl>(spec)) {
+Simulation::Simulation(const Spec& spec, int threads) : impl_(std::make_unique<Impl>(spec)) {
+  impl_->threads = std::max(1, threads);
   impl_->start_packing();
 }
 
-Simulation Simulation::from_packing(const Spec& spec, const std::string& blob) {
+Simulation Simulation::from_packing(const Spec& spec, const std::string& blob, int threads) {
   Simulation sim;
   sim.impl_ = std::make_unique<Impl>(spec);
+  sim.impl_->threads = std::max(1, threads);
   sim.impl_->start_alignment(blob);
   return sim;
 }
 
-Simulation Simulation::resume(const Spec& spec, const std::string& blob) {
+Simulation Simulation::resume(const Spec& spec, const std::string& blob, int threads) {
   Simulation sim;
   sim.impl_ = std::make_unique<Impl>(spec);
   Impl& I = *sim.impl_;
+  I.threads = std::max(1, threads);
   BlobReader r(blob);
   if (r.pod<std::uint64_t>() != kCheckpointMagic) throw std::invalid_argument("not a magalign checkpoint");
   const auto version = r.pod<std::uint32_t>();
@@ -453,9 +480,10 @@ Simulation Simulation::resume(const Spec& spec, const std::string& blob) {
   check_same("stage 2 time step", "alignment.dt_s", r.pod<double>(), I.model.dt_alignment);
   I.stage = r.pod<Stage>();
   I.hold_time = r.pod<double>();
+  if (version >= 6) I.unload_time = r.pod<double>();
   I.dt1 = r.pod<double>();
   I.next_sample_t = r.pod<double>();
-  State s = read_state(r);
+  State s = read_state(r, version);
   I.series_packing = read_samples(r);
   I.series_alignment = read_samples(r);
   I.summary = read_summary(r, version);
@@ -463,8 +491,9 @@ Simulation Simulation::resume(const Spec& spec, const std::string& blob) {
   if (!r.at_end()) throw std::invalid_argument("checkpoint is corrupt");
   check_sizes(I.model, s, true);
   const bool s2 = I.stage != Stage::packing;
-  I.engine = std::make_unique<Engine>(I.model, std::move(s), s2, s2 && I.model.field.norm() > 0);
-  if (s2) I.sample_steps = std::max(1L, std::lround(I.model.sample_every / I.model.dt_alignment));
+  I.engine = std::make_unique<Engine>(I.model, std::move(s), s2, s2 && I.model.field.norm() > 0, I.threads);
+  if (!s2) I.engine->set_gravity(I.model.settling_gravity(I.unload_time));
+  if (s2) I.sample_steps = I.cycle_steps(I.model.sample_every);
   if (s2) I.frame_steps = I.snapshot_steps();
   return sim;
 }
@@ -516,6 +545,10 @@ RunResult Simulation::run(const Hooks& hooks) {
     }
     const long step = e.state().step;
     if (packing && e.state().lid_z <= I.model.final_height) I.hold_time += dt;
+    if (packing && I.unload_time >= 0) {
+      I.unload_time += dt;
+      e.set_gravity(I.model.settling_gravity(I.unload_time));
+    }
     if (!packing && I.frame_step(step)) I.frame_due = true;
     if (packing ? e.state().time >= I.next_sample_t : step % I.sample_steps == 0) {
       if (packing) I.next_sample_t += I.model.packing_sample_every;
@@ -525,9 +558,15 @@ RunResult Simulation::run(const Hooks& hooks) {
       emit();
     }
     if (I.frame_due) emit();
-    if (packing && step % kPollSteps == 0 && e.state().lid_z <= I.model.final_height &&
+    const bool poll = step % I.poll_steps() == 0;
+    // Settled (or held long enough) under the settling gravity; then, if that was raised,
+    // unloaded to the real gravity (docs/model.md) before stage 1 ends.
+    if (packing && poll && I.unload_time < 0 && e.state().lid_z <= I.model.final_height &&
         (e.rms_speed() < I.model.settle_rms_speed || I.hold_time >= I.model.settle_max_time)) {
       I.summary.settled = e.rms_speed() < I.model.settle_rms_speed;
+      I.unload_time = 0;
+    }
+    if (packing && poll && I.unload_time >= I.model.unload_time) {
       I.finish_packing();
       emit();
       close_stage_clock();
@@ -539,7 +578,7 @@ RunResult Simulation::run(const Hooks& hooks) {
       if (!I.failure.empty()) return fail(I.failure + " (alignment step 0)", 0);
       continue;
     }
-    if (packing && step % kPollSteps == 0) I.dt1 = I.packing_dt();
+    if (packing && poll) I.dt1 = I.packing_dt();
     if (!packing) {
       const bool plateau = step % I.sample_steps == 0 && I.plateau_reached();
       if (plateau || step >= I.alignment_steps) {
@@ -551,7 +590,8 @@ RunResult Simulation::run(const Hooks& hooks) {
         break;
       }
     }
-    if (step % kPollSteps == 0) {
+    if (poll) {
+      if (hooks.threads) I.set_threads(hooks.threads());
       const auto now = Clock::now();
       if (hooks.on_progress &&
           std::chrono::duration<double>(now - last_progress).count() >= hooks.progress_every_s) {
@@ -581,6 +621,8 @@ RunResult Simulation::run(const Hooks& hooks) {
 }
 
 std::string Simulation::checkpoint() const { return impl_->checkpoint(); }
+void Simulation::set_threads(int threads) { impl_->set_threads(threads); }
+int Simulation::threads() const { return impl_->threads; }
 Frame Simulation::packing_frame(const std::string& blob) {
   const PackedBed p = read_packing(blob);
   Frame f;

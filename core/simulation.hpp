@@ -20,6 +20,7 @@ struct Hooks {
   std::function<void(const std::string&)> on_packing;    // packing blob, once stage 1 ends
   std::function<void(const std::string&)> on_checkpoint; // every checkpoint_every_s of wall time
   std::function<void(const Frame&)> on_frame;            // stage 2 start, every snapshot interval, end
+  std::function<int()> threads;                          // polled: how many threads the run may use now
   double progress_every_s = 0.25;
   double checkpoint_every_s = 0;  // 0: never
 };
@@ -28,13 +29,15 @@ class Engine;  // core/engine.hpp
 
 class Simulation {
  public:
+  // threads: how many threads the engine's loops may share (numerics.threads may take fewer);
+  // the result does not depend on it.
   // Stage 1 from a random sparse placement (seeded).
-  explicit Simulation(const Spec& spec);
+  explicit Simulation(const Spec& spec, int threads = 1);
   // Stage 2 from a packing blob; throws std::invalid_argument naming the spec key that
   // does not match the packing (particles.*, container.*, packing.filling_density_g_cm3).
-  static Simulation from_packing(const Spec& spec, const std::string& packing_blob);
+  static Simulation from_packing(const Spec& spec, const std::string& packing_blob, int threads = 1);
   // The exact state of a checkpoint; the continued run equals an uninterrupted one.
-  static Simulation resume(const Spec& spec, const std::string& checkpoint_blob);
+  static Simulation resume(const Spec& spec, const std::string& checkpoint_blob, int threads = 1);
 
   Simulation(Simulation&&) noexcept;
   Simulation& operator=(Simulation&&) noexcept;
@@ -45,6 +48,8 @@ class Simulation {
   RunResult run(const Hooks& hooks = {});
 
   std::string checkpoint() const;
+  void set_threads(int threads);  // as the constructors' threads; between steps
+  int threads() const;            // in use
   std::string packing() const;  // only valid once stage 1 has ended
   Frame frame() const;          // the bed as it is now
   // The bed of a packing blob, without a spec: easy axes as packed (no moments yet: their

@@ -1,6 +1,7 @@
 #include "run_driver.hpp"
 
 #include "result_files.hpp"
+#include "thread_team.hpp"
 
 namespace magalign {
 
@@ -65,6 +66,8 @@ RunOutcome drive_run(OpenedRun& run, RunSink& sink, const RunOptions& options) {
   Hooks hooks;
   hooks.progress_every_s = options.progress_every_s;
   hooks.checkpoint_every_s = options.checkpoint_every_s;
+  hooks.threads = options.threads ? options.threads : [] { return machine_threads(); };
+  sim.set_threads(hooks.threads());
   hooks.stop_requested = [&] {
     bool stop = sink_error != nullptr;
     guarded([&] { stop = stop || sink.stop_requested(); });

@@ -100,6 +100,9 @@ class RunSink {
 struct RunOptions {
   double progress_every_s = 0.25;
   double checkpoint_every_s = 0;  // 0: only when cancelled
+  // How many threads the run may use now, asked again as it runs (the daemon shares its cores
+  // among the running jobs); unset: one per core. numerics.threads, if set, takes fewer.
+  std::function<int()> threads;
 };
 
 // "alignment step 1234", for notes and messages.

@@ -352,11 +352,13 @@ void read_container(Reader& r, const json& j, ContainerSpec& s) {
 
 void read_packing(Reader& r, const json& j, PackingSpec& s) {
   const std::string p = "/packing";
-  if (!r.object(j, p, {"filling_density_g_cm3", "gravity_m_s2", "lid_speed_m_s", "lid_slow_speed_m_s",
+  if (!r.object(j, p, {"filling_density_g_cm3", "gravity_m_s2", "gravity_scale", "unload_us", "lid_speed_m_s", "lid_slow_speed_m_s",
                        "slow_zone_d", "settle_rms_speed_m_s", "settle_max_us", "impact_steps", "dt_s"}))
     return;
   r.number(j, p, "filling_density_g_cm3", s.filling_density_g_cm3, positive());
   r.number(j, p, "gravity_m_s2", s.gravity_m_s2, closed(0, 1000));
+  r.number(j, p, "gravity_scale", s.gravity_scale, closed(1, 1e5));
+  r.number(j, p, "unload_us", s.unload_us, closed(0, 1e3));
   r.number(j, p, "lid_speed_m_s", s.lid_speed_m_s, left_open(0, 100));
   // The bound depends on lid_speed_m_s: checked in cross_check once both are known.
   r.number(j, p, "lid_slow_speed_m_s", s.lid_slow_speed_m_s, left_open(0, 100));
@@ -388,10 +390,13 @@ void read_alignment(Reader& r, const json& j, AlignmentSpec& s) {
 
 void read_numerics(Reader& r, const json& j, NumericsSpec& s) {
   const std::string p = "/numerics";
-  if (!r.object(j, p, {"skin_d", "contact_steps", "max_overlap_d"})) return;
+  if (!r.object(j, p, {"skin_d", "contact_steps", "max_overlap_d", "dipole_every", "threads"})) return;
   r.number(j, p, "skin_d", s.skin_d, left_open(0, 1));
   r.number(j, p, "contact_steps", s.contact_steps, closed(5, 1000));
   r.number(j, p, "max_overlap_d", s.max_overlap_d, left_open(0, 0.5));
+  r.integer(j, p, "dipole_every", s.dipole_every, 1, 1000);
+  if (auto v = j.find("threads"); v != j.end() && *v == "auto") s.threads = 0;
+  else r.integer(j, p, "threads", s.threads, 1, kMaxThreads);
 }
 
 void read_output(Reader& r, const json& j, OutputSpec& s) {
@@ -599,6 +604,8 @@ json spec_to_json(const Spec& s) {
   j["packing"] = {
       {"filling_density_g_cm3", s.packing.filling_density_g_cm3},
       {"gravity_m_s2", s.packing.gravity_m_s2},
+      {"gravity_scale", s.packing.gravity_scale},
+      {"unload_us", s.packing.unload_us},
       {"lid_speed_m_s", s.packing.lid_speed_m_s},
       {"lid_slow_speed_m_s", s.packing.lid_slow_speed_m_s},
       {"slow_zone_d", s.packing.slow_zone_d},
@@ -622,6 +629,8 @@ json spec_to_json(const Spec& s) {
       {"skin_d", s.numerics.skin_d},
       {"contact_steps", s.numerics.contact_steps},
       {"max_overlap_d", s.numerics.max_overlap_d},
+      {"dipole_every", s.numerics.dipole_every},
+      {"threads", s.numerics.threads ? json(s.numerics.threads) : json("auto")},
   };
   j["output"] = {
       {"sample_every_us", s.output.sample_every_us},

@@ -73,6 +73,8 @@ SpecIssue locate(const SpecIssue& issue, const std::vector<SweepAxis>& axes, con
 std::string packing_key(const Spec& spec) {
   json j = spec_to_json(spec);
   for (const char* stage2 : {"name", "alignment", "output"}) j.erase(stage2);
+  // Stage 2's multiple time stepping, and the threads, which change no bit.
+  for (const char* key : {"dipole_every", "threads"}) j["numerics"].erase(key);
   return j.dump();
 }
 

@@ -11,6 +11,7 @@
 #include "result_folder.hpp"
 #include "run_driver.hpp"
 #include "spec_json.hpp"
+#include "thread_team.hpp"
 
 namespace magalign {
 
@@ -30,8 +31,9 @@ class PointSink : public FolderSink {
   const std::function<bool()>& stop_;
 };
 
+// jobs: how many points run at once; they share the machine's cores.
 SweepPointResult run_point(const SweepRequest& sweep, const fs::path& out, std::size_t i,
-                           const std::function<bool()>& stop) {
+                           const std::function<bool()>& stop, int jobs) {
   using State = SweepPointResult::State;
   const SweepPoint& p = sweep.points[i];
   const ResultFolder folder(sweep_point_folder(out, i));
@@ -59,7 +61,9 @@ SweepPointResult run_point(const SweepRequest& sweep, const fs::path& out, std::
               : run.kind == StartKind::from_packing ? "from the packing of point " + std::to_string(*p.packing_from)
                                                     : "packed";
       PointSink sink(folder, p.spec, stop);
-      const RunOutcome o = drive_run(run, sink);
+      RunOptions options;
+      options.threads = [jobs] { return std::max(1, machine_threads() / jobs); };
+      const RunOutcome o = drive_run(run, sink, options);
       r.state = o.result.status == RunStatus::completed ? State::succeeded
                 : o.result.status == RunStatus::failed  ? State::failed
                                                         : State::interrupted;
@@ -111,7 +115,7 @@ SweepFolderResult run_sweep_in_folder(const SweepRequest& sweep, const fs::path&
       pool.emplace_back([&] {
         for (std::size_t k; (k = next++) < todo.size() && !stopped();) {
           const std::size_t i = todo[k];
-          result.points[i] = run_point(sweep, out, i, options.stop_requested);
+          result.points[i] = run_point(sweep, out, i, options.stop_requested, options.threads);
           const std::size_t count = ++done;
           std::lock_guard lock(report);
           if (options.on_point) options.on_point(i, count, result.points[i]);

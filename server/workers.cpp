@@ -9,6 +9,7 @@
 #include "run_driver.hpp"
 #include "spec_json.hpp"
 #include "store_sink.hpp"
+#include "thread_team.hpp"
 
 namespace magalign {
 
@@ -173,6 +174,7 @@ void WorkerPool::execute(const JobRecord& job, const std::shared_ptr<std::atomic
   RunOptions options;
   options.progress_every_s = options_.progress_every_s;
   options.checkpoint_every_s = options_.checkpoint_every_s;
+  options.threads = [this] { return std::max(1, machine_threads() / std::max(1, busy())); };
   drive_run(*run, sink, options);
 }
 

@@ -8,6 +8,8 @@
 #include <cstdio>
 #include <numbers>
 #include <random>
+#include <string>
+#include <tuple>
 #include <vector>
 
 #include "model.hpp"
@@ -165,27 +167,30 @@ DriftRun energy_drift(const Model& m, double dt, double duration, bool field) {
   const double e0 = total_energy(e);
   DriftRun r{0, e0, 0};
   const long steps = std::lround(duration / dt);
+  const long cycle = std::max(1, m.dipole_every);
   for (long k = 0; k < steps; ++k) {
     const std::string err = e.step(dt, times);
     if (!err.empty()) {
       ADD_FAILURE() << err;
       break;
     }
-    r.max_dev = std::max(r.max_dev, std::abs(total_energy(e) - e0));
+    // Between cycles the dipole energy is that of the positions now.
+    if (e.state().step % cycle == 0) r.max_dev = std::max(r.max_dev, std::abs(total_energy(e) - e0));
     r.contact_steps += e.state().stats.contacts > 0;
   }
   return r;
 }
 
 // No friction, no damping, all dipole pairs (no cutoff discontinuity): the scheme is second
-// order, so the largest energy error over a fixed time shrinks ~4x per halving of dt. (Over
-// seeds 1-8 the ratios at these steps lie in 3.5 .. 5.2: single worst impacts dominate the
-// maximum, so the band is wide.)
-class EngineEnergy : public ::testing::TestWithParam<bool> {};
+// order, so the largest energy error over a fixed time shrinks ~4x per halving of dt; with
+// the dipoles every 10 steps (r-RESPA) as well. (Over seeds 1-8 the ratios at these steps lie
+// in 3.5 .. 5.2: single worst impacts dominate the maximum, so the band is wide.)
+class EngineEnergy : public ::testing::TestWithParam<std::tuple<bool, int>> {};
 
 TEST_P(EngineEnergy, ErrorShrinksFourfoldWhenDtHalves) {
-  const bool field = GetParam();
+  const auto [field, every] = GetParam();
   Model m = free_space_model(8);
+  m.dipole_every = every;
   m.contact.mu = 0, m.contact.kt = 0, m.contact.gamma_n = 0, m.contact.gamma_t = 0;
   m.dipole_cutoff = std::nullopt;
   m.field = Vec3(0, 0, field ? 0.05 : 0.0);
@@ -208,8 +213,12 @@ TEST_P(EngineEnergy, ErrorShrinksFourfoldWhenDtHalves) {
   }
 }
 
-INSTANTIATE_TEST_SUITE_P(Field, EngineEnergy, ::testing::Values(false, true),
-                         [](const auto& info) { return info.param ? "FieldOn" : "FieldOff"; });
+INSTANTIATE_TEST_SUITE_P(Field, EngineEnergy,
+                         ::testing::Combine(::testing::Values(false, true), ::testing::Values(1, 10)),
+                         [](const auto& info) {
+                           return std::string(std::get<0>(info.param) ? "FieldOn" : "FieldOff") + "_dipoles_every_" +
+                                  std::to_string(std::get<1>(info.param));
+                         });
 
 // One free sphere whose moment starts 2 degrees off the field: a pendulum of angular
 // frequency sqrt(|m| B / I) (SPEC §4 note).

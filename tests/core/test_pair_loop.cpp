@@ -53,7 +53,7 @@ TEST(PairLoop, EveryInteractingPairOnceWithNewtonsThirdLaw) {
   SpringPairs pair{2.0, 100.0, q.data()};
   std::vector<Vec3> f(n, Vec3::Zero()), t(n, Vec3::Zero());
   double energy = 0;
-  pair_loop(list, x.data(), n, pair, f.data(), t.data(), energy);
+  pair_loop(list, x.data(), 0, n, pair, f.data(), t.data(), 0, energy);
 
   // The same sums pair by pair.
   std::vector<Vec3> fw(n, Vec3::Zero()), tw(n, Vec3::Zero());
@@ -101,7 +101,7 @@ TEST(OneBodyLoop, OnlyWhereTheEvaluatorActs) {
   for (int i = 0; i < n; ++i) x[i] = Vec3(0, 0, (i % 7) * 0.3);
   FloorPush push{x.data()};
   double energy = 0;
-  one_body_loop(n, push, f.data(), t.data(), energy);
+  one_body_loop(0, n, push, f.data(), t.data(), energy);
   int below = 0;
   for (int i = 0; i < n; ++i) {
     const bool acts = x[i].z() < 1;

@@ -13,6 +13,7 @@
 #include <regex>
 #include <stdexcept>
 #include <string>
+#include <tuple>
 #include <vector>
 
 #include "engine.hpp"
@@ -159,6 +160,75 @@ TEST(SimulationDeterminism, AnotherSeedGivesAnotherRun) {
   EXPECT_FALSE(same_series(a.sim.series(Stage::packing), b.sim.series(Stage::packing)));
   EXPECT_FALSE(same_series(a.sim.series(Stage::alignment), b.sim.series(Stage::alignment)));
   EXPECT_NE(a.sim.summary().alpha_initial, b.sim.summary().alpha_initial);
+}
+
+// Three blocks of the engine's partition (about 64 spheres each): 200 spheres in a
+// 7 d x 7 d column, both stages short.
+Spec threaded_spec(const std::string& shape, int dipole_every) {
+  Spec s = small_spec();
+  s.particles.count = shape == "sphere" ? 200 : 100;
+  s.particles.shape = shape;
+  s.container.side_d = 7;
+  s.container.initial_height_d = 20;
+  s.alignment.duration_us = 0.03;
+  s.numerics.dipole_every = dipole_every;
+  return s;
+}
+
+Finished run_on(const Spec& spec, int threads) {
+  Simulation sim(spec, threads);
+  EXPECT_EQ(sim.threads(), threads);
+  RunResult r = sim.run();
+  return {std::move(sim), r};
+}
+
+// DESIGN §14: a fixed partition and fixed reduction orders, so the thread count never
+// changes a bit; for spheres and clumps, with the dipoles every step or every few.
+class SimulationThreads : public ::testing::TestWithParam<std::tuple<std::string, int>> {};
+
+TEST_P(SimulationThreads, OneTwoAndThreeThreadsGiveTheSameBits) {
+  const auto [shape, every] = GetParam();
+  const Spec spec = threaded_spec(shape, every);
+  const Finished one = run_on(spec, 1);
+  ASSERT_EQ(one.result.status, RunStatus::completed) << one.result.reason;
+  ASSERT_GT(one.sim.series(Stage::alignment).size(), 3u);
+  for (int threads : {2, 3}) {
+    SCOPED_TRACE(threads);
+    const Finished many = run_on(spec, threads);
+    ASSERT_EQ(many.result.status, RunStatus::completed) << many.result.reason;
+    expect_same_run(one.sim, many.sim);
+  }
+}
+
+INSTANTIATE_TEST_SUITE_P(Shapes, SimulationThreads,
+                         ::testing::Values(std::tuple{"sphere", 1}, std::tuple{"sphere", 5}, std::tuple{"dimer", 1}),
+                         [](const auto& info) {
+                           return std::get<0>(info.param) + "_dipoles_every_" + std::to_string(std::get<1>(info.param));
+                         });
+
+// A run stopped on two threads and resumed on one (and the other way round) ends as a
+// straight run on one; the thread count may also change while a run goes on.
+TEST(SimulationThreads, ResumedOnAnotherThreadCountEqualsAStraightRun) {
+  const Spec spec = threaded_spec("sphere", 5);
+  const Finished ref = run_on(spec, 1);
+  ASSERT_EQ(ref.result.status, RunStatus::completed) << ref.result.reason;
+  for (const auto& [before, after] : {std::pair{2, 1}, std::pair{1, 2}}) {
+    Simulation first(spec, before);
+    int polls = 0;
+    Hooks stop;
+    stop.stop_requested = [&] { return first.stage() == Stage::alignment && ++polls >= 4; };
+    ASSERT_EQ(first.run(stop).status, RunStatus::cancelled);
+    Simulation resumed = Simulation::resume(spec, first.checkpoint(), after);
+    ASSERT_EQ(resumed.run().status, RunStatus::completed);
+    expect_same_run(ref.sim, resumed);
+  }
+  Simulation changing(spec, 2);
+  int polls = 0;
+  Hooks h;
+  h.threads = [&] { return 1 + (++polls / 7) % 3; };
+  ASSERT_EQ(changing.run(h).status, RunStatus::completed);
+  EXPECT_GT(polls, 14);
+  expect_same_run(ref.sim, changing);
 }
 
 // Stops once `polls` stop requests have been made in `stage`.
@@ -398,6 +468,41 @@ TEST(SimulationBlowUp, EngineReportsOverlapAndNaN) {
   const std::string err = e.step(1e-11, t);
   EXPECT_NE(err.find("blow-up"), std::string::npos) << err;
   EXPECT_NE(err.find("not finite"), std::string::npos) << err;
+}
+
+// Above the bed's natural density (about 4 g/cm3) the lid squeezes a jammed bed: its
+// overlaps grow far beyond those of its weight (here to about 0.07 d), and stage 1's step
+// follows the stiffest contact. Packed at 4.2 g/cm3 (a packing fraction of 0.56), the run
+// ends without blowing up and the bed's energy does not grow once the lid stands. (At
+// 4.5 g/cm3 this bed jams near 0.54 and the lid, which moves on regardless, presses the
+// rest into overlaps beyond numerics.max_overlap_d: a physical end, reported as such.)
+TEST(SimulationIntegration, SqueezedBedStaysResolved) {
+  Spec spec;
+  spec.particles.count = 200;
+  spec.container.side_d = 6;
+  spec.container.initial_height_d = 40;
+  spec.packing.filling_density_g_cm3 = 4.2;
+  spec.packing.settle_max_us = 20;
+  spec.alignment.duration_us = 0.01;
+  Simulation sim(spec);
+  const RunResult r = sim.run();
+  ASSERT_EQ(r.status, RunStatus::completed) << r.reason;
+  const Model m = build_model(spec);
+  const Summary& sum = sim.summary();
+  EXPECT_NEAR(sum.packing_fraction_lid, 0.56, 0.01);
+  double worst = 0, energy_at_stop = -1, most_energy = 0;
+  for (const Sample& x : sim.series(Stage::packing)) {
+    worst = std::max(worst, x.max_overlap_d);
+    const double e = x.ke_trans_J + x.ke_rot_J + x.e_elastic_J;
+    if (x.lid_height_d > sum.lid_height_d) continue;
+    if (energy_at_stop < 0) energy_at_stop = e;
+    most_energy = std::max(most_energy, e);
+  }
+  EXPECT_GT(worst, 0.01) << "the bed was not squeezed";
+  ASSERT_GT(energy_at_stop, 0) << "the lid never stopped";
+  // Once the lid stands, nothing feeds the bed: its energy may only fall.
+  EXPECT_LT(most_energy, 1.05 * energy_at_stop);
+  EXPECT_LE(sum.dt_packing_min_s, m.overlap_contact_time(worst * m.diameter) / m.packing_impact_steps * (1 + 1e-9));
 }
 
 TEST(SimulationIntegration, PackingReachesTheLidAndStaysInTheBox) {

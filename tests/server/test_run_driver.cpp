@@ -76,7 +76,7 @@ TEST(RunDriver, AFreshRunHandsOutEveryProductOnceAndEndsCompleted) {
   OpenedRun run = open_run(spec, {});
   EXPECT_EQ(run.kind, StartKind::fresh);
   FakeSink sink;
-  const RunOutcome o = drive_run(run, sink, {0.0, 0});
+  const RunOutcome o = drive_run(run, sink, {0.0, 0, {}});
   EXPECT_EQ(sink.kind, StartKind::fresh);
   EXPECT_EQ(o.result.status, RunStatus::completed) << o.result.reason;
   EXPECT_EQ(sink.ends, 1);
@@ -215,7 +215,7 @@ TEST_F(ResultFolderTest, AGrowingFolderReadsBackAndAnInterruptedOneResumes) {
   const ResultFolder folder(dir_);
   OpenedRun run = open_run(spec, {});
   WatchedSink sink(folder, spec);
-  const RunOutcome stopped = drive_run(run, sink, {0.0, 0});
+  const RunOutcome stopped = drive_run(run, sink, {0.0, 0, {}});
   ASSERT_EQ(stopped.result.status, RunStatus::cancelled);
   EXPECT_GT(sink.seen_rows[0], 1u) << "stage 1 rows were readable while the run went on";
   EXPECT_GE(sink.seen_rows[1], 3u) << "stage 2 rows were readable while the run went on";

@@ -1,0 +1,106 @@
+#include "thread_team.hpp"
+
+#include <algorithm>
+
+#ifdef __linux__
+#include <sched.h>
+#endif
+
+#if defined(__x86_64__) || defined(__i386__)
+#include <immintrin.h>
+#define MAGALIGN_PAUSE() _mm_pause()
+#else
+#define MAGALIGN_PAUSE() ((void)0)
+#endif
+
+namespace magalign {
+namespace {
+
+// A step of a small bed takes tens of microseconds: a worker spins about that long for the
+// next run before it sleeps, so that a run costs no system call while the engine is busy.
+constexpr int kSpins = 4000;
+
+template <class Done>
+void spin_until(Done done) {
+  for (int spin = 0; !done(); ++spin) {
+    if (spin < kSpins) MAGALIGN_PAUSE();
+    else std::this_thread::yield();
+  }
+}
+
+}  // namespace
+
+int machine_threads() {
+#ifdef __linux__
+  cpu_set_t set;
+  if (sched_getaffinity(0, sizeof(set), &set) == 0) return std::max(1, CPU_COUNT(&set));
+#endif
+  return std::max(1u, std::thread::hardware_concurrency());
+}
+
+ThreadTeam::ThreadTeam(int threads) { resize(threads); }
+
+ThreadTeam::~ThreadTeam() { resize(1); }
+
+void ThreadTeam::resize(int threads) {
+  threads = std::max(threads, 1);
+  if (threads == size()) return;
+  if (!workers_.empty()) {
+    stop_.store(true, std::memory_order_relaxed);
+    generation_.fetch_add(2, std::memory_order_seq_cst);
+    generation_.notify_all();
+    for (auto& w : workers_) w.join();
+    workers_.clear();
+    stop_.store(false, std::memory_order_relaxed);
+  }
+  // A worker waits for the run after the generation it was started in, whenever it starts.
+  const unsigned now = generation_.load(std::memory_order_relaxed);
+  for (int k = 1; k < threads; ++k) workers_.emplace_back([this, now] { work(now); });
+}
+
+void ThreadTeam::take_tasks() {
+  for (int k = next_.fetch_add(1, std::memory_order_relaxed); k < tasks_;
+       k = next_.fetch_add(1, std::memory_order_relaxed)) {
+    call_(ctx_, k);
+    done_.fetch_add(1, std::memory_order_release);
+  }
+}
+
+// The generation is odd while a run is being set up and even once it is published. The
+// caller waits for the run's tasks to be done, not for the workers: one that the system has
+// not scheduled yet finds no task left and costs nothing. A worker announces itself (inside_)
+// before it looks at a run, so that the next run is not set up under it.
+void ThreadTeam::dispatch(int tasks, Call call, void* ctx) {
+  generation_.fetch_add(1, std::memory_order_seq_cst);  // odd: setting up
+  spin_until([&] { return inside_.load(std::memory_order_seq_cst) == 0; });
+  call_ = call, ctx_ = ctx, tasks_ = tasks;
+  next_.store(0, std::memory_order_relaxed);
+  done_.store(0, std::memory_order_relaxed);
+  generation_.fetch_add(1, std::memory_order_release);  // even: published
+  generation_.notify_all();
+  take_tasks();
+  spin_until([&] { return done_.load(std::memory_order_acquire) == tasks; });
+}
+
+void ThreadTeam::work(unsigned seen) {
+  for (;;) {
+    unsigned now = generation_.load(std::memory_order_acquire);
+    for (int spin = 0; (now == seen || now % 2) && spin < kSpins; ++spin) {
+      MAGALIGN_PAUSE();
+      now = generation_.load(std::memory_order_acquire);
+    }
+    while (now == seen || now % 2) {
+      generation_.wait(now, std::memory_order_acquire);
+      now = generation_.load(std::memory_order_acquire);
+    }
+    if (stop_.load(std::memory_order_relaxed)) return;
+    inside_.fetch_add(1, std::memory_order_seq_cst);
+    if (generation_.load(std::memory_order_seq_cst) == now) {
+      seen = now;
+      take_tasks();
+    }
+    inside_.fetch_sub(1, std::memory_order_release);
+  }
+}
+
+}  // namespace magalign
