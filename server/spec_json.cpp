@@ -395,8 +395,12 @@ void read_numerics(Reader& r, const json& j, NumericsSpec& s) {
   r.number(j, p, "contact_steps", s.contact_steps, closed(5, 1000));
   r.number(j, p, "max_overlap_d", s.max_overlap_d, left_open(0, 0.5));
   r.integer(j, p, "dipole_every", s.dipole_every, 1, 1000);
-  if (auto v = j.find("threads"); v != j.end() && *v == "auto") s.threads = 0;
-  else r.integer(j, p, "threads", s.threads, 1, kMaxThreads);
+  if (auto v = j.find("threads"); v != j.end() && v->is_string()) {
+    if (*v == "auto") s.threads = 0;
+    else r.add(p + "/threads", "expected \"auto\" or an integer in [1, " + std::to_string(kMaxThreads) + "], " + got(*v));
+  } else {
+    r.integer(j, p, "threads", s.threads, 1, kMaxThreads);
+  }
 }
 
 void read_output(Reader& r, const json& j, OutputSpec& s) {

@@ -37,6 +37,8 @@ void expect_same(const Spec& a, const Spec& b) {
   EXPECT_EQ(a.container.initial_height_d, b.container.initial_height_d);
   EXPECT_EQ(a.packing.filling_density_g_cm3, b.packing.filling_density_g_cm3);
   EXPECT_EQ(a.packing.gravity_m_s2, b.packing.gravity_m_s2);
+  EXPECT_EQ(a.packing.gravity_scale, b.packing.gravity_scale);
+  EXPECT_EQ(a.packing.unload_us, b.packing.unload_us);
   EXPECT_EQ(a.packing.lid_speed_m_s, b.packing.lid_speed_m_s);
   EXPECT_EQ(a.packing.lid_slow_speed_m_s, b.packing.lid_slow_speed_m_s);
   EXPECT_EQ(a.packing.slow_zone_d, b.packing.slow_zone_d);
@@ -55,6 +57,8 @@ void expect_same(const Spec& a, const Spec& b) {
   EXPECT_EQ(a.numerics.skin_d, b.numerics.skin_d);
   EXPECT_EQ(a.numerics.contact_steps, b.numerics.contact_steps);
   EXPECT_EQ(a.numerics.max_overlap_d, b.numerics.max_overlap_d);
+  EXPECT_EQ(a.numerics.dipole_every, b.numerics.dipole_every);
+  EXPECT_EQ(a.numerics.threads, b.numerics.threads);
   EXPECT_EQ(a.output.sample_every_us, b.output.sample_every_us);
   EXPECT_EQ(a.output.packing_sample_every_us, b.output.packing_sample_every_us);
   EXPECT_EQ(a.output.histogram_bins, b.output.histogram_bins);
@@ -127,6 +131,8 @@ TEST(ParseSpec, EveryKeyChangedRoundTrips) {
   s.container.initial_height_d = 250;
   s.packing.filling_density_g_cm3 = 3.0;
   s.packing.gravity_m_s2 = 9.8;
+  s.packing.gravity_scale = 300;
+  s.packing.unload_us = 2.5;
   s.packing.lid_speed_m_s = 4;
   s.packing.lid_slow_speed_m_s = 0.4;
   s.packing.slow_zone_d = 6;
@@ -143,6 +149,8 @@ TEST(ParseSpec, EveryKeyChangedRoundTrips) {
   s.numerics.skin_d = 0.2;
   s.numerics.contact_steps = 60;
   s.numerics.max_overlap_d = 0.05;
+  s.numerics.dipole_every = 7;
+  s.numerics.threads = 3;
   s.output.sample_every_us = 0.02;
   s.output.packing_sample_every_us = 0.5;
   s.output.histogram_bins = 40;
@@ -234,6 +242,14 @@ TEST(ParseSpec, OutOfRangeNamesTheRange) {
             "must be in [5, 1000], got 4");
   EXPECT_EQ(only_issue({{"packing", {{"impact_steps", 0.5}}}}, "/packing/impact_steps"),
             "must be in [1, 1000], got 0.5");
+  EXPECT_EQ(only_issue({{"packing", {{"gravity_scale", 0.5}}}}, "/packing/gravity_scale"),
+            "must be in [1, 100000], got 0.5");
+  EXPECT_EQ(only_issue({{"numerics", {{"dipole_every", 0}}}}, "/numerics/dipole_every"),
+            "must be an integer in [1, 1000], got 0");
+  EXPECT_EQ(only_issue({{"numerics", {{"threads", 0}}}}, "/numerics/threads"),
+            "must be an integer in [1, 256], got 0");
+  EXPECT_EQ(only_issue({{"numerics", {{"threads", "many"}}}}, "/numerics/threads"),
+            "expected \"auto\" or an integer in [1, 256], got string \"many\"");
   EXPECT_EQ(only_issue({{"output", {{"sample_every_us", 0}}}}, "/output/sample_every_us"), "must be > 0, got 0");
   EXPECT_EQ(only_issue({{"packing", {{"settle_rms_speed_m_s", -1}}}}, "/packing/settle_rms_speed_m_s"),
             "must be >= 0, got -1");
