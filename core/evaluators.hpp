@@ -40,9 +40,10 @@ struct ContactPairs {
       const double reach = ri + rj;
       const double dist = std::sqrt(b.r2[p]);
       const double delta = reach - dist;
+      const double inset = m.lever_at_radius ? 0.0 : 0.5 * delta;
       const double mj = m.body_mass[m.sphere_body[j]];
       const Vec3 r(b.rx[p], b.ry[p], b.rz[p]);
-      const HertzContact::Input in{r / dist, delta, ri - 0.5 * delta, rj - 0.5 * delta,
+      const HertzContact::Input in{r / dist, delta, ri - inset, rj - inset,
                                    ri * rj / reach, mi * mj / (mi + mj), v[i], v[j], w[i], w[j]};
       list.touching[k] = 1;
       const auto c = HertzContact::evaluate(m.contact, in, list.history[k], dt);
@@ -108,7 +109,7 @@ class WallContacts {
         if (bits & bit) bits &= ~bit, springs[k].setZero();
         continue;
       }
-      const HertzContact::Input in{normal_[k], delta, ri - 0.5 * delta, 0.0, ri, mi,
+      const HertzContact::Input in{normal_[k], delta, m_.lever_at_radius ? ri : ri - 0.5 * delta, 0.0, ri, mi,
                                    v_[i], velocity_[k], w_[i], Vec3::Zero()};
       bits |= bit;
       const auto c = HertzContact::evaluate(m_.wall_contact, in, springs[k], dt_);

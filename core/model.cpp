@@ -88,6 +88,7 @@ Model build_model(const Spec& s, bool figures_only, const ClumpShape* shape) {
   m.contact.mu = s.material.friction;
   m.wall_contact = m.contact;
   m.wall_contact.mu = s.material.wall_friction.value_or(s.material.friction);
+  m.lever_at_radius = s.material.contact_lever == "radius";
   m.gravity = Vec3(0, 0, -s.packing.gravity_m_s2);
 
   m.side = s.container.side_d * d;
@@ -110,6 +111,7 @@ Model build_model(const Spec& s, bool figures_only, const ClumpShape* shape) {
   Vec3 dir(s.alignment.field_direction[0], s.alignment.field_direction[1],
            s.alignment.field_direction[2]);
   m.field = s.alignment.field_T * dir.normalized();
+  m.easy_axes_from_packing = s.alignment.easy_axes == "packing";
   if (s.alignment.dipole_cutoff_d) m.dipole_cutoff = *s.alignment.dipole_cutoff_d * d;
   m.duration = s.alignment.duration_us * 1e-6;
   m.plateau = s.alignment.plateau;

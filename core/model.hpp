@@ -64,6 +64,7 @@ struct Model {
 
   HertzContact::Params contact;       // particle-particle
   HertzContact::Params wall_contact;  // particle-wall (wall friction)
+  bool lever_at_radius = false;       // material.contact_lever "radius": levers R, not R - delta/2
   Vec3 gravity{0, 0, 0};              // m/s^2
 
   // Container [0, side] x [0, side] x [0, lid].
@@ -91,6 +92,7 @@ struct Model {
   // Stage 2.
   Vec3 field{0, 0, 0};                   // T
   std::optional<double> dipole_cutoff;   // m; nullopt: all pairs
+  bool easy_axes_from_packing = false;   // alignment.easy_axes "packing": spheres keep the packed axes
   double duration = 0;
   PlateauSpec plateau;
   double dt_alignment = 0;

@@ -278,12 +278,12 @@ struct Simulation::Impl {
     const int n = model.n_bodies;
     sort_spatially(model, s);  // the gas of stage 1 has shuffled them: restore memory locality
     // Easy axes: a sphere's orientation is free (its contacts do not depend on it), so it is
-    // drawn anew from this run's seed; then each moment points along its axis the way that
+    // drawn anew from this run's seed (unless alignment.easy_axes keeps the packed ones); then each moment points along its axis the way that
     // has a positive projection on the field, so cos(phi) is uniform in [0, 1] (SPEC §5).
     Uniform u(model.seed, 2);
     const Vec3 bhat = field_axis(model);
     for (int b = 0; b < n; ++b) {
-      if (model.spheres_are_bodies) {
+      if (model.spheres_are_bodies && !model.easy_axes_from_packing) {
         const double u1 = u(), u2 = u(), u3 = u();
         s.q[b] = random_rotation(u1, u2, u3);
       }
@@ -599,6 +599,33 @@ Frame Simulation::packing_frame(const std::string& blob) {
     f.alpha += d.z() / p.n_bodies;
   }
   return f;
+}
+
+std::string Simulation::packing_of_bed(const Spec& spec, const std::vector<std::array<double, 3>>& centre_m,
+                                       const std::vector<std::array<double, 3>>& axis_dir) {
+  Simulation sim;
+  sim.impl_ = std::make_unique<Impl>(spec);
+  Impl& I = *sim.impl_;
+  const Model& m = I.model;
+  if (!m.spheres_are_bodies) throw std::invalid_argument("particles.shape: a bed from elsewhere must be of spheres");
+  check_same("bodies", "particles.count", static_cast<double>(centre_m.size()), m.n_bodies);
+  std::vector<Vec3> x;
+  std::vector<Quat> q;
+  for (size_t b = 0; b < centre_m.size(); ++b) {
+    x.emplace_back(centre_m[b][0], centre_m[b][1], centre_m[b][2]);
+    const Vec3 a = axis_dir.empty() ? Vec3::UnitZ() : Vec3(axis_dir[b][0], axis_dir[b][1], axis_dir[b][2]);
+    q.push_back(Quat::FromTwoVectors(m.easy_axis_body, a).normalized());
+  }
+  State s = state_at_rest(m, std::move(x), std::move(q));
+  s.lid_z = m.final_height;
+  s.wall_history.assign(m.walls.size() * m.n_spheres, Vec3::Zero());
+  s.wall_touching.assign(m.n_spheres, 0);
+  s.neighbours.start.assign(m.n_spheres + 1, 0);
+  I.engine = std::make_unique<Engine>(m, std::move(s), false, false);
+  I.failure = I.engine->compute_forces(m.dt_packing, I.summary.time_packing);
+  if (!I.failure.empty()) throw std::invalid_argument("the bed does not fit the spec: " + I.failure);
+  I.finish_packing();
+  return I.make_packing();
 }
 
 Frame Simulation::frame() const { return impl_->engine->frame(impl_->stage == Stage::packing ? Stage::packing : Stage::alignment); }

@@ -3,6 +3,7 @@
 // interface the CLI and the daemon use: run with hooks, checkpoint, resume, summary.
 #pragma once
 
+#include <array>
 #include <functional>
 #include <memory>
 #include <string>
@@ -50,6 +51,13 @@ class Simulation {
   // The bed of a packing blob, without a spec: easy axes as packed (no moments yet: their
   // direction is +easy axis, alpha its mean z component). Throws std::invalid_argument.
   static Frame packing_frame(const std::string& packing_blob);
+  // A packing of a bed of spheres made elsewhere (a LAMMPS data file, docs/lammps.md): the
+  // bodies at centre_m, at rest, the lid at the spec's final height, no contact springs
+  // (their history is not in the file), the easy axes along axis_dir (unit) or, if it is
+  // empty, along +z. The stage 1 figures are those of the bed as given. Throws
+  // std::invalid_argument naming the spec key that does not fit.
+  static std::string packing_of_bed(const Spec& spec, const std::vector<std::array<double, 3>>& centre_m,
+                                    const std::vector<std::array<double, 3>>& axis_dir);
   Stage stage() const;
   const Summary& summary() const;
   const std::vector<Sample>& series(Stage s) const;

@@ -40,6 +40,10 @@ struct MaterialSpec {
   double gammat_over_gamman = 2.0 / 7.0;
   double friction = 0.3;                     // mu between particles
   std::optional<double> wall_friction;       // unset: same as friction
+  // Where the contact point sits for the relative velocity and the torques:
+  // "overlap_middle" (R - delta/2, exact angular momentum) or "radius" (R, as LAMMPS
+  // gran/hertz/history and fix wall/gran do; docs/lammps.md).
+  std::string contact_lever = "overlap_middle";
 };
 
 struct ContainerSpec {
@@ -72,6 +76,9 @@ struct AlignmentSpec {
   PlateauSpec plateau;
   std::optional<double> dt_s;                   // unset: auto (contact-time rule, magnetic speed)
   std::optional<double> dipole_cutoff_d = 2.5;  // unset ("none"): all pairs interact
+  // Spheres' easy axes at the start: "random" (drawn from the seed, SPEC §5) or "packing"
+  // (as the packing file holds them: a bed imported with its moments, docs/lammps.md).
+  std::string easy_axes = "random";
 };
 
 struct NumericsSpec {

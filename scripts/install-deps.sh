@@ -10,7 +10,7 @@ set -euo pipefail
 runtime=(libcpp-httplib0.11 libsqlite3-0 libssl3 libosmesa6 libpng16-16)
 build=(build-essential cmake pkg-config libeigen3-dev nlohmann-json3-dev
        libcpp-httplib-dev libsqlite3-dev libssl-dev libosmesa6-dev libpng-dev)
-test=(googletest libgtest-dev libbenchmark-dev chromium)
+test=(googletest libgtest-dev libbenchmark-dev chromium lammps openmpi-bin)
 case "${1:-}" in
   --runtime) packages=("${runtime[@]}") ;;
   --build | "")

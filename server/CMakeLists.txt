@@ -14,6 +14,7 @@ add_library(magalign_service STATIC
   csv_table.cpp
   json_path.cpp
   sweep_folder.cpp
+  lammps_deck.cpp
 )
 target_include_directories(magalign_service PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(magalign_service PUBLIC magalign_core nlohmann_json::nlohmann_json)

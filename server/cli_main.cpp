@@ -19,6 +19,7 @@
 
 #include "csv_table.hpp"
 #include "frame_file.hpp"
+#include "lammps_deck.hpp"
 #include "parse_number.hpp"
 #include "plot.hpp"
 #include "presets.hpp"
@@ -104,6 +105,16 @@ Usage:
       1200 x 800.
   magalign validate [SPEC.json] [--preset NAME] [--set key.path=value]...
       Check a spec and print figures that follow from it, or every problem found.
+  magalign export lammps (SPEC.json | --preset NAME | RUN_DIR) [--set key.path=value]... --out DIR
+      Write a LAMMPS deck of the same model (units si; docs/lammps.md): in.stage1 (the lid
+      packing from start.data, magalign's placement from the seed), in.stage2 (the field,
+      alpha(t) into alpha.csv) and, from a RUN_DIR with a packing or a checkpoint in stage 2,
+      bed.data: that bed with its moments, where in.stage2 then starts.
+  magalign import lammps DATA_FILE [--spec SPEC.json] [--keep-moments] --out PACKING
+      Turn a LAMMPS data file (atom_style hybrid sphere dipole) into a packing file for
+      'magalign run --packing'; the spec (default: the defaults) must have the same
+      spheres and container. --keep-moments keeps the moments' axes (run with
+      --set alignment.easy_axes=packing), otherwise stage 2 draws them from the seed.
   magalign presets [NAME]
       List the built-in presets, or print one as a full spec (a start for your own).
   magalign help | --help | --version
@@ -153,6 +164,8 @@ struct Args {
   std::optional<std::string> x, y, err, group, x_scale, title, x_label, y_label, y_min, y_max;
   std::vector<std::string> where;
   bool arrows = false, log_x = false;
+  std::optional<std::string> spec_file;  // import
+  bool keep_moments = false;
 };
 
 // Accepts "--opt value" and "--opt=value". allowed: the options this command takes.
@@ -177,9 +190,9 @@ Args parse_args(const std::vector<std::string>& argv, const std::string& command
     }
     if (!is_allowed(name))
       throw UsageError("unknown option " + name + " for 'magalign " + command + "'; see 'magalign help'");
-    if (name == "--quiet" || name == "--arrows" || name == "--logx") {
+    if (name == "--quiet" || name == "--arrows" || name == "--logx" || name == "--keep-moments") {
       if (has_value) throw UsageError(name + " takes no value");
-      (name == "--quiet" ? a.quiet : name == "--arrows" ? a.arrows : a.log_x) = true;
+      (name == "--quiet" ? a.quiet : name == "--arrows" ? a.arrows : name == "--logx" ? a.log_x : a.keep_moments) = true;
       continue;
     }
     if (!has_value) {
@@ -207,6 +220,8 @@ Args parse_args(const std::vector<std::string>& argv, const std::string& command
       a.width = value;
     } else if (name == "--height") {
       a.height = value;
+    } else if (name == "--spec") {
+      a.spec_file = value;
     } else if (name == "--jobs") {
       a.jobs = value;
     } else if (name == "--where") {
@@ -251,6 +266,17 @@ struct SpecSource {
 };
 
 // SPEC.json or --preset (exactly one), then the --set overrides.
+// Each --set changes one key of the spec's JSON.
+void apply_sets(const Args& a, SpecSource& src) {
+  for (const std::string& kv : a.sets) {
+    auto eq = kv.find('=');
+    if (eq == std::string::npos)
+      throw UsageError("--set expects key.path=value, e.g. --set alignment.field_T=0.5; got \"" + kv + "\"");
+    set_path(src.j, kv.substr(0, eq), kv.substr(eq + 1));
+  }
+  if (!a.sets.empty()) src.origin += " with --set";
+}
+
 SpecSource load_spec_json(const Args& a, const std::string& command) {
   if (a.positional.size() > 1)
     throw UsageError("'magalign " + command + "' takes one spec file, got " + std::to_string(a.positional.size()) +
@@ -269,13 +295,7 @@ SpecSource load_spec_json(const Args& a, const std::string& command) {
     src.j = find_preset(*a.preset).overlay;
     src.origin = "preset " + *a.preset;
   }
-  for (const std::string& kv : a.sets) {
-    auto eq = kv.find('=');
-    if (eq == std::string::npos)
-      throw UsageError("--set expects key.path=value, e.g. --set alignment.field_T=0.5; got \"" + kv + "\"");
-    set_path(src.j, kv.substr(0, eq), kv.substr(eq + 1));
-  }
-  if (!a.sets.empty()) src.origin += " with --set";
+  apply_sets(a, src);
   return src;
 }
 
@@ -500,6 +520,77 @@ int cmd_validate(const std::vector<std::string>& argv) {
                 f.lid_height_d, f.lid_height_um, spec.particles.shape.c_str(), f.body_volume_d3, f.body_mass_kg, f.moment_Am2, f.filling_fraction * 100,
                 f.start_volume_fraction * 100, f.packing_time_estimate_us);
   std::cout << buf;
+  return kExitDone;
+}
+
+// The LAMMPS bridge (docs/lammps.md): "lammps" is the one format so far.
+void expect_lammps(const std::vector<std::string>& argv, const char* command) {
+  if (argv.empty() || argv[0] != "lammps")
+    throw UsageError(std::string("'magalign ") + command + "' needs the format first: 'magalign " + command +
+                     " lammps ...'");
+}
+
+int cmd_export(const std::vector<std::string>& argv) {
+  expect_lammps(argv, "export");
+  const Args a = parse_args({argv.begin() + 1, argv.end()}, "export lammps", {"--preset", "--set", "--out"});
+  if (!a.out) throw UsageError("'magalign export lammps' needs --out DIR, the folder for the deck");
+  std::string packing, checkpoint;
+  SpecSource src;
+  if (a.positional.size() == 1 && fs::is_directory(a.positional[0])) {
+    if (a.preset) throw UsageError("give either RUN_DIR or --preset, not both");
+    const ResultFolder run(a.positional[0]);
+    const auto j = run.spec_json();
+    if (!j) throw FileError(run.spec_file(), "not found; is " + run.dir().string() + " the --out folder of a run?");
+    src = {*j, run.spec_file().string()};
+    apply_sets(a, src);
+    std::error_code ec;
+    if (fs::exists(run.checkpoint_file(), ec)) checkpoint = read_file(run.checkpoint_file());
+    if (fs::exists(run.packing_file(), ec)) packing = read_file(run.packing_file());
+  } else {
+    src = load_spec_json(a, "export lammps");
+  }
+  const Spec spec = parse_from(src);
+  std::string bed_from;
+  DeckFiles files;
+  try {
+    files = lammps_deck_of_run(spec, packing, checkpoint, &bed_from);
+  } catch (const std::exception& e) {  // a spec the deck cannot express, a placement that failed
+    throw UsageError(std::string("cannot export to LAMMPS: ") + e.what());
+  }
+  const fs::path out(*a.out);
+  std::error_code ec;
+  fs::create_directories(out, ec);
+  if (ec) throw FileError(out, "cannot create the folder: " + ec.message());
+  for (const auto& [name, text] : files) write_file_atomic(out / name, text);
+  std::cout << "wrote " << out.string() << ": in.stage1, in.stage2 and the data files"
+            << (bed_from.empty() ? " (stage 2 starts from the bed in.stage1 packs)"
+                                 : " (stage 2 starts from bed.data, the " + bed_from + " of the run, with its moments)")
+            << "\nrun: cd " << out.string() << " && lmp -in in.stage" << (bed_from.empty() ? "1 && lmp -in in.stage2" : "2")
+            << "   (or mpirun -np N lmp ...)\n";
+  return kExitDone;
+}
+
+int cmd_import(const std::vector<std::string>& argv) {
+  expect_lammps(argv, "import");
+  const Args a = parse_args({argv.begin() + 1, argv.end()}, "import lammps", {"--spec", "--out", "--keep-moments"});
+  if (a.positional.size() != 1) throw UsageError("'magalign import lammps' needs exactly one DATA_FILE");
+  if (!a.out) throw UsageError("'magalign import lammps' needs --out PACKING, the packing file to write");
+  const Spec spec = a.spec_file ? parse_from({read_json_file(*a.spec_file), *a.spec_file}) : Spec{};
+  int reversed = 0;
+  std::string blob;
+  try {
+    blob = packing_from_atoms(spec, read_lammps_data(read_file(a.positional[0])), a.keep_moments, &reversed);
+  } catch (const LammpsDataError& e) {
+    throw UsageError(a.positional[0] + ": " + e.what());
+  } catch (const std::invalid_argument& e) {
+    throw UsageError(a.positional[0] + ": " + e.what() + (a.spec_file ? "" : " (no --spec: the defaults)"));
+  }
+  write_file_atomic(*a.out, blob);
+  std::cout << "wrote " << *a.out << "; start stage 2 from it with 'magalign run SPEC.json --packing " << *a.out << "'";
+  if (a.keep_moments)
+    std::cout << " --set alignment.easy_axes=packing (the moments as in the file"
+              << (reversed ? ", but " + std::to_string(reversed) + " pointing against the field reversed" : "") << ")";
+  std::cout << "\n";
   return kExitDone;
 }
 
@@ -797,8 +888,10 @@ int dispatch(const std::vector<std::string>& args) {
   if (cmd == "presets") return cmd_presets(rest);
   if (cmd == "sweep") return cmd_sweep(rest);
   if (cmd == "plot") return cmd_plot(rest);
+  if (cmd == "export") return cmd_export(rest);
+  if (cmd == "import") return cmd_import(rest);
   throw UsageError("unknown command \"" + cmd +
-                   "\"; the commands are run, resume, sweep, render, plot, validate, presets, help");
+                   "\"; the commands are run, resume, sweep, render, plot, validate, presets, export, import, help");
 }
 
 }  // namespace

@@ -11,6 +11,7 @@
 #include <nlohmann/json.hpp>
 
 #include "json_path.hpp"
+#include "lammps_deck.hpp"
 #include "parse_number.hpp"
 #include "job_json.hpp"
 #include "presets.hpp"
@@ -471,6 +472,26 @@ struct HttpApi::Impl {
     res.set_content(*blob, "application/octet-stream");
   }
 
+  // The job's model as a LAMMPS deck, with its bed once it has one (docs/lammps.md). Built
+  // here: one placement and one force evaluation, of the order of the packing's own read.
+  static void export_lammps(HttpApi& api, const Request&, Response& res, const std::string& id_text,
+                            const Caller& caller) {
+    const std::int64_t id = parse_id(id_text);
+    const JobRecord job = must_find(api, caller, id);
+    const auto checkpoint = api.store_.checkpoint(id);
+    DeckFiles files;
+    try {
+      files = lammps_deck_of_run(parse_spec(json::parse(job.spec_json)), api.store_.packing(id).value_or(""),
+                                 checkpoint ? checkpoint->blob : "", nullptr);
+    } catch (const std::invalid_argument& e) {
+      throw ApiError(400, e.what());
+    }
+    const std::string folder = "job-" + std::to_string(id) + "-lammps";
+    res.status = 200;
+    res.set_header("Content-Disposition", "attachment; filename=\"" + folder + ".tar\"");
+    res.set_content(tar_archive(files, folder), "application/x-tar");
+  }
+
   static std::int64_t parse_sweep_id(const std::string& text) {
     const auto id = whole_number_in<std::int64_t>(text, 1, std::numeric_limits<std::int64_t>::max());
     if (!id) throw ApiError(404, "no sweep \"" + text + "\": sweep ids are positive integers");
@@ -806,6 +827,7 @@ const std::vector<HttpApi::Impl::Route>& HttpApi::Impl::routes() {
         {"/api/v1/jobs/{id}/summary", std::regex(id + "/summary"), {{"GET", summary}}},
         {"/api/v1/jobs/{id}/series", std::regex(id + "/series"), {{"GET", series}}},
         {"/api/v1/jobs/{id}/packing", std::regex(id + "/packing"), {{"GET", packing}}},
+        {"/api/v1/jobs/{id}/export/lammps", std::regex(id + "/export/lammps"), {{"GET", export_lammps}}},
         {"/api/v1/jobs/{id}/events", std::regex(id + "/events"), {{"GET", events}}},
         {"/api/v1/jobs/{id}/snapshots", std::regex(id + "/snapshots"), {{"GET", snapshots}}},
         {"/api/v1/jobs/{id}/snapshots/{n}.png", std::regex(id + "/snapshots/[^/]+\\.png"), {{"GET", snapshot_png}}},

@@ -325,7 +325,7 @@ void read_particles(Reader& r, const json& j, ParticlesSpec& s) {
 void read_material(Reader& r, const json& j, MaterialSpec& s) {
   const std::string p = "/material";
   if (!r.object(j, p, {"youngs_modulus_GPa", "kn_over_E", "kt_over_kn", "gamma_n_per_s_m",
-                       "gammat_over_gamman", "friction", "wall_friction"}))
+                       "gammat_over_gamman", "friction", "wall_friction", "contact_lever"}))
     return;
   r.number(j, p, "youngs_modulus_GPa", s.youngs_modulus_GPa, left_open(0, 2000));
   r.number(j, p, "kn_over_E", s.kn_over_E, left_open(0, 10));
@@ -341,6 +341,7 @@ void read_material(Reader& r, const json& j, MaterialSpec& s) {
       s.wall_friction = *x;
     }
   }
+  r.word(j, p, "contact_lever", s.contact_lever, {"overlap_middle", "radius"});
 }
 
 void read_container(Reader& r, const json& j, ContainerSpec& s) {
@@ -369,7 +370,8 @@ void read_packing(Reader& r, const json& j, PackingSpec& s) {
 
 void read_alignment(Reader& r, const json& j, AlignmentSpec& s) {
   const std::string p = "/alignment";
-  if (!r.object(j, p, {"field_T", "field_direction", "duration_us", "plateau", "dt_s", "dipole_cutoff_d"}))
+  if (!r.object(j, p, {"field_T", "field_direction", "duration_us", "plateau", "dt_s", "dipole_cutoff_d",
+                       "easy_axes"}))
     return;
   r.number(j, p, "field_T", s.field_T, closed(0, 100));
   r.direction(j, p, "field_direction", s.field_direction, "[0, 0, 1] for +z");
@@ -384,6 +386,7 @@ void read_alignment(Reader& r, const json& j, AlignmentSpec& s) {
   }
   r.number_or_word(j, p, "dt_s", s.dt_s, left_open(0, 1e-6), "auto");
   r.number_or_word(j, p, "dipole_cutoff_d", s.dipole_cutoff_d, {1.0, inf, false, true}, "none");
+  r.word(j, p, "easy_axes", s.easy_axes, {"random", "packing"});
 }
 
 void read_numerics(Reader& r, const json& j, NumericsSpec& s) {
@@ -591,6 +594,7 @@ json spec_to_json(const Spec& s) {
       {"gammat_over_gamman", s.material.gammat_over_gamman},
       {"friction", s.material.friction},
       {"wall_friction", s.material.wall_friction ? json(*s.material.wall_friction) : json(nullptr)},
+      {"contact_lever", s.material.contact_lever},
   };
   j["container"] = {
       {"side_d", s.container.side_d},
@@ -617,6 +621,7 @@ json spec_to_json(const Spec& s) {
         {"tolerance", s.alignment.plateau.tolerance}}},
       {"dt_s", opt(s.alignment.dt_s, "auto")},
       {"dipole_cutoff_d", opt(s.alignment.dipole_cutoff_d, "none")},
+      {"easy_axes", s.alignment.easy_axes},
   };
   j["numerics"] = {
       {"skin_d", s.numerics.skin_d},

@@ -71,3 +71,9 @@ add_executable(test_renderer test_renderer.cpp test_plot.cpp)
 target_link_libraries(test_renderer PRIVATE magalign_render PNG::PNG GTest::gtest_main Threads::Threads)
 gtest_discover_tests(test_renderer DISCOVERY_TIMEOUT 60)
 add_test(NAME cli_render COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/test_render_cli.sh $<TARGET_FILE:magalign>)
+
+# The LAMMPS bridge: data files in and out, and stage 2 of one bed in both codes (needs
+# Debian's lmp: scripts/install-deps.sh).
+add_executable(test_lammps test_lammps.cpp)
+target_link_libraries(test_lammps PRIVATE magalign_service GTest::gtest_main)
+gtest_discover_tests(test_lammps PROPERTIES TIMEOUT 300)

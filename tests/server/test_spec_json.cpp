@@ -33,6 +33,7 @@ void expect_same(const Spec& a, const Spec& b) {
   EXPECT_EQ(a.material.gammat_over_gamman, b.material.gammat_over_gamman);
   EXPECT_EQ(a.material.friction, b.material.friction);
   EXPECT_EQ(a.material.wall_friction, b.material.wall_friction);
+  EXPECT_EQ(a.material.contact_lever, b.material.contact_lever);
   EXPECT_EQ(a.container.side_d, b.container.side_d);
   EXPECT_EQ(a.container.initial_height_d, b.container.initial_height_d);
   EXPECT_EQ(a.packing.filling_density_g_cm3, b.packing.filling_density_g_cm3);
@@ -52,6 +53,7 @@ void expect_same(const Spec& a, const Spec& b) {
   EXPECT_EQ(a.alignment.plateau.tolerance, b.alignment.plateau.tolerance);
   EXPECT_EQ(a.alignment.dt_s, b.alignment.dt_s);
   EXPECT_EQ(a.alignment.dipole_cutoff_d, b.alignment.dipole_cutoff_d);
+  EXPECT_EQ(a.alignment.easy_axes, b.alignment.easy_axes);
   EXPECT_EQ(a.numerics.skin_d, b.numerics.skin_d);
   EXPECT_EQ(a.numerics.contact_steps, b.numerics.contact_steps);
   EXPECT_EQ(a.numerics.max_overlap_d, b.numerics.max_overlap_d);
@@ -123,6 +125,8 @@ TEST(ParseSpec, EveryKeyChangedRoundTrips) {
   s.material.gammat_over_gamman = 0.3;
   s.material.friction = 0.1 + 0.2;  // not exactly 0.3: the digits must survive
   s.material.wall_friction = 0.25;
+  s.material.contact_lever = "radius";
+  s.alignment.easy_axes = "packing";
   s.container.side_d = 12;
   s.container.initial_height_d = 250;
   s.packing.filling_density_g_cm3 = 3.0;
@@ -355,6 +359,16 @@ TEST(ParseSpec, WallFrictionNullOrNumber) {
             "must be in [0, 1], got 2");
   EXPECT_EQ(only_issue({{"material", {{"wall_friction", "same"}}}}, "/material/wall_friction"),
             "expected null (same as friction) or a number, got string \"same\"");
+}
+
+TEST(ParseSpec, ContactLeverAndEasyAxesAreWords) {
+  const Spec s = parse_spec({{"material", {{"contact_lever", "radius"}}}, {"alignment", {{"easy_axes", "packing"}}}});
+  EXPECT_EQ(s.material.contact_lever, "radius");
+  EXPECT_EQ(s.alignment.easy_axes, "packing");
+  EXPECT_EQ(parse_spec(json::object()).material.contact_lever, "overlap_middle");
+  EXPECT_TRUE(contains(only_issue({{"material", {{"contact_lever", "R"}}}}, "/material/contact_lever"),
+                       "\"overlap_middle\", \"radius\""));
+  EXPECT_TRUE(contains(only_issue({{"alignment", {{"easy_axes", 1}}}}, "/alignment/easy_axes"), "\"random\""));
 }
 
 TEST(ParseSpec, DtAutoOrNumber) {
