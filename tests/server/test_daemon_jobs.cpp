@@ -65,6 +65,13 @@ void expect_sensible_series(const json& s, std::int64_t id, const std::string& s
 
 class DaemonJobs : public DaemonTest {};
 
+TEST_F(DaemonJobs, ExportToLammpsRefusesClumpsNamingTheKey) {
+  Daemon& d = start_daemon();
+  const std::int64_t id = d.submit({{"preset", "quick-rod"}});
+  EXPECT_TRUE(is_error(d.get(id_path(id, "/export/lammps")), 400, "", "particles.shape"));
+  EXPECT_TRUE(is_error(d.get("/jobs/999/export/lammps"), 404));
+}
+
 TEST_F(DaemonJobs, SubmitRunsToSucceededWithSummarySeriesAndPacking) {
   Daemon& d = start_daemon();
   // A charset parameter on the content type is allowed.
@@ -204,6 +211,22 @@ TEST_F(DaemonJobs, SubmitRunsToSucceededWithSummarySeriesAndPacking) {
       << first_difference(csv["packing"], slurp(cli / "packing_series.csv"));
   EXPECT_TRUE(pk.body == slurp(cli / "packing.bin")) << "GET packing differs from the CLI's packing.bin";
   EXPECT_EQ(physics_of_summary(sum), physics_of_summary(json::parse(slurp(cli / "summary.json"))));
+
+  // The job as a LAMMPS deck: a tar of the folder the CLI's export writes, the bed included.
+  const Reply deck = d.get(id_path(id, "/export/lammps"));
+  ASSERT_EQ(deck.status, 200) << describe(deck);
+  EXPECT_EQ(deck.content_type(), "application/x-tar");
+  const std::string folder = "job-" + std::to_string(id) + "-lammps";
+  EXPECT_EQ(deck.header("Content-Disposition"), "attachment; filename=\"" + folder + ".tar\"");
+  {
+    const int rc = run_command({MAGALIGN_CLI_PATH, "export", "lammps", cli.string(), "--out", (d.dir() / "deck").string()},
+                               d.dir() / "export.log");
+    ASSERT_EQ(rc, 0) << slurp(d.dir() / "export.log");
+  }
+  for (const char* file : {"in.stage1", "in.stage2", "start.data", "bed.data"}) {
+    EXPECT_NE(deck.body.find(folder + "/" + file), std::string::npos) << file;
+    EXPECT_NE(deck.body.find(slurp(d.dir() / "deck" / file)), std::string::npos) << file << " differs from the CLI's";
+  }
 
   // The list, then delete.
   const Reply list = d.get("/jobs");

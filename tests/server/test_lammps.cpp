@@ -195,7 +195,7 @@ TEST(LammpsSamePhysics, StageTwoFromOneBedAgreesWithLammps) {
   hooks.on_frame = [&](const Frame& f) { frames[f.step] = f; };
   ASSERT_EQ(ours.run(hooks).status, RunStatus::completed);
 
-  const long every = std::lround(spec.output.snapshot_every_us * 1e-6 / *spec.alignment.dt_s);
+  const long every = std::lround(*spec.output.snapshot_every_us * 1e-6 / *spec.alignment.dt_s);
   const std::string cmd = "cd " + dir.path.string() + " && lmp -in in.stage2 -log none -screen none -var dump_every " +
                           std::to_string(every);
   ASSERT_EQ(std::system(cmd.c_str()), 0) << cmd;
@@ -211,7 +211,9 @@ TEST(LammpsSamePhysics, StageTwoFromOneBedAgreesWithLammps) {
     ++compared;
   }
   EXPECT_GE(compared, 19);
-  EXPECT_LT(worst, 1e-4);
+  // Asked: 1e-4. Measured 8.7e-10; with magalign's own lever R - delta/2 instead of LAMMPS's R
+  // it is 1.2e-6, so this bound also sees the lever option at work.
+  EXPECT_LT(worst, 1e-7);
   std::printf("alpha, 20 ns: %d samples, largest difference %.3g\n", compared, worst);
   const double d = spec.particles.diameter_um * 1e-6;
   for (const auto& [step, f] : frames) {
