@@ -124,13 +124,14 @@ std::string stage1_deck(const Spec& spec, const Model& m) {
   return os.str();
 }
 
-std::string stage2_deck(const Spec& spec, const Model& m, bool from_bed) {
+// from_step > 0: the bed is a checkpoint's, moving, at that stage 2 step.
+std::string stage2_deck(const Spec& spec, const Model& m, bool from_bed, long from_step) {
   std::ostringstream os;
   const double c = lammps_dipole_scale();
   const Vec3 e = m.field * c;
   const Vec3 bhat = m.field.norm() > 0 ? Vec3(m.field.normalized()) : Vec3(0, 0, 1);
   const double dt = m.dt_alignment;
-  const long steps = std::max(1L, std::lround(m.duration / dt));
+  const long steps = std::max(1L, std::lround(m.duration / dt) - from_step);
   const long sample = std::max(1L, std::lround(m.sample_every / dt));
   // "none": every pair, as a cutoff longer than the container's diagonal.
   const double rc = m.dipole_cutoff ? *m.dipole_cutoff
@@ -141,7 +142,12 @@ std::string stage2_deck(const Spec& spec, const Model& m, bool from_bed) {
                     "# hold them; magalign keeps them).\nread_data packed.data\n")
      << "variable bx equal " << num(bhat.x()) << "\nvariable by equal " << num(bhat.y()) << "\nvariable bz equal "
      << num(bhat.z()) << "\n";
-  os << kTypeMass << "# Stage 2 from rest (SPEC §5).\nvelocity all set 0 0 0\nset group all omega 0 0 0\nreset_timestep 0\n"
+  os << kTypeMass
+     << (from_step > 0 ? "# The checkpoint's bed as it moves, at stage 2 step " + std::to_string(from_step) +
+                             ": the rest of stage 2 (t_s = step dt).\nreset_timestep " +
+                             std::to_string(from_step) + "\n"
+                       : std::string("# Stage 2 from rest (SPEC §5).\nvelocity all set 0 0 0\nset group all omega 0 0 0\n"
+                                     "reset_timestep 0\n"))
      << contact_notes(spec)
      << "# Dipoles: lj/cut/dipole/cut with the LJ part off (epsilon 0), point dipoles within the\n"
      << "# cutoff alignment.dipole_cutoff_d (centre distance), SPEC §3.\n"
@@ -175,7 +181,7 @@ std::string stage2_deck(const Spec& spec, const Model& m, bool from_bed) {
      << "variable alpha equal (c_sp[1]*v_bx+c_sp[2]*v_by+c_sp[3]*v_bz)/c_sp[4]\n"
      << "compute ke all ke\ncompute krot all erotate/sphere\ncompute dip all pair lj/cut/dipole/cut\n"
      << "fix series all print " << sample
-     << " \"$(time:%.12e),$(step),$(v_alpha:%.15f),$(c_ke:%.9e),$(c_krot:%.9e),$(f_field:%.9e),$(c_dip:%.9e)\" "
+     << " \"$(step*dt:%.12e),$(step),$(v_alpha:%.15f),$(c_ke:%.9e),$(c_krot:%.9e),$(f_field:%.9e),$(c_dip:%.9e)\" "
         "file alpha.csv screen no title \"t_s,step,alpha,ke_trans_J,ke_rot_J,e_zeeman_J,e_dipolar_J\"\n"
      << "# -var dump_every N: positions and moments every N steps into dump.bed (for comparisons).\n"
      << "variable dump_every index 0\n"
@@ -213,7 +219,7 @@ std::string lammps_data(const Spec& spec, const std::vector<LammpsAtom>& atoms, 
   return os.str();
 }
 
-DeckFiles lammps_deck(const Spec& spec, const std::vector<LammpsAtom>* bed) {
+DeckFiles lammps_deck(const Spec& spec, const std::vector<LammpsAtom>* bed, long from_step) {
   const Model m = model_for_deck(spec);
   Simulation start(spec);  // the seeded sparse placement, at rest
   DeckFiles files;
@@ -221,7 +227,7 @@ DeckFiles lammps_deck(const Spec& spec, const std::vector<LammpsAtom>* bed) {
   files.emplace_back("start.data", lammps_data(spec, lammps_atoms(spec, start), m.initial_height,
                                                "stage 1 start, the sparse placement"));
   files.emplace_back("in.stage1", stage1_deck(spec, m));
-  files.emplace_back("in.stage2", stage2_deck(spec, m, bed != nullptr));
+  files.emplace_back("in.stage2", stage2_deck(spec, m, bed != nullptr, from_step));
   if (bed) files.emplace_back("bed.data", lammps_data(spec, *bed, m.final_height, "the bed of stage 2"));
   return files;
 }
@@ -239,7 +245,7 @@ DeckFiles lammps_deck_of_run(const Spec& spec, const std::string& packing_blob, 
   if (bed_from) *bed_from = from;
   if (!sim) return lammps_deck(spec, nullptr);
   const std::vector<LammpsAtom> bed = lammps_atoms(spec, *sim);
-  return lammps_deck(spec, &bed);
+  return lammps_deck(spec, &bed, from == "checkpoint" ? sim->engine().state().step : 0);
 }
 
 std::string tar_archive(const DeckFiles& files, const std::string& folder) {

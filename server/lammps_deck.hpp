@@ -32,9 +32,10 @@ using DeckFiles = std::vector<std::pair<std::string, std::string>>;
 
 // spec.json (the resolved spec), in.stage1 (the lid packing from start.data, magalign's seeded sparse placement; writes
 // packed.data), in.stage2 (the alignment, writes alpha.csv) and, with a bed, bed.data:
-// stage 2 then starts from it with its moments, else from packed.data with moments drawn
-// in LAMMPS. Throws std::invalid_argument naming the spec key a deck cannot express.
-DeckFiles lammps_deck(const Spec& spec, const std::vector<LammpsAtom>* bed);
+// stage 2 then starts from it with its moments (at rest, or moving from stage 2 step
+// from_step of a checkpoint), else from packed.data with moments drawn in LAMMPS. Throws
+// std::invalid_argument naming the spec key a deck cannot express.
+DeckFiles lammps_deck(const Spec& spec, const std::vector<LammpsAtom>* bed, long from_step = 0);
 
 // The deck of a run: its bed from a checkpoint in stage 2, else from a packing (the start
 // of stage 2, with the moments magalign draws for it), else none (the deck packs its own).

@@ -136,6 +136,24 @@ expect 2 "$M" sweep "$WORK/sweep.json" --out "$S" --jobs 0;  says "--jobs needs 
 echo '{"base": {"preset": "quick"}, "axes": [{"path": "alignment.field_T", "values": [-1]}]}' >"$WORK/bad-sweep.json"
 expect 2 "$M" sweep "$WORK/bad-sweep.json" --out "$S";  says "/axes/0/values/0"
 
+# The LAMMPS bridge (docs/lammps.md): a run's bed out as a data file and back as a packing
+# that starts stage 2 with the same moments.
+expect 2 "$M" export lammps --preset quick-rod --out "$WORK/deck";  says "particles.shape: only spheres"
+expect 2 "$M" export "$R" --out "$WORK/deck";  says "'magalign export lammps ...'"
+expect 0 "$M" export lammps "$R" --out "$WORK/deck";  says "bed.data, the packing of the run"
+for f in spec.json start.data in.stage1 in.stage2 bed.data; do
+  [ -s "$WORK/deck/$f" ] || fail "export did not write $f"
+done
+expect 0 "$M" import lammps "$WORK/deck/bed.data" --spec "$R/spec.json" --keep-moments --out "$WORK/bed.bin"
+says "--set alignment.easy_axes=packing"
+expect 0 "$M" run "$R/spec.json" --set alignment.easy_axes=packing --packing "$WORK/bed.bin" --out "$WORK/from-bed" --quiet
+awk -F, 'FNR == 2 { a[++n] = $3 } END { d = a[1] - a[2]; exit !(n == 2 && d * d < 1e-24) }' \
+  "$R/series.csv" "$WORK/from-bed/series.csv" || fail "alpha(0) of the imported bed differs from the run's"
+sed '12s/^1 1 /1 2 /' "$WORK/deck/bed.data" >"$WORK/bad.data"
+expect 2 "$M" import lammps "$WORK/bad.data" --spec "$R/spec.json" --out "$WORK/b.bin"
+says "line 12: atom type 2; one atom type expected"
+expect 2 "$M" import lammps "$WORK/deck/bed.data" --out "$WORK/b.bin";  says "particles.count is 1000"
+
 if [ "$failures" -gt 0 ]; then
   echo "$failures check(s) failed"
   exit 1

@@ -16,6 +16,7 @@
 
 #include <gtest/gtest.h>
 
+#include "engine.hpp"
 #include "presets.hpp"
 #include "result_files.hpp"
 #include "simulation.hpp"
@@ -29,17 +30,12 @@ namespace fs = std::filesystem;
 // 300 spheres, a short lid stroke and settle; every numerics key pinned, a fixed dt.
 Spec bed_spec() {
   nlohmann::json j = find_preset("quick").overlay;
-  j["container"]["initial_height_d"] = 20.0;
-  j["packing"]["slow_zone_d"] = 1.0;
-  j["packing"]["settle_max_us"] = 1.0;
-  j["alignment"]["field_T"] = 1.0;
-  j["alignment"]["dt_s"] = 2e-11;
-  j["alignment"]["duration_us"] = 0.2;
-  j["alignment"]["easy_axes"] = "packing";
-  j["material"]["contact_lever"] = "radius";
-  j["numerics"] = {{"skin_d", 0.1}, {"contact_steps", 50}, {"max_overlap_d", 0.1}};
-  j["output"]["sample_every_us"] = 0.001;
-  j["output"]["snapshot_every_us"] = 0.05;
+  j.merge_patch({{"container", {{"initial_height_d", 20.0}}},
+                 {"packing", {{"slow_zone_d", 1.0}, {"settle_max_us", 1.0}}},
+                 {"alignment", {{"field_T", 1.0}, {"dt_s", 2e-11}, {"duration_us", 0.2}, {"easy_axes", "packing"}}},
+                 {"material", {{"contact_lever", "radius"}}},
+                 {"numerics", {{"skin_d", 0.1}, {"contact_steps", 50}, {"max_overlap_d", 0.1}}},
+                 {"output", {{"sample_every_us", 0.001}, {"snapshot_every_us", 0.05}}}});
   return parse_spec(j);
 }
 
@@ -173,6 +169,37 @@ TEST(LammpsDeck, ClumpsAreRefusedNamingTheKey) {
   } catch (const std::invalid_argument& e) {
     EXPECT_EQ(std::string(e.what()).substr(0, 16), "particles.shape:");
   }
+}
+
+// A checkpoint in stage 2 exports the moving bed and the rest of stage 2; one in stage 1
+// exports no bed.
+TEST(LammpsDeck, CheckpointBedMovesOnFromItsStep) {
+  nlohmann::json j = find_preset("quick").overlay;
+  j.merge_patch({{"particles", {{"count", 60}}}, {"container", {{"initial_height_d", 10.0}}},
+                 {"packing", {{"settle_max_us", 5.0}}}, {"alignment", {{"duration_us", 0.05}}}});
+  const Spec spec = parse_spec(j);
+  Simulation sim(spec);
+  long samples = 0;
+  Hooks h;
+  h.on_sample = [&](const Sample& s) { samples += s.stage == Stage::alignment; };
+  h.stop_requested = [&] { return samples >= 3; };
+  ASSERT_EQ(sim.run(h).status, RunStatus::cancelled);
+  std::string from;
+  const DeckFiles files = lammps_deck_of_run(spec, sim.packing(), sim.checkpoint(), &from);
+  EXPECT_EQ(from, "checkpoint");
+  std::map<std::string, std::string> by_name(files.begin(), files.end());
+  const long step = sim.engine().state().step;
+  ASSERT_GT(step, 0);
+  EXPECT_NE(by_name["in.stage2"].find("reset_timestep " + std::to_string(step) + "\n"), std::string::npos);
+  EXPECT_EQ(by_name["in.stage2"].find("velocity all set 0 0 0"), std::string::npos);
+  const auto atoms = read_lammps_data(by_name["bed.data"]);
+  double v2 = 0;
+  for (const auto& a : atoms) v2 += a.v[0] * a.v[0] + a.v[1] * a.v[1] + a.v[2] * a.v[2];
+  EXPECT_GT(v2, 0) << "the checkpoint's bed moves";
+
+  Simulation packing_stage(spec);
+  lammps_deck_of_run(spec, "", packing_stage.checkpoint(), &from);
+  EXPECT_EQ(from, "");
 }
 
 TEST(LammpsSamePhysics, StageTwoFromOneBedAgreesWithLammps) {
