@@ -164,6 +164,8 @@ TEST(SpecToJson, WritesEveryKeyAndTheWordsForUnsetOptionals) {
   EXPECT_EQ(j["alignment"]["dt_s"], "auto");
   EXPECT_EQ(j["alignment"]["dipole_cutoff_d"], 2.5);
   EXPECT_TRUE(j["material"]["wall_friction"].is_null());
+  EXPECT_EQ(j["material"]["contact_lever"], "overlap_middle");
+  EXPECT_EQ(j["alignment"]["easy_axes"], "random");
   EXPECT_EQ(j["alignment"]["plateau"]["enabled"], false);
   Spec s;
   s.alignment.dipole_cutoff_d.reset();
@@ -171,10 +173,10 @@ TEST(SpecToJson, WritesEveryKeyAndTheWordsForUnsetOptionals) {
   EXPECT_EQ(j.size(), 9u);
   EXPECT_EQ(j["particles"].size(), 10u);
   EXPECT_EQ(j["particles"]["custom_spheres"], json::array());
-  EXPECT_EQ(j["material"].size(), 7u);
+  EXPECT_EQ(j["material"].size(), 8u);
   EXPECT_EQ(j["container"].size(), 2u);
   EXPECT_EQ(j["packing"].size(), 9u);
-  EXPECT_EQ(j["alignment"].size(), 6u);
+  EXPECT_EQ(j["alignment"].size(), 7u);
   EXPECT_EQ(j["alignment"]["plateau"].size(), 3u);
   EXPECT_EQ(j["numerics"].size(), 3u);
   EXPECT_EQ(j["output"].size(), 5u);
