@@ -150,7 +150,8 @@ std::string stage2_deck(const Spec& spec, const Model& m, bool from_bed, long fr
                                      "reset_timestep 0\n"))
      << contact_notes(spec)
      << "# Dipoles: lj/cut/dipole/cut with the LJ part off (epsilon 0), point dipoles within the\n"
-     << "# cutoff alignment.dipole_cutoff_d (centre distance), SPEC §3.\n"
+     << "# cutoff alignment.dipole_cutoff_d (centre distance), SPEC §3"
+     << (m.dipole_cutoff ? ".\n" : "; \"none\" (all pairs) as a cutoff beyond the container's diagonal.\n")
      << "pair_style hybrid/overlay gran/hertz/history " << hertz_args(m.contact) << " lj/cut/dipole/cut " << num(rc)
      << " " << num(rc) << "\npair_coeff * * gran/hertz/history\npair_coeff * * lj/cut/dipole/cut 0.0 "
      << num(m.diameter) << "\n"
