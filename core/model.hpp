@@ -67,6 +67,7 @@ struct Model {
 
   HertzContact::Params contact;       // particle-particle
   HertzContact::Params wall_contact;  // particle-wall (wall friction)
+  bool lever_at_radius = false;       // material.contact_lever "radius": levers R, not R - delta/2
   Vec3 gravity{0, 0, 0};              // m/s^2 (stage 2)
   // Stage 1 settles the bed under gravity times gravity_scale, then unloads it to gravity in
   // unload_time (geometrically, so that every decade of load takes as long).
@@ -101,6 +102,7 @@ struct Model {
   // Stage 2.
   Vec3 field{0, 0, 0};                   // T
   std::optional<double> dipole_cutoff;   // m; nullopt: all pairs
+  bool easy_axes_from_packing = false;   // alignment.easy_axes "packing": spheres keep the packed axes
   double duration = 0;
   PlateauSpec plateau;
   double dt_alignment = 0;
