@@ -121,8 +121,7 @@ Quat random_rotation(double u1, double u2, double u3) {
 }
 
 Engine::Engine(const Model& model, State state, bool dipoles, bool field_on, int threads)
-    : model_(&model), st_(std::move(state)), dipoles_(dipoles), field_on_(field_on), gravity_(model.gravity),
-      team_(threads) {
+    : model_(&model), st_(std::move(state)), dipoles_(dipoles), field_on_(field_on), team_(threads) {
   const Model& m = model;
   contact_cutoff_ = 2 * m.max_radius + m.skin;
   dipole_cutoff_ = 0;
@@ -192,7 +191,7 @@ std::string Engine::rebuild_if_needed(double displacement2, StageTimes& times) {
                      st_.neighbours.cutoff != contact_cutoff_ ||
                      (dipoles_ && st_.dipole_neighbours.cutoff != dipole_cutoff_);
   const double half_skin = 0.5 * m.skin;
-  if (!stale && !(displacement2 > half_skin * half_skin)) {
+  if (!stale && displacement2 <= half_skin * half_skin) {  // a NaN rebuilds, which reports it
     if (contact_sums_.at.empty()) {  // lists of a resumed state
       size_sums(contact_sums_, st_.neighbours);
       if (dipoles_) size_sums(dipole_sums_, st_.dipole_neighbours);
@@ -370,7 +369,7 @@ std::string Engine::forces(double dt, StageTimes& times, bool dipoles_due, doubl
           s.tau[body] += t[i] + (x[i] - s.x[body]).cross(f[i]);
         }
       }
-      s.f[body] += m.body_mass[body] * gravity_;
+      s.f[body] += m.body_mass[body] * m.gravity;
       if (kick_dt > 0) kick(body, 0.5 * kick_dt, dipoles_due);
     }
     auto c3 = Clock::now();

@@ -66,8 +66,6 @@ class Engine {
   State& state() { return st_; }
 
   void set_threads(int threads) { team_.resize(threads); }
-  // The gravity on the bodies (the model's stage 2 gravity unless set; stage 1 sets its own).
-  void set_gravity(const Vec3& g) { gravity_ = g; }
   int threads() const { return team_.size(); }
 
   // One velocity-Verlet step of length dt; with dipoles, the dipole forces kick at the start
@@ -120,7 +118,6 @@ class Engine {
   double contact_cutoff_, dipole_cutoff_;  // list ranges including the skin
   std::vector<double> inv_mass_;    // (n_bodies)
   std::vector<Vec3> inv_inertia_;   // (n_bodies x 3) principal, body frame
-  Vec3 gravity_;
   ThreadTeam team_;
   // The fixed partition of the loops: block b holds bodies block_body_[b] ... block_body_[b+1]-1
   // and their spheres. It depends on the bed only (DESIGN §14).

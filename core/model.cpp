@@ -90,9 +90,6 @@ Model build_model(const Spec& s, bool figures_only, const ClumpShape* shape) {
   m.wall_contact.mu = s.material.wall_friction.value_or(s.material.friction);
   m.lever_at_radius = s.material.contact_lever == "radius";
   m.gravity = Vec3(0, 0, -s.packing.gravity_m_s2);
-  const double settling_g = s.packing.gravity_m_s2 * s.packing.gravity_scale;
-  m.gravity_scale = s.packing.gravity_scale;
-  m.unload_time = s.packing.gravity_scale > 1 ? s.packing.unload_us * 1e-6 : 0;
 
   m.side = s.container.side_d * d;
   m.initial_height = s.container.initial_height_d * d;
@@ -103,13 +100,13 @@ Model build_model(const Spec& s, bool figures_only, const ClumpShape* shape) {
   m.lid_speed = s.packing.lid_speed_m_s;
   m.lid_slow_speed = s.packing.lid_slow_speed_m_s;
   m.slow_zone = s.packing.slow_zone_d * d;
-  m.settle_rms_speed = s.packing.settle_rms_speed_m_s * std::sqrt(s.packing.gravity_scale);
-  m.settle_max_time = s.packing.settle_max_us * 1e-6 / std::sqrt(s.packing.gravity_scale);
+  m.settle_rms_speed = s.packing.settle_rms_speed_m_s;
+  m.settle_max_time = s.packing.settle_max_us * 1e-6;
   m.packing_sample_every = s.output.packing_sample_every_us * 1e-6;
   // The lid's travel at full speed, then the slow zone, then the longest settling.
   const double slow = std::min(m.slow_zone, std::max(0.0, m.initial_height - m.final_height));
   const double fast = std::max(0.0, m.initial_height - m.final_height - slow);
-  m.packing_time_estimate = fast / m.lid_speed + slow / m.lid_slow_speed + m.settle_max_time + m.unload_time;
+  m.packing_time_estimate = fast / m.lid_speed + slow / m.lid_slow_speed + m.settle_max_time;
 
   Vec3 dir(s.alignment.field_direction[0], s.alignment.field_direction[1],
            s.alignment.field_direction[2]);
@@ -136,7 +133,7 @@ Model build_model(const Spec& s, bool figures_only, const ClumpShape* shape) {
   // gravity, the impact rule at the slow lid speed stands in.
   m.packing_impact_steps = s.packing.impact_steps;
   const double weight =
-      std::max(1.0, m.final_height / d) * (m.mass / m.spheres_per_body) * settling_g;
+      std::max(1.0, m.final_height / d) * (m.mass / m.spheres_per_body) * s.packing.gravity_m_s2;
   double dt_rest = m.shortest_contact_time(2.0 * m.lid_slow_speed) / m.packing_impact_steps;
   if (weight > 0) {
     const double k_lin = HertzContact::at_rest(m.contact.kn, rc / 2, weight).stiffness;
@@ -180,12 +177,6 @@ double Model::lid_schedule(double lid_z) const {
   const double gap = lid_z - final_height;
   if (gap <= 0) return 0;
   return gap > slow_zone ? lid_speed : lid_slow_speed;
-}
-
-Vec3 Model::settling_gravity(double unload_elapsed) const {
-  if (unload_elapsed < 0) return gravity_scale * gravity;
-  if (unload_elapsed >= unload_time) return gravity;
-  return std::pow(gravity_scale, 1 - unload_elapsed / unload_time) * gravity;
 }
 
 double Model::overlap_contact_time(double overlap) const {

@@ -68,12 +68,7 @@ struct Model {
   HertzContact::Params contact;       // particle-particle
   HertzContact::Params wall_contact;  // particle-wall (wall friction)
   bool lever_at_radius = false;       // material.contact_lever "radius": levers R, not R - delta/2
-  Vec3 gravity{0, 0, 0};              // m/s^2 (stage 2)
-  // Stage 1 settles the bed under gravity times gravity_scale, then unloads it to gravity in
-  // unload_time (geometrically, so that every decade of load takes as long).
-  double gravity_scale = 1, unload_time = 0;
-  // The gravity unload_elapsed after the unloading began (< 0: not yet).
-  Vec3 settling_gravity(double unload_elapsed) const;
+  Vec3 gravity{0, 0, 0};              // m/s^2
 
   // Container [0, side] x [0, side] x [0, lid].
   double side = 0;
@@ -88,8 +83,6 @@ struct Model {
   double lid_schedule(double lid_z) const;
   // Longest stage 1 expected, s: the lid's travel at its two speeds plus settle_max_time.
   double packing_time_estimate = 0;
-  // Both scaled with the settling gravity: by sqrt(gravity_scale), its speed scale sqrt(g d),
-  // and by its inverse, its time scale sqrt(d / g).
   double settle_rms_speed = 0, settle_max_time = 0;
   // Stage 1 dt: fixed if the spec sets it, else adapted every few steps so that an impact at
   // twice the current top speed lasts packing_impact_steps, but never above dt_packing (the

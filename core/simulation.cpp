@@ -196,7 +196,6 @@ struct Simulation::Impl {
   std::unique_ptr<Engine> engine;
   Stage stage = Stage::packing;
   double hold_time = 0;  // stage 1: time with the lid at its final height
-  double unload_time = -1;  // stage 1: time since the settled bed began to unload (< 0: not yet)
   std::vector<Sample> series_packing, series_alignment;
   Summary summary;
   std::string packing_blob;
@@ -231,7 +230,6 @@ struct Simulation::Impl {
   void start_packing() {
     State s = place_bodies(model);
     engine = std::make_unique<Engine>(model, std::move(s), false, false, threads);
-    engine->set_gravity(model.settling_gravity(unload_time));
     stage = Stage::packing;
     dt1 = packing_dt();
     failure = engine->compute_forces(dt1, summary.time_packing);
@@ -438,7 +436,7 @@ struct Simulation::Impl {
     BlobWriter w;
     w.pod(kCheckpointMagic), w.pod(kFormatVersion);
     w.pod(model.n_bodies), w.pod(model.seed), w.pod(model.dt_packing), w.pod(model.dt_alignment);
-    w.pod(stage), w.pod(hold_time), w.pod(unload_time), w.pod(dt1), w.pod(next_sample_t);
+    w.pod(stage), w.pod(hold_time), w.pod(dt1), w.pod(next_sample_t);
     write_state(w, engine->state());
     write_samples(w, series_packing), write_samples(w, series_alignment);
     write_summary(w, summary);
@@ -481,7 +479,6 @@ Simulation Simulation::resume(const Spec& spec, const std::string& blob, int thr
   check_same("stage 2 time step", "alignment.dt_s", r.pod<double>(), I.model.dt_alignment);
   I.stage = r.pod<Stage>();
   I.hold_time = r.pod<double>();
-  if (version >= 6) I.unload_time = r.pod<double>();
   I.dt1 = r.pod<double>();
   I.next_sample_t = r.pod<double>();
   State s = read_state(r, version);
@@ -493,7 +490,6 @@ Simulation Simulation::resume(const Spec& spec, const std::string& blob, int thr
   check_sizes(I.model, s, true);
   const bool s2 = I.stage != Stage::packing;
   I.engine = std::make_unique<Engine>(I.model, std::move(s), s2, s2 && I.model.field.norm() > 0, I.threads);
-  if (!s2) I.engine->set_gravity(I.model.settling_gravity(I.unload_time));
   if (s2) I.sample_steps = I.cycle_steps(I.model.sample_every);
   if (s2) I.frame_steps = I.snapshot_steps();
   return sim;
@@ -546,10 +542,6 @@ RunResult Simulation::run(const Hooks& hooks) {
     }
     const long step = e.state().step;
     if (packing && e.state().lid_z <= I.model.final_height) I.hold_time += dt;
-    if (packing && I.unload_time >= 0) {
-      I.unload_time += dt;
-      e.set_gravity(I.model.settling_gravity(I.unload_time));
-    }
     if (!packing && I.frame_step(step)) I.frame_due = true;
     if (packing ? e.state().time >= I.next_sample_t : step % I.sample_steps == 0) {
       if (packing) I.next_sample_t += I.model.packing_sample_every;
@@ -560,14 +552,9 @@ RunResult Simulation::run(const Hooks& hooks) {
     }
     if (I.frame_due) emit();
     const bool poll = step % I.poll_steps() == 0;
-    // Settled (or held long enough) under the settling gravity; then, if that was raised,
-    // unloaded to the real gravity (docs/model.md) before stage 1 ends.
-    if (packing && poll && I.unload_time < 0 && e.state().lid_z <= I.model.final_height &&
+    if (packing && poll && e.state().lid_z <= I.model.final_height &&
         (e.rms_speed() < I.model.settle_rms_speed || I.hold_time >= I.model.settle_max_time)) {
       I.summary.settled = e.rms_speed() < I.model.settle_rms_speed;
-      I.unload_time = 0;
-    }
-    if (packing && poll && I.unload_time >= I.model.unload_time) {
       I.finish_packing();
       emit();
       close_stage_clock();

@@ -54,11 +54,6 @@ struct ContainerSpec {
 struct PackingSpec {
   double filling_density_g_cm3 = 3.4;  // target rho_f; the lid stops at h = N m / (rho_f side^2)
   double gravity_m_s2 = 9.81;          // along -z
-  // Stage 1 settles the bed under gravity_m_s2 times this (stage 2 has gravity_m_s2): a bed
-  // of um spheres takes ms to collapse under 1 g; the bed it forms is the same while the
-  // overlaps stay far below d (docs/model.md). 1: the paper's protocol to the letter.
-  double gravity_scale = 1.0;
-  double unload_us = 5.0;              // with gravity_scale > 1: the settled bed unloads to 1 g in this time
   double lid_speed_m_s = 5.0;          // fast lid while far above its final height
   double lid_slow_speed_m_s = 0.5;     // slow lid for the last slow_zone_d
   double slow_zone_d = 5.0;
@@ -92,7 +87,7 @@ struct NumericsSpec {
   double max_overlap_d = 0.1;     // larger overlap = numerical blow-up
   // Stage 2: the dipole forces are evaluated every this many steps and act as impulses
   // between (r-RESPA; docs/model.md); contacts, walls and the field every step.
-  int dipole_every = 1;
+  int dipole_every = 10;
   // Threads of one run; 0 ("auto"): what the machine (or the daemon's share) allows. The
   // result does not depend on it.
   int threads = 0;

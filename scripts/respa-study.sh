@@ -1,49 +1,46 @@
 #!/usr/bin/env bash
-# How many steps the dipole forces may skip (numerics.dipole_every, r-RESPA) and what the
-# stage 1 protocol of the defaults packs (docs/RESULTS.md, "Multiple time stepping" and
-# "The packing protocol"): the paper bed at 0.1, 0.5 and 1.4 T, seeds 1, 2 and 3, the
-# dipoles every 1, 10, 20 and 50 steps, all points of a seed from one packing; then the
-# tables. A rerun keeps finished points.
+# How many steps the dipole forces may skip (numerics.dipole_every, r-RESPA; docs/RESULTS.md,
+# "Multiple time stepping"): the paper bed packed once (paper-1.4T, seed 1), then stage 2 at
+# 0.1, 0.5 and 1.4 T with the easy axes of seeds 1, 2 and 3, the dipoles every 1, 5, 10, 20
+# and 50 steps, two runs at a time; then the table. A rerun keeps finished runs.
 #   bash scripts/respa-study.sh [OUT_DIR] [JOBS]     (default runs/respa, 2 at a time)
 set -euo pipefail
 cd "$(dirname "$0")/.."
+bin=${MAGALIGN:-build/server/magalign}
 out=${1:-runs/respa}
 jobs=${2:-2}
-build/server/magalign sweep scripts/studies/respa.json --out "$out" --jobs "$jobs" --quiet
+mkdir -p "$out"
+[ -f "$out/bed/summary.json" ] || "$bin" run --preset paper-1.4T --set alignment.duration_us=0.01 --out "$out/bed" --quiet
+for field in 0.1 0.5 1.4; do for k in 1 5 10 20 50; do for seed in 1 2 3; do
+  echo "$field $k $seed"
+done; done; done | xargs -P "$jobs" -L 1 bash -c '
+  dir="$0/B$2-k$3-s$4"
+  [ -f "$dir/summary.json" ] && grep -q "\"status\": \"completed\"" "$dir/summary.json" && exit 0
+  "$1" run --preset paper-1.4T --set alignment.field_T="$2" --set numerics.dipole_every="$3" --set seed="$4" \
+    --set numerics.threads=1 --packing "$0/bed/packing.bin" --out "$dir" --quiet' "$out" "$bin"
 python3 - "$out" <<'PY'
 import csv, json, statistics, sys
 out = sys.argv[1]
-sweep = json.load(open(f"{out}/sweep.json"))
 times_ns = [20, 50, 100, 200, 400, 1000]
-rows = {}  # (field, k) -> list over seeds of [alpha at times..., alpha_final]
-beds = {}  # seed -> packing figures
-for i, p in enumerate(sweep["points"]):
-    v = p["values"]
-    field, k, seed = v["alignment.field_T"], v["numerics.dipole_every"], v["seed"]
-    d = f"{out}/point-{i:03d}"
-    series = list(csv.DictReader(open(f"{d}/series.csv")))
-    summary = json.load(open(f"{d}/summary.json"))
-    def alpha_at(t_ns):
-        return min(series, key=lambda r: abs(float(r["t_s"]) - t_ns * 1e-9))["alpha"]
-    rows.setdefault((field, k), []).append([float(alpha_at(t)) for t in times_ns] + [summary["alpha_final"]])
-    beds.setdefault(seed, summary)
-print("| B (T) | k | " + " | ".join(f"α({t} ns)" for t in times_ns) + " | α_final | largest |Δ| to k = 1 |")
+print("| B (T) | k | " + " | ".join(f"α({t} ns)" for t in times_ns) + " | α_final | largest \\|Δ\\| to k = 1 |")
 print("|---|---|" + "---|" * (len(times_ns) + 2))
-for (field, k), vals in sorted(rows.items()):
-    mean = [statistics.mean(c) for c in zip(*vals)]
-    ref = [statistics.mean(c) for c in zip(*rows[(field, 1)])]
-    dev = max(abs(a - b) for a, b in zip(mean, ref))
-    print(f"| {field} | {k} | " + " | ".join(f"{m:.4f}" for m in mean) + f" | {dev:.4f} |")
-print()
-print("| seed | packing fraction (bed) | coordination | bed height (d) | stage 1 steps | stage 1 simulated (us) |")
-print("|---|---|---|---|---|---|")
-for seed, s in sorted(beds.items()):
-    print(f"| {seed} | {s['packing_fraction_bed']:.3f} | {s['coordination_packed']:.2f} | {s['bed_height_d']:.2f} | "
-          f"{s['steps_packing']} | {s['packing_time_s'] * 1e6:.1f} |")
-print()
-print("| B (T) | k | α_final mean ± sd over seeds |")
-print("|---|---|---|")
-for (field, k), vals in sorted(rows.items()):
-    finals = [v[-1] for v in vals]
-    print(f"| {field} | {k} | {statistics.mean(finals):.5f} ± {statistics.stdev(finals):.1g} |")
+for field in ["0.1", "0.5", "1.4"]:
+    ref = None
+    for k in [1, 5, 10, 20, 50]:
+        vals = []
+        for seed in [1, 2, 3]:
+            d = f"{out}/B{field}-k{k}-s{seed}"
+            series = list(csv.DictReader(open(f"{d}/series.csv")))
+            summary = json.load(open(f"{d}/summary.json"))
+            ts = [float(r["t_s"]) for r in series]
+            alphas = [float(r["alpha"]) for r in series]
+            def at(t_ns):  # linear between the samples around t (their times depend on k)
+                t = t_ns * 1e-9
+                i = next(i for i in range(1, len(ts)) if ts[i] >= t)
+                return alphas[i - 1] + (alphas[i] - alphas[i - 1]) * (t - ts[i - 1]) / (ts[i] - ts[i - 1])
+            vals.append([at(t) for t in times_ns] + [summary["alpha_final"]])
+        mean = [statistics.mean(c) for c in zip(*vals)]
+        ref = ref or mean
+        dev = max(abs(a - b) for a, b in zip(mean, ref))
+        print(f"| {field} | {k} | " + " | ".join(f"{m:.4f}" for m in mean) + f" | {dev:.4f} |")
 PY

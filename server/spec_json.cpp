@@ -353,13 +353,11 @@ void read_container(Reader& r, const json& j, ContainerSpec& s) {
 
 void read_packing(Reader& r, const json& j, PackingSpec& s) {
   const std::string p = "/packing";
-  if (!r.object(j, p, {"filling_density_g_cm3", "gravity_m_s2", "gravity_scale", "unload_us", "lid_speed_m_s", "lid_slow_speed_m_s",
+  if (!r.object(j, p, {"filling_density_g_cm3", "gravity_m_s2", "lid_speed_m_s", "lid_slow_speed_m_s",
                        "slow_zone_d", "settle_rms_speed_m_s", "settle_max_us", "impact_steps", "dt_s"}))
     return;
   r.number(j, p, "filling_density_g_cm3", s.filling_density_g_cm3, positive());
   r.number(j, p, "gravity_m_s2", s.gravity_m_s2, closed(0, 1000));
-  r.number(j, p, "gravity_scale", s.gravity_scale, closed(1, 1e5));
-  r.number(j, p, "unload_us", s.unload_us, closed(0, 1e3));
   r.number(j, p, "lid_speed_m_s", s.lid_speed_m_s, left_open(0, 100));
   // The bound depends on lid_speed_m_s: checked in cross_check once both are known.
   r.number(j, p, "lid_slow_speed_m_s", s.lid_slow_speed_m_s, left_open(0, 100));
@@ -612,8 +610,6 @@ json spec_to_json(const Spec& s) {
   j["packing"] = {
       {"filling_density_g_cm3", s.packing.filling_density_g_cm3},
       {"gravity_m_s2", s.packing.gravity_m_s2},
-      {"gravity_scale", s.packing.gravity_scale},
-      {"unload_us", s.packing.unload_us},
       {"lid_speed_m_s", s.packing.lid_speed_m_s},
       {"lid_slow_speed_m_s", s.packing.lid_slow_speed_m_s},
       {"slow_zone_d", s.packing.slow_zone_d},

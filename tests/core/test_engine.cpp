@@ -105,7 +105,10 @@ void expect_pairs_like_brute_force(const Engine& e, long step) {
       }
     }
   EXPECT_EQ(s.stats.contacts, contacts) << "step " << step;
-  EXPECT_NEAR(s.stats.e_dipolar, energy, 1e-12 * scale) << "step " << step;
+  // The dipoles are evaluated at the end of each cycle of dipole_every steps.
+  if (s.step % m.dipole_every == 0) {
+    EXPECT_NEAR(s.stats.e_dipolar, energy, 1e-12 * scale) << "step " << step;
+  }
   const Sample o = e.observe(Stage::alignment);
   EXPECT_EQ(o.coordination, 2.0 * contacts / m.n_bodies) << "step " << step;
   EXPECT_NEAR(o.max_overlap_d, max_overlap / m.diameter, 1e-12) << "step " << step;
@@ -136,7 +139,7 @@ TEST(EngineConservation, MomentumAndAngularMomentumOfAFrictionalDipolarCluster) 
     l_scale = std::max(l_scale, mk.l_scale);
     contact_steps += e.state().stats.contacts > 0;
     sliding_steps += e.state().stats.sliding > 0;
-    if (k % 16 == 0) expect_pairs_like_brute_force(e, k);
+    if ((k + 1) % 16 == 0) expect_pairs_like_brute_force(e, k + 1);  // the dipoles every 80 steps
   }
   EXPECT_GT(e.state().neighbours.builds, 3);  // the Verlet list was rebuilt on the way
   std::printf("steps %ld, with contacts %ld, with sliding %ld; |dP|/P_scale %.3g, |dL|/L_scale %.3g\n",

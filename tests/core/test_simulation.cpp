@@ -636,7 +636,8 @@ TEST(SimulationIntegration, PlateauStopsAfterTwoWindows) {
   Simulation full(spec);
   ASSERT_EQ(full.run().status, RunStatus::completed);
   EXPECT_FALSE(full.summary().plateaued);
-  EXPECT_NEAR(full.summary().alignment_time_s, 0.1e-6, full.summary().dt_alignment_s);
+  // To the nearest whole cycle of the dipoles.
+  EXPECT_NEAR(full.summary().alignment_time_s, 0.1e-6, 0.5 * spec.numerics.dipole_every * full.summary().dt_alignment_s);
 }
 
 // SPEC §4 note: the Table 1 normal damping ratio of a 1 um contact is tiny. For a contact

@@ -151,7 +151,8 @@ TEST_F(DaemonSlurm, CancelThroughTheApiAndScancelFromOutside) {
 TEST_F(DaemonSlurm, ANodeFailureResumesFromTheCheckpointWithTheSameResult) {
   Daemon& local = start_daemon(workers(1));
   Daemon& d = slurm_daemon();
-  const json spec = small_spec("nf", 3);
+  json spec = small_spec("nf", 20);  // long enough on one thread to fail half way, after a checkpoint
+  spec["numerics"] = {{"threads", 1}};
   const auto reference = local.submit(spec);
   const auto id = d.submit(spec);
   d.wait_job(id, [](const json& j) { return j.value("stage", "") == "alignment" && j.value("progress", 0.0) > 0.2; },

@@ -34,7 +34,7 @@ Spec bed_spec() {
                  {"packing", {{"slow_zone_d", 1.0}, {"settle_max_us", 1.0}}},
                  {"alignment", {{"field_T", 1.0}, {"dt_s", 2e-11}, {"duration_us", 0.2}, {"easy_axes", "packing"}}},
                  {"material", {{"contact_lever", "radius"}}},
-                 {"numerics", {{"skin_d", 0.1}, {"contact_steps", 50}, {"max_overlap_d", 0.1}}},
+                 {"numerics", {{"skin_d", 0.1}, {"contact_steps", 50}, {"max_overlap_d", 0.1}, {"dipole_every", 1}}},
                  {"output", {{"sample_every_us", 0.001}, {"snapshot_every_us", 0.05}}}});
   return parse_spec(j);
 }

@@ -43,7 +43,7 @@ expect 0 "$M" render "$R" --frame 0 --view front --width 320 --height 200 --out 
 says "frame 0 of $n (t = 0 us)"
 png_is "$WORK/first.png" 320 200
 expect 0 "$M" render "$R" --t 0.026 --view top --slab 2 --arrows --width 256 --out "$WORK/sub/t.png"
-says "frame 2 of $n (t = 0.025 us)"; says "top view"
+says "frame 2 of $n (t = 0.025"  # 0.025 us, to the nearest cycle of the dipoles; says "top view"
 png_is "$WORK/sub/t.png" 256 256
 expect 0 "$M" render --packing "$R/packing.bin" --height 128 --out "$WORK/packing.png"
 says "the bed of"

@@ -38,8 +38,6 @@ void expect_same(const Spec& a, const Spec& b) {
   EXPECT_EQ(a.container.initial_height_d, b.container.initial_height_d);
   EXPECT_EQ(a.packing.filling_density_g_cm3, b.packing.filling_density_g_cm3);
   EXPECT_EQ(a.packing.gravity_m_s2, b.packing.gravity_m_s2);
-  EXPECT_EQ(a.packing.gravity_scale, b.packing.gravity_scale);
-  EXPECT_EQ(a.packing.unload_us, b.packing.unload_us);
   EXPECT_EQ(a.packing.lid_speed_m_s, b.packing.lid_speed_m_s);
   EXPECT_EQ(a.packing.lid_slow_speed_m_s, b.packing.lid_slow_speed_m_s);
   EXPECT_EQ(a.packing.slow_zone_d, b.packing.slow_zone_d);
@@ -135,8 +133,6 @@ TEST(ParseSpec, EveryKeyChangedRoundTrips) {
   s.container.initial_height_d = 250;
   s.packing.filling_density_g_cm3 = 3.0;
   s.packing.gravity_m_s2 = 9.8;
-  s.packing.gravity_scale = 300;
-  s.packing.unload_us = 2.5;
   s.packing.lid_speed_m_s = 4;
   s.packing.lid_slow_speed_m_s = 0.4;
   s.packing.slow_zone_d = 6;
@@ -186,7 +182,8 @@ TEST(SpecToJson, WritesEveryKeyAndTheWordsForUnsetOptionals) {
   EXPECT_EQ(j["packing"].size(), 9u);
   EXPECT_EQ(j["alignment"].size(), 7u);
   EXPECT_EQ(j["alignment"]["plateau"].size(), 3u);
-  EXPECT_EQ(j["numerics"].size(), 3u);
+  EXPECT_EQ(j["numerics"].size(), 5u);
+  EXPECT_EQ(j["numerics"]["threads"], "auto");
   EXPECT_EQ(j["output"].size(), 5u);
   EXPECT_EQ(j["output"]["snapshot_every_us"], "auto");
   EXPECT_EQ(j["output"]["snapshot_count"], 10);
@@ -248,8 +245,6 @@ TEST(ParseSpec, OutOfRangeNamesTheRange) {
             "must be in [5, 1000], got 4");
   EXPECT_EQ(only_issue({{"packing", {{"impact_steps", 0.5}}}}, "/packing/impact_steps"),
             "must be in [1, 1000], got 0.5");
-  EXPECT_EQ(only_issue({{"packing", {{"gravity_scale", 0.5}}}}, "/packing/gravity_scale"),
-            "must be in [1, 100000], got 0.5");
   EXPECT_EQ(only_issue({{"numerics", {{"dipole_every", 0}}}}, "/numerics/dipole_every"),
             "must be an integer in [1, 1000], got 0");
   EXPECT_EQ(only_issue({{"numerics", {{"threads", 0}}}}, "/numerics/threads"),

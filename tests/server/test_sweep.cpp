@@ -105,13 +105,10 @@ TEST(Sweep, PointsThatDifferOnlyInStageTwoShareThePackingOfTheFirst) {
   Spec other = s.points[0].spec;
   other.output.snapshot_count = 3;
   EXPECT_EQ(packing_key(other), packing_key(s.points[0].spec));
-  // Nor do stage 2's multiple time stepping and the thread count; the settling gravity does.
+  // Nor do stage 2's multiple time stepping and the thread count; the skin does.
   other.numerics.dipole_every = 7, other.numerics.threads = 2;
   EXPECT_EQ(packing_key(other), packing_key(s.points[0].spec));
   other.numerics.skin_d = 0.2;
-  EXPECT_NE(packing_key(other), packing_key(s.points[0].spec));
-  other = s.points[0].spec;
-  other.packing.gravity_scale = 10;
   EXPECT_NE(packing_key(other), packing_key(s.points[0].spec));
   other.packing.filling_density_g_cm3 = 3.0;
   EXPECT_NE(packing_key(other), packing_key(s.points[0].spec));
