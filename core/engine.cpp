@@ -215,6 +215,12 @@ std::string Engine::rebuild_if_needed(double displacement2, StageTimes& times) {
       return os.str();
     }
   }
+  // A gas (stage 1) mixes the bodies: once the blocks' sums span far more than the spheres,
+  // renumber them in space again (stage 2 keeps its numbering: frames name the bodies).
+  if (!dipoles_ && !contact_sums_.at.empty() && contact_sums_.at.back() > 4 * static_cast<size_t>(m.n_spheres)) {
+    sort_spatially(m, st_);
+    sync_spheres();
+  }
   std::vector<int> rows(block_body_.size());
   for (size_t b = 0; b < rows.size(); ++b) rows[b] = block_body_[b] * m.spheres_per_body;
   const Vec3 hi(m.side, m.side, st_.lid_z);
@@ -245,7 +251,8 @@ void Engine::size_sums(PairSums& sums, const NeighbourList& list) const {
   sums.t.resize(sums.at[k]);
 }
 
-// Each block's pair loop into its own sums, make_pair(block) giving the block's evaluator.
+// Each block's pair loop into its own sums; make_pair(stats) gives the block's evaluator,
+// which counts its contacts into stats.
 template <class MakePair>
 void Engine::pair_sums(const NeighbourList& list, PairSums& sums, MakePair make_pair) {
   const Vec3* x = sphere_positions(*model_, st_);
@@ -254,10 +261,14 @@ void Engine::pair_sums(const NeighbourList& list, PairSums& sums, MakePair make_
     Vec3* t = sums.t.data() + sums.at[b];
     std::fill(f, sums.f.data() + sums.at[b + 1], Vec3::Zero());
     std::fill(t, sums.t.data() + sums.at[b + 1], Vec3::Zero());
-    sums.stats[b] = ForceStats{};
-    sums.energy[b] = 0;
-    auto pair = make_pair(b);
-    pair_loop(list, x, first_sphere(b), first_sphere(b + 1), pair, f, t, first_sphere(b), sums.energy[b]);
+    // The figures in locals, written once: blocks side by side in one cache line would
+    // otherwise share it between threads at every pair.
+    ForceStats stats;
+    double energy = 0;
+    auto pair = make_pair(stats);
+    pair_loop(list, x, first_sphere(b), first_sphere(b + 1), pair, f, t, first_sphere(b), energy);
+    sums.stats[b] = stats;
+    sums.energy[b] = energy;
   });
 }
 
@@ -301,7 +312,7 @@ void Engine::dipole_forces() {
   const Vec3* x = sphere_positions(m, s);
   const double rc2 = m.dipole_cutoff ? *m.dipole_cutoff * *m.dipole_cutoff
                                      : std::numeric_limits<double>::infinity();
-  pair_sums(s.dipole_neighbours, dipole_sums_, [&](int) { return DipolePairs{s.ms.data(), rc2}; });
+  pair_sums(s.dipole_neighbours, dipole_sums_, [&](ForceStats&) { return DipolePairs{s.ms.data(), rc2}; });
   Vec3* fd = sab ? s.f_slow.data() : fd_.data();
   Vec3* td = sab ? s.tau_slow.data() : td_.data();
   team_.run(blocks(), [&](int b) {
@@ -335,8 +346,8 @@ std::string Engine::forces(double dt, StageTimes& times, bool dipoles_due, doubl
   // The forces of a step, each an evaluator handed to its loop: a new one is registered here
   // (docs/extending.md). First the pair forces over their neighbour lists, each block into its
   // own sums...
-  pair_sums(s.neighbours, contact_sums_, [&](int b) {
-    return ContactPairs{m, s.neighbours, v, w, dt, contact_sums_.stats[b]};
+  pair_sums(s.neighbours, contact_sums_, [&](ForceStats& stats) {
+    return ContactPairs{m, s.neighbours, v, w, dt, stats};
   });
   times.contacts_s += seconds_since(t0);
   if (dipoles_due) {
@@ -352,15 +363,16 @@ std::string Engine::forces(double dt, StageTimes& times, bool dipoles_due, doubl
     for (int i = begin; i < end; ++i) f[i].setZero(), t[i].setZero();
     add_sums(contact_sums_, b, f, t);
     auto c1 = Clock::now();
-    wall_stats_[b] = ForceStats{};
-    wall_energy_[b] = zeeman_energy_[b] = 0;
-    WallContacts walls{m, x, v, w, s.lid_z, s.lid_vz, s.wall_history.data(), s.wall_touching.data(), dt, wall_stats_[b]};
-    one_body_loop(begin, end, walls, f, t, wall_energy_[b]);
+    ForceStats wall_stats;
+    double wall_energy = 0, zeeman_energy = 0;
+    WallContacts walls{m, x, v, w, s.lid_z, s.lid_vz, s.wall_history.data(), s.wall_touching.data(), dt, wall_stats};
+    one_body_loop(begin, end, walls, f, t, wall_energy);
     auto c2 = Clock::now();
     if (field_on_) {
       FieldTorques field{s.ms.data(), m.field};
-      one_body_loop(begin, end, field, f, t, zeeman_energy_[b]);
+      one_body_loop(begin, end, field, f, t, zeeman_energy);
     }
+    wall_stats_[b] = wall_stats, wall_energy_[b] = wall_energy, zeeman_energy_[b] = zeeman_energy;
     for (int body = block_body_[b]; body < block_body_[b + 1]; ++body) {
       if (!sab) {
         s.f[body].setZero(), s.tau[body].setZero();

@@ -59,10 +59,11 @@ void ThreadTeam::resize(int threads) {
 }
 
 void ThreadTeam::take_tasks() {
-  for (int k = next_.fetch_add(1, std::memory_order_relaxed); k < tasks_;
-       k = next_.fetch_add(1, std::memory_order_relaxed)) {
-    call_(ctx_, k);
-    done_.fetch_add(1, std::memory_order_release);
+  for (int k = next_.fetch_add(chunk_, std::memory_order_relaxed); k < tasks_;
+       k = next_.fetch_add(chunk_, std::memory_order_relaxed)) {
+    const int end = std::min(tasks_, k + chunk_);
+    for (int t = k; t < end; ++t) call_(ctx_, t);
+    done_.fetch_add(end - k, std::memory_order_release);
   }
 }
 
@@ -74,6 +75,7 @@ void ThreadTeam::dispatch(int tasks, Call call, void* ctx) {
   generation_.fetch_add(1, std::memory_order_seq_cst);  // odd: setting up
   spin_until([&] { return inside_.load(std::memory_order_seq_cst) == 0; });
   call_ = call, ctx_ = ctx, tasks_ = tasks;
+  chunk_ = std::max(1, tasks / (2 * size()));  // a few claims per thread, still some balance
   next_.store(0, std::memory_order_relaxed);
   done_.store(0, std::memory_order_relaxed);
   generation_.fetch_add(1, std::memory_order_release);  // even: published

@@ -44,10 +44,13 @@ class ThreadTeam {
   Call call_ = nullptr;
   void* ctx_ = nullptr;
   int tasks_ = 0;
-  std::atomic<int> next_{0};            // the next task to take
-  std::atomic<int> done_{0};            // tasks of the current run done
-  std::atomic<int> inside_{0};          // workers looking at a run
-  std::atomic<unsigned> generation_{0}; // odd while a run is set up, even once published
+  int chunk_ = 1;                       // tasks taken at a time
+  // Each on a cache line of its own: the threads write them, and would otherwise pass one
+  // line back and forth at every task.
+  alignas(64) std::atomic<int> next_{0};            // the next task to take
+  alignas(64) std::atomic<int> done_{0};            // tasks of the current run done
+  alignas(64) std::atomic<int> inside_{0};          // workers looking at a run
+  alignas(64) std::atomic<unsigned> generation_{0}; // odd while a run is set up, even once published
   std::atomic<bool> stop_{false};
 };
 
