@@ -19,14 +19,20 @@ sets=(--set alignment.dt_s="$dt" --set alignment.duration_us="$duration_us" --se
       --set output.snapshot_count=1)
 "$bin" export lammps "$out/pack" "${sets[@]}" --out "$out/deck" >/dev/null
 
-"$bin" run "$out/pack/spec.json" "${sets[@]}" --packing "$out/pack/packing.bin" --out "$out/magalign" --quiet
-ours=$(sed -n 's/.*"time_alignment": *{[^}]*"particle_steps_per_s": *\([0-9.e+-]*\).*/\1/p' \
-       <(tr -d '\n' < "$out/magalign/summary.json"))
-printf "| code | ranks | steps | particle-steps/s | magalign / this |\n|---|---|---|---|---|\n"
-printf "| magalign | 1 thread | %s | %.4g | 1 |\n" "$steps" "$ours"
+# magalign on 1 thread with the dipoles every step (LAMMPS's scheme), then with its default
+# of every 10 steps on 1 and 2 threads.
+printf "| code | threads or ranks | dipoles every | steps | particle-steps/s |\n|---|---|---|---|---|\n"
+for run in "1 1" "1 10" "2 10"; do
+  read -r threads every <<<"$run"
+  dir="$out/magalign-t$threads-k$every"
+  "$bin" run "$out/pack/spec.json" "${sets[@]}" --set numerics.threads="$threads" --set numerics.dipole_every="$every" \
+    --packing "$out/pack/packing.bin" --out "$dir" --quiet
+  rate=$(sed -n 's/.*"time_alignment": *{[^}]*"particle_steps_per_s": *\([0-9.e+-]*\).*/\1/p' <(tr -d '\n' < "$dir/summary.json"))
+  printf "| magalign | %s | %s | %s | %.4g |\n" "$threads" "$every" "$steps" "$rate"
+done
 for np in 1 2; do
   (cd "$out/deck" && mpirun --allow-run-as-root --oversubscribe -np "$np" lmp -in in.stage2 -log "log.$np" -screen none)
   # "Loop time of T on N procs for S steps with A atoms"
   theirs=$(awk '/^Loop time of/ { t = $4; s = $9; a = $12 } END { printf "%.6g", a * s / t }' "$out/deck/log.$np")
-  printf "| LAMMPS | %s MPI | %s | %.4g | %.3g |\n" "$np" "$steps" "$theirs" "$(awk -v a="$ours" -v b="$theirs" 'BEGIN { print a / b }')"
+  printf "| LAMMPS | %s MPI | 1 | %s | %.4g |\n" "$np" "$steps" "$theirs"
 done
