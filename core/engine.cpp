@@ -166,19 +166,21 @@ Engine::Engine(const Model& model, State state, bool dipoles, bool field_on, int
 }
 
 void Engine::sync_spheres() {
+  team_.run(blocks(), [&](int blk) { sync_block(blk); });
+}
+
+void Engine::sync_block(int blk) {
   const Model& m = *model_;
-  team_.run(blocks(), [&](int blk) {
-    for (int s = first_sphere(blk); s < first_sphere(blk + 1); ++s) {
-      const int b = m.sphere_body[s];
-      if (!m.spheres_are_bodies) {
-        const Vec3 off = st_.q[b] * m.sphere_offset[s];
-        st_.xs[s] = st_.x[b] + off;
-        st_.vs[s] = st_.v[b] + st_.w[b].cross(off);
-        st_.ws[s] = st_.w[b];
-      }
-      st_.ms[s] = (m.sphere_moment[s] * st_.moment_sign[b]) * (st_.q[b] * m.easy_axis_body);
+  for (int s = first_sphere(blk); s < first_sphere(blk + 1); ++s) {
+    const int b = m.sphere_body[s];
+    if (!m.spheres_are_bodies) {
+      const Vec3 off = st_.q[b] * m.sphere_offset[s];
+      st_.xs[s] = st_.x[b] + off;
+      st_.vs[s] = st_.v[b] + st_.w[b].cross(off);
+      st_.ws[s] = st_.w[b];
     }
-  });
+    st_.ms[s] = (m.sphere_moment[s] * st_.moment_sign[b]) * (st_.q[b] * m.easy_axis_body);
+  }
 }
 
 std::string Engine::rebuild_if_needed(double displacement2, StageTimes& times) {
@@ -450,16 +452,7 @@ std::string Engine::step(double dt, StageTimes& times) {
         s.w[b] = s.q[b] * inv_inertia_[b].cwiseProduct(s.lb[b]);
       }
     }
-    for (int i = first_sphere(blk); sync && i < first_sphere(blk + 1); ++i) {
-      const int b = m.sphere_body[i];
-      if (!m.spheres_are_bodies) {
-        const Vec3 off = s.q[b] * m.sphere_offset[i];
-        s.xs[i] = s.x[b] + off;
-        s.vs[i] = s.v[b] + s.w[b].cross(off);
-        s.ws[i] = s.w[b];
-      }
-      s.ms[i] = (m.sphere_moment[i] * s.moment_sign[b]) * (s.q[b] * m.easy_axis_body);
-    }
+    if (sync) sync_block(blk);
     // How far the spheres have moved since the lists were built.
     double d2 = 0;
     const NeighbourList& l = s.neighbours;

@@ -104,6 +104,7 @@ class Engine {
   std::string forces(double dt, StageTimes& times, bool dipoles_due, double kick_dt);
   std::string rebuild_if_needed(double displacement2, StageTimes& times);
   void dipole_forces();
+  void sync_block(int block);  // sync_spheres for one block's spheres
   void size_sums(PairSums& sums, const NeighbourList& list) const;
   template <class MakePair>
   void pair_sums(const NeighbourList& list, PairSums& sums, MakePair make_pair);
