@@ -201,6 +201,7 @@ struct Simulation::Impl {
   std::string packing_blob;
   std::string failure;   // a failure found while setting up a stage
   long alignment_steps = 0, sample_steps = 1, frame_steps = 1;
+  long poll_steps = kPollSteps;  // stop, progress and checkpoint checks; whole cycles in stage 2
   bool frame_due = false;    // a stage 2 frame is to be handed out
   long last_frame_step = -1; // the stage 2 step of the last frame handed out
   double dt1 = 0;            // current stage 1 step
@@ -223,7 +224,6 @@ struct Simulation::Impl {
     const double cycles = std::clamp(std::round(interval / (k * model.dt_alignment)), 1.0, 1e15);
     return static_cast<long>(k * cycles);
   }
-  long poll_steps() const { return stage == Stage::packing ? kPollSteps : cycle_steps(kPollSteps * model.dt_alignment); }
 
   int threads = 1;
 
@@ -320,6 +320,7 @@ struct Simulation::Impl {
     failure = engine->compute_forces(model.dt_alignment, summary.time_alignment);
     sample_steps = cycle_steps(model.sample_every);
     frame_steps = snapshot_steps();
+    poll_steps = cycle_steps(kPollSteps * model.dt_alignment);
     frame_due = true;
     record(engine->observe(Stage::alignment));
   }
@@ -492,6 +493,7 @@ Simulation Simulation::resume(const Spec& spec, const std::string& blob, int thr
   I.engine = std::make_unique<Engine>(I.model, std::move(s), s2, s2 && I.model.field.norm() > 0, I.threads);
   if (s2) I.sample_steps = I.cycle_steps(I.model.sample_every);
   if (s2) I.frame_steps = I.snapshot_steps();
+  if (s2) I.poll_steps = I.cycle_steps(kPollSteps * I.model.dt_alignment);
   return sim;
 }
 
@@ -551,7 +553,7 @@ RunResult Simulation::run(const Hooks& hooks) {
       emit();
     }
     if (I.frame_due) emit();
-    const bool poll = step % I.poll_steps() == 0;
+    const bool poll = step % I.poll_steps == 0;
     if (packing && poll && e.state().lid_z <= I.model.final_height &&
         (e.rms_speed() < I.model.settle_rms_speed || I.hold_time >= I.model.settle_max_time)) {
       I.summary.settled = e.rms_speed() < I.model.settle_rms_speed;
