@@ -22,14 +22,32 @@ double alpha(const Model& m, const State& s) {
   return msum > 0 ? a / msum : 0;
 }
 
+void add_to_cos_histogram(std::vector<double>& h, double c) {
+  const int bins = static_cast<int>(h.size());
+  h[std::clamp(static_cast<int>((c + 1) * 0.5 * bins), 0, bins - 1)] += 1;
+}
+
 std::vector<double> cos_histogram(const Model& m, const State& s, int bins) {
   std::vector<double> h(bins, 0.0);
   const Vec3 bhat = field_axis(m);
-  for (int b = 0; b < m.n_bodies; ++b) {
-    const double c = cos_phi(m, s, b, bhat);
-    h[std::clamp(static_cast<int>((c + 1) * 0.5 * bins), 0, bins - 1)] += 1;
-  }
+  for (int b = 0; b < m.n_bodies; ++b) add_to_cos_histogram(h, cos_phi(m, s, b, bhat));
   return h;
+}
+
+void alignment_series_figures(const std::vector<Sample>& series, Summary& s) {
+  if (series.empty()) return;
+  s.alpha_initial = series.front().alpha;
+  s.alpha_max = s.alpha_initial;
+  for (const Sample& x : series) s.alpha_max = std::max(s.alpha_max, x.alpha);
+  s.t90_s = -1;
+  if (s.alpha_final > s.alpha_initial) {
+    const double target = s.alpha_initial + 0.9 * (s.alpha_final - s.alpha_initial);
+    for (const Sample& x : series)
+      if (x.alpha >= target) {
+        s.t90_s = x.t_s;
+        break;
+      }
+  }
 }
 
 double rms_speed(const State& s) {

@@ -18,6 +18,12 @@ double cos_phi(const Model& m, const State& s, int body, const Vec3& bhat);
 double alpha(const Model& m, const State& s);
 // Counts of bodies by cos(phi), `bins` bins over [-1, 1].
 std::vector<double> cos_histogram(const Model& m, const State& s, int bins);
+// One body's cos(phi) into a histogram of bins over [-1, 1].
+void add_to_cos_histogram(std::vector<double>& h, double c);
+// What the stage 2 series gives the summary, s.alpha_final set: alpha_initial (the first
+// sample), alpha_max, and t90_s, the first time alpha reached alpha_0 + 0.9 (alpha_final -
+// alpha_0) (-1 if never or if alpha did not rise).
+void alignment_series_figures(const std::vector<Sample>& series, Summary& s);
 
 double rms_speed(const State& s);                    // of the bodies' centres
 double max_speed(const Model& m, const State& s);    // of the spheres: a turning clump's outrun its centre

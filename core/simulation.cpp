@@ -371,17 +371,9 @@ struct Simulation::Impl {
     s.steps_alignment = engine->state().step;
     s.alignment_time_s = engine->state().time;
     s.plateaued = plateaued;
-    s.alpha_initial = series_alignment.front().alpha;
     s.alpha_final = o.alpha;
     s.p2_final = o.p2;
-    s.alpha_max = s.alpha_initial;
-    for (const Sample& x : series_alignment) s.alpha_max = std::max(s.alpha_max, x.alpha);
-    s.t90_s = -1;
-    if (s.alpha_final > s.alpha_initial) {
-      const double target = s.alpha_initial + 0.9 * (s.alpha_final - s.alpha_initial);
-      for (const Sample& x : series_alignment)
-        if (x.alpha >= target) { s.t90_s = x.t_s; break; }
-    }
+    alignment_series_figures(series_alignment, s);
     s.cos_histogram = engine->cos_histogram(model.histogram_bins);
     s.coordination_final = o.coordination;
     s.sliding_fraction_final = o.sliding_fraction;

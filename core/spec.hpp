@@ -105,6 +105,9 @@ struct OutputSpec {
 struct Spec {
   std::string name;
   std::uint64_t seed = 1;
+  // What runs the model: "magalign" (this engine) or "lammps" (the deck of docs/lammps.md
+  // run by LAMMPS under MPI; the results come back as this engine's would).
+  std::string engine = "magalign";
   ParticlesSpec particles;
   MaterialSpec material;
   ContainerSpec container;

@@ -10,6 +10,8 @@ add_library(magalign_service STATIC
   sweep.cpp
   frame_file.cpp
   run_driver.cpp
+  lammps_run.cpp
+  command.cpp
   result_folder.cpp
   csv_table.cpp
   json_path.cpp
@@ -56,7 +58,6 @@ add_library(magalign_jobs STATIC
   event_hub.cpp
   executor.cpp
   workers.cpp
-  command.cpp
   slurm_executor.cpp
   store_sink.cpp
   job_json.cpp

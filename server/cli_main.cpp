@@ -67,6 +67,9 @@ Usage:
       for 'magalign render').
       Ctrl-C stops the run and writes DIR/checkpoint.bin; --checkpoint-every also writes
       it every SECONDS of wall time while running.
+      A spec with "engine": "lammps" runs on LAMMPS instead (docs/lammps.md): the deck,
+      its logs and outputs go to DIR/lammps, run by --lammps-command CMD (default
+      'mpirun -np {ranks} lmp', {ranks} the cores this run may use); no checkpoint.
   magalign resume DIR [--quiet] [--checkpoint-every SECONDS]
       Continue an interrupted run from DIR/spec.json and DIR/checkpoint.bin.
   magalign render DIR [--frame N | --t T_US] [--view iso|front|top] [--slab THICKNESS_D]
@@ -161,6 +164,7 @@ struct Args {
   // render: checked by cmd_render
   std::optional<std::string> frame, t_us, view, slab, width, height;
   std::optional<std::string> jobs;  // sweep
+  std::optional<std::string> lammps_command;  // run, resume: engine "lammps"
   // plot: checked by cmd_plot
   std::optional<std::string> x, y, err, group, x_scale, title, x_label, y_label, y_min, y_max;
   std::vector<std::string> where;
@@ -227,6 +231,8 @@ Args parse_args(const std::vector<std::string>& argv, const std::string& command
       a.spec_file = value;
     } else if (name == "--jobs") {
       a.jobs = value;
+    } else if (name == "--lammps-command") {
+      a.lammps_command = value;
     } else if (name == "--where") {
       a.where.push_back(value);
     } else if (auto* field = name == "--x" ? &a.x : name == "--y" ? &a.y : name == "--err" ? &a.err
@@ -390,9 +396,9 @@ class CliSink : public FolderSink {
     bar_.update(p);
   }
   bool stop_requested() override { return g_stop_requested.load(); }
-  void end(const RunOutcome& o, const Simulation& sim) override {
+  void end(const RunOutcome& o) override {
     bar_.finish();
-    FolderSink::end(o, sim);
+    FolderSink::end(o);
   }
 
  private:
@@ -421,15 +427,27 @@ UsageError setup_error(const RunSetupError& e, const std::string& from) {
 }
 
 // Runs into the folder and says how it ended; the exit code.
-int drive(OpenedRun& run, const fs::path& dir, const Spec& spec, bool quiet, double checkpoint_every_s) {
+int drive(OpenedRun& run, const fs::path& dir, const Spec& spec, const Args& a) {
   install_stop_handlers();
-  CliSink sink(dir, spec, quiet);
+  CliSink sink(dir, spec, a.quiet);
   RunOptions options;
   options.progress_every_s = ProgressReport::kIntervalS;
-  options.checkpoint_every_s = checkpoint_every_s;
+  options.checkpoint_every_s = a.checkpoint_every_s;
+  if (a.lammps_command) {
+    std::istringstream words(*a.lammps_command);
+    options.lammps_command.clear();
+    for (std::string w; words >> w;) options.lammps_command.push_back(w);
+    if (options.lammps_command.empty()) throw UsageError("--lammps-command needs a command, e.g. 'mpirun -np {ranks} lmp'");
+  }
+  options.lammps_dir = dir / "lammps";  // engine "lammps": the deck, its logs and outputs stay with the results
   const RunOutcome o = drive_run(run, sink, options);  // a FileError goes to main (exit 3)
   const RunResult& r = o.result;
   const ResultFolder& f = sink.folder();
+  if (r.status == RunStatus::cancelled && !o.checkpoint) {
+    std::cerr << "interrupted in stage " << stage_name(r.stage) << " at step " << r.step
+              << "; a LAMMPS run keeps no checkpoint: run it again with 'magalign run'\n";
+    return kExitInterrupted;
+  }
   if (r.status == RunStatus::cancelled) {
     std::cerr << "interrupted in stage " << stage_name(r.stage) << " at step " << r.step << "; the state is saved in "
               << f.checkpoint_file().string() << "\n"
@@ -450,7 +468,7 @@ int drive(OpenedRun& run, const fs::path& dir, const Spec& spec, bool quiet, dou
                 << spec.numerics.contact_steps << "), or set " << key << " below the auto value in summary.json\n";
     return kExitFailed;
   }
-  if (!quiet) {
+  if (!a.quiet) {
     const Summary& s = o.summary;
     std::cout << "done: alpha " << g3(s.alpha_initial) << " -> " << g3(s.alpha_final) << " (max " << g3(s.alpha_max)
               << ") after " << g3(s.alignment_time_s * 1e6) << " us at " << g3(spec.alignment.field_T) << " T";
@@ -463,7 +481,8 @@ int drive(OpenedRun& run, const fs::path& dir, const Spec& spec, bool quiet, dou
 
 int cmd_run(const std::vector<std::string>& argv) {
   const Args a = parse_args(argv, "run",
-                            {"--preset", "--set", "--packing", "--packing-source", "--out", "--quiet", "--checkpoint-every"});
+                            {"--preset", "--set", "--packing", "--packing-source", "--out", "--quiet", "--checkpoint-every",
+                             "--lammps-command"});
   if (!a.out) throw UsageError("'magalign run' needs --out DIR, the folder for the results");
   if (a.packing_source && !a.packing) throw UsageError("--packing-source names a --packing FILE; give both");
   const Spec spec = parse_from(load_spec_json(a, "run"));
@@ -482,11 +501,11 @@ int cmd_run(const std::vector<std::string>& argv) {
   if (fs::exists(ResultFolder(*a.out).checkpoint_file(), ec) && !a.quiet)
     std::cerr << "note: " << *a.out << " held an unfinished run; starting afresh (use 'magalign resume " << *a.out
               << "' to continue one instead)\n";
-  return drive(*run, *a.out, spec, a.quiet, a.checkpoint_every_s);
+  return drive(*run, *a.out, spec, a);
 }
 
 int cmd_resume(const std::vector<std::string>& argv) {
-  const Args a = parse_args(argv, "resume", {"--quiet", "--checkpoint-every"});
+  const Args a = parse_args(argv, "resume", {"--quiet", "--checkpoint-every", "--lammps-command"});
   if (a.positional.size() != 1) throw UsageError("'magalign resume' needs exactly one DIR, the --out of the run");
   const ResultFolder folder(a.positional[0]);
   const auto spec_json = folder.spec_json();
@@ -505,7 +524,7 @@ int cmd_resume(const std::vector<std::string>& argv) {
   } catch (const RunSetupError& e) {
     throw setup_error(e, folder.checkpoint_file().string());
   }
-  return drive(*run, folder.dir(), spec, a.quiet, a.checkpoint_every_s);
+  return drive(*run, folder.dir(), spec, a);
 }
 
 int cmd_validate(const std::vector<std::string>& argv) {

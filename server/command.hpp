@@ -18,4 +18,25 @@ struct CommandResult {
 // argv[0] is looked up on PATH. Killed after timeout_s.
 CommandResult run_command(const std::vector<std::string>& argv, double timeout_s);
 
+// A program that runs beside the caller (argv[0] looked up on PATH, no shell), in the folder
+// dir, what it prints going to log_file, in a process group of its own so that stopping it
+// stops what it started (the ranks of an mpirun). extra_env: NAME=VALUE added to the
+// environment. Throws std::runtime_error if it cannot start. The destructor stops it.
+class ChildProcess {
+ public:
+  ChildProcess(const std::vector<std::string>& argv, const std::string& dir, const std::string& log_file,
+               const std::vector<std::string>& extra_env = {});
+  ChildProcess(const ChildProcess&) = delete;
+  ChildProcess& operator=(const ChildProcess&) = delete;
+  ~ChildProcess();
+  // Its exit code once it has ended (-1: killed by a signal), or -2 while it runs.
+  int poll();
+  // SIGTERM to its group, SIGKILL after grace_s, and waits for it.
+  void stop(double grace_s = 2);
+
+ private:
+  int pid_ = -1;
+  int exit_code_ = -2;
+};
+
 }  // namespace magalign

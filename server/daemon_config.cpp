@@ -152,6 +152,13 @@ Option int_option(const char* flag, const char* key, Part DaemonConfig::*part, i
           }};
 }
 
+std::vector<std::string> split_words(const std::string& v) {
+  std::vector<std::string> out;
+  std::istringstream words(v);
+  for (std::string w; words >> w;) out.push_back(w);
+  return out;
+}
+
 // A text option of the Slurm executor.
 template <class T>
 Option text_option(const char* flag, const char* key, T SlurmOptions::*field) {
@@ -210,17 +217,19 @@ const std::vector<Option>& options() {
                  kMinutesPerYear),
       int_option("--slurm-cpus", "slurm_cpus", &DaemonConfig::slurm, &SlurmOptions::cpus, kMaxCpus),
       {"--slurm-sbatch-options", "slurm_sbatch_options",
-       [](DaemonConfig& c, const std::string&, const std::string& v) {
-         c.slurm.sbatch_options.clear();
-         std::istringstream words(v);
-         for (std::string w; words >> w;) c.slurm.sbatch_options.push_back(w);
-       }},
+       [](DaemonConfig& c, const std::string&, const std::string& v) { c.slurm.sbatch_options = split_words(v); }},
       text_option("--slurm-magalign", "slurm_magalign", &SlurmOptions::magalign),
       {"--slurm-poll-s", "slurm_poll_s",
        [](DaemonConfig& c, const std::string& f, const std::string& v) { c.slurm.poll_every_s = parse_positive(f, v); }},
       int_option("--slurm-max-submissions", "slurm_max_submissions", &DaemonConfig::slurm, &SlurmOptions::max_submissions,
                  100),
       int_option("--slurm-max-jobs", "slurm_max_jobs", &DaemonConfig::slurm, &SlurmOptions::max_jobs, 100000),
+      {"--lammps-command", "lammps_command",
+       [](DaemonConfig& c, const std::string& f, const std::string& v) {
+         c.lammps_command = split_words(v);
+         if (c.lammps_command.empty()) throw ConfigError(f + " needs a command, e.g. \"mpirun -np {ranks} lmp\"");
+         c.slurm.lammps_command = c.lammps_command;
+       }},
       {"--http-threads", "http_threads",
        [](DaemonConfig& c, const std::string& f, const std::string& v) {
          c.http_threads = int(parse_long(f, v, 2, 1024));

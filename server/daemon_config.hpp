@@ -28,6 +28,8 @@ struct DaemonConfig {
   int http_threads = 32;
   std::string executor = "local";  // or "slurm"
   SlurmOptions slurm;              // with executor "slurm"
+  // How a job with engine "lammps" runs its deck ("{ranks}": the MPI ranks); empty: mpirun -np {ranks} lmp.
+  std::vector<std::string> lammps_command;
   bool help = false, version = false;
 };
 

@@ -113,6 +113,12 @@ std::string stage1_deck(const Spec& spec, const Model& m) {
      << "# magalign's packing.dt_s \"auto\" adapts dt every 64 steps; here it is fixed.\n"
      << "timestep " << num(dt) << "\n"
      << "compute ke all ke\nvariable rms equal sqrt(2*c_ke/mass(all))\n"
+     << "compute contact all contact/atom\ncompute ncontact all reduce ave c_contact\n"
+     << "variable top equal bound(all,zmax)+" << num(m.diameter / 2) << "\n"
+     << "fix series all print " << std::max(1L, std::lround(m.packing_sample_every / dt))
+     << " \"$(step*dt:%.12e),$(step),$(v_zlid/" << num(m.diameter) << ":%.12e),$(v_top/" << num(m.diameter)
+     << ":%.12e),$(v_rms:%.9e),$(c_ncontact:%.9e)\" file packing.csv screen no title "
+        "\"t_s,step,lid_height_d,bed_height_d,rms_speed_m_s,coordination\"\n"
      << "thermo_style custom step time v_zlid v_rms\nthermo " << std::max(1L, std::lround(m.packing_sample_every / dt))
      << "\n"
      << "run " << static_cast<long>(std::ceil(t_lid / dt)) << "\n"
@@ -179,19 +185,30 @@ std::string stage2_deck(const Spec& spec, const Model& m, bool from_bed, long fr
        << "set group all dipole v_px v_py v_pz\nuncompute sp0\nuncompute p0\n";
   if (spec.alignment.plateau.enabled)
     os << "# alignment.plateau is not expressed here: the run lasts alignment.duration_us.\n";
+  const std::string row =
+      "$(step*dt:%.12e),$(step),$(v_alpha:%.15f),$(c_ke:%.9e),$(c_krot:%.9e),$(f_field:%.9e),$(c_dip:%.9e),"
+      "$(c_p2:%.15f),$(c_ncontact:%.9e)";
   os << "compute p all property/atom mux muy muz mu\n"
      << "compute sp all reduce sum c_p[1] c_p[2] c_p[3] c_p[4]\n"
      << "variable alpha equal (c_sp[1]*v_bx+c_sp[2]*v_by+c_sp[3]*v_bz)/c_sp[4]\n"
+     << "variable p2atom atom 1.5*((c_p[1]*v_bx+c_p[2]*v_by+c_p[3]*v_bz)/c_p[4])^2-0.5\n"
+     << "compute p2 all reduce ave v_p2atom\n"
+     << "compute contact all contact/atom\ncompute ncontact all reduce ave c_contact\n"
      << "compute ke all ke\ncompute krot all erotate/sphere\ncompute dip all pair lj/cut/dipole/cut\n"
-     << "fix series all print " << sample
-     << " \"$(step*dt:%.12e),$(step),$(v_alpha:%.15f),$(c_ke:%.9e),$(c_krot:%.9e),$(f_field:%.9e),$(c_dip:%.9e)\" "
-        "file alpha.csv screen no title \"t_s,step,alpha,ke_trans_J,ke_rot_J,e_zeeman_J,e_dipolar_J\"\n"
+     << "fix series all print " << sample << " \"" << row << "\" "
+        "file alpha.csv screen no title "
+        "\"t_s,step,alpha,ke_trans_J,ke_rot_J,e_zeeman_J,e_dipolar_J,p2,coordination\"\n"
      << "# -var dump_every N: positions and moments every N steps into dump.bed (for comparisons).\n"
      << "variable dump_every index 0\n"
      << "if \"${dump_every} > 0\" then \"dump bed all custom ${dump_every} dump.bed id x y z mux muy muz\" "
         "\"dump_modify bed sort id format float %.17g\"\n"
      << "thermo_style custom step time v_alpha\nthermo " << sample * 10 << "\n"
-     << "run " << steps << "\n";
+     << "run " << steps << "\n"
+     << "# The last step as a sample when it was not one (magalign's series ends there too).\n"
+     << "thermo_style custom step v_alpha c_ke c_krot f_field c_dip c_p2 c_ncontact\nrun 0 post no\n"
+     << "if \"$(step%" << sample << ") != 0\" then 'print \"" << row << "\" append alpha.csv screen no'\n"
+     << "write_dump all custom final.bed id x y z vx vy vz omegax omegay omegaz mux muy muz modify sort id "
+        "format float %.17g\n";
   return os.str();
 }
 
@@ -222,7 +239,22 @@ std::string lammps_data(const Spec& spec, const std::vector<LammpsAtom>& atoms, 
   return os.str();
 }
 
-DeckFiles lammps_deck(const Spec& spec, const std::vector<LammpsAtom>* bed, long from_step) {
+std::vector<std::pair<std::string, std::string>> lammps_engine_refusals(const Spec& spec) {
+  std::vector<std::pair<std::string, std::string>> out;
+  if (spec.particles.shape != "sphere")
+    out.emplace_back("/particles/shape", "engine \"lammps\" runs spheres only (a clump would need fix rigid/small; "
+                                         "docs/lammps.md), got \"" + spec.particles.shape + "\"");
+  if (spec.material.contact_lever != "radius")
+    out.emplace_back("/material/contact_lever",
+                     "engine \"lammps\" puts the contact point at R from each centre, as gran/hertz/history does: "
+                     "set \"radius\" to run this model there, got \"" + spec.material.contact_lever + "\"");
+  if (spec.alignment.plateau.enabled)
+    out.emplace_back("/alignment/plateau/enabled",
+                     "engine \"lammps\" runs the whole alignment.duration_us and cannot stop on a plateau");
+  return out;
+}
+
+DeckFiles lammps_stage1_files(const Spec& spec) {
   const Model m = model_for_deck(spec);
   Simulation start(spec);  // the seeded sparse placement, at rest
   DeckFiles files;
@@ -230,8 +262,20 @@ DeckFiles lammps_deck(const Spec& spec, const std::vector<LammpsAtom>* bed, long
   files.emplace_back("start.data", lammps_data(spec, lammps_atoms(spec, start), m.initial_height,
                                                "stage 1 start, the sparse placement"));
   files.emplace_back("in.stage1", stage1_deck(spec, m));
+  return files;
+}
+
+DeckFiles lammps_stage2_files(const Spec& spec, const std::vector<LammpsAtom>* bed, long from_step) {
+  const Model m = model_for_deck(spec);
+  DeckFiles files;
   files.emplace_back("in.stage2", stage2_deck(spec, m, bed != nullptr, from_step));
   if (bed) files.emplace_back("bed.data", lammps_data(spec, *bed, m.final_height, "the bed of stage 2"));
+  return files;
+}
+
+DeckFiles lammps_deck(const Spec& spec, const std::vector<LammpsAtom>* bed, long from_step) {
+  DeckFiles files = lammps_stage1_files(spec);
+  for (auto& f : lammps_stage2_files(spec, bed, from_step)) files.push_back(std::move(f));
   return files;
 }
 

@@ -27,6 +27,10 @@ struct LammpsAtom {
 // E = c B, c = sqrt(qqr2e / 1e-7), the energies, forces and torques are the magnetic ones.
 double lammps_dipole_scale();
 
+// What a job with engine "lammps" cannot have, each as (JSON path of the key, why): the
+// model the deck cannot express (docs/lammps.md). Empty: LAMMPS runs this spec's model.
+std::vector<std::pair<std::string, std::string>> lammps_engine_refusals(const Spec& spec);
+
 // The deck's files, name and text, in the order they are written.
 using DeckFiles = std::vector<std::pair<std::string, std::string>>;
 
@@ -36,6 +40,11 @@ using DeckFiles = std::vector<std::pair<std::string, std::string>>;
 // from_step of a checkpoint), else from packed.data with moments drawn in LAMMPS. Throws
 // std::invalid_argument naming the spec key a deck cannot express.
 DeckFiles lammps_deck(const Spec& spec, const std::vector<LammpsAtom>* bed, long from_step = 0);
+// The deck in its two halves: spec.json, start.data and in.stage1 (writes packing.csv and
+// packed.data); in.stage2 and bed.data (writes alpha.csv and, at the end, final.bed: a dump
+// of ids, centres, velocities, spins and dipoles).
+DeckFiles lammps_stage1_files(const Spec& spec);
+DeckFiles lammps_stage2_files(const Spec& spec, const std::vector<LammpsAtom>* bed, long from_step = 0);
 
 // The deck of a run: its bed from a checkpoint in stage 2, else from a packing (the start
 // of stage 2, with the moments magalign draws for it), else none (the deck packs its own).

@@ -76,6 +76,7 @@ int run_daemon(const DaemonConfig& cfg) {
     WorkerOptions wopts;
     wopts.threads = cfg.workers;
     wopts.checkpoint_every_s = cfg.checkpoint_every_s;
+    wopts.lammps_command = cfg.lammps_command;
     executor = std::make_unique<WorkerPool>(store, queue, hub, wopts, log_line);
   }
   Executor& workers = *executor;

@@ -162,11 +162,11 @@ void FolderSink::checkpoint(const RunCheckpoint& c) {
   write_file_atomic(folder_.checkpoint_info_file(), info.dump(2) + "\n");
 }
 
-void FolderSink::end(const RunOutcome& o, const Simulation& sim) {
+void FolderSink::end(const RunOutcome& o) {
   for (auto& f : series_) f.close();
   for (Stage s : {Stage::packing, Stage::alignment}) {
     std::ostringstream all;
-    write_series_csv(all, sim.series(s));
+    write_series_csv(all, s == Stage::packing ? o.series_packing : o.series_alignment);
     write_file_atomic(folder_.series_file(s), all.str());
   }
   if (o.checkpoint) checkpoint(*o.checkpoint);

@@ -73,7 +73,7 @@ class FolderSink : public RunSink {
   void frame(const Frame& frame) override;
   void checkpoint(const RunCheckpoint& checkpoint) override;
   bool stop_requested() override { return false; }
-  void end(const RunOutcome& outcome, const Simulation& sim) override;
+  void end(const RunOutcome& outcome) override;
 
  private:
   void open_series(const Simulation* sim);

@@ -1,5 +1,6 @@
 #include "run_driver.hpp"
 
+#include "lammps_run.hpp"
 #include "result_files.hpp"
 #include "thread_team.hpp"
 
@@ -13,7 +14,7 @@ OpenedRun open_run(const Spec& spec, const RunStart& start) {
   std::string problem;
   if (start.checkpoint) {
     try {
-      OpenedRun run(Simulation::resume(spec, start.checkpoint->blob));
+      OpenedRun run(spec, Simulation::resume(spec, start.checkpoint->blob));
       run.kind = StartKind::resumed;
       run.prior_wall_s = start.checkpoint->wall_s;
       // A run that started from a packing has no stage 1 series of its own.
@@ -27,7 +28,7 @@ OpenedRun open_run(const Spec& spec, const RunStart& start) {
   }
   const RunSetupError::From from = start.packing ? RunSetupError::From::packing : RunSetupError::From::spec;
   try {
-    OpenedRun run(start.packing ? Simulation::from_packing(spec, *start.packing) : Simulation(spec));
+    OpenedRun run(spec, start.packing ? Simulation::from_packing(spec, *start.packing) : Simulation(spec));
     if (start.packing) run.kind = StartKind::from_packing, run.packing_source = start.packing_source;
     run.checkpoint_problem = problem;
     run.opened_at = t0;
@@ -43,12 +44,16 @@ std::string where_in_run(Stage stage, long step) {
 
 json outcome_json(const RunOutcome& o, const Spec& spec) {
   json j = summary_to_json(o.summary, spec, o.wall_s);
+  j["engine"] = spec.engine;
   j.update(run_result_to_json(o.result));
   if (o.packing_source) j["packing_source"] = *o.packing_source;
   return j;
 }
 
+std::vector<std::string> default_lammps_command() { return {"mpirun", "-np", "{ranks}", "lmp"}; }
+
 RunOutcome drive_run(OpenedRun& run, RunSink& sink, const RunOptions& options) {
+  if (run.spec.engine == "lammps") return drive_lammps_run(run, sink, options);
   Simulation& sim = run.sim;
   auto wall_s = [&] { return run.prior_wall_s + std::chrono::duration<double>(Clock::now() - run.opened_at).count(); };
   std::exception_ptr sink_error;  // the first hook that threw; the run stops at its next poll
@@ -95,7 +100,9 @@ RunOutcome drive_run(OpenedRun& run, RunSink& sink, const RunOptions& options) {
   if (o.result.status == RunStatus::cancelled)
     o.checkpoint = RunCheckpoint{sim.checkpoint(), o.result.stage, o.result.step, o.wall_s, run.packing_source};
   o.sink_error = sink_error;
-  sink.end(o, sim);
+  o.series_packing = sim.series(Stage::packing);
+  o.series_alignment = sim.series(Stage::alignment);
+  sink.end(o);
   if (sink_error) std::rethrow_exception(sink_error);
   return o;
 }

@@ -7,6 +7,9 @@
 
 #include <chrono>
 #include <exception>
+#include <filesystem>
+#include <functional>
+#include <vector>
 #include <optional>
 #include <stdexcept>
 #include <string>
@@ -44,8 +47,9 @@ enum class StartKind { fresh, from_packing, resumed };
 
 // A run set up and ready to go.
 struct OpenedRun {
-  explicit OpenedRun(Simulation s) : sim(std::move(s)) {}
-  Simulation sim;
+  OpenedRun(Spec sp, Simulation s) : spec(std::move(sp)), sim(std::move(s)) {}
+  Spec spec;
+  Simulation sim;  // engine "lammps": where stage 2 starts from, and the bed's figures
   StartKind kind = StartKind::fresh;
   std::optional<std::string> packing_source;  // set: stage 1 was not run here
   double prior_wall_s = 0;                    // wall time before the checkpoint
@@ -71,7 +75,8 @@ struct RunOutcome {
   Summary summary;
   double wall_s = 0;                          // including the time before a checkpoint
   std::optional<std::string> packing_source;
-  std::optional<RunCheckpoint> checkpoint;    // cancelled: where to resume
+  std::optional<RunCheckpoint> checkpoint;    // cancelled: where to resume (none for engine "lammps")
+  std::vector<Sample> series_packing, series_alignment;  // every sample of the run
   // A sink's hook threw: the run was stopped (cancelled, with its checkpoint), and this is
   // rethrown once the sink has ended it.
   std::exception_ptr sink_error;
@@ -94,8 +99,11 @@ class RunSink {
   virtual void frame(const Frame& frame) = 0;
   virtual void checkpoint(const RunCheckpoint& checkpoint) = 0;
   virtual bool stop_requested() = 0;
-  virtual void end(const RunOutcome& outcome, const Simulation& sim) = 0;
+  virtual void end(const RunOutcome& outcome) = 0;
 };
+
+// mpirun -np {ranks} lmp
+std::vector<std::string> default_lammps_command();
 
 struct RunOptions {
   double progress_every_s = 0.25;
@@ -103,6 +111,11 @@ struct RunOptions {
   // How many threads the run may use now, asked again as it runs (the daemon shares its cores
   // among the running jobs); unset: one per core. numerics.threads, if set, takes fewer.
   std::function<int()> threads;
+  // engine "lammps": the command that runs a deck's input, "{ranks}" standing for the number
+  // of MPI ranks (the threads the run may use), followed by -in FILE; and the folder the deck
+  // runs in (empty: a new one in the system's temporary folder, removed at the end).
+  std::vector<std::string> lammps_command = default_lammps_command();
+  std::filesystem::path lammps_dir;
 };
 
 // "alignment step 1234", for notes and messages.

@@ -204,7 +204,12 @@ bool SlurmExecutor::submit(const JobRecord& job, Tracked& t, const std::string& 
   std::string script = "#!/bin/sh\n# magalign job " + std::to_string(job.id) + ", submitted by magalignd\ncd " +
                        shell_quoted(dir.string()) + " || exit 1\n";
   const std::string run = shell_quoted(options_.magalign) + " ";
-  const std::string every = " --quiet --checkpoint-every " + std::to_string(options_.checkpoint_every_s);
+  std::string every = " --quiet --checkpoint-every " + std::to_string(options_.checkpoint_every_s);
+  if (!options_.lammps_command.empty()) {
+    std::string words;
+    for (const auto& w : options_.lammps_command) words += (words.empty() ? "" : " ") + w;
+    every += " --lammps-command " + shell_quoted(words);
+  }
   script += "if [ -f checkpoint.bin ]; then exec " + run + "resume ." + every + "; fi\n";
   try {
     if (first) {

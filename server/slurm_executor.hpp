@@ -41,6 +41,7 @@ struct SlurmOptions {
   int max_submissions = 4;               // per job: the first, then resubmissions after a lost run
   int max_jobs = 100;                    // submitted at once (pending or running)
   double checkpoint_every_s = 30;        // magalign run --checkpoint-every
+  std::vector<std::string> lammps_command;  // magalign run --lammps-command (engine "lammps"); empty: its default
   double command_timeout_s = 60;         // for one sbatch, squeue or scancel
 };
 

@@ -12,6 +12,7 @@
 #include <string_view>
 
 #include "json_path.hpp"
+#include "lammps_deck.hpp"
 
 namespace magalign {
 
@@ -417,7 +418,7 @@ void read_output(Reader& r, const json& j, OutputSpec& s) {
 }
 
 void read_top(Reader& r, const json& j, Spec& s) {
-  if (!r.object(j, "", {"name", "seed", "particles", "material", "container", "packing", "alignment",
+  if (!r.object(j, "", {"name", "seed", "engine", "particles", "material", "container", "packing", "alignment",
                         "numerics", "output"}))
     return;
   if (const json* v = Reader::find(j, "name")) {
@@ -444,6 +445,7 @@ void read_top(Reader& r, const json& j, Spec& s) {
       else s.seed = static_cast<std::uint64_t>(*x);
     }
   }
+  r.word(j, "", "engine", s.engine, {"magalign", "lammps"});
   if (const json* v = Reader::find(j, "particles")) read_particles(r, *v, s.particles);
   if (const json* v = Reader::find(j, "material")) read_material(r, *v, s.material);
   if (const json* v = Reader::find(j, "container")) read_container(r, *v, s.container);
@@ -519,6 +521,8 @@ void cross_check(Reader& r, const Spec& s, ShapeVolumes* volumes) {
                 approx(f.packing_time_estimate_us) + " us of packing (at most " + approx(kMaxSeriesRows) +
                 "); use at least " + approx(f.packing_time_estimate_us / kMaxSeriesRows) + " us");
   }
+  if (s.engine == "lammps")
+    for (auto& [path, why] : lammps_engine_refusals(s)) r.add(path, why);
 }
 
 std::string summary_of(const std::vector<SpecIssue>& issues) {
@@ -579,6 +583,7 @@ json spec_to_json(const Spec& s) {
   json j;
   j["name"] = s.name;
   j["seed"] = s.seed;
+  j["engine"] = s.engine;
   j["particles"] = {
       {"count", s.particles.count},
       {"diameter_um", s.particles.diameter_um},

@@ -70,14 +70,17 @@ void StoreSink::checkpoint(const RunCheckpoint& c) {
   store_.save_checkpoint(id_, {c.blob, c.stage, c.step, c.wall_s, 0});
 }
 
-void StoreSink::end(const RunOutcome& o, const Simulation&) {
+void StoreSink::end(const RunOutcome& o) {
   if (o.sink_error) return flush();  // rethrown by the driver: the worker records the failure
   const RunResult& r = o.result;
   if (r.status == RunStatus::cancelled && !cancel_->load()) {
     flush();
-    store_.requeue(id_, "daemon shutdown: checkpointed at " + where_in_run(r.stage, r.step),
-                   StoredCheckpoint{o.checkpoint->blob, r.stage, r.step, o.wall_s, 0});
-    on_.log("job " + std::to_string(id_) + " checkpointed at " + where_in_run(r.stage, r.step) +
+    store_.requeue(id_,
+                   o.checkpoint ? "daemon shutdown: checkpointed at " + where_in_run(r.stage, r.step)
+                                : "daemon shutdown: starts again (a LAMMPS run keeps no checkpoint)",
+                   o.checkpoint ? std::optional(StoredCheckpoint{o.checkpoint->blob, r.stage, r.step, o.wall_s, 0})
+                                : std::nullopt);
+    on_.log("job " + std::to_string(id_) + (o.checkpoint ? " checkpointed at " + where_in_run(r.stage, r.step) : " stopped") +
             " and put back in the queue");
     return;
   }

@@ -40,7 +40,7 @@ class StoreSink : public RunSink {
   void frame(const Frame& frame) override;
   void checkpoint(const RunCheckpoint& checkpoint) override;
   bool stop_requested() override { return cancel_->load() || stop_.stop_requested(); }
-  void end(const RunOutcome& outcome, const Simulation& sim) override;
+  void end(const RunOutcome& outcome) override;
   // The job's final state from the run's outcome_json (completed, failed, or cancelled
   // where it stopped): what end() stores, and what a run read back from its result folder
   // stores.

@@ -145,6 +145,7 @@ void WorkerPool::execute(const JobRecord& job, const std::shared_ptr<std::atomic
   options.progress_every_s = options_.progress_every_s;
   options.checkpoint_every_s = options_.checkpoint_every_s;
   options.threads = [this] { return std::max(1, machine_threads() / std::max(1, busy())); };
+  if (!options_.lammps_command.empty()) options.lammps_command = options_.lammps_command;
   drive_run(*run, sink, options);
 }
 

@@ -29,6 +29,7 @@ struct WorkerOptions {
   double flush_every_s = 0.5;      // samples reach the store at least this often...
   std::size_t flush_rows = 200;    // ...or in batches of this many rows
   double progress_every_s = 0.25;
+  std::vector<std::string> lammps_command;  // engine "lammps"; empty: the default
 };
 
 class WorkerPool : public Executor {

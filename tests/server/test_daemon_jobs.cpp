@@ -72,6 +72,71 @@ TEST_F(DaemonJobs, ExportToLammpsRefusesClumpsNamingTheKey) {
   EXPECT_TRUE(is_error(d.get("/jobs/999/export/lammps"), 404));
 }
 
+TEST_F(DaemonJobs, LammpsEngineRefusesWhatTheDeckCannotExpressNamingTheKey) {
+  Daemon& d = start_daemon();
+  const json lammps = {{"engine", "lammps"}, {"material.contact_lever", "radius"}};
+  EXPECT_TRUE(is_error(d.post_json("/jobs", json{{"preset", "quick-rod"}, {"set", lammps}}), 400,
+                       "/particles/shape"));
+  EXPECT_TRUE(is_error(d.post_json("/jobs", json{{"preset", "quick"}, {"set", {{"engine", "lammps"}}}}), 400,
+                       "/material/contact_lever", "radius"));
+  json plateau = lammps;
+  plateau["alignment.plateau.enabled"] = true;
+  EXPECT_TRUE(is_error(d.post_json("/jobs", json{{"preset", "quick"}, {"set", plateau}}), 400,
+                       "/alignment/plateau/enabled"));
+  EXPECT_TRUE(is_error(d.post_json("/jobs", json{{"preset", "quick"}, {"set", {{"engine", "lmp"}}}}), 400,
+                       "/engine"));
+}
+
+// The quick bed (smaller and shorter) on LAMMPS with 2 MPI ranks: packed and aligned by lmp,
+// stored as any job.
+TEST_F(DaemonJobs, LammpsEngineRunsQuickOnTwoRanksIntoTheStore) {
+  ASSERT_EQ(std::system("command -v lmp >/dev/null && command -v mpirun >/dev/null"), 0)
+      << "needs LAMMPS and Open MPI: bash scripts/install-deps.sh";
+  Daemon& d = start_daemon();
+  const std::int64_t id = d.submit({{"preset", "quick"},
+                                    {"set",
+                                     {{"engine", "lammps"},
+                                      {"material.contact_lever", "radius"},
+                                      {"numerics.threads", 2},
+                                      {"particles.count", 200},
+                                      {"container.initial_height_d", 12},
+                                      {"packing.settle_max_us", 1},
+                                      {"alignment.duration_us", 0.3}}}});
+  const json job = d.wait_finished(id, 400s);
+  ASSERT_EQ(job.value("state", ""), "succeeded") << job.dump();
+  const json& s = job["summary"];
+  EXPECT_EQ(s.value("engine", ""), "lammps");
+  EXPECT_EQ(s.value("n_bodies", 0), 200);
+  EXPECT_GT(s.value("steps_packing", 0L), 0);
+  EXPECT_GT(s.value("packing_fraction_bed", 0.0), 0.3);
+  EXPECT_NEAR(s.value("alignment_time_s", 0.0), 0.3e-6, 1e-9);
+  EXPECT_GT(s.value("alpha_final", 0.0), s.value("alpha_initial", 1.0));  // 1 T turns the moments
+  double hist = 0;
+  for (double c : s["cos_histogram"]["counts"]) hist += c;
+  EXPECT_EQ(hist, 200);
+  const Reply series = d.get(id_path(id, "/series"));
+  ASSERT_EQ(series.status, 200) << describe(series);
+  const json& rows = series.j["rows"];
+  ASSERT_GE(rows.size(), 30u) << series.body;  // every 0.01 us over 0.3 us
+  EXPECT_EQ(rows[0][0].get<double>(), 0.0);
+  EXPECT_NEAR(rows.back()[2].get<double>(), s.value("alpha_final", 0.0), 1e-12);
+  const Reply packing_series = d.get(id_path(id, "/series?stage=packing"));
+  ASSERT_EQ(packing_series.status, 200);
+  EXPECT_GT(packing_series.j["rows"].size(), 2u);
+  EXPECT_EQ(d.get(id_path(id, "/packing")).status, 200);
+  // The frames LAMMPS dumped, drawn by the render thread.
+  ASSERT_TRUE(poll_until([&] {
+    const Reply r = d.get(id_path(id, "/snapshots"));
+    if (r.status != 200 || r.j["snapshots"].size() < 2) return false;
+    for (const auto& x : r.j["snapshots"])
+      if (!x.value("rendered", false)) return false;
+    return true;
+  }, 60s));
+  const Reply png = d.get(id_path(id, "/snapshots/0.png"));
+  EXPECT_EQ(png.status, 200);
+  EXPECT_EQ(png.header("Content-Type"), "image/png");
+}
+
 TEST_F(DaemonJobs, SubmitRunsToSucceededWithSummarySeriesAndPacking) {
   Daemon& d = start_daemon();
   // A charset parameter on the content type is allowed.

@@ -53,11 +53,17 @@ struct FakeSink : RunSink {
   void frame(const Frame&) override { ++frames; }
   void checkpoint(const RunCheckpoint&) override { ++checkpoints; }
   bool stop_requested() override { return stop_after >= 0 && static_cast<long>(samples.size()) >= stop_after; }
-  void end(const RunOutcome& o, const Simulation&) override {
+  void end(const RunOutcome& o) override {
     ++ends;
     outcome = o;
   }
 };
+
+RunOptions quiet_options() {
+  RunOptions o;
+  o.progress_every_s = 0;
+  return o;
+}
 
 // Every sample once, indices 0, 1, ... per stage, stage 1 before stage 2.
 void expect_whole_series(const FakeSink& sink, const Simulation& sim) {
@@ -76,7 +82,7 @@ TEST(RunDriver, AFreshRunHandsOutEveryProductOnceAndEndsCompleted) {
   OpenedRun run = open_run(spec, {});
   EXPECT_EQ(run.kind, StartKind::fresh);
   FakeSink sink;
-  const RunOutcome o = drive_run(run, sink, {0.0, 0, {}});
+  const RunOutcome o = drive_run(run, sink, quiet_options());
   EXPECT_EQ(sink.kind, StartKind::fresh);
   EXPECT_EQ(o.result.status, RunStatus::completed) << o.result.reason;
   EXPECT_EQ(sink.ends, 1);
@@ -215,7 +221,7 @@ TEST_F(ResultFolderTest, AGrowingFolderReadsBackAndAnInterruptedOneResumes) {
   const ResultFolder folder(dir_);
   OpenedRun run = open_run(spec, {});
   WatchedSink sink(folder, spec);
-  const RunOutcome stopped = drive_run(run, sink, {0.0, 0, {}});
+  const RunOutcome stopped = drive_run(run, sink, quiet_options());
   ASSERT_EQ(stopped.result.status, RunStatus::cancelled);
   EXPECT_GT(sink.seen_rows[0], 1u) << "stage 1 rows were readable while the run went on";
   EXPECT_GE(sink.seen_rows[1], 3u) << "stage 2 rows were readable while the run went on";
