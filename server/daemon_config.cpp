@@ -49,6 +49,8 @@ Options (each also a key of the --config file, without the dashes and with _ for
                              0 with auth off)
   --http-threads N           threads answering HTTP; an open event stream holds one
                              (default 32)
+  --lammps-command CMD       how a job with engine "lammps" runs its deck, split at
+                             spaces, {ranks} the MPI ranks (default: mpirun -np {ranks} lmp)
   --max-time-limit-min N     largest resources.time_limit_min a job may ask for (default
                              10080, a week)
   --max-cpus N               largest resources.cpus a job may ask for (default 64)
