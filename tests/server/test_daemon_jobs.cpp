@@ -1,6 +1,8 @@
 // magalignd end to end: a job's life over HTTP (submit, poll, results, workers, cancel,
 // priorities, a growing series, the event stream), against docs/api.md.
 #include <algorithm>
+#include <fstream>
+#include <sstream>
 #include <map>
 #include <set>
 #include <thread>
@@ -135,6 +137,54 @@ TEST_F(DaemonJobs, LammpsEngineRunsQuickOnTwoRanksIntoTheStore) {
   const Reply png = d.get(id_path(id, "/snapshots/0.png"));
   EXPECT_EQ(png.status, 200);
   EXPECT_EQ(png.header("Content-Type"), "image/png");
+}
+
+// The processes whose parent is pid, and theirs (from /proc).
+std::vector<pid_t> descendants(pid_t pid) {
+  std::vector<pid_t> out, todo = {pid};
+  while (!todo.empty()) {
+    const pid_t p = todo.back();
+    todo.pop_back();
+    for (const auto& e : fs::directory_iterator("/proc")) {
+      const std::string name = e.path().filename();
+      if (name.find_first_not_of("0123456789") != std::string::npos) continue;
+      std::ifstream st(e.path() / "stat");
+      std::string line;
+      if (!std::getline(st, line) || line.rfind(')') == std::string::npos) continue;
+      std::istringstream rest(line.substr(line.rfind(')') + 2));
+      char state;
+      pid_t ppid = 0;
+      rest >> state >> ppid;
+      if (ppid == p && state != 'Z') out.push_back(std::stoi(name)), todo.push_back(std::stoi(name));
+    }
+  }
+  return out;
+}
+
+// Cancelling a LAMMPS job stops mpirun and its ranks: nothing of it keeps running.
+TEST_F(DaemonJobs, LammpsEngineJobCancelsAndStopsLammps) {
+  ASSERT_EQ(std::system("command -v lmp >/dev/null && command -v mpirun >/dev/null"), 0)
+      << "needs LAMMPS and Open MPI: bash scripts/install-deps.sh";
+  Daemon& d = start_daemon();
+  const std::int64_t id = d.submit({{"preset", "quick"},
+                                    {"set",
+                                     {{"engine", "lammps"},
+                                      {"material.contact_lever", "radius"},
+                                      {"numerics.threads", 2},
+                                      {"packing.settle_max_us", 1000}}}});
+  ASSERT_TRUE(poll_until([&] { return d.job(id).value("progress", 0.0) > 0; }, 120s)) << d.job(id).dump();
+  std::vector<pid_t> lammps;  // mpirun and its ranks, once they have started
+  ASSERT_TRUE(poll_until([&] { return (lammps = descendants(d.pid())).size() >= 3; }, 30s));
+  const json job = d.cancel(id, 20s);
+  EXPECT_EQ(job.value("state", ""), "cancelled");
+  // Gone, the ranks too (they would outlive mpirun as orphans, no longer the daemon's).
+  auto alive = [](pid_t p) {
+    std::ifstream st("/proc/" + std::to_string(p) + "/stat");
+    std::string line;
+    return std::getline(st, line) && line.rfind(')') != std::string::npos && line[line.rfind(')') + 2] != 'Z';
+  };
+  EXPECT_TRUE(poll_until([&] { return std::none_of(lammps.begin(), lammps.end(), alive); }, 10s));
+  EXPECT_TRUE(descendants(d.pid()).empty());
 }
 
 TEST_F(DaemonJobs, SubmitRunsToSucceededWithSummarySeriesAndPacking) {
