@@ -34,7 +34,7 @@ struct DeckDir {
   explicit DeckDir(const fs::path& given) {
     if (!given.empty()) {
       fs::create_directories(given);
-      path = given;
+      path = fs::absolute(given);  // the program's log is opened after it has moved there
       return;
     }
     std::string name = (fs::temp_directory_path() / "magalign-lammps-XXXXXX").string();
@@ -179,17 +179,18 @@ Frame frame_of(const Model& m, const DumpBlock& b) {
   return f;
 }
 
-// The first line of a LAMMPS log that says ERROR, else the last line of what it printed.
+// The first line of a LAMMPS log that says ERROR, else the first line of text that the
+// launcher printed (mpirun frames its messages in lines of dashes).
 std::string lammps_error(const fs::path& log, const fs::path& out) {
-  std::string last;
+  std::string first;
   for (const fs::path& p : {log, out}) {
     std::ifstream in(p);
     for (std::string line; std::getline(in, line);) {
       if (line.find("ERROR") != std::string::npos) return line;
-      if (!line.empty()) last = line;
+      if (first.empty() && line.find_first_not_of("-=* \t\r") != std::string::npos && p == out) first = line;
     }
   }
-  return last.empty() ? "(it printed nothing)" : last;
+  return first.empty() ? "(it printed nothing)" : first;
 }
 
 enum class DeckEnd { completed, stopped, failed };
@@ -225,7 +226,10 @@ RunOutcome drive_lammps_run(OpenedRun& run, RunSink& sink, const RunOptions& opt
   if (run.kind == StartKind::resumed)
     return end(RunStatus::failed, "engine \"lammps\" cannot continue a checkpoint of this engine", run.sim.stage(), 0);
 
-  int ranks = options.threads ? options.threads() : machine_threads();
+  // In a Slurm allocation, its tasks (the Slurm executor asks for resources.cpus of them);
+  // elsewhere the cores this run may use.
+  const char* tasks = std::getenv("SLURM_NTASKS");
+  int ranks = tasks && std::atoi(tasks) > 0 ? std::atoi(tasks) : options.threads ? options.threads() : machine_threads();
   if (spec.numerics.threads > 0) ranks = std::min(ranks, spec.numerics.threads);
   ranks = std::max(1, ranks);
   std::vector<std::string> env;

@@ -247,7 +247,10 @@ bool SlurmExecutor::submit(const JobRecord& job, Tracked& t, const std::string& 
                                    "--output=" + (dir / "slurm.out").string(), "--chdir=" + dir.string(),
                                    "--no-requeue",  // a lost run is resubmitted here, from its checkpoint
                                    "--time=" + std::to_string(job.resources.time_limit_min.value_or(options_.time_limit_min)),
-                                   "--cpus-per-task=" + std::to_string(job.resources.cpus.value_or(options_.cpus))};
+                                   ""};
+  // A LAMMPS job's cpus are MPI ranks (Slurm may spread them over nodes); ours share one process.
+  const bool mpi = json::parse(job.spec_json).value("engine", "") == "lammps";
+  argv.back() = (mpi ? "--ntasks=" : "--cpus-per-task=") + std::to_string(job.resources.cpus.value_or(options_.cpus));
   if (!options_.partition.empty()) argv.push_back("--partition=" + options_.partition);
   if (!options_.account.empty()) argv.push_back("--account=" + options_.account);
   if (after) argv.push_back("--dependency=afterany:" + *after);

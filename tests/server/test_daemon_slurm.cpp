@@ -132,6 +132,29 @@ TEST_F(DaemonSlurm, TheQuickPresetRunsThereAsItRunsHere) {
   EXPECT_NE(metrics.find("magalign_slurm_up 1"), std::string::npos) << metrics;
 }
 
+// A job with engine "lammps" goes out as any other: the batch job's magalign run starts
+// mpirun inside the allocation.
+TEST_F(DaemonSlurm, ALammpsJobRunsInTheBatchJobOnTwoRanks) {
+  ASSERT_EQ(std::system("command -v lmp >/dev/null && command -v mpirun >/dev/null"), 0)
+      << "needs LAMMPS and Open MPI: bash scripts/install-deps.sh";
+  Daemon& d = slurm_daemon();
+  const auto id = d.submit({{"preset", "quick"},
+                            {"resources", {{"cpus", 2}}},
+                            {"set",
+                             {{"engine", "lammps"},
+                              {"material.contact_lever", "radius"},
+                              {"particles.count", 200},
+                              {"container.initial_height_d", 12},
+                              {"packing.settle_max_us", 1},
+                              {"alignment.duration_us", 0.1}}}});
+  const json job = d.wait_finished(id, 300s);
+  ASSERT_EQ(job.value("state", ""), "succeeded") << job.dump().substr(0, 2000);
+  EXPECT_EQ(job["summary"].value("engine", ""), "lammps");
+  EXPECT_GT(std::count(csv(d, id, "alignment").begin(), csv(d, id, "alignment").end(), '\n'), 5);
+  const std::string log = slurp(d.dir() / "work" / ("job-" + std::to_string(id)) / "lammps" / "log.stage2");
+  EXPECT_NE(log.find("on 2 procs"), std::string::npos) << log.substr(0, 2000);
+}
+
 TEST_F(DaemonSlurm, CancelThroughTheApiAndScancelFromOutside) {
   Daemon& d = slurm_daemon();
   const auto a = d.submit(long_spec("a"));
