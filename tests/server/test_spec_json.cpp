@@ -174,7 +174,8 @@ TEST(SpecToJson, WritesEveryKeyAndTheWordsForUnsetOptionals) {
   Spec s;
   s.alignment.dipole_cutoff_d.reset();
   EXPECT_EQ(spec_to_json(s)["alignment"]["dipole_cutoff_d"], "none");
-  EXPECT_EQ(j.size(), 9u);
+  EXPECT_EQ(j.size(), 10u);
+  EXPECT_EQ(j["engine"], "magalign");
   EXPECT_EQ(j["particles"].size(), 10u);
   EXPECT_EQ(j["particles"]["custom_spheres"], json::array());
   EXPECT_EQ(j["material"].size(), 8u);
@@ -196,8 +197,17 @@ TEST(ParseSpec, TopLevelMustBeAnObject) {
 
 TEST(ParseSpec, UnknownTopLevelKey) {
   auto m = only_issue({{"alignmnet", json::object()}}, "/alignmnet");
-  EXPECT_TRUE(contains(m, "unknown key; expected one of: name, seed, particles")) << m;
+  EXPECT_TRUE(contains(m, "unknown key; expected one of: name, seed, engine, particles")) << m;
   EXPECT_TRUE(contains(m, "did you mean \"alignment\"")) << m;
+}
+
+TEST(ParseSpec, EngineLammpsRefusesWhatItsDeckCannotExpress) {
+  EXPECT_EQ(parse_spec(json{{"engine", "lammps"}, {"material", {{"contact_lever", "radius"}}}}).engine, "lammps");
+  auto m = only_issue({{"engine", "lammps"}}, "/material/contact_lever");
+  EXPECT_TRUE(contains(m, "set \"radius\"")) << m;
+  only_issue({{"engine", "lammps"}, {"material", {{"contact_lever", "radius"}}}, {"particles", {{"shape", "rod"}}}},
+             "/particles/shape");
+  only_issue({{"engine", "LAMMPS"}}, "/engine");
 }
 
 TEST(ParseSpec, UnknownNestedKey) {
