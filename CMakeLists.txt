@@ -22,15 +22,17 @@ find_package(Threads REQUIRED)
 add_subdirectory(core)
 add_subdirectory(server)
 
-# The dashboard's assets: npm packages from package-lock.json, uPlot into web/vendor/
+# The dashboard's assets: npm packages from package-lock.json, uPlot and three.js into web/vendor/
 # (both gitignored; docs/dashboard.md).
 find_program(NPM_EXECUTABLE npm REQUIRED)
 set(WEB_VENDOR ${PROJECT_SOURCE_DIR}/web/vendor)
-add_custom_command(OUTPUT ${WEB_VENDOR}/uPlot.esm.js ${WEB_VENDOR}/uPlot.min.css
+set(WEB_VENDOR_FILES ${WEB_VENDOR}/uPlot.esm.js ${WEB_VENDOR}/uPlot.min.css ${WEB_VENDOR}/three.module.js
+  ${WEB_VENDOR}/three.core.js ${WEB_VENDOR}/OrbitControls.js)
+add_custom_command(OUTPUT ${WEB_VENDOR_FILES}
   COMMAND bash ${PROJECT_SOURCE_DIR}/scripts/web-assets.sh
   DEPENDS ${PROJECT_SOURCE_DIR}/package-lock.json ${PROJECT_SOURCE_DIR}/scripts/web-assets.sh
   COMMENT "npm ci and web/vendor/")
-add_custom_target(web_assets ALL DEPENDS ${WEB_VENDOR}/uPlot.esm.js ${WEB_VENDOR}/uPlot.min.css)
+add_custom_target(web_assets ALL DEPENDS ${WEB_VENDOR_FILES})
 
 option(MAGALIGN_TESTS "Build the tests" ON)
 if(MAGALIGN_TESTS)
