@@ -32,6 +32,8 @@ add_library(magalign_render STATIC
   scene.cpp
   png_writer.cpp
   renderer.cpp
+  frame_export.cpp
+  pole_figure.cpp
 )
 target_include_directories(magalign_render PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(magalign_render PUBLIC magalign_service PRIVATE PkgConfig::OSMESA PNG::PNG)

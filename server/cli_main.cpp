@@ -18,10 +18,12 @@
 #include <vector>
 
 #include "csv_table.hpp"
+#include "frame_export.hpp"
 #include "frame_file.hpp"
 #include "lammps_deck.hpp"
 #include "parse_number.hpp"
 #include "plot.hpp"
+#include "pole_figure.hpp"
 #include "presets.hpp"
 #include "renderer.hpp"
 #include "result_files.hpp"
@@ -70,7 +72,7 @@ Usage:
   magalign resume DIR [--quiet] [--checkpoint-every SECONDS]
       Continue an interrupted run from DIR/spec.json and DIR/checkpoint.bin.
   magalign render DIR [--frame N | --t T_US] [--view iso|front|top] [--slab THICKNESS_D]
-                  [--arrows] [--width W] [--height H] --out FILE.png
+                  [--arrows] [--width W] [--height H] [--pole-figure] --out FILE.png
   magalign render --packing FILE [--view ...] [--slab ...] [--arrows] [--width W]
                   [--height H] --out FILE.png
       Draw a frame of a result folder (default: the last; --frame N: the N-th, 0 the
@@ -82,6 +84,9 @@ Usage:
       diameters thick through the container's centre, square to the view. --arrows: an
       arrow along each moment. Sizes 64 to 4096 pixels a side, default 1024; give one
       of --width and --height for a square picture.
+      --pole-figure: instead, the pole figure of the frame's easy axes (equal area about
+      the field, density in multiples of a random distribution, alpha and P2) beside the
+      density against the polar angle; --height H (320 to 2048, default 600), width 2 H.
   magalign sweep SWEEP.json --out DIR [--jobs N] [--quiet]
       Run a parameter sweep: SWEEP.json is {"name", "base": a spec or {"preset", "set"},
       "axes": [{"path": "alignment.field_T", "values": [0.1, 0.5]}, ...]}, as POST
@@ -111,6 +116,11 @@ Usage:
       packing from start.data, magalign's placement from the seed), in.stage2 (the field,
       alpha(t) into alpha.csv) and, from a RUN_DIR with a packing or a checkpoint in stage 2,
       bed.data: that bed with its moments, where in.stage2 then starts.
+  magalign export frames RUN_DIR --format extxyz|lammps-dump|vtp --out DIR
+      Write every frame of a run for other programs (docs/rendering.md): extended XYZ
+      (OVITO, ASE), LAMMPS dump custom (OVITO, read_dump) or VTK PolyData .vtp with
+      DIR/frames.pvd, the time series ParaView opens. Lengths in metres; columns radius,
+      moment direction, cos(phi) and body. One file per frame, named as the frame file.
   magalign import lammps DATA_FILE [--spec SPEC.json] [--keep-moments] --out PACKING
       Turn a LAMMPS data file (atom_style hybrid sphere dipole) into a packing file for
       'magalign run --packing'; the spec (default: the defaults) must have the same
@@ -164,7 +174,8 @@ struct Args {
   // plot: checked by cmd_plot
   std::optional<std::string> x, y, err, group, x_scale, title, x_label, y_label, y_min, y_max;
   std::vector<std::string> where;
-  bool arrows = false, log_x = false;
+  bool arrows = false, log_x = false, pole_figure = false;
+  std::optional<std::string> format;  // export frames
   std::optional<std::string> spec_file;  // import
   bool keep_moments = false;
 };
@@ -191,9 +202,14 @@ Args parse_args(const std::vector<std::string>& argv, const std::string& command
     }
     if (!is_allowed(name))
       throw UsageError("unknown option " + name + " for 'magalign " + command + "'; see 'magalign help'");
-    if (name == "--quiet" || name == "--arrows" || name == "--logx" || name == "--keep-moments") {
+    if (name == "--quiet" || name == "--arrows" || name == "--logx" || name == "--keep-moments" ||
+        name == "--pole-figure") {
       if (has_value) throw UsageError(name + " takes no value");
-      (name == "--quiet" ? a.quiet : name == "--arrows" ? a.arrows : name == "--logx" ? a.log_x : a.keep_moments) = true;
+      (name == "--quiet"         ? a.quiet
+       : name == "--arrows"      ? a.arrows
+       : name == "--logx"        ? a.log_x
+       : name == "--pole-figure" ? a.pole_figure
+                                 : a.keep_moments) = true;
       continue;
     }
     if (!has_value) {
@@ -225,6 +241,8 @@ Args parse_args(const std::vector<std::string>& argv, const std::string& command
       a.height = value;
     } else if (name == "--spec") {
       a.spec_file = value;
+    } else if (name == "--format") {
+      a.format = value;
     } else if (name == "--jobs") {
       a.jobs = value;
     } else if (name == "--where") {
@@ -535,7 +553,40 @@ void expect_lammps(const std::vector<std::string>& argv, const char* command) {
                      " lammps ...'");
 }
 
+// export frames RUN_DIR --format F --out DIR: one file per frame (named as the frame files),
+// and frames.pvd beside .vtp files.
+int cmd_export_frames(const std::vector<std::string>& argv) {
+  const Args a = parse_args(argv, "export frames", {"--format", "--out"});
+  if (a.positional.size() != 1) throw UsageError("'magalign export frames' needs one RUN_DIR (the --out of a run)");
+  if (!a.out) throw UsageError("'magalign export frames' needs --out DIR, the folder for the files");
+  if (!a.format) throw UsageError("'magalign export frames' needs --format extxyz, lammps-dump or vtp");
+  const auto format = parse_frame_format(*a.format);
+  if (!format || *format == FrameFormat::viewer)
+    throw UsageError("--format must be one of extxyz, lammps-dump, vtp, got \"" + *a.format + "\"");
+  const fs::path dir = a.positional[0];
+  if (!fs::is_directory(dir)) throw FileError(dir, "not found; give the --out folder of a run");
+  const std::vector<FrameInfo> frames = list_frame_files(dir / "frames");
+  if (frames.empty())
+    throw FileError(dir / "frames", "holds no frames; 'magalign run' writes them from the start of stage 2 on");
+  const fs::path out(*a.out);
+  std::error_code ec;
+  fs::create_directories(out, ec);
+  if (ec) throw FileError(out, "cannot create the folder: " + ec.message());
+  std::vector<std::pair<double, std::string>> written;
+  for (const FrameInfo& info : frames) {
+    const std::string name =
+        fs::path(info.path.filename()).replace_extension(frame_format_extension(*format)).string();
+    write_file_atomic(out / name, export_frame(read_frame_file(info.path), *format));
+    written.push_back({info.t_s, name});
+  }
+  if (*format == FrameFormat::vtp) write_file_atomic(out / "frames.pvd", pvd_collection(written));
+  std::cout << "wrote " << written.size() << " " << frame_format_name(*format) << " files into " << out.string()
+            << (*format == FrameFormat::vtp ? " and frames.pvd (open it in ParaView)" : "") << "\n";
+  return kExitDone;
+}
+
 int cmd_export(const std::vector<std::string>& argv) {
+  if (!argv.empty() && argv[0] == "frames") return cmd_export_frames({argv.begin() + 1, argv.end()});
   expect_lammps(argv, "export");
   const Args a = parse_args({argv.begin() + 1, argv.end()}, "export lammps", {"--preset", "--set", "--out"});
   if (!a.out) throw UsageError("'magalign export lammps' needs --out DIR, the folder for the deck");
@@ -609,7 +660,8 @@ int image_side(const char* flag, const std::string& value, int lo = kMinImageSid
 
 int cmd_render(const std::vector<std::string>& argv) {
   const Args a = parse_args(argv, "render",
-                            {"--packing", "--frame", "--t", "--view", "--slab", "--arrows", "--width", "--height", "--out"});
+                            {"--packing", "--frame", "--t", "--view", "--slab", "--arrows", "--width", "--height", "--out",
+                             "--pole-figure"});
   if (a.packing && !a.positional.empty())
     throw UsageError("give either a result folder DIR or --packing FILE, not both");
   if (!a.packing && a.positional.size() != 1)
@@ -619,6 +671,9 @@ int cmd_render(const std::vector<std::string>& argv) {
   if (a.packing && (a.frame || a.t_us))
     throw UsageError(std::string(a.frame ? "--frame" : "--t") +
                      " picks a frame of a result folder; a packing file holds one bed");
+  if (a.pole_figure && (a.view || a.slab || a.arrows || a.width))
+    throw UsageError(std::string(a.view ? "--view" : a.slab ? "--slab" : a.arrows ? "--arrows" : "--width") +
+                     " is for the picture of the bed; a --pole-figure takes only --height (its width is twice that)");
   RenderOptions o;
   if (a.view) {
     const auto v = parse_view(*a.view);
@@ -676,6 +731,20 @@ int cmd_render(const std::vector<std::string>& argv) {
     which = "frame " + std::to_string(pick) + " of " + std::to_string(frames.size()) + " (t = " +
             g3(frame.t_s * 1e6) + " us)";
   }
+  const fs::path out = *a.out;
+  if (out.has_parent_path()) {
+    std::error_code ec;
+    fs::create_directories(out.parent_path(), ec);
+  }
+  if (a.pole_figure) {
+    const int height = a.height ? image_side("--height", *a.height, kMinPoleFigureHeight, kMaxPoleFigureHeight) : 600;
+    const PoleFigure pf = pole_figure(frame);
+    write_file_atomic(out, encode_png(draw_pole_figure(pf, height)));
+    std::cout << "wrote " << out.string() << " (" << 2 * height << " x " << height << ", pole figure of " << pf.n_axes
+              << " easy axes, peak " << g3(pf.max_mrd) << " m.r.d., alpha " << g3(pf.alpha) << ", P2 " << g3(pf.p2)
+              << "): " << which << "\n";
+    return kExitDone;
+  }
   const Scene scene = build_scene(frame, o);
   std::string png;
   try {
@@ -684,11 +753,6 @@ int cmd_render(const std::vector<std::string>& argv) {
   } catch (const RenderError& e) {
     std::cerr << "error: cannot draw the picture: " << e.what() << "\n";
     return kExitFailed;
-  }
-  const fs::path out = *a.out;
-  if (out.has_parent_path()) {
-    std::error_code ec;
-    fs::create_directories(out.parent_path(), ec);
   }
   write_file_atomic(out, png);
   std::cout << "wrote " << out.string() << " (" << o.width << " x " << o.height << ", " << view_name(o.view)

@@ -10,9 +10,12 @@
 
 #include <nlohmann/json.hpp>
 
+#include "frame_export.hpp"
+#include "frame_file.hpp"
 #include "json_path.hpp"
 #include "lammps_deck.hpp"
 #include "parse_number.hpp"
+#include "pole_figure.hpp"
 #include "job_json.hpp"
 #include "presets.hpp"
 #include "renderer.hpp"
@@ -611,6 +614,73 @@ struct HttpApi::Impl {
     res.set_content(std::move(png), "image/png");
   }
 
+  // The n-th frame of a job (as GET /snapshots numbers them), or 404.
+  static StoredFrame frame_at(HttpApi& api, std::int64_t id, const std::string& text, const char* what) {
+    const auto frames = api.store_.frames(id);
+    const auto found = frames.empty() ? std::nullopt : whole_number_in<std::size_t>(text, 0, frames.size() - 1);
+    if (!found)
+      throw ApiError(404, "job " + std::to_string(id) + " has no " + what + " \"" + text + "\": it has " +
+                              std::to_string(frames.size()) + (frames.empty() ? " (they begin with stage 2)" :
+                              ", numbered 0 to " + std::to_string(frames.size() - 1)));
+    return frames[*found];
+  }
+
+  static Frame frame_of(HttpApi& api, std::int64_t id, long step) {
+    const auto blob = api.store_.frame_blob(id, step);
+    if (!blob) throw ApiError(404, "job " + std::to_string(id) + " has no frame at step " + std::to_string(step) +
+                                       " any more (the job was deleted or started over)");
+    return decode_frame(*blob);
+  }
+
+  // An answer the browser keeps and asks again for with If-None-Match (frames do not change
+  // but a job started over has new ones under the same numbers): 304 when it is the same.
+  static void send_cached(const Request& req, Response& res, std::string body, const char* type) {
+    const std::string etag = "\"" + std::to_string(std::hash<std::string>{}(body)) + "-" + std::to_string(body.size()) +
+                             "\"";
+    res.set_header("ETag", etag);
+    res.set_header("Cache-Control", "private, no-cache");
+    if (req.get_header_value("If-None-Match") == etag) {
+      res.status = 304;
+      return;
+    }
+    res.status = 200;
+    res.set_content(std::move(body), type);
+  }
+
+  // GET /jobs/{id}/frames/{n}[?format=]: the frame for the viewer or another program.
+  static void frame(HttpApi& api, const Request& req, Response& res, const std::string& id_text, const Caller& caller) {
+    const std::int64_t id = parse_id(id_text);
+    check_query_names(req, {"format"});
+    std::vector<std::string> names;
+    for (FrameFormat f : {FrameFormat::viewer, FrameFormat::extxyz, FrameFormat::lammps_dump, FrameFormat::vtp})
+      names.push_back(frame_format_name(f));
+    const FrameFormat format = *parse_frame_format(query_choice(req, "format", "viewer", names));
+    static const std::regex index_re("/api/v1/jobs/[^/]+/frames/([^/]+)");
+    std::smatch m;
+    std::regex_match(req.path, m, index_re);
+    must_find(api, caller, id);
+    const StoredFrame f = frame_at(api, id, m[1].str(), "frame");
+    if (format != FrameFormat::viewer)
+      res.set_header("Content-Disposition", "inline; filename=\"job-" + std::to_string(id) + "-frame-" + m[1].str() +
+                                                "." + frame_format_extension(format) + "\"");
+    send_cached(req, res, export_frame(frame_of(api, id, f.step), format), frame_format_media_type(format));
+  }
+
+  // GET /jobs/{id}/snapshots/{n}/pole-figure.png: drawn on the CPU here, no GL (a few tens
+  // of milliseconds, docs/rendering.md).
+  static void pole_figure_png(HttpApi& api, const Request& req, Response& res, const std::string& id_text,
+                              const Caller& caller) {
+    const std::int64_t id = parse_id(id_text);
+    check_query_names(req, {"height"});
+    const int height = static_cast<int>(query_int(req, "height", 600, kMinPoleFigureHeight, kMaxPoleFigureHeight));
+    static const std::regex index_re("/api/v1/jobs/[^/]+/snapshots/([^/]+)/pole-figure\\.png");
+    std::smatch m;
+    std::regex_match(req.path, m, index_re);
+    must_find(api, caller, id);
+    const StoredFrame f = frame_at(api, id, m[1].str(), "snapshot");
+    send_cached(req, res, encode_png(draw_pole_figure(pole_figure(frame_of(api, id, f.step)), height)), "image/png");
+  }
+
   static void snapshot_png(HttpApi& api, const Request& req, Response& res,
                            const std::string& id_text, const Caller& caller) {
     const std::int64_t id = parse_id(id_text);
@@ -618,14 +688,7 @@ struct HttpApi::Impl {
     std::smatch m;
     std::regex_match(req.path, m, index_re);
     must_find(api, caller, id);
-    const auto frames = api.store_.frames(id);
-    const std::string text = m[1].str();
-    const auto found = frames.empty() ? std::nullopt : whole_number_in<std::size_t>(text, 0, frames.size() - 1);
-    if (!found)
-      throw ApiError(404, "job " + std::to_string(id) + " has no snapshot \"" + text + "\": it has " +
-                              std::to_string(frames.size()) + (frames.empty() ? " (they begin with stage 2)" :
-                              ", numbered 0 to " + std::to_string(frames.size() - 1)));
-    const long step = frames[*found].step;
+    const long step = frame_at(api, id, m[1].str(), "snapshot").step;
     // Not drawn yet (the job is young): drawn now, ahead of the background work, and stored.
     if (auto png = api.store_.frame_png(id, step)) return send_png(res, std::move(*png));
     send_picture(api, res, id, step, snapshot_render_options(), true);
@@ -835,6 +898,9 @@ const std::vector<HttpApi::Impl::Route>& HttpApi::Impl::routes() {
         {"/api/v1/jobs/{id}/events", std::regex(id + "/events"), {{"GET", events}}},
         {"/api/v1/jobs/{id}/snapshots", std::regex(id + "/snapshots"), {{"GET", snapshots}}},
         {"/api/v1/jobs/{id}/snapshots/{n}.png", std::regex(id + "/snapshots/[^/]+\\.png"), {{"GET", snapshot_png}}},
+        {"/api/v1/jobs/{id}/snapshots/{n}/pole-figure.png", std::regex(id + "/snapshots/[^/]+/pole-figure\\.png"),
+         {{"GET", pole_figure_png}}},
+        {"/api/v1/jobs/{id}/frames/{n}", std::regex(id + "/frames/[^/]+"), {{"GET", frame}}},
         {"/api/v1/jobs/{id}/render.png", std::regex(id + "/render\\.png"), {{"GET", render_png}}},
         {"/api/v1/sweeps", std::regex("/api/v1/sweeps"), {{"GET", list_sweeps}, {"POST", submit_sweep}}},
         {"/api/v1/sweeps/{id}", std::regex("/api/v1/sweeps/([^/]+)"), {{"GET", get_sweep}}},
