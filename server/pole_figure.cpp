@@ -239,11 +239,14 @@ Image draw_pole_figure(const PoleFigure& pf, int height) {
   std::vector<double> ticks = {0, vmax};
   for (double l : levels)
     if (l < vmax) ticks.push_back(l);
-  for (double v : ticks) {
-    const int y = by + static_cast<int>(std::lround(bh * (1 - v / vmax)));
+  std::sort(ticks.begin(), ticks.end());
+  int last_label_y = std::numeric_limits<int>::max();
+  for (auto v = ticks.rbegin(); v != ticks.rend(); ++v) {  // from the top; labels that would touch are left out
+    const int y = by + static_cast<int>(std::lround(bh * (1 - *v / vmax)));
     cv.line(bx + bw, y, bx + bw + 2 * ts + 2, y, 1, kInk);
-    if (v == 0.5 && vmax > 8) continue;
-    cv.text(bx + bw + 3 * ts + 3, y - 7 * ts / 2, format("%g", v), kInk, ts);
+    if (last_label_y != std::numeric_limits<int>::max() && y - last_label_y < line_h && *v != 0) continue;
+    cv.text(bx + bw + 3 * ts + 3, y - 7 * ts / 2, format("%g", *v), kInk, ts);
+    last_label_y = y;
   }
   cv.text(bx, by + bh + margin / 2, "m.r.d.", kInk, ts);
 
@@ -251,7 +254,7 @@ Image draw_pole_figure(const PoleFigure& pf, int height) {
   PlotOptions po;
   po.width = std::max(kMinPlotSide, W - H);
   po.height = std::max(kMinPlotSide, H);
-  po.title = "density against the polar angle";
+  po.title = "density against \u03b8";
   po.x_label = "\u03b8 between axis and B (\u00b0)";
   po.y_label = "m.r.d.";
   po.y_min = 0;

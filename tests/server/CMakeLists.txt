@@ -81,7 +81,7 @@ gtest_discover_tests(test_http)
 # Pictures: colour map, font, frame files, scenes, the OSMesa renderer and PNG; then
 # `magalign render` on a tiny run, driven from outside.
 find_package(PNG REQUIRED)
-add_executable(test_renderer test_renderer.cpp test_plot.cpp)
+add_executable(test_renderer test_renderer.cpp test_plot.cpp test_pole_figure.cpp test_frame_export.cpp)
 target_link_libraries(test_renderer PRIVATE magalign_render PNG::PNG GTest::gtest_main Threads::Threads)
 gtest_discover_tests(test_renderer DISCOVERY_TIMEOUT 60)
 add_test(NAME cli_render COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/test_render_cli.sh $<TARGET_FILE:magalign>)
