@@ -11,8 +11,9 @@ runtime=(libcpp-httplib0.11 libsqlite3-0 libssl3 libosmesa6 libpng16-16)
 build=(build-essential cmake pkg-config libeigen3-dev nlohmann-json3-dev
        libcpp-httplib-dev libsqlite3-dev libssl-dev libosmesa6-dev libpng-dev)
 # slurm-wlm and munge: the tests of the Slurm executor start a one-node cluster on loopback;
-# lammps and openmpi-bin: the same-physics test runs Debian's lmp.
-test=(googletest libgtest-dev libbenchmark-dev chromium slurm-wlm munge lammps openmpi-bin)
+# lammps and openmpi-bin: the same-physics test runs Debian's lmp (and its read_dump reads
+# the exported frames); python3-vtk9: VTK reads the exported .vtp and .pvd files.
+test=(googletest libgtest-dev libbenchmark-dev chromium slurm-wlm munge lammps openmpi-bin python3-vtk9)
 case "${1:-}" in
   --runtime) packages=("${runtime[@]}") ;;
   --build | "")

@@ -85,6 +85,8 @@ add_executable(test_renderer test_renderer.cpp test_plot.cpp test_pole_figure.cp
 target_link_libraries(test_renderer PRIVATE magalign_render PNG::PNG GTest::gtest_main Threads::Threads)
 gtest_discover_tests(test_renderer DISCOVERY_TIMEOUT 60)
 add_test(NAME cli_render COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/test_render_cli.sh $<TARGET_FILE:magalign>)
+# Frame exports read back by VTK (python3-vtk9) and LAMMPS (lmp); pole figures from the CLI.
+add_test(NAME cli_frame_exports COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/test_frame_readers.sh $<TARGET_FILE:magalign>)
 
 # The LAMMPS bridge: data files in and out, and stage 2 of one bed in both codes (needs
 # Debian's lmp: scripts/install-deps.sh).
