@@ -25,6 +25,7 @@ if(TARGET magalignd)
     test_daemon_restart.cpp
     test_daemon_service.cpp
     test_daemon_snapshots.cpp
+    test_daemon_frames.cpp
     test_daemon_sweeps.cpp
     test_daemon_auth.cpp
     test_render_cli_pictures.cpp
