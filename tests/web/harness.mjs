@@ -14,7 +14,7 @@ const env = (name) => {
 };
 export const WEB_ROOT = env('WEB_ROOT');
 const ARTIFACTS = env('ARTIFACTS');
-if (!existsSync(join(WEB_ROOT, 'vendor', 'uPlot.esm.js')))
+if (!['uPlot.esm.js', 'three.module.js', 'OrbitControls.js'].every((f) => existsSync(join(WEB_ROOT, 'vendor', f))))
   throw new Error(`${WEB_ROOT}/vendor is missing: the build (target web_assets) copies it from node_modules`);
 
 // A small job: about 2 s of one core.
@@ -88,12 +88,14 @@ export class Daemon {
 
 // One browser and page on a laptop-sized window; uncaught errors and console errors are
 // kept for the test to check (page.errors), but not the browser's own line for every
-// answer >= 400 (the tests provoke some).
-export async function openBrowser() {
+// answer >= 400 (the tests provoke some). webgl: WebGL on the CPU (SwiftShader), for the
+// 3D view.
+export async function openBrowser({ webgl = false } = {}) {
   const browser = await chromium.launch({
     executablePath: '/usr/bin/chromium',
-    args: ['--headless', '--no-sandbox', '--disable-gpu', '--disable-background-networking',
-      '--disable-component-update', '--disable-sync', '--no-first-run'],
+    args: ['--headless', '--no-sandbox', '--disable-background-networking',
+      '--disable-component-update', '--disable-sync', '--no-first-run',
+      ...(webgl ? ['--use-angle=swiftshader', '--enable-unsafe-swiftshader'] : ['--disable-gpu'])],
   });
   const context = await browser.newContext({ viewport: { width: 1366, height: 900 }, acceptDownloads: true });
   const page = await context.newPage();
@@ -120,11 +122,11 @@ export function countColour(page, selector, [r, g, b]) {
 }
 
 // The daemon and browser page of one test file: started before its tests, gone after.
-export function dashboard(args = []) {
+export function dashboard(args = [], browser = {}) {
   const t = { d: new Daemon(args) };
   before(async () => {
     await t.d.start();
-    Object.assign(t, await openBrowser());
+    Object.assign(t, await openBrowser(browser));
   });
   after(async () => {
     await t.browser?.close();

@@ -4,6 +4,7 @@ import { apiJson, blobUrl, download, streamEvents } from './api.js';
 import { announce, busy, cancelButton, isFinal, flatten, fmtDuration, fmtNumber, fmtTime, h, progressBar, reporting, stateBadge, sweepLink } from './dom.js';
 import { showFrame } from './frame.js';
 import { histogramPlot, linePlot } from './plots.js';
+import { frameViewer } from './viewer.js';
 
 const ENERGIES = { ke_trans_J: 'kinetic, translation', ke_rot_J: 'kinetic, rotation', e_zeeman_J: 'Zeeman',
   e_dipolar_J: 'dipolar', e_elastic_J: 'elastic' };
@@ -32,6 +33,9 @@ export async function jobView(main, route, signal) {
   const coordPlot = linePlot(plots, { title: 'Coordination', x: 't (µs)', y: 'contacts per body', labels: ['coordination'] });
   const histogram = h('div', {}, h('p.muted', {}, 'The final cos φ histogram comes with the summary.'));
   const summary = h('div.table-wrap', {}, h('p.muted', {}, 'The summary is ready when the job has succeeded.'));
+  // #/jobs/7?frame=3 opens the 3D view at frame 3 (#/jobs/7?view=3d: at the latest, in sight).
+  const startFrame = route.params?.has('frame') ? route.params.get('frame') : undefined;
+  const viewer = frameViewer(base, signal, { start: startFrame === undefined ? undefined : Number(startFrame) });
   const gallery = h('div.gallery', { 'aria-live': 'polite' });
   const galleryNote = h('p.muted', {}, 'Snapshots appear once stage 2 has begun.');
 
@@ -44,6 +48,7 @@ export async function jobView(main, route, signal) {
     h('div.columns', {},
       h('section', { 'aria-labelledby': 'h-hist' }, h('h2', { id: 'h-hist' }, 'cos φ at the end'), histogram),
       h('section', { 'aria-labelledby': 'h-summary' }, h('h2', { id: 'h-summary' }, 'Summary'), summary)),
+    h('section', { 'aria-labelledby': 'h-3d', id: 'view-3d' }, h('h2', { id: 'h-3d' }, '3D view and pole figure'), viewer.element),
     h('section', { 'aria-labelledby': 'h-snap' }, h('h2', { id: 'h-snap' }, 'Snapshots'), galleryNote, gallery),
     h('section', { 'aria-labelledby': 'h-spec' }, h('h2', { id: 'h-spec' }, 'Spec'),
       h('details', {}, h('summary', {}, 'The full resolved spec'), h('pre', {}, JSON.stringify(job.spec, null, 2)))));
@@ -121,6 +126,7 @@ export async function jobView(main, route, signal) {
   }
   async function readSnapshots() {
     const { snapshots } = await apiJson(`${base}/snapshots`, { signal });
+    viewer.frames(snapshots);
     await Promise.all(snapshots.map(addSnapshot));
   }
 
@@ -143,6 +149,7 @@ export async function jobView(main, route, signal) {
   }
 
   update(job);
+  if (startFrame !== undefined || route.params?.get('view') === '3d') document.getElementById('view-3d').scrollIntoView();
   await Promise.allSettled([readSeries(), readSnapshots()]);
   if (job.summary) showSummary(job.summary);
   if (isFinal(job.state)) return;
@@ -150,6 +157,7 @@ export async function jobView(main, route, signal) {
   let stage = job.stage;
   streamEvents(`${base}/events`, (name, data) => {
     if (name === 'snapshot') {
+      viewer.add(data);
       addSnapshot(data).catch(() => {});
       return;
     }

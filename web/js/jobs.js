@@ -29,7 +29,8 @@ export async function jobsView(main, route, signal) {
   function fill(job) {
     let tr = rows.get(job.id);
     if (!tr) {
-      tr = h('tr', { 'data-id': job.id }, h('td', {}, h('a', { href: `#/jobs/${job.id}` }, `#${job.id} ${job.name || '(no name)'}`)),
+      tr = h('tr', { 'data-id': job.id }, h('td.job-links', {}, h('a', { href: `#/jobs/${job.id}` }, `#${job.id} ${job.name || '(no name)'}`),
+        h('a', { href: `#/jobs/${job.id}?view=3d`, 'aria-label': `3D view of job ${job.id}`, title: 'the 3D view of its frames' }, '3D')),
         ...Array.from({ length: 9 }, () => h('td')));
       rows.set(job.id, tr);
     }
