@@ -205,12 +205,16 @@ const char* frame_format_extension(FrameFormat f) {
   return "?";
 }
 
+// With a charset and not text/*: httplib 0.11 would compress text/* and a bare
+// application/xml with brotli at its slowest quality (seconds for a bed of 10^4 spheres).
 const char* frame_format_media_type(FrameFormat f) {
   switch (f) {
     case FrameFormat::viewer: return "application/octet-stream";
-    case FrameFormat::vtp: return "application/xml";
-    default: return "text/plain; charset=utf-8";
+    case FrameFormat::vtp: return "application/xml; charset=utf-8";
+    case FrameFormat::extxyz: return "chemical/x-xyz; charset=utf-8";
+    case FrameFormat::lammps_dump: return "application/octet-stream";
   }
+  return "application/octet-stream";
 }
 
 std::string export_frame(const Frame& frame, FrameFormat format) {

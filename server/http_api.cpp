@@ -172,7 +172,10 @@ std::string media_type(const std::string& content_type) {
 const char* mime_type(const std::filesystem::path& p) {
   const std::string ext = p.extension().string();
   if (ext == ".html" || ext == ".htm") return "text/html; charset=utf-8";
-  if (ext == ".js" || ext == ".mjs") return "text/javascript; charset=utf-8";
+  // Not text/javascript: httplib 0.11 compresses text/* answers with brotli at its best
+  // (slowest) quality, 6 s for the 1.4 MB of three.js on this machine; application/
+  // javascript with a charset it leaves alone.
+  if (ext == ".js" || ext == ".mjs") return "application/javascript; charset=utf-8";
   if (ext == ".css") return "text/css; charset=utf-8";
   if (ext == ".json") return "application/json";
   if (ext == ".svg") return "image/svg+xml";

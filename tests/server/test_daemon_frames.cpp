@@ -66,7 +66,7 @@ TEST_F(DaemonFrames, EveryStoredFrameIsServedForTheViewerAndOtherProgramsAndItsP
   EXPECT_EQ(dump.body.substr(0, 15), "ITEM: TIMESTEP\n");
   const Reply vtp = d.get(id_path(id, "/frames/0?format=vtp"));
   ASSERT_EQ(vtp.status, 200);
-  EXPECT_EQ(vtp.content_type(), "application/xml");
+  EXPECT_EQ(vtp.content_type(), "application/xml; charset=utf-8");
   EXPECT_NE(vtp.body.find("<Piece NumberOfPoints=\"60\" NumberOfVerts=\"60\">"), std::string::npos);
 
   // The pole figure: twice as wide as high.

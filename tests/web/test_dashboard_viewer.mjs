@@ -24,14 +24,16 @@ function canvasPixels(page) {
     const g = copy.getContext('2d');
     g.drawImage(c, 0, 0);
     const d = g.getImageData(0, 0, c.width, c.height).data;
-    let coloured = 0, yellow = 0, blue = 0, sample = null;
+    let coloured = 0, yellow = 0, blue = 0, sample = null, near = Infinity;
     const print = [];
     for (let i = 0; i < d.length; i += 4) {
       const [r, gr, b] = [d[i], d[i + 1], d[i + 2]];
       const max = Math.max(r, gr, b), min = Math.min(r, gr, b);
       if (max - min > 60) {
         coloured++;
-        if (!sample && r < 150 && gr > 60) sample = [(i / 4) % c.width, Math.floor(i / 4 / c.width)];
+        const [x, y] = [(i / 4) % c.width, Math.floor(i / 4 / c.width)];
+        const dist = Math.hypot(x - c.width / 2, y - c.height / 2);
+        if (r < 150 && gr > 60 && dist < near) [sample, near] = [[x, y], dist];  // a sphere near the middle
       }
       if (r > 150 && gr > 150 && b < 110) yellow++;
       if (b > r + 40 && b > 80 && gr < 150) blue++;
@@ -85,7 +87,8 @@ test('the 3D view draws the frames, turns with a drag, follows the slider, picks
   const here = await canvasPixels(t.page);
   assert.ok(here.sample, 'a sphere pixel to click');
   const scale = here.cssWidth / here.width;
-  await t.page.mouse.click(box.x + here.sample[0] * scale + 0.5, box.y + here.sample[1] * scale + 0.5);
+  const now = await t.page.locator('canvas.viewer-canvas').boundingBox();
+  await t.page.mouse.click(now.x + here.sample[0] * scale + 0.5, now.y + here.sample[1] * scale + 0.5);
   await viewer.locator('.viewer-pick', { hasText: /^Sphere \d+ of body \d+: cos φ = -?[\d.]+/ }).waitFor();
 
   // The slider to the first frame: its alpha, and the colours of random axes.
@@ -96,7 +99,6 @@ test('the 3D view draws the frames, turns with a drag, follows the slider, picks
   assert.ok(early.coloured > 0.02 * early.total);
   assert.ok(early.yellow < 0.5 * first.yellow, `${early.yellow} yellow pixels at t = 0, ${first.yellow} at the end`);
   assert.ok(early.blue > 0.1 * early.coloured, `${early.blue} purple-blue pixels of ${early.coloured} at t = 0`);
-  await screenshot(t.page, 'viewer-first-frame');
 
   // A frame that is not there: the daemon's reason over the picture, which stays.
   await t.page.locator('#viewer-frame').fill('99');
@@ -107,7 +109,7 @@ test('the 3D view draws the frames, turns with a drag, follows the slider, picks
   // And from the address: the error, not an empty canvas without a word.
   await t.page.goto(`${t.d.url}/#/jobs/${job.id}?frame=${snapshots.length + 5}`);
   await t.page.locator('.viewer-error', { hasText: `Frame ${snapshots.length + 5}: job ${job.id} has no frame` }).waitFor();
-  await screenshot(t.page, 'viewer-bad-frame');
+  await t.page.locator('.viewer').screenshot({ path: `${process.env.ARTIFACTS}/viewer-bad-frame.png` });
   // A good one from the address.
   await t.page.goto(`${t.d.url}/#/jobs/${job.id}?frame=1`);
   await t.page.locator('.viewer-label', { hasText: label(snapshots[1]) }).waitFor();

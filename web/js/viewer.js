@@ -1,5 +1,7 @@
 // The 3D view of a job's stored frames (WebGL, three.js from web/vendor/): spheres drawn
-// instanced and coloured by cos φ with the PNGs' viridis table (sent with every frame),
+// as shaded point sprites (impostors: two triangles a sphere, whatever the count, where a
+// tessellated sphere costs a hundred) coloured by cos φ with the PNGs' viridis table (sent
+// with every frame),
 // optional moment arrows, the container and the field arrow; orbit, zoom and pan with the
 // mouse or touch, preset views, a clip plane, a time slider with play, following a running
 // job, picking; the pole figure of the frame beside it.
@@ -37,8 +39,34 @@ export function parseFrame(buffer) {
 // The table entry of cos φ, as the PNGs pick it: the nearest of 256 over [-1, 1].
 const tableIndex = (c) => Math.min(255, Math.max(0, Math.round((Math.min(1, Math.max(-1, c)) + 1) / 2 * 255)));
 
-// Detail of the sphere mesh by count: the cost is triangles times spheres.
-const sphereSegments = (n) => (n > 20000 ? [10, 6] : n > 4000 ? [14, 9] : [24, 16]);
+// A sphere as a point sprite: the disc of its projected size, shaded as the sphere's front
+// half lit from the viewer's side; clipped (with the clip plane) by its centre, as the
+// PNGs' slab keeps or drops whole spheres. Colours stay sRGB, as in the table.
+const SPHERE_VERTEX = `
+  attribute float radius;
+  attribute vec3 colour;
+  uniform float pixelsPerUnit;  // at distance 1 from the camera
+  varying vec3 vColour;
+  #include <clipping_planes_pars_vertex>
+  void main() {
+    vec4 mvPosition = modelViewMatrix * vec4(position, 1.0);
+    #include <clipping_planes_vertex>
+    gl_Position = projectionMatrix * mvPosition;
+    gl_PointSize = 2.0 * radius * pixelsPerUnit / -mvPosition.z;
+    vColour = colour;
+  }`;
+const SPHERE_FRAGMENT = `
+  varying vec3 vColour;
+  #include <clipping_planes_pars_fragment>
+  void main() {
+    #include <clipping_planes_fragment>
+    vec2 p = vec2(2.0 * gl_PointCoord.x - 1.0, 1.0 - 2.0 * gl_PointCoord.y);
+    float r2 = dot(p, p);
+    if (r2 > 1.0) discard;
+    vec3 n = vec3(p, sqrt(1.0 - r2));
+    float diffuse = max(dot(n, normalize(vec3(0.3, 0.5, 1.0))), 0.0);
+    gl_FragColor = vec4(vColour * (0.5 + 0.6 * diffuse), 1.0);
+  }`;
 
 const VIEWS = {
   iso: { dir: [0.95, -1.5, 1.0], up: [0, 0, 1] },
@@ -79,7 +107,7 @@ export function frameViewer(base, signal, { start } = {}) {
 
   let renderer;
   try {
-    renderer = new THREE.WebGLRenderer({ canvas, antialias: true, preserveDrawingBuffer: true });
+    renderer = new THREE.WebGLRenderer({ canvas, antialias: false, preserveDrawingBuffer: true });
   } catch (e) {
     error.textContent = `The 3D view needs WebGL, which this browser does not offer (${e.message}).`;
     return { element, frames() {}, add() {}, show() {} };
@@ -97,7 +125,8 @@ export function frameViewer(base, signal, { start } = {}) {
   controls.enableDamping = false;
   controls.autoRotateSpeed = 4;
   const clip = new THREE.Plane(new THREE.Vector3(-1, 0, 0), 0);
-  const sphereMaterial = new THREE.MeshLambertMaterial();
+  const sphereMaterial = new THREE.ShaderMaterial({ vertexShader: SPHERE_VERTEX, fragmentShader: SPHERE_FRAGMENT,
+    uniforms: { pixelsPerUnit: { value: 500 } }, clipping: true });
   const arrowMaterial = new THREE.MeshLambertMaterial();
   let spheres = null;
   let arrowMesh = null;
@@ -118,6 +147,8 @@ export function frameViewer(base, signal, { start } = {}) {
     const hgt = canvas.clientHeight || 560;
     renderer.setPixelRatio(Math.min(2, window.devicePixelRatio || 1));
     renderer.setSize(w, hgt, false);
+    sphereMaterial.uniforms.pixelsPerUnit.value = renderer.getDrawingBufferSize(new THREE.Vector2()).y /
+      (2 * Math.tan(THREE.MathUtils.degToRad(camera.fov / 2)));
     camera.aspect = w / hgt;
     camera.updateProjectionMatrix();
     draw();
@@ -158,29 +189,25 @@ export function frameViewer(base, signal, { start } = {}) {
 
   function buildSpheres(f) {
     const n = f.n;
-    if (!spheres || spheres.count !== n || spheres.userData.capacity < n) {
-      if (spheres) {
-        scene.remove(spheres);
-        spheres.geometry.dispose();
-      }
-      const [ws, hs] = sphereSegments(n);
-      spheres = new THREE.InstancedMesh(new THREE.SphereGeometry(1, ws, hs), sphereMaterial, n);
-      spheres.userData.capacity = n;
-      scene.add(spheres);
+    if (spheres) {
+      scene.remove(spheres);
+      spheres.geometry.dispose();
     }
-    const m = new THREE.Matrix4();
-    const c = new THREE.Color();
+    const geometry = new THREE.BufferGeometry();
     const scale = arrows.checked ? 0.4 : 1;
+    const radius = new Float32Array(n);
+    const colour = new Float32Array(3 * n);
     for (let i = 0; i < n; i++) {
-      const r = f.radius[i] * scale;
-      m.makeScale(r, r, r).setPosition(f.centre[3 * i], f.centre[3 * i + 1], f.centre[3 * i + 2]);
-      spheres.setMatrixAt(i, m);
+      radius[i] = f.radius[i] * scale;
       const k = tableIndex(f.cos[i]) * 4;
-      spheres.setColorAt(i, c.setRGB(f.table[k] / 255, f.table[k + 1] / 255, f.table[k + 2] / 255, THREE.SRGBColorSpace));
+      colour.set([f.table[k] / 255, f.table[k + 1] / 255, f.table[k + 2] / 255], 3 * i);
     }
-    spheres.instanceMatrix.needsUpdate = true;
-    spheres.instanceColor.needsUpdate = true;
-    spheres.computeBoundingSphere();
+    geometry.setAttribute('position', new THREE.BufferAttribute(f.centre, 3));
+    geometry.setAttribute('radius', new THREE.BufferAttribute(radius, 1));
+    geometry.setAttribute('colour', new THREE.BufferAttribute(colour, 3));
+    spheres = new THREE.Points(geometry, sphereMaterial);
+    spheres.frustumCulled = false;
+    scene.add(spheres);
     buildArrows(f);
   }
 
@@ -215,8 +242,8 @@ export function frameViewer(base, signal, { start } = {}) {
     viewButtons.forEach((b) => b.setAttribute('aria-pressed', String(b.textContent === name)));
     if (!frame) return;
     const centre = new THREE.Vector3(frame.side / 2, frame.side / 2, frame.lid / 2);
-    const radius = 0.5 * Math.hypot(frame.side * 1.6, frame.side, frame.lid);
-    const dist = radius / Math.sin(THREE.MathUtils.degToRad(camera.fov / 2)) * 1.05;
+    const radius = 0.5 * Math.hypot(frame.side * 1.3, frame.side, frame.lid);  // the box and the field arrow
+    const dist = radius / Math.sin(THREE.MathUtils.degToRad(camera.fov / 2)) / Math.min(1, camera.aspect) * 0.9;
     const { dir, up } = VIEWS[name];
     camera.up.set(...up);
     camera.position.copy(centre).addScaledVector(new THREE.Vector3(...dir).normalize(), dist);
@@ -346,15 +373,32 @@ export function frameViewer(base, signal, { start } = {}) {
   canvas.addEventListener('pointerdown', (e) => { down = [e.clientX, e.clientY]; });
   canvas.addEventListener('pointerup', (e) => {
     if (!down || !spheres || !frame || Math.hypot(e.clientX - down[0], e.clientY - down[1]) > 4) return;
+    // The nearest sphere whose projected disc holds the point (and not clipped away).
     const rect = canvas.getBoundingClientRect();
-    const ray = new THREE.Raycaster();
-    ray.setFromCamera(new THREE.Vector2((e.clientX - rect.left) / rect.width * 2 - 1, -((e.clientY - rect.top) / rect.height) * 2 + 1), camera);
-    const hit = ray.intersectObject(spheres).find((x) => !sphereMaterial.clippingPlanes.length || clip.distanceToPoint(x.point) >= 0);
-    if (!hit) {
+    const x = (e.clientX - rect.left) / rect.width * 2 - 1, y = -((e.clientY - rect.top) / rect.height) * 2 + 1;
+    const tanHalf = Math.tan(THREE.MathUtils.degToRad(camera.fov / 2));
+    const view = camera.matrixWorldInverse;
+    const p = new THREE.Vector3();
+    const clipping = sphereMaterial.clippingPlanes?.length > 0;
+    let best = -1, bestDepth = Infinity;
+    for (let i = 0; i < frame.n; i++) {
+      p.set(frame.centre[3 * i], frame.centre[3 * i + 1], frame.centre[3 * i + 2]);
+      if (clipping && clip.distanceToPoint(p) < 0) continue;
+      p.applyMatrix4(view);
+      const depth = -p.z;
+      if (depth <= 0 || depth >= bestDepth) continue;
+      const sx = p.x / (depth * tanHalf * camera.aspect), sy = p.y / (depth * tanHalf);
+      const r = spheres.geometry.attributes.radius.array[i] / (depth * tanHalf);
+      if ((sx - x) ** 2 * camera.aspect ** 2 + (sy - y) ** 2 <= r * r) {
+        best = i;
+        bestDepth = depth;
+      }
+    }
+    if (best < 0) {
       pick.textContent = 'No sphere there.';
       return;
     }
-    const i = hit.instanceId;
+    const i = best;
     const d = frame.unit_m * 1e6;
     pick.textContent = `Sphere ${i + 1} of body ${frame.body[i] + 1}: cos φ = ${fmtNumber(frame.cos[i])}, at (` +
       `${[0, 1, 2].map((k) => fmtNumber(frame.centre[3 * i + k] * d)).join(', ')}) µm. Speeds and contacts are not stored in frames.`;
