@@ -71,7 +71,7 @@ PoleFigure pole_figure(const Frame& frame, int grid, double halfwidth_deg, int t
   // One axis per body (the spheres of a clump share their body's axis), folded onto the
   // hemisphere about the field, binned on a fine grid of the disc: the kernel sums run
   // over the bins, whatever the number of bodies.
-  constexpr int kFine = 128;
+  constexpr int kFine = 64;  // bins 1/32 of the radius wide, 2.5 degrees at the centre
   std::vector<V3> bin_sum(kFine * kFine, V3{0, 0, 0});
   std::vector<double> bin_count(kFine * kFine, 0);
   std::vector<double> theta_count(theta_bins, 0);
@@ -108,6 +108,7 @@ PoleFigure pole_figure(const Frame& frame, int grid, double halfwidth_deg, int t
   // mean over random axes is (1 - exp(-kappa)) / kappa.
   const double kappa = std::numbers::ln2 / (1 - std::cos(halfwidth_deg * std::numbers::pi / 180));
   const double random_mean = (1 - std::exp(-kappa)) / kappa;
+  const double negligible = 1 - std::log(1e8) / kappa;  // |t| below: w < 1e-8, left out
   pf.mrd.assign(static_cast<std::size_t>(grid) * grid, std::numeric_limits<double>::quiet_NaN());
   for (int j = 0; j < grid; ++j)
     for (int i = 0; i < grid; ++i) {
@@ -115,7 +116,10 @@ PoleFigure pole_figure(const Frame& frame, int grid, double halfwidth_deg, int t
       if (std::hypot(x, y) > 1 + 1e-9) continue;
       const V3 g = direction_at(s, x, y);
       double sum = 0;
-      for (const Bin& b : bins) sum += b.weight * std::exp(kappa * (std::abs(dot(b.dir, g)) - 1));
+      for (const Bin& b : bins) {
+        const double t = std::abs(dot(b.dir, g));
+        if (t > negligible) sum += b.weight * std::exp(kappa * (t - 1));
+      }
       const double v = sum / n / random_mean;
       pf.mrd[static_cast<std::size_t>(j) * grid + i] = v;
       pf.max_mrd = std::max(pf.max_mrd, v);

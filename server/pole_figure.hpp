@@ -39,7 +39,7 @@ struct PoleFigure {
 double pole_radius(double theta_rad);
 
 // Throws std::invalid_argument for a frame without spheres or a grid below 9 points.
-PoleFigure pole_figure(const Frame& frame, int grid = 61, double halfwidth_deg = 10, int theta_bins = 18);
+PoleFigure pole_figure(const Frame& frame, int grid = 41, double halfwidth_deg = 10, int theta_bins = 18);
 
 inline constexpr int kMinPoleFigureHeight = 320, kMaxPoleFigureHeight = 2048;  // pixels; the width is twice
 // The pole figure with contours at 0.5, 1, 2, 4, 8 ... m.r.d., its colour bar, the frame's
