@@ -115,3 +115,25 @@ test('the 3D view draws the frames, turns with a drag, follows the slider, picks
   await t.page.locator('.viewer-label', { hasText: label(snapshots[1]) }).waitFor();
   assert.deepEqual(t.page.errors, []);
 });
+
+test('the 3D view of a queued job shows its frames as they arrive, without a reload', async () => {
+  // One worker: the second job waits while the first (long) runs, so its page opens before
+  // it has frames; then the first is cancelled.
+  const first = await t.d.submit({ ...ALIGNED, name: 'ahead', alignment: { field_T: 1, duration_us: 1000 } });
+  const job = await t.d.submit({ ...ALIGNED, name: 'followed', alignment: { field_T: 100, duration_us: 0.2 } });
+  await t.page.goto(`${t.d.url}/#/jobs/${job.id}?view=3d`);
+  const viewer = t.page.locator('.viewer');
+  await viewer.locator('.viewer-label', { hasText: 'The 3D view begins with stage 2.' }).waitFor();
+  assert.equal((await t.d.api(`/api/v1/jobs/${job.id}/snapshots`)).body.snapshots.length, 0, 'no frames when the page opened');
+  await t.page.evaluate(() => { window.notReloaded = true; });
+  assert.equal((await t.d.api(`/api/v1/jobs/${first.id}/cancel`, { method: 'POST' })).body.id, first.id);
+  await t.d.waitState(first.id, 'cancelled');
+  await t.d.waitState(job.id, 'succeeded');
+  const { snapshots } = (await t.d.api(`/api/v1/jobs/${job.id}/snapshots`)).body;
+  assert.ok(snapshots.length >= 3, `${snapshots.length} snapshots`);
+  await viewer.locator('.viewer-label', { hasText: `α = ${Number(snapshots.at(-1).alpha.toPrecision(4))}` }).waitFor();
+  assert.equal(await t.page.locator('#viewer-time').getAttribute('max'), String(snapshots.length - 1));
+  assert.equal(await t.page.locator('#viewer-time').inputValue(), String(snapshots.length - 1));
+  assert.ok(await t.page.evaluate(() => window.notReloaded === true), 'the page was not reloaded');
+  assert.deepEqual(t.page.errors, []);
+});

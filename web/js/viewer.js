@@ -407,11 +407,14 @@ export function frameViewer(base, signal, { start } = {}) {
   setView(view);
   return {
     element,
-    // The job's snapshot list: the slider spans it; the first shown is start (a number
-    // from the address), or the latest.
+    // The job's snapshot list (read again when the job ends: the last frames' events can
+    // come after its final state): the slider spans it; the first shown is start (a number
+    // from the address), or the latest; later, the latest when it was on screen.
     frames(snapshots) {
+      const grew = snapshots.length > list.length;
       setList(snapshots);
-      if (index < 0 && (snapshots.length || start !== undefined)) show(start ?? snapshots.length - 1);
+      if (index < 0 && wanted < 0 && (snapshots.length || start !== undefined)) show(start ?? snapshots.length - 1);
+      else if (grew && following && !playing) show(list.length - 1);
     },
     // One more snapshot of a running job: shown when the latest was on screen.
     add(snapshot) {
