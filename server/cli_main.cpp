@@ -587,7 +587,9 @@ int cmd_export_frames(const std::vector<std::string>& argv) {
 
 int cmd_export(const std::vector<std::string>& argv) {
   if (!argv.empty() && argv[0] == "frames") return cmd_export_frames({argv.begin() + 1, argv.end()});
-  expect_lammps(argv, "export");
+  if (argv.empty() || argv[0] != "lammps")
+    throw UsageError("'magalign export' needs what to export first: 'magalign export lammps ...' (a deck) or "
+                     "'magalign export frames RUN_DIR ...' (the frames for other programs)");
   const Args a = parse_args({argv.begin() + 1, argv.end()}, "export lammps", {"--preset", "--set", "--out"});
   if (!a.out) throw UsageError("'magalign export lammps' needs --out DIR, the folder for the deck");
   std::string packing, checkpoint;

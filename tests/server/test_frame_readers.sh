@@ -73,6 +73,7 @@ expect 2 "$M" export frames "$R" --out "$X/none";                      says "--f
 expect 2 "$M" export frames "$R" --format viewer --out "$X/none";      says "--format must be one of extxyz, lammps-dump, vtp"
 expect 2 "$M" export frames "$R" --format vtp;                         says "needs --out DIR"
 expect 3 "$M" export frames "$WORK/nothing" --format vtp --out "$X/n"; says "not found"
+expect 2 "$M" export vtp "$R" --out "$X/none";                          says "'magalign export frames RUN_DIR ...'"
 expect 2 "$M" render "$R" --pole-figure --view top --out "$WORK/x.png"; says "--view is for the picture of the bed"
 expect 2 "$M" render "$R" --pole-figure --height 100 --out "$WORK/x.png"; says "--height must be a whole number of pixels from 320 to 2048"
 
