@@ -121,7 +121,8 @@ Quat random_rotation(double u1, double u2, double u3) {
 }
 
 Engine::Engine(const Model& model, State state, bool dipoles, bool field_on, int threads)
-    : model_(&model), st_(std::move(state)), dipoles_(dipoles), field_on_(field_on), team_(threads) {
+    : model_(&model), st_(std::move(state)), stage_two_(dipoles), dipoles_(dipoles && model.dipoles),
+      field_on_(field_on), team_(threads) {
   const Model& m = model;
   contact_cutoff_ = 2 * m.max_radius + m.skin;
   dipole_cutoff_ = 0;
@@ -219,7 +220,7 @@ std::string Engine::rebuild_if_needed(double displacement2, StageTimes& times) {
   }
   // A gas (stage 1) mixes the bodies: once the blocks' sums span far more than the spheres,
   // renumber them in space again (stage 2 keeps its numbering: frames name the bodies).
-  if (!dipoles_ && !contact_sums_.at.empty() && contact_sums_.at.back() > 4 * static_cast<size_t>(m.n_spheres)) {
+  if (!stage_two_ && !contact_sums_.at.empty() && contact_sums_.at.back() > 4 * static_cast<size_t>(m.n_spheres)) {
     sort_spatially(m, st_);
     sync_spheres();
   }
@@ -331,7 +332,7 @@ void Engine::dipole_forces() {
   });
 }
 
-std::string Engine::forces(double dt, StageTimes& times, bool dipoles_due, double kick_dt) {
+std::string Engine::forces(double dt, StageTimes& times, bool dipoles_due, double kick_dt, double time) {
   const Model& m = *model_;
   State& s = st_;
   double moved2 = 0;
@@ -371,8 +372,13 @@ std::string Engine::forces(double dt, StageTimes& times, bool dipoles_due, doubl
     one_body_loop(begin, end, walls, f, t, wall_energy);
     auto c2 = Clock::now();
     if (field_on_) {
-      FieldTorques field{s.ms.data(), m.field};
+      FieldTorques field{s.ms.data(), m.field_at(time)};
       one_body_loop(begin, end, field, f, t, zeeman_energy);
+    }
+    if (m.viscosity > 0) {
+      StokesDrag drag{m.sphere_radius.data(), v, w, m.viscosity};
+      double none = 0;
+      one_body_loop(begin, end, drag, f, t, none);
     }
     wall_stats_[b] = wall_stats, wall_energy_[b] = wall_energy, zeeman_energy_[b] = zeeman_energy;
     for (int body = block_body_[b]; body < block_body_[b + 1]; ++body) {
@@ -468,7 +474,7 @@ std::string Engine::step(double dt, StageTimes& times) {
   s.lid_z += dt * s.lid_vz;
   times.integrate_s += seconds_since(t0);
 
-  if (auto err = forces(dt, times, cycle_ends, dt); !err.empty()) return err;
+  if (auto err = forces(dt, times, cycle_ends, dt, s.time + dt); !err.empty()) return err;
   s.time += dt;
   ++s.step;
   ++times.steps;

@@ -57,7 +57,8 @@ inline const Vec3* sphere_positions(const Model& m, const State& s) {
 
 class Engine {
  public:
-  // dipoles: the dipole list and pair forces (stage 2); field_on: the field torque; threads:
+  // dipoles: stage 2, with the dipole list and pair forces unless Model::dipoles is false;
+  // field_on: the field torque; threads:
   // how many threads share the loops (the result does not depend on it).
   Engine(const Model& model, State state, bool dipoles, bool field_on, int threads = 1);
 
@@ -79,7 +80,7 @@ class Engine {
   // rebuilt first where spheres have moved too far (at the start of a stage; steps do the
   // same within); dt is the stage's step, by which the tangential springs advance. Empty, or
   // why it blew up.
-  std::string compute_forces(double dt, StageTimes& times) { return forces(dt, times, dipoles_, 0.0); }
+  std::string compute_forces(double dt, StageTimes& times) { return forces(dt, times, dipoles_, 0.0, st_.time); }
 
   // The figures of the state (core/observables.hpp).
   Sample observe(Stage stage) const;
@@ -100,8 +101,9 @@ class Engine {
     std::vector<double> energy;     // (blocks)
   };
 
-  // forces, and with kick_dt > 0 the closing half-kick of a step of that length.
-  std::string forces(double dt, StageTimes& times, bool dipoles_due, double kick_dt);
+  // forces at stage time `time`, and with kick_dt > 0 the closing half-kick of a step of
+  // that length.
+  std::string forces(double dt, StageTimes& times, bool dipoles_due, double kick_dt, double time);
   std::string rebuild_if_needed(double displacement2, StageTimes& times);
   void dipole_forces();
   void sync_block(int block);  // sync_spheres for one block's spheres
@@ -115,7 +117,9 @@ class Engine {
 
   const Model* model_;
   State st_;
-  bool dipoles_, field_on_;
+  // stage_two_: the constructor's dipoles (the bodies keep their numbering); dipoles_: and
+  // the model has dipole-dipole interaction.
+  bool stage_two_, dipoles_, field_on_;
   double contact_cutoff_, dipole_cutoff_;  // list ranges including the skin
   std::vector<double> inv_mass_;    // (n_bodies)
   std::vector<Vec3> inv_inertia_;   // (n_bodies x 3) principal, body frame

@@ -6,6 +6,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
+#include <numbers>
 #include <vector>
 
 #include "engine.hpp"
@@ -149,6 +150,22 @@ struct FieldTorques {
     const auto z = FieldTorque::evaluate(moment[i], field);
     t += z.torque;
     energy += z.energy;
+  }
+};
+
+// Stokes drag of a still gas on every sphere (medium.viscosity_Pa_s; docs/model.md):
+// F = -6 pi eta R v, T = -8 pi eta R^3 w, no energy (it only takes).
+struct StokesDrag {
+  const double* radius;  // (n_spheres)
+  const Vec3* v;         // (n_spheres x 3)
+  const Vec3* w;
+  double viscosity;      // Pa s
+
+  bool acts_on(int) const { return true; }
+  void evaluate(int i, Vec3& f, Vec3& t, double&) const {
+    const double r = radius[i];
+    f -= (6 * std::numbers::pi * viscosity * r) * v[i];
+    t -= (8 * std::numbers::pi * viscosity * r * r * r) * w[i];
   }
 };
 

@@ -18,6 +18,11 @@ struct HertzContact {
     double gamma_n = 0;  // 1/(s m)
     double gamma_t = 0;  // 1/(s m)
     double mu = 0;       // Coulomb friction coefficient
+    // Restitution dashpot (material.restitution): F = eta sqrt(m_eff k_n) (R_eff delta)^(1/4) v_n
+    // normally, gamma_t / gamma_n times that tangentially, in place of the gamma dashpots
+    // (which are then 0). 0: the gamma dashpots.
+    double eta = 0;
+    double eta_t_over_n = 0;
   };
 
   // Geometry and kinematics of one contact. n is the unit normal from j to i.
@@ -49,7 +54,13 @@ struct HertzContact {
     const Vec3 vn = vn_mag * c.n;
     const Vec3 vt = vr - vn;
 
-    const Vec3 fn = hertz * (p.kn * c.delta * c.n - c.m_eff * p.gamma_n * vn);
+    // The dashpots' coefficients c_n, c_t (force per speed) of the restitution law; the
+    // gamma law keeps its own expressions below.
+    const bool law = p.eta > 0;
+    const double c_n = law ? p.eta * std::sqrt(c.m_eff * p.kn * hertz) : 0.0;
+    const double c_t = p.eta_t_over_n * c_n;
+    const Vec3 fn = law ? Vec3(hertz * p.kn * c.delta * c.n - c_n * vn)
+                        : Vec3(hertz * (p.kn * c.delta * c.n - c.m_eff * p.gamma_n * vn));
     const double fn_mag = fn.norm();
 
     // Keep the spring in the tangent plane as the contact rotates, preserving its length.
@@ -59,7 +70,7 @@ struct HertzContact {
     if (h_proj > 0) history *= h_len / h_proj;
     history += vt * dt;
 
-    Vec3 ft = -hertz * (p.kt * history + c.m_eff * p.gamma_t * vt);
+    Vec3 ft = law ? Vec3(-(hertz * p.kt * history + c_t * vt)) : Vec3(-hertz * (p.kt * history + c.m_eff * p.gamma_t * vt));
     const double ft_mag = ft.norm();
     const double ft_max = p.mu * fn_mag;
     bool sliding = false;
@@ -68,7 +79,7 @@ struct HertzContact {
       const double ratio = ft_max / ft_mag;
       ft *= ratio;
       if (p.kt > 0) {
-        const Vec3 damp = (c.m_eff * p.gamma_t / p.kt) * vt;
+        const Vec3 damp = (law ? c_t / (hertz * p.kt) : c.m_eff * p.gamma_t / p.kt) * vt;
         history = ratio * (history + damp) - damp;
       }
       sliding = true;
@@ -94,6 +105,40 @@ struct HertzContact {
   static Resting at_rest(double kn, double r_eff, double load) {
     const double delta = std::pow(load / (kn * std::sqrt(r_eff)), 2.0 / 3.0);
     return {delta, 1.5 * kn * std::sqrt(r_eff * delta)};
+  }
+
+  // The eta of Params that gives a head-on impact the coefficient of restitution e, in
+  // [0.01, 1]. In units where m_eff = k_n = R_eff = v = 1 the impact is
+  // x'' = -x^(3/2) - eta x^(1/4) x' at every speed, so e depends on eta alone; solved by
+  // bisection on an RK4 integration of that equation (docs/model.md, Contact).
+  static double restitution_eta(double e) {
+    if (!(e < 1)) return 0;
+    auto bounce = [](double eta) {  // -x' when x is back at 0; 0 if it never comes back
+      auto acc = [eta](double x, double u) {
+        if (x <= 0) return 0.0;
+        const double s = std::sqrt(x);
+        return -x * s - eta * std::sqrt(s) * u;
+      };
+      const double h = 1e-3;  // the contact lasts 3.2 at eta = 0
+      double x = 0, u = 1;
+      for (int k = 0; k < 200000; ++k) {
+        const double k1x = u, k1u = acc(x, u);
+        const double k2x = u + 0.5 * h * k1u, k2u = acc(x + 0.5 * h * k1x, u + 0.5 * h * k1u);
+        const double k3x = u + 0.5 * h * k2u, k3u = acc(x + 0.5 * h * k2x, u + 0.5 * h * k2u);
+        const double k4x = u + h * k3u, k4u = acc(x + h * k3x, u + h * k3u);
+        const double xn = x + h / 6 * (k1x + 2 * k2x + 2 * k3x + k4x);
+        const double un = u + h / 6 * (k1u + 2 * k2u + 2 * k3u + k4u);
+        if (k > 0 && xn <= 0) return -(u + (un - u) * x / (x - xn));
+        x = xn, u = un;
+      }
+      return 0.0;
+    };
+    double lo = 0, hi = 2;  // e(2) = 0.0019
+    for (int it = 0; it < 32; ++it) {  // to 5e-10
+      const double mid = 0.5 * (lo + hi);
+      (bounce(mid) > e ? lo : hi) = mid;
+    }
+    return 0.5 * (lo + hi);
   }
 
   // Duration of a head-on Hertz impact at relative speed v (SPEC §5):

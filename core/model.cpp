@@ -86,6 +86,12 @@ Model build_model(const Spec& s, bool figures_only, const ClumpShape* shape) {
   m.contact.gamma_n = s.material.gamma_n_per_s_m;
   m.contact.gamma_t = s.material.gammat_over_gamman * m.contact.gamma_n;
   m.contact.mu = s.material.friction;
+  if (s.material.restitution) {
+    m.contact.gamma_n = m.contact.gamma_t = 0;
+    m.contact.eta = HertzContact::restitution_eta(*s.material.restitution);
+    m.contact.eta_t_over_n = s.material.gammat_over_gamman;
+  }
+  m.viscosity = s.medium.viscosity_Pa_s;
   m.wall_contact = m.contact;
   m.wall_contact.mu = s.material.wall_friction.value_or(s.material.friction);
   m.lever_at_radius = s.material.contact_lever == "radius";
@@ -112,6 +118,9 @@ Model build_model(const Spec& s, bool figures_only, const ClumpShape* shape) {
            s.alignment.field_direction[2]);
   m.field = s.alignment.field_T * dir.normalized();
   m.easy_axes_from_packing = s.alignment.easy_axes == "packing";
+  m.field_ramp = s.alignment.field_ramp_us * 1e-6;
+  m.field_ramp_exponential = s.alignment.field_ramp == "exponential";
+  m.dipoles = s.alignment.dipoles;
   if (s.alignment.dipole_cutoff_d) m.dipole_cutoff = *s.alignment.dipole_cutoff_d * d;
   m.duration = s.alignment.duration_us * 1e-6;
   m.plateau = s.alignment.plateau;
@@ -121,6 +130,7 @@ Model build_model(const Spec& s, bool figures_only, const ClumpShape* shape) {
   m.max_overlap = s.numerics.max_overlap_d * d;
   m.dipole_every = s.numerics.dipole_every;
   m.histogram_bins = s.output.histogram_bins;
+  m.contact_gap = s.output.contact_gap_d * d;
   m.seed = s.seed;
 
   // auto dt: the shortest Hertz contact (particle-particle or wall) at the stage's impact
@@ -162,7 +172,9 @@ Model build_model(const Spec& s, bool figures_only, const ClumpShape* shape) {
                                m.mass * m.gravity.norm());
   if (pull > 0 && m.contact.kn > 0) {
     const HertzContact::Resting rest = HertzContact::at_rest(m.contact.kn, r_eff, pull);
-    const double c = m_eff * m.contact.gamma_n * std::sqrt(r_eff * rest.overlap);
+    const double c = m.contact.eta > 0
+                         ? m.contact.eta * std::sqrt(m_eff * m.contact.kn * std::sqrt(r_eff * rest.overlap))
+                         : m_eff * m.contact.gamma_n * std::sqrt(r_eff * rest.overlap);
     m.normal_damping_ratio = c / (2 * std::sqrt(rest.stiffness * m_eff));
   }
   return m;
@@ -171,6 +183,12 @@ Model build_model(const Spec& s, bool figures_only, const ClumpShape* shape) {
 std::vector<Wall> box_walls(double side) {
   return {{0, 1, 0, false}, {0, -1, side, false}, {1, 1, 0, false},
           {1, -1, side, false}, {2, 1, 0, false}, {2, -1, 0, true}};
+}
+
+Vec3 Model::field_at(double t) const {
+  if (!(field_ramp > 0) || (!field_ramp_exponential && t >= field_ramp)) return field;
+  const double share = field_ramp_exponential ? -std::expm1(-t / field_ramp) : t / field_ramp;
+  return share * field;
 }
 
 double Model::lid_schedule(double lid_z) const {

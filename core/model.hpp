@@ -69,6 +69,7 @@ struct Model {
   HertzContact::Params wall_contact;  // particle-wall (wall friction)
   bool lever_at_radius = false;       // material.contact_lever "radius": levers R, not R - delta/2
   Vec3 gravity{0, 0, 0};              // m/s^2
+  double viscosity = 0;               // Pa s, medium.viscosity_Pa_s: Stokes drag on every sphere (0: none)
 
   // Container [0, side] x [0, side] x [0, lid].
   double side = 0;
@@ -93,7 +94,13 @@ struct Model {
   double packing_sample_every = 0;
 
   // Stage 2.
-  Vec3 field{0, 0, 0};                   // T
+  Vec3 field{0, 0, 0};                   // T, at full strength
+  // The field's rise (alignment.field_ramp_us): 0, a step; else linear over field_ramp
+  // seconds, or exponential with that time constant.
+  double field_ramp = 0;
+  bool field_ramp_exponential = false;
+  Vec3 field_at(double t) const;         // the applied field at stage 2 time t
+  bool dipoles = true;                   // alignment.dipoles: false, no dipole-dipole interaction
   std::optional<double> dipole_cutoff;   // m; nullopt: all pairs
   bool easy_axes_from_packing = false;   // alignment.easy_axes "packing": spheres keep the packed axes
   double duration = 0;
@@ -109,6 +116,7 @@ struct Model {
   double max_overlap = 0;
   int dipole_every = 1;  // stage 2 steps per dipole evaluation (r-RESPA)
   int histogram_bins = 20;
+  double contact_gap = 0;  // m, output.contact_gap_d: the packing figures' coordination within this gap
   std::uint64_t seed = 1;
 };
 

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <numbers>
 
 namespace magalign {
 
@@ -81,6 +82,56 @@ Sample observe(const Model& m, const State& s, Stage stage) {
   o.lid_height_d = s.lid_z / m.diameter;
   o.rms_speed_m_s = rms_speed(s);
   return o;
+}
+
+namespace {
+
+// Volume of a sphere of radius r centred at height c below the plane at height z.
+double volume_below(double c, double r, double z) {
+  const double h = std::clamp(z - (c - r), 0.0, 2 * r);
+  return std::numbers::pi * h * h * (3 * r - h) / 3;
+}
+
+}  // namespace
+
+PackingProfile packing_profile(const Model& m, const State& s) {
+  PackingProfile p;
+  const Vec3* x = sphere_positions(m, s);
+  const double d = m.diameter, base = m.side * m.side;
+  double top = 0;
+  for (int i = 0; i < m.n_spheres; ++i) top = std::max(top, x[i].z() + m.sphere_radius[i]);
+  // Each sphere's share of its body's volume: 1 for a sphere, less where a clump's overlap.
+  std::vector<double> share(m.n_bodies, 0.0);
+  for (int i = 0; i < m.n_spheres; ++i) share[m.sphere_body[i]] += std::pow(m.sphere_radius[i], 3) * (4 * std::numbers::pi / 3);
+  for (int b = 0; b < m.n_bodies; ++b) share[b] = share[b] > 0 ? m.body_volume[b] / share[b] : 0;
+  const int n_slices = static_cast<int>(std::ceil(top / d));
+  std::vector<double> slice(std::max(n_slices, 0), 0.0);
+  const double lo = d, hi = top - 2 * d;
+  double bulk = 0;
+  for (int i = 0; i < m.n_spheres; ++i) {
+    const double c = x[i].z(), r = m.sphere_radius[i], k = share[m.sphere_body[i]];
+    if (hi > lo) bulk += k * (volume_below(c, r, hi) - volume_below(c, r, lo));
+    const int first = std::max(0, static_cast<int>(std::floor((c - r) / d)));
+    const int last = std::min(n_slices - 1, static_cast<int>(std::floor((c + r) / d)));
+    for (int z = first; z <= last; ++z) slice[z] += k * (volume_below(c, r, (z + 1) * d) - volume_below(c, r, z * d));
+  }
+  p.bulk = hi > lo ? bulk / (base * (hi - lo)) : 0;
+  for (double& v : slice) v /= base * d;
+  p.slices = std::move(slice);
+  // Pairs of spheres of two bodies whose gap is below the tolerance, from a list of its own.
+  NeighbourList list;
+  list.keeps_history = false;
+  const double reach = 2 * m.max_radius + m.contact_gap;
+  build_neighbours(list, x, m.n_spheres, m.sphere_body, reach, Vec3::Zero(), Vec3(m.side, m.side, std::max(top, s.lid_z)));
+  long pairs = 0;
+  for (int i = 0; i < m.n_spheres; ++i)
+    for (int k = list.start[i]; k < list.start[i + 1]; ++k) {
+      const int j = list.j[k];
+      const double gap = (x[i] - x[j]).norm() - m.sphere_radius[i] - m.sphere_radius[j];
+      pairs += gap < m.contact_gap;
+    }
+  p.coordination_gap = m.n_bodies ? 2.0 * pairs / m.n_bodies : 0;
+  return p;
 }
 
 Frame frame(const Model& m, const State& s, Stage stage) {

@@ -22,6 +22,16 @@ std::vector<double> cos_histogram(const Model& m, const State& s, int bins);
 double rms_speed(const State& s);                    // of the bodies' centres
 double max_speed(const Model& m, const State& s);    // of the spheres: a turning clump's outrun its centre
 
+// The packed bed's figures beyond a sample's (Summary::packing_fraction_bulk and the
+// slices, coordination_packed_gap): spheres cut exactly by the slab planes, a clump's
+// spheres each counting its share of the body's volume.
+struct PackingProfile {
+  double bulk = 0;
+  std::vector<double> slices;
+  double coordination_gap = 0;
+};
+PackingProfile packing_profile(const Model& m, const State& s);
+
 // Every figure of a sample, energies from the state's last force evaluation.
 Sample observe(const Model& m, const State& s, Stage stage);
 // Where every sphere is and which way its moment points.

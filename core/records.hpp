@@ -72,6 +72,12 @@ struct Summary {
   double packing_fraction_lid = 0;  // sphere volume / volume under the lid
   double packing_fraction_bed = 0;  // sphere volume / volume under the bed top
   double coordination_packed = 0;
+  // The bulk of the bed: sphere volume between 1 d above the floor and 2 d below the bed top
+  // over that volume (0 for a bed under 3 d); the packing fraction of each 1 d slice from the
+  // floor up; contacts per body counting gaps below output.contact_gap_d (docs/model.md).
+  double packing_fraction_bulk = 0;
+  std::vector<double> packing_fraction_slices;
+  double coordination_packed_gap = 0;
   bool settled = false;             // false: stage 1 ended on settle_max_us
   double packing_time_s = 0;        // simulated
   double rms_speed_packed_m_s = 0;
@@ -82,6 +88,8 @@ struct Summary {
   bool plateaued = false;
   double alpha_initial = 0, alpha_final = 0, alpha_max = 0, p2_final = 0;
   double t90_s = -1;  // first time alpha reached alpha_0 + 0.9 (alpha_final - alpha_0); -1 if never
+  double t90_stay_s = -1;  // the last entry into that band (alpha stays there from then on); -1 if none
+  double alpha_mean_last10 = 0;  // mean alpha of the samples in the last 10 % of stage 2
   std::vector<double> cos_histogram;  // final cos(phi) counts, bins over [-1, 1]
   double coordination_final = 0, sliding_fraction_final = 0;
   // contact physics worth reporting (SPEC §4 note)

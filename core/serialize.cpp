@@ -37,7 +37,7 @@ void stage_times_fields_v4(S& s, F&& f) {
   f(s.total_s), f(s.steps);
 }
 
-static_assert(sizeof(Summary) == 368, "a new Summary field: store it below");
+static_assert(sizeof(Summary) == 424, "a new Summary field: store it below");
 template <class S, class F>
 void summary_scalars(S& s, F&& f) {
   f(s.n_bodies), f(s.dt_packing_s), f(s.dt_packing_min_s), f(s.steps_packing), f(s.lid_height_d), f(s.bed_height_d);
@@ -47,6 +47,11 @@ void summary_scalars(S& s, F&& f) {
   f(s.alpha_initial), f(s.alpha_final), f(s.alpha_max), f(s.p2_final), f(s.t90_s);
   f(s.coordination_final), f(s.sliding_fraction_final);
   f(s.normal_damping_ratio), f(s.contact_time_alignment_s);
+}
+// Format 7 on, after the histogram (the slices follow them).
+template <class S, class F>
+void summary_scalars_v7(S& s, F&& f) {
+  f(s.packing_fraction_bulk), f(s.coordination_packed_gap), f(s.t90_stay_s), f(s.alpha_mean_last10);
 }
 
 auto writer(BlobWriter& w) {
@@ -122,6 +127,8 @@ void write_summary(BlobWriter& w, const Summary& s) {
   stage_times_fields(s.time_packing, writer(w));
   stage_times_fields(s.time_alignment, writer(w));
   w.array(s.cos_histogram);
+  summary_scalars_v7(s, writer(w));
+  w.array(s.packing_fraction_slices);
 }
 
 Summary read_summary(BlobReader& r, std::uint32_t version) {
@@ -132,6 +139,10 @@ Summary read_summary(BlobReader& r, std::uint32_t version) {
     else stage_times_fields(*t, reader(r));
   }
   s.cos_histogram = r.array<double>();
+  if (version >= 7) {
+    summary_scalars_v7(s, reader(r));
+    s.packing_fraction_slices = r.array<double>();
+  }
   return s;
 }
 

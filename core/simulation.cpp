@@ -361,6 +361,10 @@ struct Simulation::Impl {
     s.packing_fraction_bed = o.packing_fraction;
     s.packing_fraction_lid = o.bed_height_d > 0 ? o.packing_fraction * o.bed_height_d / o.lid_height_d : 0;
     s.coordination_packed = o.coordination;
+    const PackingProfile profile = packing_profile(model, engine->state());
+    s.packing_fraction_bulk = profile.bulk;
+    s.packing_fraction_slices = profile.slices;
+    s.coordination_packed_gap = profile.coordination_gap;
     s.rms_speed_packed_m_s = o.rms_speed_m_s;
   }
 
@@ -376,12 +380,21 @@ struct Simulation::Impl {
     s.p2_final = o.p2;
     s.alpha_max = s.alpha_initial;
     for (const Sample& x : series_alignment) s.alpha_max = std::max(s.alpha_max, x.alpha);
-    s.t90_s = -1;
+    s.t90_s = s.t90_stay_s = -1;
     if (s.alpha_final > s.alpha_initial) {
       const double target = s.alpha_initial + 0.9 * (s.alpha_final - s.alpha_initial);
       for (const Sample& x : series_alignment)
         if (x.alpha >= target) { s.t90_s = x.t_s; break; }
+      for (size_t k = series_alignment.size(); k-- > 0;) {
+        if (series_alignment[k].alpha < target) break;
+        s.t90_stay_s = series_alignment[k].t_s;
+      }
     }
+    double sum = 0;
+    int count = 0;
+    for (const Sample& x : series_alignment)
+      if (x.t_s >= 0.9 * s.alignment_time_s) sum += x.alpha, ++count;
+    s.alpha_mean_last10 = count ? sum / count : o.alpha;
     s.cos_histogram = engine->cos_histogram(model.histogram_bins);
     s.coordination_final = o.coordination;
     s.sliding_fraction_final = o.sliding_fraction;

@@ -44,6 +44,16 @@ struct MaterialSpec {
   // "overlap_middle" (R - delta/2, exact angular momentum) or "radius" (R, as LAMMPS
   // gran/hertz/history and fix wall/gran do; docs/lammps.md).
   std::string contact_lever = "overlap_middle";
+  // Unset: the dashpot is gamma_n's (SPEC §4). Set: a normal dashpot that gives a head-on
+  // impact this coefficient of restitution at any speed, in place of gamma_n (LAMMPS pair
+  // granular damping coeff_restitution; docs/model.md); the tangential one is
+  // gammat_over_gamman times it.
+  std::optional<double> restitution;
+};
+
+// The gas around the particles (docs/model.md, Stokes drag).
+struct MediumSpec {
+  double viscosity_Pa_s = 0;  // 0: vacuum (the paper); air 1.8e-5
 };
 
 struct ContainerSpec {
@@ -79,6 +89,12 @@ struct AlignmentSpec {
   // Spheres' easy axes at the start: "random" (drawn from the seed, SPEC §5) or "packing"
   // (as the packing file holds them: a bed imported with its moments, docs/lammps.md).
   std::string easy_axes = "random";
+  // false: no dipole-dipole interaction at all (the field still turns every moment).
+  bool dipoles = true;
+  // The field's rise from 0 at t = 0: 0 is the paper's step; "linear" reaches field_T at
+  // field_ramp_us, "exponential" is B (1 - exp(-t / field_ramp_us)).
+  double field_ramp_us = 0;
+  std::string field_ramp = "linear";
 };
 
 struct NumericsSpec {
@@ -100,6 +116,8 @@ struct OutputSpec {
   int histogram_bins = 20;                // cos(phi) histogram in the summary
   int snapshot_count = 10;                // stage 2 frames for pictures, evenly spaced, plus t = 0
   std::optional<double> snapshot_every_us;  // unset ("auto"): duration / snapshot_count
+  // The packing figures' second coordination number counts pairs closer than this gap.
+  double contact_gap_d = 0.01;
 };
 
 struct Spec {
@@ -107,6 +125,7 @@ struct Spec {
   std::uint64_t seed = 1;
   ParticlesSpec particles;
   MaterialSpec material;
+  MediumSpec medium;
   ContainerSpec container;
   PackingSpec packing;
   AlignmentSpec alignment;

@@ -80,6 +80,15 @@ Model model_for_deck(const Spec& spec) {
   if (spec.particles.shape != "sphere")
     throw std::invalid_argument("particles.shape: only spheres go to LAMMPS here (a clump would need fix "
                                 "rigid/small; docs/lammps.md), got \"" + spec.particles.shape + "\"");
+  // The options beyond the paper's model have no counterpart in the deck (yet).
+  const Spec paper;
+  auto refuse = [](const char* key) {
+    throw std::invalid_argument(std::string(key) + ": the LAMMPS deck has the paper's model only; leave it at its default");
+  };
+  if (spec.material.restitution) refuse("material.restitution");
+  if (spec.medium.viscosity_Pa_s != paper.medium.viscosity_Pa_s) refuse("medium.viscosity_Pa_s");
+  if (spec.alignment.field_ramp_us != paper.alignment.field_ramp_us) refuse("alignment.field_ramp_us");
+  if (spec.alignment.dipoles != paper.alignment.dipoles) refuse("alignment.dipoles");
   return build_model(spec);
 }
 

@@ -47,6 +47,9 @@ json summary_to_json(const Summary& s, const Spec& spec, double wall_s) {
       {"packing_fraction_lid", s.packing_fraction_lid},
       {"packing_fraction_bed", s.packing_fraction_bed},
       {"coordination_packed", s.coordination_packed},
+      {"packing_fraction_bulk", s.packing_fraction_bulk},
+      {"packing_fraction_slices", s.packing_fraction_slices},
+      {"coordination_packed_gap", s.coordination_packed_gap},
       {"settled", s.settled},
       {"rms_speed_packed_m_s", s.rms_speed_packed_m_s},
       // stage 2
@@ -59,6 +62,8 @@ json summary_to_json(const Summary& s, const Spec& spec, double wall_s) {
       {"alpha_max", s.alpha_max},
       {"p2_final", s.p2_final},
       {"t90_s", s.t90_s < 0 ? json(nullptr) : json(s.t90_s)},
+      {"t90_stay_s", s.t90_stay_s < 0 ? json(nullptr) : json(s.t90_stay_s)},
+      {"alpha_mean_last10", s.alpha_mean_last10},
       {"cos_histogram", {{"lo", -1.0}, {"hi", 1.0}, {"counts", s.cos_histogram}}},
       {"coordination_final", s.coordination_final},
       {"sliding_fraction_final", s.sliding_fraction_final},

@@ -325,7 +325,7 @@ void read_particles(Reader& r, const json& j, ParticlesSpec& s) {
 void read_material(Reader& r, const json& j, MaterialSpec& s) {
   const std::string p = "/material";
   if (!r.object(j, p, {"youngs_modulus_GPa", "kn_over_E", "kt_over_kn", "gamma_n_per_s_m",
-                       "gammat_over_gamman", "friction", "wall_friction", "contact_lever"}))
+                       "gammat_over_gamman", "friction", "wall_friction", "contact_lever", "restitution"}))
     return;
   r.number(j, p, "youngs_modulus_GPa", s.youngs_modulus_GPa, left_open(0, 2000));
   r.number(j, p, "kn_over_E", s.kn_over_E, left_open(0, 10));
@@ -342,6 +342,20 @@ void read_material(Reader& r, const json& j, MaterialSpec& s) {
     }
   }
   r.word(j, p, "contact_lever", s.contact_lever, {"overlap_middle", "radius"});
+  if (const json* v = Reader::find(j, "restitution")) {
+    if (v->is_null()) {
+      s.restitution.reset();
+    } else if (auto x = r.checked_number(*v, p + "/restitution", closed(0.01, 1),
+                                         "null (the damping of gamma_n_per_s_m) or a number")) {
+      s.restitution = *x;
+    }
+  }
+}
+
+void read_medium(Reader& r, const json& j, MediumSpec& s) {
+  const std::string p = "/medium";
+  if (!r.object(j, p, {"viscosity_Pa_s"})) return;
+  r.number(j, p, "viscosity_Pa_s", s.viscosity_Pa_s, closed(0, 1e3));
 }
 
 void read_container(Reader& r, const json& j, ContainerSpec& s) {
@@ -371,7 +385,7 @@ void read_packing(Reader& r, const json& j, PackingSpec& s) {
 void read_alignment(Reader& r, const json& j, AlignmentSpec& s) {
   const std::string p = "/alignment";
   if (!r.object(j, p, {"field_T", "field_direction", "duration_us", "plateau", "dt_s", "dipole_cutoff_d",
-                       "easy_axes"}))
+                       "easy_axes", "dipoles", "field_ramp_us", "field_ramp"}))
     return;
   r.number(j, p, "field_T", s.field_T, closed(0, 100));
   r.direction(j, p, "field_direction", s.field_direction, "[0, 0, 1] for +z");
@@ -387,6 +401,9 @@ void read_alignment(Reader& r, const json& j, AlignmentSpec& s) {
   r.number_or_word(j, p, "dt_s", s.dt_s, left_open(0, 1e-6), "auto");
   r.number_or_word(j, p, "dipole_cutoff_d", s.dipole_cutoff_d, {1.0, inf, false, true}, "none");
   r.word(j, p, "easy_axes", s.easy_axes, {"random", "packing"});
+  r.boolean(j, p, "dipoles", s.dipoles);
+  r.number(j, p, "field_ramp_us", s.field_ramp_us, closed(0, 1e5));
+  r.word(j, p, "field_ramp", s.field_ramp, {"linear", "exponential"});
 }
 
 void read_numerics(Reader& r, const json& j, NumericsSpec& s) {
@@ -407,17 +424,18 @@ void read_numerics(Reader& r, const json& j, NumericsSpec& s) {
 void read_output(Reader& r, const json& j, OutputSpec& s) {
   const std::string p = "/output";
   if (!r.object(j, p, {"sample_every_us", "packing_sample_every_us", "histogram_bins", "snapshot_count",
-                       "snapshot_every_us"}))
+                       "snapshot_every_us", "contact_gap_d"}))
     return;
   r.number(j, p, "sample_every_us", s.sample_every_us, positive());
   r.number(j, p, "packing_sample_every_us", s.packing_sample_every_us, positive());
   r.integer(j, p, "histogram_bins", s.histogram_bins, 1, 1000);
   r.integer(j, p, "snapshot_count", s.snapshot_count, 1, 1000);
   r.number_or_word(j, p, "snapshot_every_us", s.snapshot_every_us, positive(), "auto");
+  r.number(j, p, "contact_gap_d", s.contact_gap_d, left_open(0, 1));
 }
 
 void read_top(Reader& r, const json& j, Spec& s) {
-  if (!r.object(j, "", {"name", "seed", "particles", "material", "container", "packing", "alignment",
+  if (!r.object(j, "", {"name", "seed", "particles", "material", "medium", "container", "packing", "alignment",
                         "numerics", "output"}))
     return;
   if (const json* v = Reader::find(j, "name")) {
@@ -446,6 +464,7 @@ void read_top(Reader& r, const json& j, Spec& s) {
   }
   if (const json* v = Reader::find(j, "particles")) read_particles(r, *v, s.particles);
   if (const json* v = Reader::find(j, "material")) read_material(r, *v, s.material);
+  if (const json* v = Reader::find(j, "medium")) read_medium(r, *v, s.medium);
   if (const json* v = Reader::find(j, "container")) read_container(r, *v, s.container);
   if (const json* v = Reader::find(j, "packing")) read_packing(r, *v, s.packing);
   if (const json* v = Reader::find(j, "alignment")) read_alignment(r, *v, s.alignment);
@@ -602,7 +621,9 @@ json spec_to_json(const Spec& s) {
       {"friction", s.material.friction},
       {"wall_friction", s.material.wall_friction ? json(*s.material.wall_friction) : json(nullptr)},
       {"contact_lever", s.material.contact_lever},
+      {"restitution", s.material.restitution ? json(*s.material.restitution) : json(nullptr)},
   };
+  j["medium"] = {{"viscosity_Pa_s", s.medium.viscosity_Pa_s}};
   j["container"] = {
       {"side_d", s.container.side_d},
       {"initial_height_d", s.container.initial_height_d},
@@ -629,6 +650,9 @@ json spec_to_json(const Spec& s) {
       {"dt_s", opt(s.alignment.dt_s, "auto")},
       {"dipole_cutoff_d", opt(s.alignment.dipole_cutoff_d, "none")},
       {"easy_axes", s.alignment.easy_axes},
+      {"dipoles", s.alignment.dipoles},
+      {"field_ramp_us", s.alignment.field_ramp_us},
+      {"field_ramp", s.alignment.field_ramp},
   };
   j["numerics"] = {
       {"skin_d", s.numerics.skin_d},
@@ -643,6 +667,7 @@ json spec_to_json(const Spec& s) {
       {"histogram_bins", s.output.histogram_bins},
       {"snapshot_count", s.output.snapshot_count},
       {"snapshot_every_us", opt(s.output.snapshot_every_us, "auto")},
+      {"contact_gap_d", s.output.contact_gap_d},
   };
   return j;
 }

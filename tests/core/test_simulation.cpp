@@ -5,6 +5,7 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <cmath>
 
 #include <bit>
 #include <cstdint>
@@ -206,6 +207,25 @@ INSTANTIATE_TEST_SUITE_P(Shapes, SimulationThreads,
                            return std::get<0>(info.param) + "_dipoles_every_" + std::to_string(std::get<1>(info.param));
                          });
 
+// The same with every option beyond the paper's model on, the dipoles every 5 steps, and
+// with the dipole-dipole interaction off.
+TEST(SimulationThreads, PhysicsOptionsGiveTheSameBitsOnAnyThreadCount) {
+  for (bool dipoles : {true, false}) {
+    SCOPED_TRACE(dipoles);
+    Spec spec = threaded_spec("sphere", 5);
+    spec.material.restitution = 0.5;
+    spec.medium.viscosity_Pa_s = 1.8e-5;
+    spec.alignment.field_ramp_us = 0.01;
+    spec.alignment.field_ramp = "exponential";
+    spec.alignment.dipoles = dipoles;
+    const Finished one = run_on(spec, 1);
+    ASSERT_EQ(one.result.status, RunStatus::completed) << one.result.reason;
+    const Finished two = run_on(spec, 2);
+    ASSERT_EQ(two.result.status, RunStatus::completed) << two.result.reason;
+    expect_same_run(one.sim, two.sim);
+  }
+}
+
 // A run stopped on two threads and resumed on one (and the other way round) ends as a
 // straight run on one; the thread count may also change while a run goes on.
 TEST(SimulationThreads, ResumedOnAnotherThreadCountEqualsAStraightRun) {
@@ -240,8 +260,7 @@ Hooks stop_after(const Simulation* sim, Stage stage, int polls, int& count) {
   return h;
 }
 
-void check_resume(Stage stop_stage, int polls) {
-  const Spec spec = small_spec();
+void check_resume(Stage stop_stage, int polls, const Spec& spec = small_spec()) {
   const Finished ref = run_straight(spec);
   ASSERT_EQ(ref.result.status, RunStatus::completed) << ref.result.reason;
 
@@ -275,6 +294,24 @@ TEST(SimulationCheckpoint, ResumeMidAlignmentEqualsAStraightRun) {
 }
 
 TEST(SimulationCheckpoint, ResumeMidPackingEqualsAStraightRun) { check_resume(Stage::packing, 300); }
+
+// The options beyond the paper's model (docs/model.md): a restitution dashpot, drag in a
+// gas, a ramped field; small_spec with each.
+Spec options_spec() {
+  Spec s = small_spec();
+  s.material.restitution = 0.5;
+  s.medium.viscosity_Pa_s = 1.8e-5;
+  s.alignment.field_ramp_us = 0.05;
+  return s;
+}
+
+TEST(SimulationCheckpoint, ResumeMidAlignmentWithThePhysicsOptions) {
+  check_resume(Stage::alignment, 20, options_spec());
+}
+
+TEST(SimulationCheckpoint, ResumeMidPackingWithThePhysicsOptions) {
+  check_resume(Stage::packing, 300, options_spec());
+}
 
 // A job interrupted many times, each time carried on from its checkpoint in a new object.
 TEST(SimulationCheckpoint, ChainOfResumesEqualsAStraightRun) {
@@ -644,6 +681,38 @@ TEST(SimulationIntegration, PlateauStopsAfterTwoWindows) {
 // held by the head-to-tail pull F = 6 mu0 m^2 / (4 pi d^4) = 2.05e-7 N: delta =
 // (F / (k_n sqrt(R/2)))^(2/3) = 2.40e-10 m, k = 1.5 k_n sqrt(R/2 delta) = 1.28e3 N/m,
 // c = (m/2) gamma_n sqrt(R/2 delta) = 7.6e-16 kg/s, zeta = c / (2 sqrt(k m/2)) = 2.4e-10.
+// alpha_mean_last10 is the mean over the samples of the last 10 % of stage 2; t90_stay the
+// sample after the last one below the 90 % band, never before the first crossing t90_s.
+TEST(SimulationSummary, MeanOfTheLastTenthAndLastEntryIntoTheBand) {
+  const Finished run = run_straight(small_spec());
+  ASSERT_EQ(run.result.status, RunStatus::completed) << run.result.reason;
+  const Summary& s = run.sim.summary();
+  const auto& series = run.sim.series(Stage::alignment);
+  double sum = 0;
+  int n = 0;
+  for (const Sample& x : series)
+    if (x.t_s >= 0.9 * s.alignment_time_s) sum += x.alpha, ++n;
+  ASSERT_GT(n, 1);
+  EXPECT_EQ(s.alpha_mean_last10, sum / n);
+  ASSERT_GT(s.alpha_final, s.alpha_initial);
+  ASSERT_GE(s.t90_s, 0);
+  EXPECT_GE(s.t90_stay_s, s.t90_s);
+  const double target = s.alpha_initial + 0.9 * (s.alpha_final - s.alpha_initial);
+  for (size_t k = 0; k < series.size(); ++k) {
+    if (series[k].t_s >= s.t90_stay_s) {
+      EXPECT_GE(series[k].alpha, target) << series[k].t_s;
+    }
+    if (series[k].t_s == s.t90_stay_s && k > 0) {
+      EXPECT_LT(series[k - 1].alpha, target);
+    }
+  }
+  // The packing figures: a bulk fraction and slices up to the bed top.
+  EXPECT_GT(s.packing_fraction_bulk, 0.3);
+  EXPECT_LT(s.packing_fraction_bulk, 0.7);
+  EXPECT_EQ(s.packing_fraction_slices.size(), static_cast<size_t>(std::ceil(s.bed_height_d)));
+  EXPECT_GE(s.coordination_packed_gap, s.coordination_packed);
+}
+
 TEST(SimulationSummary, NormalDampingRatioOfTheTableOneContact) {
   Simulation sim(small_spec());
   const double zeta = sim.summary().normal_damping_ratio;

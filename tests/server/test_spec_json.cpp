@@ -34,6 +34,8 @@ void expect_same(const Spec& a, const Spec& b) {
   EXPECT_EQ(a.material.friction, b.material.friction);
   EXPECT_EQ(a.material.wall_friction, b.material.wall_friction);
   EXPECT_EQ(a.material.contact_lever, b.material.contact_lever);
+  EXPECT_EQ(a.material.restitution, b.material.restitution);
+  EXPECT_EQ(a.medium.viscosity_Pa_s, b.medium.viscosity_Pa_s);
   EXPECT_EQ(a.container.side_d, b.container.side_d);
   EXPECT_EQ(a.container.initial_height_d, b.container.initial_height_d);
   EXPECT_EQ(a.packing.filling_density_g_cm3, b.packing.filling_density_g_cm3);
@@ -54,6 +56,9 @@ void expect_same(const Spec& a, const Spec& b) {
   EXPECT_EQ(a.alignment.dt_s, b.alignment.dt_s);
   EXPECT_EQ(a.alignment.dipole_cutoff_d, b.alignment.dipole_cutoff_d);
   EXPECT_EQ(a.alignment.easy_axes, b.alignment.easy_axes);
+  EXPECT_EQ(a.alignment.dipoles, b.alignment.dipoles);
+  EXPECT_EQ(a.alignment.field_ramp_us, b.alignment.field_ramp_us);
+  EXPECT_EQ(a.alignment.field_ramp, b.alignment.field_ramp);
   EXPECT_EQ(a.numerics.skin_d, b.numerics.skin_d);
   EXPECT_EQ(a.numerics.contact_steps, b.numerics.contact_steps);
   EXPECT_EQ(a.numerics.max_overlap_d, b.numerics.max_overlap_d);
@@ -64,6 +69,7 @@ void expect_same(const Spec& a, const Spec& b) {
   EXPECT_EQ(a.output.histogram_bins, b.output.histogram_bins);
   EXPECT_EQ(a.output.snapshot_count, b.output.snapshot_count);
   EXPECT_EQ(a.output.snapshot_every_us, b.output.snapshot_every_us);
+  EXPECT_EQ(a.output.contact_gap_d, b.output.contact_gap_d);
 }
 
 // The issues parse_spec reports for j; fails the test if it accepts j.
@@ -129,6 +135,12 @@ TEST(ParseSpec, EveryKeyChangedRoundTrips) {
   s.material.wall_friction = 0.25;
   s.material.contact_lever = "radius";
   s.alignment.easy_axes = "packing";
+  s.material.restitution = 0.1 + 0.4;
+  s.medium.viscosity_Pa_s = 1.8e-5;
+  s.alignment.dipoles = false;
+  s.alignment.field_ramp_us = 0.35;
+  s.alignment.field_ramp = "exponential";
+  s.output.contact_gap_d = 0.02;
   s.container.side_d = 12;
   s.container.initial_height_d = 250;
   s.packing.filling_density_g_cm3 = 3.0;
@@ -174,17 +186,23 @@ TEST(SpecToJson, WritesEveryKeyAndTheWordsForUnsetOptionals) {
   Spec s;
   s.alignment.dipole_cutoff_d.reset();
   EXPECT_EQ(spec_to_json(s)["alignment"]["dipole_cutoff_d"], "none");
-  EXPECT_EQ(j.size(), 9u);
+  EXPECT_TRUE(j["material"]["restitution"].is_null());
+  EXPECT_EQ(j["medium"]["viscosity_Pa_s"], 0.0);
+  EXPECT_EQ(j["alignment"]["dipoles"], true);
+  EXPECT_EQ(j["alignment"]["field_ramp_us"], 0.0);
+  EXPECT_EQ(j["alignment"]["field_ramp"], "linear");
+  EXPECT_EQ(j.size(), 10u);
+  EXPECT_EQ(j["medium"].size(), 1u);
   EXPECT_EQ(j["particles"].size(), 10u);
   EXPECT_EQ(j["particles"]["custom_spheres"], json::array());
-  EXPECT_EQ(j["material"].size(), 8u);
+  EXPECT_EQ(j["material"].size(), 9u);
   EXPECT_EQ(j["container"].size(), 2u);
   EXPECT_EQ(j["packing"].size(), 9u);
-  EXPECT_EQ(j["alignment"].size(), 7u);
+  EXPECT_EQ(j["alignment"].size(), 10u);
   EXPECT_EQ(j["alignment"]["plateau"].size(), 3u);
   EXPECT_EQ(j["numerics"].size(), 5u);
   EXPECT_EQ(j["numerics"]["threads"], "auto");
-  EXPECT_EQ(j["output"].size(), 5u);
+  EXPECT_EQ(j["output"].size(), 6u);
   EXPECT_EQ(j["output"]["snapshot_every_us"], "auto");
   EXPECT_EQ(j["output"]["snapshot_count"], 10);
 }
@@ -372,6 +390,37 @@ TEST(ParseSpec, WallFrictionNullOrNumber) {
             "must be in [0, 1], got 2");
   EXPECT_EQ(only_issue({{"material", {{"wall_friction", "same"}}}}, "/material/wall_friction"),
             "expected null (same as friction) or a number, got string \"same\"");
+}
+
+// The options beyond the paper's model: off by default, each range and word checked.
+TEST(ParseSpec, PhysicsOptionsBeyondThePaper) {
+  const Spec d = parse_spec(json::object());
+  EXPECT_FALSE(d.material.restitution.has_value());
+  EXPECT_EQ(d.medium.viscosity_Pa_s, 0);
+  EXPECT_TRUE(d.alignment.dipoles);
+  EXPECT_EQ(d.alignment.field_ramp_us, 0);
+  const Spec s = parse_spec({{"material", {{"restitution", 0.5}}},
+                             {"medium", {{"viscosity_Pa_s", 1.8e-5}}},
+                             {"alignment", {{"dipoles", false}, {"field_ramp_us", 0.5}, {"field_ramp", "exponential"}}},
+                             {"output", {{"contact_gap_d", 0.05}}}});
+  EXPECT_EQ(s.material.restitution, 0.5);
+  EXPECT_EQ(s.medium.viscosity_Pa_s, 1.8e-5);
+  EXPECT_FALSE(s.alignment.dipoles);
+  EXPECT_EQ(s.alignment.field_ramp_us, 0.5);
+  EXPECT_EQ(s.alignment.field_ramp, "exponential");
+  EXPECT_EQ(s.output.contact_gap_d, 0.05);
+  EXPECT_FALSE(parse_spec({{"material", {{"restitution", nullptr}}}}).material.restitution.has_value());
+  EXPECT_EQ(only_issue({{"material", {{"restitution", 0}}}}, "/material/restitution"), "must be in [0.01, 1], got 0");
+  EXPECT_EQ(only_issue({{"material", {{"restitution", "high"}}}}, "/material/restitution"),
+            "expected null (the damping of gamma_n_per_s_m) or a number, got string \"high\"");
+  EXPECT_EQ(only_issue({{"medium", {{"viscosity_Pa_s", -1}}}}, "/medium/viscosity_Pa_s"), "must be in [0, 1000], got -1");
+  EXPECT_TRUE(contains(only_issue({{"medium", {{"viscosity", 1}}}}, "/medium/viscosity"), "unknown key"));
+  EXPECT_TRUE(contains(only_issue({{"alignment", {{"dipoles", "off"}}}}, "/alignment/dipoles"), "expected true or false"));
+  EXPECT_EQ(only_issue({{"alignment", {{"field_ramp_us", -0.1}}}}, "/alignment/field_ramp_us"),
+            "must be in [0, 100000], got -0.1");
+  EXPECT_TRUE(contains(only_issue({{"alignment", {{"field_ramp", "step"}}}}, "/alignment/field_ramp"),
+                       "\"linear\", \"exponential\""));
+  EXPECT_EQ(only_issue({{"output", {{"contact_gap_d", 0}}}}, "/output/contact_gap_d"), "must be in (0, 1], got 0");
 }
 
 TEST(ParseSpec, ContactLeverAndEasyAxesAreWords) {
