@@ -315,6 +315,11 @@ struct Simulation::Impl {
     summary.time_alignment = {};
 
     engine = std::make_unique<Engine>(model, std::move(s), true, model.field.norm() > 0, threads);
+    // The bed's profile with this spec's gap, also for a packing file older than format 7.
+    const PackingProfile profile = packing_profile(model, engine->state());
+    summary.packing_fraction_bulk = profile.bulk;
+    summary.packing_fraction_slices = profile.slices;
+    summary.coordination_packed_gap = profile.coordination_gap;
     stage = Stage::alignment;
     packing_blob = blob;
     failure = engine->compute_forces(model.dt_alignment, summary.time_alignment);
