@@ -417,7 +417,7 @@ TEST(ParseSpec, PhysicsOptionsBeyondThePaper) {
   EXPECT_TRUE(contains(only_issue({{"medium", {{"viscosity", 1}}}}, "/medium/viscosity"), "unknown key"));
   EXPECT_TRUE(contains(only_issue({{"alignment", {{"dipoles", "off"}}}}, "/alignment/dipoles"), "expected true or false"));
   EXPECT_EQ(only_issue({{"alignment", {{"field_ramp_us", -0.1}}}}, "/alignment/field_ramp_us"),
-            "must be in [0, 100000], got -0.1");
+            "must be in [0, 1e+05], got -0.1");
   EXPECT_TRUE(contains(only_issue({{"alignment", {{"field_ramp", "step"}}}}, "/alignment/field_ramp"),
                        "\"linear\", \"exponential\""));
   EXPECT_EQ(only_issue({{"output", {{"contact_gap_d", 0}}}}, "/output/contact_gap_d"), "must be in (0, 1], got 0");
