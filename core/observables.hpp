@@ -20,13 +20,25 @@ double alpha(const Model& m, const State& s);
 std::vector<double> cos_histogram(const Model& m, const State& s, int bins);
 // One body's cos(phi) into a histogram of bins over [-1, 1].
 void add_to_cos_histogram(std::vector<double>& h, double c);
-// What the stage 2 series gives the summary, s.alpha_final set: alpha_initial (the first
-// sample), alpha_max, and t90_s, the first time alpha reached alpha_0 + 0.9 (alpha_final -
-// alpha_0) (-1 if never or if alpha did not rise).
+// What the stage 2 series gives the summary, s.alpha_final and s.alignment_time_s set:
+// alpha_initial (the first sample), alpha_max; t90_s, the first time alpha reached
+// alpha_0 + 0.9 (alpha_final - alpha_0), and t90_stay_s, its last entry into that band (-1
+// if never or if alpha did not rise); alpha_mean_last10, the mean over the last 10 % of the
+// run.
 void alignment_series_figures(const std::vector<Sample>& series, Summary& s);
 
 double rms_speed(const State& s);                    // of the bodies' centres
 double max_speed(const Model& m, const State& s);    // of the spheres: a turning clump's outrun its centre
+
+// The packed bed's figures beyond a sample's (Summary::packing_fraction_bulk and the
+// slices, coordination_packed_gap): spheres cut exactly by the slab planes, a clump's
+// spheres each counting its share of the body's volume.
+struct PackingProfile {
+  double bulk = 0;
+  std::vector<double> slices;
+  double coordination_gap = 0;
+};
+PackingProfile packing_profile(const Model& m, const State& s);
 
 // Every figure of a sample, energies from the state's last force evaluation.
 Sample observe(const Model& m, const State& s, Stage stage);

@@ -315,6 +315,11 @@ struct Simulation::Impl {
     summary.time_alignment = {};
 
     engine = std::make_unique<Engine>(model, std::move(s), true, model.field.norm() > 0, threads);
+    // The bed's profile with this spec's gap, also for a packing file older than format 7.
+    const PackingProfile profile = packing_profile(model, engine->state());
+    summary.packing_fraction_bulk = profile.bulk;
+    summary.packing_fraction_slices = profile.slices;
+    summary.coordination_packed_gap = profile.coordination_gap;
     stage = Stage::alignment;
     packing_blob = blob;
     failure = engine->compute_forces(model.dt_alignment, summary.time_alignment);
@@ -361,6 +366,10 @@ struct Simulation::Impl {
     s.packing_fraction_bed = o.packing_fraction;
     s.packing_fraction_lid = o.bed_height_d > 0 ? o.packing_fraction * o.bed_height_d / o.lid_height_d : 0;
     s.coordination_packed = o.coordination;
+    const PackingProfile profile = packing_profile(model, engine->state());
+    s.packing_fraction_bulk = profile.bulk;
+    s.packing_fraction_slices = profile.slices;
+    s.coordination_packed_gap = profile.coordination_gap;
     s.rms_speed_packed_m_s = o.rms_speed_m_s;
   }
 

@@ -76,10 +76,29 @@ std::string neighbours(const Model& m) {
   return "neighbor " + num(m.skin) + " bin\nneigh_modify delay 0 every 1 check yes\n";
 }
 
-Model model_for_deck(const Spec& spec) {
+// What the deck cannot write at all, as (JSON path, why).
+std::vector<std::pair<std::string, std::string>> deck_refusals(const Spec& spec) {
+  std::vector<std::pair<std::string, std::string>> out;
   if (spec.particles.shape != "sphere")
-    throw std::invalid_argument("particles.shape: only spheres go to LAMMPS here (a clump would need fix "
-                                "rigid/small; docs/lammps.md), got \"" + spec.particles.shape + "\"");
+    out.emplace_back("/particles/shape", "only spheres go to LAMMPS here (a clump would need fix rigid/small; "
+                                         "docs/lammps.md), got \"" + spec.particles.shape + "\"");
+  // The options beyond the paper's model have no counterpart in the deck (yet).
+  const Spec paper;
+  const std::string why = "the LAMMPS deck has the paper's model only; leave it at its default";
+  if (spec.material.restitution) out.emplace_back("/material/restitution", why);
+  if (spec.medium.viscosity_Pa_s != paper.medium.viscosity_Pa_s) out.emplace_back("/medium/viscosity_Pa_s", why);
+  if (spec.alignment.field_ramp_us != paper.alignment.field_ramp_us) out.emplace_back("/alignment/field_ramp_us", why);
+  if (spec.alignment.dipoles != paper.alignment.dipoles) out.emplace_back("/alignment/dipoles", why);
+  return out;
+}
+
+Model model_for_deck(const Spec& spec) {
+  const auto refusals = deck_refusals(spec);
+  if (!refusals.empty()) {
+    std::string key = refusals.front().first.substr(1);
+    std::replace(key.begin(), key.end(), '/', '.');
+    throw std::invalid_argument(key + ": " + refusals.front().second);
+  }
   return build_model(spec);
 }
 
@@ -240,10 +259,7 @@ std::string lammps_data(const Spec& spec, const std::vector<LammpsAtom>& atoms, 
 }
 
 std::vector<std::pair<std::string, std::string>> lammps_engine_refusals(const Spec& spec) {
-  std::vector<std::pair<std::string, std::string>> out;
-  if (spec.particles.shape != "sphere")
-    out.emplace_back("/particles/shape", "engine \"lammps\" runs spheres only (a clump would need fix rigid/small; "
-                                         "docs/lammps.md), got \"" + spec.particles.shape + "\"");
+  auto out = deck_refusals(spec);
   if (spec.material.contact_lever != "radius")
     out.emplace_back("/material/contact_lever",
                      "engine \"lammps\" puts the contact point at R from each centre, as gran/hertz/history does: "
