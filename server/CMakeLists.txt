@@ -51,6 +51,7 @@ add_library(magalign_jobs STATIC
   auth.cpp
   admin_cli.cpp
   rate_limiter.cpp
+  request_origin.cpp
   job_store.cpp
   job_queue.cpp
   event_hub.cpp
@@ -74,6 +75,7 @@ configure_file(openapi_json.cpp.in ${CMAKE_CURRENT_BINARY_DIR}/openapi_json.cpp 
 add_library(magalign_http STATIC
   http_api.cpp
   http_metrics.cpp
+  http_transport.cpp
   ${CMAKE_CURRENT_BINARY_DIR}/openapi_json.cpp
 )
 target_link_libraries(magalign_http PUBLIC magalign_jobs PkgConfig::HTTPLIB)

@@ -48,7 +48,24 @@ Options (each also a key of the --config file, without the dashes and with _ for
                              Retry-After; 0 turns it off (default: 100 with auth on,
                              0 with auth off)
   --http-threads N           threads answering HTTP; an open event stream holds one
-                             (default 32)
+                             (default 32). A thread only takes a request once all of it
+                             has arrived, so slow clients hold none
+  --http-header-timeout S    seconds from a request's first byte to the end of its
+                             headers; later answers 408 and closes (default 10)
+  --http-body-timeout S      seconds from the end of the headers to the end of the body
+                             (default 30)
+  --max-event-streams N      open event streams, all users together; more answer 503
+                             with Retry-After (default: half of --http-threads)
+  --max-event-streams-per-user N
+                             open event streams per user, or per address with auth off
+                             (default 4)
+  --trusted-proxy ADDRS      comma-separated addresses of reverse proxies whose
+                             X-Forwarded-For names the client (default none: the
+                             header is ignored)
+  --allowed-hosts NAMES      comma-separated host names the daemon is reached by (a
+                             proxy's public name); IP addresses and localhost are always
+                             accepted, any other Host header answers 421 (against DNS
+                             rebinding)
   --max-time-limit-min N     largest resources.time_limit_min a job may ask for (default
                              10080, a week)
   --max-cpus N               largest resources.cpus a job may ask for (default 64)
@@ -111,6 +128,8 @@ bool auth_enabled(const DaemonConfig& c) {
 
 long rate_limit(const DaemonConfig& c) { return c.rate_limit.value_or(auth_enabled(c) ? 100 : 0); }
 
+int max_event_streams(const DaemonConfig& c) { return c.max_event_streams.value_or(c.http_threads / 2); }
+
 long parse_long(const std::string& flag, const std::string& v, long lo, long hi) {
   const auto x = whole_number_in<long>(v, lo, hi);
   if (!x)
@@ -126,6 +145,18 @@ double parse_positive(const std::string& flag, const std::string& v) {
 }
 
 namespace {
+
+std::vector<std::string> split_list(const std::string& v) {
+  std::vector<std::string> out;
+  std::string item;
+  std::istringstream in(v);
+  while (std::getline(in, item, ',')) {
+    item.erase(0, item.find_first_not_of(" \t"));
+    item.erase(item.find_last_not_of(" \t") + 1);
+    if (!item.empty()) out.push_back(item);
+  }
+  return out;
+}
 
 void parse_listen(DaemonConfig& c, const std::string& flag, const std::string& v) {
   const auto colon = v.rfind(':');
@@ -225,6 +256,22 @@ const std::vector<Option>& options() {
        [](DaemonConfig& c, const std::string& f, const std::string& v) {
          c.http_threads = int(parse_long(f, v, 2, 1024));
        }},
+      {"--http-header-timeout", "http_header_timeout_s",
+       [](DaemonConfig& c, const std::string& f, const std::string& v) { c.http_header_timeout_s = parse_positive(f, v); }},
+      {"--http-body-timeout", "http_body_timeout_s",
+       [](DaemonConfig& c, const std::string& f, const std::string& v) { c.http_body_timeout_s = parse_positive(f, v); }},
+      {"--max-event-streams", "max_event_streams",
+       [](DaemonConfig& c, const std::string& f, const std::string& v) {
+         c.max_event_streams = int(parse_long(f, v, 0, 1023));
+       }},
+      {"--max-event-streams-per-user", "max_event_streams_per_user",
+       [](DaemonConfig& c, const std::string& f, const std::string& v) {
+         c.max_event_streams_per_user = int(parse_long(f, v, 1, 1023));
+       }},
+      {"--trusted-proxy", "trusted_proxy",
+       [](DaemonConfig& c, const std::string&, const std::string& v) { c.trusted_proxies = split_list(v); }},
+      {"--allowed-hosts", "allowed_hosts",
+       [](DaemonConfig& c, const std::string&, const std::string& v) { c.allowed_hosts = split_list(v); }},
   };
   return all;
 }
@@ -301,6 +348,10 @@ DaemonConfig parse_daemon_args(const std::vector<std::string>& args) {
   }
   if (config) apply_config_file(c, *config);
   for (const auto& [flag, value] : given) find_flag(flag)->set(c, flag, value);
+  if (max_event_streams(c) >= c.http_threads)
+    throw ConfigError("--max-event-streams (" + std::to_string(max_event_streams(c)) +
+                      ") must be below --http-threads (" + std::to_string(c.http_threads) +
+                      "): the threads left answer every other request");
   if (c.executor == "slurm" && c.slurm.workdir.empty())
     throw ConfigError("--executor slurm needs --slurm-workdir DIR, a folder the daemon and the nodes share");
   c.slurm.checkpoint_every_s = c.checkpoint_every_s;

@@ -26,6 +26,12 @@ struct DaemonConfig {
   std::optional<bool> auth;  // unset: on unless host is a loopback address
   std::optional<long> rate_limit;  // requests per second per client, 0: none; unset: 100 with auth on, else 0
   int http_threads = 32;
+  double http_header_timeout_s = 10;  // from a request's first byte to the end of its head
+  double http_body_timeout_s = 30;    // from the end of the head to the end of the body
+  std::optional<int> max_event_streams;  // all users together; unset: half of http_threads
+  int max_event_streams_per_user = 4;    // per user (auth on) or per address
+  std::vector<std::string> trusted_proxies;  // addresses whose X-Forwarded-For is believed
+  std::vector<std::string> allowed_hosts;    // names the daemon answers to besides IP literals and localhost
   std::string executor = "local";  // or "slurm"
   SlurmOptions slurm;              // with executor "slurm"
   bool help = false, version = false;
@@ -38,6 +44,9 @@ DaemonConfig default_daemon_config();
 bool auth_enabled(const DaemonConfig& c);
 // --rate-limit when given, else 100 with auth on and none with auth off (one user).
 long rate_limit(const DaemonConfig& c);
+// --max-event-streams when given, else half of --http-threads: the other half always
+// answers ordinary requests.
+int max_event_streams(const DaemonConfig& c);
 
 // A bad flag, value or config file; the message names it and says what is allowed.
 class ConfigError : public std::runtime_error {

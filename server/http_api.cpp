@@ -15,6 +15,7 @@
 #include "parse_number.hpp"
 #include "job_json.hpp"
 #include "presets.hpp"
+#include "request_origin.hpp"
 #include "renderer.hpp"
 #include "result_files.hpp"
 #include "series_columns.hpp"
@@ -191,7 +192,13 @@ std::string sse_event(const JobEvent& e) { return "event: " + e.name + "\ndata: 
 
 HttpApi::HttpApi(JobStore& store, JobQueue& queue, Executor& executor, EventHub& hub, RenderService& render,
                  ApiOptions options)
-    : store_(store), queue_(queue), executor_(executor), hub_(hub), render_(render), options_(std::move(options)) {
+    : store_(store),
+      queue_(queue),
+      executor_(executor),
+      hub_(hub),
+      render_(render),
+      options_(std::move(options)),
+      streams_(options_.max_event_streams, options_.max_event_streams_per_user) {
   if (options_.rate_limit > 0) limiter_ = std::make_unique<RateLimiter>(options_.rate_limit);
 }
 
@@ -228,10 +235,13 @@ struct HttpApi::Impl {
   // Whatever is thrown becomes a JSON error answer.
   static void dispatch(HttpApi& api, const Request& req, Response& res) {
     try {
+      check_origin(api, req);
       std::string id_text;
       const Route* r = find_route(req.path, &id_text);
       const std::optional<Caller> caller = identify(api, req, !r || r->open);
-      throttle(api, caller && caller->name ? "user " + *caller->name : "address " + req.remote_addr, res);
+      // Health, the OpenAPI document and the dashboard's files are never throttled: they
+      // cost little, and a client flooding with bad tokens must not take them from everyone.
+      if (r && !r->open) throttle(api, holder(api, req, caller), res);
       if (!caller) throw unauthorized(req, res);
       if (r) {
         const std::string method = req.method == "HEAD" ? "GET" : req.method;
@@ -285,6 +295,36 @@ struct HttpApi::Impl {
     return c;
   }
 
+  // The client a request counts against: its user, or its address (the one a trusted proxy
+  // names in X-Forwarded-For, else the peer's).
+  static std::string holder(HttpApi& api, const Request& req, const std::optional<Caller>& caller) {
+    if (caller && caller->name) return "user " + *caller->name;
+    return "address " + client_address(api.options_.trusted_proxies, req.remote_addr,
+                                       req.get_header_value("X-Forwarded-For"));
+  }
+
+  // Against DNS rebinding and cross-site forms (auth is off on loopback): the Host must be
+  // a name of this daemon, a state-changing request from a browser must come from a page
+  // of this daemon, and the API takes no body a plain HTML form can send.
+  static void check_origin(HttpApi& api, const Request& req) {
+    const std::string host = req.get_header_value("Host");
+    if (req.has_header("Host") && !host_allowed(host, api.options_.allowed_hosts))
+      throw ApiError(421, "the Host \"" + host.substr(0, 100) +
+                              "\" is not a name of this daemon; add it with --allowed-hosts if it is");
+    if (req.method == "GET" || req.method == "HEAD") return;
+    if (req.has_header("Origin")) {
+      const std::string origin = req.get_header_value("Origin");
+      if (!origin_allowed(origin, host, api.options_.allowed_hosts))
+        throw ApiError(403, "a " + req.method + " from the page of another site (Origin \"" + origin.substr(0, 100) +
+                                "\") is refused");
+    } else if (req.get_header_value("Sec-Fetch-Site") == "cross-site") {
+      throw ApiError(403, "a cross-site " + req.method + " is refused");
+    }
+    const std::string type = media_type(req.get_header_value("Content-Type"));
+    if (type == "application/x-www-form-urlencoded" || type == "multipart/form-data" || type == "text/plain")
+      throw ApiError(415, "Content-Type " + type + " is not accepted: the API takes application/json bodies");
+  }
+
   static ApiError unauthorized(const Request& req, Response& res) {
     const bool sent = req.has_header("Authorization");
     res.set_header("WWW-Authenticate", sent ? "Bearer realm=\"magalign\", error=\"invalid_token\""
@@ -305,14 +345,13 @@ struct HttpApi::Impl {
         .with_limit("rate_limit", api.options_.rate_limit);
   }
 
-  // A job or sweep, when it exists (404) and the caller may see it (403): its owner, or an
-  // admin.
+  // A job or sweep, when it exists and the caller may see it (its owner, or an admin);
+  // else 404.
   template <class Record>
   static Record visible(const Caller& caller, std::optional<Record> record, const std::string& kind, std::int64_t id) {
     const std::string what = kind + " " + std::to_string(id);
-    if (!record) throw ApiError(404, "no " + what);
-    if (!caller.admin && record->owner != caller.name)
-      throw ApiError(403, what + " belongs to another user; you can see and cancel your own");
+    // Another user's is answered as one that does not exist: ids tell nothing.
+    if (!record || (!caller.admin && record->owner != caller.name)) throw ApiError(404, "no " + what);
     return std::move(*record);
   }
 
@@ -661,9 +700,19 @@ struct HttpApi::Impl {
     send_picture(api, res, id, nearest->step, o, false);
   }
 
-  static void events(HttpApi& api, const Request&, Response& res, const std::string& id_text, const Caller& caller) {
+  static void events(HttpApi& api, const Request& req, Response& res, const std::string& id_text,
+                     const Caller& caller) {
     const std::int64_t id = parse_id(id_text);
     must_find(api, caller, id);
+    std::string full;
+    auto slot = api.streams_.acquire(holder(api, req, caller), &full);
+    if (!slot) {
+      res.set_header("Retry-After", "5");
+      const int limit = full == "max_event_streams" ? api.streams_.total() : api.streams_.per_holder();
+      throw ApiError(503, "too many open event streams: " + full + " = " + std::to_string(limit) +
+                              "; close one, or poll GET /api/v1/jobs/" + std::to_string(id) + ", and retry later")
+          .with_limit(full, limit);
+    }
     // Subscribe first, then read the job: no change can fall between the two.
     auto sub = api.hub_.subscribe(id);
     auto job = api.store_.job(id);
@@ -672,12 +721,14 @@ struct HttpApi::Impl {
       throw ApiError(404, job_not_found(id));
     }
     struct Stream {
+      std::shared_ptr<void> slot;
       std::shared_ptr<EventHub::Subscription> sub;
       std::string first;
       bool first_final = false;
       Clock::time_point last_write = Clock::now();
     };
     auto st = std::make_shared<Stream>();
+    st->slot = std::move(slot);
     st->sub = sub;
     const Transition last = job->transitions.empty() ? Transition{job->state, job->created_ms, ""} : job->transitions.back();
     JobRecord now = *job;

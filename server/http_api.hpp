@@ -17,6 +17,7 @@
 #include "job_store.hpp"
 #include "job_submission.hpp"
 #include "rate_limiter.hpp"
+#include "stream_slots.hpp"
 #include "render_service.hpp"
 #include "executor.hpp"
 
@@ -33,6 +34,10 @@ struct ApiOptions {
   std::filesystem::path web_root = "web";
   std::string version = "unknown";
   std::chrono::milliseconds keep_alive_every{15000};  // comment line on a silent event stream
+  int max_event_streams = 16;          // open at once, all callers; each holds an HTTP thread
+  int max_event_streams_per_user = 8;  // per user, or per address without a user
+  std::vector<std::string> trusted_proxies;  // their X-Forwarded-For names the client
+  std::vector<std::string> allowed_hosts;    // Host names accepted besides IP literals and localhost
 };
 
 // The OpenAPI 3.0 document, embedded from server/openapi.json at build time.
@@ -75,6 +80,7 @@ class HttpApi {
   ApiOptions options_;
   HttpMetrics metrics_;
   std::unique_ptr<RateLimiter> limiter_;
+  StreamSlots streams_;
   std::atomic<bool> shutting_down_{false};
   std::chrono::steady_clock::time_point started_ = std::chrono::steady_clock::now();
 };

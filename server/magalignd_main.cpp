@@ -18,6 +18,7 @@
 #include "daemon_config.hpp"
 #include "event_hub.hpp"
 #include "http_api.hpp"
+#include "http_transport.hpp"
 #include "job_json.hpp"
 #include "job_queue.hpp"
 #include "job_store.hpp"
@@ -101,18 +102,24 @@ int run_daemon(const DaemonConfig& cfg) {
   aopts.rate_limit = rate_limit(cfg);
   aopts.web_root = cfg.web_root;
   aopts.version = MAGALIGN_VERSION;
+  aopts.max_event_streams = max_event_streams(cfg);
+  aopts.max_event_streams_per_user = cfg.max_event_streams_per_user;
+  aopts.trusted_proxies = cfg.trusted_proxies;
+  aopts.allowed_hosts = cfg.allowed_hosts;
   HttpApi api(store, queue, workers, hub, render, aopts);
 
-  httplib::Server server;
-  const int http_threads = cfg.http_threads;
-  server.new_task_queue = [http_threads] { return new httplib::ThreadPool(static_cast<std::size_t>(http_threads)); };
-  server.set_keep_alive_timeout(2);
+  TransportOptions topts;
+  topts.threads = cfg.http_threads;
+  topts.header_timeout = std::chrono::milliseconds(static_cast<long>(cfg.http_header_timeout_s * 1000));
+  topts.body_timeout = std::chrono::milliseconds(static_cast<long>(cfg.http_body_timeout_s * 1000));
+  topts.max_body_bytes = cfg.limits.max_body_bytes;
+  HttpServer server(topts);  // an idle keep-alive connection is closed after topts.keep_alive
   // httplib's default adds SO_REUSEPORT, which would let a second daemon share a port
   // that is in use; SO_REUSEADDR alone only allows a quick restart.
   server.set_socket_options([](int sock) {
     int yes = 1;
     setsockopt(sock, SOL_SOCKET, SO_REUSEADDR, &yes, sizeof yes);
-  });  // an idle keep-alive connection delays shutdown by at most this
+  });
   api.install(server);
 
   int port = cfg.port;

@@ -27,6 +27,7 @@ if(TARGET magalignd)
     test_daemon_snapshots.cpp
     test_daemon_sweeps.cpp
     test_daemon_auth.cpp
+    test_daemon_transport.cpp
     test_render_cli_pictures.cpp
     # The colour map alone (plain data, no core headers): picture_pixels.hpp reads the
     # pictures' spheres back through it.

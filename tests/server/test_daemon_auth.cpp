@@ -1,4 +1,4 @@
-// magalignd end to end with several users: tokens and the 401/403 rules, quotas, the
+// magalignd end to end with several users: tokens and the 401 rules, another user's jobs answering 404, quotas, the
 // fair-share order, rate limits, security headers, and a backup taken while jobs run.
 #include <algorithm>
 #include <cctype>
@@ -118,7 +118,7 @@ TEST_F(DaemonAuth, TokensOwnersAdminsAndRevoke) {
   for (const Reply& r : {d.get("/jobs/" + std::to_string(a)), d.get("/jobs/" + std::to_string(a) + "/series"),
                          d.post_empty("/jobs/" + std::to_string(a) + "/cancel"), d.del("/jobs/" + std::to_string(a)),
                          read_events(d, "/jobs/" + std::to_string(a) + "/events", 3s).head})
-    EXPECT_TRUE(is_error(r, 403)) << "bob reaches alice's job";
+    EXPECT_TRUE(is_error(r, 404)) << "bob reaches alice's job";
   const Reply bobs = d.get("/jobs");
   ASSERT_EQ(bobs.status, 200) << describe(bobs);
   EXPECT_EQ(bobs.j["total"], 1);
@@ -132,8 +132,8 @@ TEST_F(DaemonAuth, TokensOwnersAdminsAndRevoke) {
   const std::string sweep_path = "/sweeps/" + std::to_string(sweep.j.value("id", 0));
   EXPECT_EQ(d.job(sweep.j["jobs"][0].value("id", 0)).value("owner", ""), "alice");
   d.token = bob;
-  EXPECT_TRUE(is_error(d.get(sweep_path), 403)) << "bob reads alice's sweep";
-  EXPECT_TRUE(is_error(d.post_empty(sweep_path + "/cancel"), 403)) << "bob cancels alice's sweep";
+  EXPECT_TRUE(is_error(d.get(sweep_path), 404)) << "bob reads alice's sweep";
+  EXPECT_TRUE(is_error(d.post_empty(sweep_path + "/cancel"), 404)) << "bob cancels alice's sweep";
   EXPECT_EQ(d.get("/sweeps").j["sweeps"].size(), 0u) << "bob lists only his own sweeps";
 
   d.token = root;
@@ -184,7 +184,7 @@ TEST_F(DaemonAuth, EveryRouteOfAJobOrSweepIsItsOwnersAndAdminsOnly) {
   const std::string untouched = "job 200 succeeded, sweep 200 running";
   ASSERT_EQ(alices(), untouched);
   for (const Operation& op : ops) {
-    EXPECT_TRUE(is_error(send(d, bob, op), 403)) << "bob: " << op.method << " " << op.path;
+    EXPECT_TRUE(is_error(send(d, bob, op), 404)) << "bob: " << op.method << " " << op.path;
     EXPECT_EQ(alices(), untouched) << "after bob's " << op.method << " " << op.path;
   }
   for (const Operation& op : operations_on(doc.j["paths"], 987654, 987654))
@@ -212,7 +212,7 @@ TEST_F(DaemonAuth, JobsFromBeforeAuthHaveNoOwnerAndOnlyAdminsSeeThem) {
   const std::string alice = add_user(d, "alice"), root = add_user(d, "root", {"--admin"});
   d.start();
   d.token = alice;
-  EXPECT_TRUE(is_error(d.get("/jobs/" + std::to_string(legacy)), 403));
+  EXPECT_TRUE(is_error(d.get("/jobs/" + std::to_string(legacy)), 404));
   EXPECT_EQ(d.get("/jobs").j["total"], 0);
   d.token = root;
   EXPECT_EQ(d.job(legacy).value("state", ""), "succeeded");
