@@ -246,7 +246,10 @@ struct HttpApi::Impl {
       if (r) {
         const std::string method = req.method == "HEAD" ? "GET" : req.method;
         for (const auto& [m, handler] : r->methods)
-          if (m == method) return handler(api, req, res, id_text, *caller);
+          if (m == method) {
+            if (method != "GET") check_form_type(req);
+            return handler(api, req, res, id_text, *caller);
+          }
         res.set_header("Allow", allowed(*r));
         throw ApiError(405, "method " + req.method + " is not allowed on " + r->pattern + "; allowed: " + allowed(*r));
       }
@@ -320,9 +323,16 @@ struct HttpApi::Impl {
     } else if (req.get_header_value("Sec-Fetch-Site") == "cross-site") {
       throw ApiError(403, "a cross-site " + req.method + " is refused");
     }
+  }
+
+  // What an HTML form can send (urlencoded, multipart, a text/plain body) is no API request;
+  // a request without a body may name any type (some clients send text/plain).
+  static void check_form_type(const Request& req) {
     const std::string type = media_type(req.get_header_value("Content-Type"));
-    if (type == "application/x-www-form-urlencoded" || type == "multipart/form-data" || type == "text/plain")
-      throw ApiError(415, "Content-Type " + type + " is not accepted: the API takes application/json bodies");
+    if (type == "application/x-www-form-urlencoded" || type == "multipart/form-data" ||
+        (type == "text/plain" && !req.body.empty()))
+      throw ApiError(400, "Content-Type " + type + " is not accepted: the API takes application/json bodies",
+                     json::array({{{"path", "/headers/Content-Type"}, {"message", "an HTML form's type"}}}));
   }
 
   static ApiError unauthorized(const Request& req, Response& res) {

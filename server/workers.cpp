@@ -1,6 +1,7 @@
 #include "workers.hpp"
 
 #include <optional>
+#include <thread>
 
 #include <nlohmann/json.hpp>
 
@@ -52,12 +53,19 @@ void WorkerPool::loop(std::stop_token stop) {
     if (!id) break;
     // Popped during shutdown: it is still queued in the store and starts next time.
     if (stop.stop_requested()) break;
-    run_job(*id, stop);
+    const bool again = run_job(*id, stop);
     queue_.done(*id);
+    if (!again) continue;
+    try {
+      if (const auto j = store_.job(*id); j && j->state == JobState::queued)
+        queue_.push(*id, j->priority, j->owner.value_or(""));
+    } catch (const std::exception& e) {  // the next start queues it
+      log_("job " + std::to_string(*id) + ": cannot read it back to queue it again: " + e.what());
+    }
   }
 }
 
-void WorkerPool::run_job(std::int64_t id, std::stop_token stop) {
+bool WorkerPool::run_job(std::int64_t id, std::stop_token stop) {
   // The flag is registered before the job shows as running, so a cancel that sees
   // "running" in the store always finds it here.
   auto cancel = std::make_shared<std::atomic<bool>>(false);
@@ -76,15 +84,56 @@ void WorkerPool::run_job(std::int64_t id, std::stop_token stop) {
 
   try {
     const auto job = store_.job(id);
-    if (!job || job->state != JobState::queued) return;  // cancelled or deleted meanwhile
+    if (!job || job->state != JobState::queued) return false;  // cancelled or deleted meanwhile
     execute(*job, cancel, stop);
+    std::lock_guard lock(mutex_);
+    write_failures_.erase(id);
+    return false;
+  } catch (const StoreError& e) {
+    return settle(id, std::string("cannot write to the database: ") + e.what(), true, *cancel, stop);
   } catch (const std::exception& e) {
-    log_("job " + std::to_string(id) + " failed: internal error: " + e.what());
+    return settle(id, std::string("internal error: ") + e.what(), false, *cancel, stop);
+  }
+}
+
+bool WorkerPool::settle(std::int64_t id, const std::string& reason, bool write_failed, const std::atomic<bool>& cancel,
+                        std::stop_token stop) {
+  const std::string name = "job " + std::to_string(id);
+  int failures = 0;
+  {
+    std::lock_guard lock(mutex_);
+    failures = write_failed ? ++write_failures_[id] : 0;
+    if (!write_failed || failures >= kMaxWriteFailures) write_failures_.erase(id);
+  }
+  const bool retry = write_failed && failures < kMaxWriteFailures;
+  log_(name + ": " + reason + (retry ? "; it goes back to the queue" : ""));
+  // A second between tries, doubling to 16 s: a full disk or a lock is not gone at once.
+  auto wait = std::chrono::milliseconds(retry ? 1000 : 0);
+  for (bool told = false;; wait = std::min<std::chrono::milliseconds>(std::max(wait * 2, std::chrono::milliseconds(1000)),
+                                                                       std::chrono::seconds(16))) {
+    for (auto slept = std::chrono::milliseconds(0); slept < wait && !stop.stop_requested() && !cancel;
+         slept += std::chrono::milliseconds(50))
+      std::this_thread::sleep_for(std::chrono::milliseconds(50));
+    if (stop.stop_requested()) return false;  // still running in the store: the next start requeues it
     try {
-      if (auto j = store_.job(id); j && j->state == JobState::running)
-        store_.finish_failed(id, std::string("internal error: ") + e.what());
-    } catch (const std::exception& e2) {
-      log_("job " + std::to_string(id) + ": cannot record the failure: " + e2.what());
+      const auto j = store_.job(id);
+      if (!j || j->state != JobState::running) return false;
+      if (cancel) {
+        store_.finish_cancelled(id, "cancelled while running (after: " + reason + ")");
+        log_(name + " cancelled");
+      } else if (retry) {
+        store_.requeue(id, "queued again after a failed write (" + std::to_string(failures) + " of " +
+                               std::to_string(kMaxWriteFailures) + "): " + reason,
+                       std::nullopt);
+        return true;
+      } else {
+        store_.finish_failed(id, failures ? reason + " (" + std::to_string(failures) + " failed writes in a row)" : reason);
+        log_(name + " failed");
+      }
+      return false;
+    } catch (const std::exception& e) {
+      if (!told) log_(name + ": cannot record what became of it yet (" + e.what() + "); trying again until it can");
+      told = true;
     }
   }
 }

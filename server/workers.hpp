@@ -54,7 +54,15 @@ class WorkerPool : public Executor {
 
  private:
   void loop(std::stop_token stop);
-  void run_job(std::int64_t id, std::stop_token stop);
+  // true: the job went back to the queue (after a failed write) and is pushed once done.
+  bool run_job(std::int64_t id, std::stop_token stop);
+  // A run that threw: the job must not stay "running" with no worker. After a failed write
+  // (a full disk, the database locked by another process) it goes back to the queue, to
+  // resume from its checkpoint, up to kMaxWriteFailures times in a row, then fails with the
+  // reason; cancelled when asked meanwhile. Recording that is itself retried until the
+  // database takes it (or the daemon stops: the next start requeues the job). true: requeued.
+  bool settle(std::int64_t id, const std::string& reason, bool write_failed, const std::atomic<bool>& cancel,
+              std::stop_token stop);
   void execute(const JobRecord& job, const std::shared_ptr<std::atomic<bool>>& cancel, std::stop_token stop);
 
   JobStore& store_;
@@ -65,6 +73,10 @@ class WorkerPool : public Executor {
   std::vector<std::jthread> threads_;
   mutable std::mutex mutex_;
   std::map<std::int64_t, std::shared_ptr<std::atomic<bool>>> running_;  // job id -> cancel flag
+  std::map<std::int64_t, int> write_failures_;  // job id -> failed writes in a row
+
+ public:
+  static constexpr int kMaxWriteFailures = 5;
 };
 
 }  // namespace magalign

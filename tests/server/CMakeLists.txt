@@ -28,6 +28,7 @@ if(TARGET magalignd)
     test_daemon_sweeps.cpp
     test_daemon_auth.cpp
     test_daemon_transport.cpp
+    test_daemon_faults.cpp
     test_render_cli_pictures.cpp
     # The colour map alone (plain data, no core headers): picture_pixels.hpp reads the
     # pictures' spheres back through it.
@@ -38,8 +39,9 @@ if(TARGET magalignd)
     MAGALIGND_PATH="$<TARGET_FILE:magalignd>"
     MAGALIGN_CLI_PATH="$<TARGET_FILE:magalign>")
   find_package(PNG REQUIRED)
+  find_package(SQLite3 REQUIRED)  # the fault tests lock the daemon's database from outside
   target_link_libraries(test_daemon PRIVATE PkgConfig::E2E_HTTPLIB nlohmann_json::nlohmann_json PNG::PNG
-                        GTest::gtest_main Threads::Threads)
+                        SQLite::SQLite3 GTest::gtest_main Threads::Threads)
   add_dependencies(test_daemon magalignd magalign)
   gtest_discover_tests(test_daemon DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 120)
 

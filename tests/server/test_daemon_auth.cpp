@@ -292,7 +292,7 @@ TEST_F(DaemonAuth, RateLimitAndSecurityHeaders) {
   int ok = 0;
   Reply limited;
   for (int i = 0; i < 30 && limited.status != 429; ++i) {
-    const Reply r = d.get("/health");
+    const Reply r = d.get("/me");
     if (r.status == 200) ++ok;
     else limited = r;
   }
@@ -301,8 +301,9 @@ TEST_F(DaemonAuth, RateLimitAndSecurityHeaders) {
   EXPECT_GE(std::atoi(limited.header("Retry-After").c_str()), 1) << limited.header("Retry-After");
   EXPECT_GE(ok, 5) << "a burst passes";
   EXPECT_LE(ok, 12) << "about two seconds' worth, then 429";
+  EXPECT_EQ(d.get("/health").status, 200) << "health is never throttled";
   std::this_thread::sleep_for(1100ms);
-  EXPECT_EQ(d.get("/health").status, 200) << "after Retry-After it answers again";
+  EXPECT_EQ(d.get("/me").status, 200) << "after Retry-After it answers again";
 }
 
 TEST_F(DaemonAuth, ABackupTakenWhileJobsRunRestoresToAServedDatabase) {

@@ -337,8 +337,9 @@ TEST_F(DaemonJobs, CancelQueuedAndRunningJobs) {
   const auto q = d.submit(small_spec("queued"));
   ASSERT_EQ(d.job(q).value("state", ""), "queued");
 
-  // queued: cancelled at once. The body of this POST is ignored, whatever it is.
-  const Reply c1 = d.post(id_path(q, "/cancel"), "not json at all", "text/plain");
+  // queued: cancelled at once. The body of this POST is ignored (an HTML form's is refused:
+  // DaemonTransport.CrossSiteFormsAreRefused).
+  const Reply c1 = d.post(id_path(q, "/cancel"), "{\"reason\": \"ignored\"}", "application/json");
   ASSERT_EQ(c1.status, 200) << describe(c1);
   EXPECT_EQ(c1.j.value("state", ""), "cancelled");
   EXPECT_TRUE(c1.j["started_at"].is_null());

@@ -289,7 +289,7 @@ TEST(DaemonTransport, ForeignHostIsRefused) {
 }
 
 // A form on another site cannot cancel a job: a foreign Origin answers 403, a form's
-// content type 415; the dashboard's own Origin passes.
+// content type 400; the dashboard's own Origin passes.
 TEST(DaemonTransport, CrossSiteFormsAreRefused) {
   Daemon d(workers(1));
   d.start();
@@ -300,9 +300,11 @@ TEST(DaemonTransport, CrossSiteFormsAreRefused) {
   auto r = to_reply(c->Post(cancel, httplib::Headers{{"Origin", "http://attacker.example"}}, "", "application/json"));
   EXPECT_TRUE(is_error(r, 403)) << describe(r);
   r = to_reply(c->Post(cancel, "a=1", "application/x-www-form-urlencoded"));
-  EXPECT_TRUE(is_error(r, 415)) << describe(r);
-  r = to_reply(c->Post(cancel, "", "text/plain"));
-  EXPECT_TRUE(is_error(r, 415)) << describe(r);
+  EXPECT_TRUE(is_error(r, 400, "/headers/Content-Type")) << describe(r);
+  r = to_reply(c->Post(cancel, "", "application/x-www-form-urlencoded"));
+  EXPECT_TRUE(is_error(r, 400, "/headers/Content-Type")) << describe(r);
+  r = to_reply(c->Post(cancel, "x=y", "text/plain"));
+  EXPECT_TRUE(is_error(r, 400, "/headers/Content-Type")) << describe(r);
   r = to_reply(c->Post(cancel, httplib::Headers{{"Origin", "null"}}, "", "application/json"));
   EXPECT_TRUE(is_error(r, 403)) << describe(r);
   EXPECT_EQ(d.job(queued).value("state", ""), "queued");
