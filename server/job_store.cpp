@@ -7,6 +7,7 @@
 
 #include <chrono>
 #include <cmath>
+#include <cstring>
 #include <limits>
 
 #include <nlohmann/json.hpp>
@@ -313,7 +314,10 @@ JobStore::JobStore(const std::filesystem::path& path, Open mode) : path_(path) {
     // One daemon per database: two would each take the other's running jobs for crashed
     // ones. The lock goes with the process, also after kill -9.
     lock_fd_ = ::open(path.string().c_str(), O_RDWR | O_CLOEXEC);
-    const bool locked = lock_fd_ >= 0 && ::flock(lock_fd_, LOCK_EX | LOCK_NB) == 0;
+    if (lock_fd_ < 0)  // a read-only file system or no write permission: no other process is to blame
+      throw StoreError(path.string() + ": cannot open the database for writing: " + std::strerror(errno) +
+                       "; magalignd needs a writable --db (and its folder, for the -wal and -shm files)");
+    const bool locked = ::flock(lock_fd_, LOCK_EX | LOCK_NB) == 0;
     if (!locked && mode == Open::exclusive)
       throw StoreError(path.string() + ": the database is in use by another process (another magalignd?); give "
                        "each daemon its own --db");

@@ -1,9 +1,11 @@
 #include "job_store.hpp"
 
 #include <sqlite3.h>
+#include <sys/mount.h>
 #include <unistd.h>
 
 #include <cmath>
+#include <cstring>
 #include <fstream>
 #include <filesystem>
 #include <limits>
@@ -114,6 +116,26 @@ TEST_F(JobStoreTest, ASecondStoreOnTheSameFileIsRefusedUntilTheFirstCloses) {
   }
   first.reset();
   EXPECT_NO_THROW(JobStore{db()});
+}
+
+// A database on a read-only file system (a tmpfs remounted read-only; root only) is
+// refused naming the cause, not blamed on another process.
+TEST_F(JobStoreTest, AReadOnlyFileSystemIsNamedAsSuch) {
+  if (::geteuid() != 0) GTEST_SKIP() << "needs root to mount a tmpfs";
+  const fs::path mnt = dir_ / "ro";
+  fs::create_directories(mnt);
+  if (::mount("tmpfs", mnt.c_str(), "tmpfs", 0, "size=1m") != 0) GTEST_SKIP() << "cannot mount a tmpfs here";
+  { JobStore{mnt / "jobs.db"}; }
+  ASSERT_EQ(::mount(nullptr, mnt.c_str(), nullptr, MS_REMOUNT | MS_RDONLY, nullptr), 0) << std::strerror(errno);
+  try {
+    JobStore store(mnt / "jobs.db");
+    ADD_FAILURE() << "opened a database on a read-only file system";
+  } catch (const StoreError& e) {
+    const std::string what = e.what();
+    EXPECT_EQ(what.find("another process"), std::string::npos) << what;
+    EXPECT_NE(what.find("Read-only file system"), std::string::npos) << what;
+  }
+  ::umount2(mnt.c_str(), MNT_DETACH);
 }
 
 TEST_F(JobStoreTest, NotADatabaseIsAStoreError) {
