@@ -58,7 +58,7 @@ Options (each also a key of the --config file, without the dashes and with _ for
                              with Retry-After (default: half of --http-threads)
   --max-event-streams-per-user N
                              open event streams per user, or per address with auth off
-                             (default 4)
+                             (default 8)
   --trusted-proxy ADDRS      comma-separated addresses of reverse proxies whose
                              X-Forwarded-For names the client (default none: the
                              header is ignored)

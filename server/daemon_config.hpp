@@ -29,7 +29,7 @@ struct DaemonConfig {
   double http_header_timeout_s = 10;  // from a request's first byte to the end of its head
   double http_body_timeout_s = 30;    // from the end of the head to the end of the body
   std::optional<int> max_event_streams;  // all users together; unset: half of http_threads
-  int max_event_streams_per_user = 4;    // per user (auth on) or per address
+  int max_event_streams_per_user = 8;    // per user (auth on) or per address
   std::vector<std::string> trusted_proxies;  // addresses whose X-Forwarded-For is believed
   std::vector<std::string> allowed_hosts;    // names the daemon answers to besides IP literals and localhost
   std::string executor = "local";  // or "slurm"
