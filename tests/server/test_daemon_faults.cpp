@@ -6,6 +6,9 @@
 #include <sqlite3.h>
 #include <sys/mount.h>
 
+#include <map>
+#include <random>
+
 #include "daemon_harness.hpp"
 
 namespace e2e {
@@ -112,6 +115,77 @@ TEST_F(FullDisk, CancelAndDeleteWork) {
   EXPECT_EQ(done.value("state", ""), "cancelled") << done.dump().substr(0, 1500);
   EXPECT_EQ(d_.del("/jobs/" + std::to_string(id)).status, 200);
   EXPECT_EQ(d_.get("/jobs/" + std::to_string(id)).status, 404);
+}
+
+// What a finished job answers, byte for byte: its summary and its series as CSV.
+std::string result_bytes(const Daemon& d, std::int64_t id) {
+  const std::string base = "/jobs/" + std::to_string(id);
+  const Reply summary = d.get(base + "/summary"), series = d.get(base + "/series?format=csv");
+  if (summary.status != 200 || series.status != 200) return "";
+  return summary.body + "\n----\n" + series.body;
+}
+
+// kill -9 at random moments while short jobs are submitted and run (16 jobs and 3 kills
+// here, a fixed seed; MAGALIGN_FAULT_JOBS=50 gives 50 jobs and 8 kills: scripts/fault-bench.sh):
+// afterwards every job that was
+// acknowledged (201) is there and finished (succeeded; a job that failed would have to
+// fail the same again), and every result read once the job had succeeded reads back the
+// same, byte for byte, after the last kill.
+TEST(DaemonFaults, KilledAtRandomMomentsLosesNoAcknowledgedJob) {
+  const int jobs = std::getenv("MAGALIGN_FAULT_JOBS") ? std::atoi(std::getenv("MAGALIGN_FAULT_JOBS")) : 16;
+  const int max_kills = std::max(1, jobs * 8 / 50);
+  Daemon d(workers(2, 0.2));
+  d.start();
+  std::mt19937 rng(15);
+  std::uniform_int_distribution<int> pause_ms(0, 600);
+  std::vector<std::int64_t> acknowledged;
+  std::map<std::int64_t, std::string> read_when_finished;  // "" for a job that failed
+  auto read_finished = [&] {
+    for (const std::int64_t id : acknowledged) {
+      if (read_when_finished.count(id)) continue;
+      const Reply r = d.get("/jobs/" + std::to_string(id));
+      const std::string state = r.status == 200 ? r.j.value("state", "") : "";
+      if (state == "failed") read_when_finished[id] = "";
+      if (state == "succeeded") {
+        const std::string bytes = result_bytes(d, id);
+        if (!bytes.empty()) read_when_finished[id] = bytes;
+      }
+    }
+  };
+  int kills = 0;
+  for (int i = 0; i < jobs; ++i) {
+    const Reply r = d.post_json("/jobs", small_spec("k" + std::to_string(i), 0.05, 100 + i));
+    ASSERT_EQ(r.status, 201) << describe(r);
+    acknowledged.push_back(r.j.value("id", std::int64_t{0}));
+    if (i % 6 == 5 && kills < max_kills) {
+      std::this_thread::sleep_for(std::chrono::milliseconds(pause_ms(rng)));
+      read_finished();
+      d.kill9();
+      ++kills;
+      d.start();
+    }
+  }
+  ASSERT_EQ(kills, max_kills);
+  ASSERT_TRUE(poll_until(
+      [&] {
+        read_finished();
+        return read_when_finished.size() == acknowledged.size();
+      },
+      120s, 200ms))
+      << read_when_finished.size() << " of " << acknowledged.size() << " acknowledged jobs finished";
+  d.kill9();
+  d.start();
+  const Reply list = d.get("/jobs?limit=1000");
+  EXPECT_EQ(list.j.value("total", -1), static_cast<int>(acknowledged.size()));
+  int succeeded = 0;
+  for (const auto& [id, bytes] : read_when_finished) {
+    EXPECT_EQ(d.job(id).value("state", ""), bytes.empty() ? "failed" : "succeeded") << "job " << id;
+    if (bytes.empty()) continue;
+    ++succeeded;
+    const std::string again = result_bytes(d, id);
+    EXPECT_EQ(again, bytes) << "job " << id << " reads back differently: " << first_difference(bytes, again);
+  }
+  EXPECT_EQ(succeeded, jobs);
 }
 
 }  // namespace
