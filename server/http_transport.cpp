@@ -236,6 +236,7 @@ constexpr std::chrono::milliseconds kWriteTimeout{5000};
 
 HttpServer::HttpServer(TransportOptions options) : options_(options) {
   pool_ = std::make_unique<httplib::ThreadPool>(static_cast<std::size_t>(std::max(1, options_.threads)));
+  own_pool_ = std::make_unique<httplib::ThreadPool>(1);
   new_task_queue = [] { return new InlineQueue; };
   // As httplib announces them in Keep-Alive.
   keep_alive_timeout_sec_ = std::max<time_t>(1, options_.keep_alive.count() / 1000);
@@ -252,6 +253,7 @@ HttpServer::~HttpServer() {
   wake();
   poller_.join();
   pool_->shutdown();  // the answers under way end (event streams end with the hub)
+  own_pool_->shutdown();
   for (auto& c : waiting_) ::close(c->fd);
   for (auto& c : incoming_) ::close(c->fd);
   ::close(wake_fd_[0]);
@@ -311,7 +313,16 @@ void HttpServer::back_to_poll(std::shared_ptr<Connection> conn) {
 }
 
 void HttpServer::dispatch(std::shared_ptr<Connection> conn) {
-  pool_->enqueue([this, conn] { serve(conn); });
+  const std::string& b = conn->buf;
+  const auto method_end = b.find(' ');
+  const auto target_end = method_end == std::string::npos ? method_end : b.find(' ', method_end + 1);
+  bool own = false;
+  if (target_end != std::string::npos && (b.compare(0, method_end, "GET") == 0 || b.compare(0, method_end, "HEAD") == 0)) {
+    const std::string target = b.substr(method_end + 1, target_end - method_end - 1);
+    own = std::find(options_.own_thread_paths.begin(), options_.own_thread_paths.end(), target) !=
+          options_.own_thread_paths.end();
+  }
+  (own ? own_pool_ : pool_)->enqueue([this, conn] { serve(conn); });
 }
 
 void HttpServer::poll_loop() {
@@ -401,8 +412,11 @@ void HttpServer::poll_loop() {
   }
 }
 
+// Answers the request at the start of conn's buffer; then a pipelined one that is complete
+// goes through dispatch() again (it may belong on the other pool), a partial one back to
+// the poll thread.
 void HttpServer::serve(const std::shared_ptr<Connection>& conn) {
-  for (;;) {
+  for (bool first = true;; first = false) {
     conn->scanned = 0;
     conn->length = 0;
     const Framing f = frame(conn->buf, options_, conn->scanned);
@@ -427,6 +441,7 @@ void HttpServer::serve(const std::shared_ptr<Connection>& conn) {
       }
       return back_to_poll(conn);
     }
+    if (!first) return dispatch(conn);
     const std::string request = conn->buf.substr(0, f.length);
     conn->buf.erase(0, f.length);
     RequestStream strm(conn->fd, request, kWriteTimeout);

@@ -32,6 +32,9 @@ struct TransportOptions {
   std::size_t max_body_bytes = 1 << 20;
   std::size_t max_connections = 1024;  // open at once; more are answered 503 and closed
   std::size_t max_requests_per_connection = 1000;
+  // Requests for these paths (GET or HEAD, no query) have a thread of their own, so that a
+  // monitor's health check is answered at once however busy the other threads are.
+  std::vector<std::string> own_thread_paths = {"/api/v1/health"};
 };
 
 class HttpServer : public httplib::Server {
@@ -56,7 +59,7 @@ class HttpServer : public httplib::Server {
   void close_connection(const std::shared_ptr<Connection>& conn);
 
   TransportOptions options_;
-  std::unique_ptr<httplib::ThreadPool> pool_;
+  std::unique_ptr<httplib::ThreadPool> pool_, own_pool_;
   int wake_fd_[2] = {-1, -1};
   mutable std::mutex mutex_;
   std::vector<std::shared_ptr<Connection>> waiting_, incoming_;
