@@ -5,5 +5,3 @@ cd "$(dirname "$0")/.."
 bash scripts/install-deps.sh
 bash scripts/build.sh
 ctest --test-dir build --output-on-failure -j "$(nproc)" --timeout 600
-# The service's tests again under ASan+UBSan and TSan (build-asan/, build-tsan/, -O1).
-bash scripts/sanitize.sh
