@@ -1,14 +1,14 @@
 // The dashboard against a magalignd with auth on (real tokens from `magalignd user add`):
 // the login page at the first 401, a wrong token refused, each user seeing their own jobs
-// only, another user's job answered 403, the job page live through the event stream and the
-// snapshot pictures fetched with the token, all under the daemon's Content-Security-Policy.
+// only, another user's job answered 404 like one that does not exist, the job page live
+// through the event stream and the snapshot pictures fetched with the token, all under the daemon's Content-Security-Policy.
 import assert from 'node:assert/strict';
 import { test } from 'node:test';
 import { SMALL, dashboard, screenshot } from './harness.mjs';
 
 const t = dashboard(['--auth', 'on']);
 
-test('signing in with a real token; own jobs only; 403 for another user\'s job', async () => {
+test('signing in with a real token; own jobs only; 404 for another user\'s job', async () => {
   const alice = t.d.addUser('alice');
   const bob = t.d.addUser('bob');
   const mine = await t.d.submit({ ...SMALL, set: { ...SMALL.set, name: 'alice-job' } }, alice);
@@ -33,6 +33,6 @@ test('signing in with a real token; own jobs only; 403 for another user\'s job',
   await screenshot(t.page, 'auth-own-job');
 
   await t.page.goto(`${t.d.url}/#/jobs/${theirs.id}`);
-  await t.page.getByText('belongs to another user').waitFor();
+  await t.page.getByText(`no job ${theirs.id}`).waitFor();
   assert.deepEqual(t.page.errors, [], 'no script errors, no Content-Security-Policy refusals');
 });
