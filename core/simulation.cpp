@@ -11,6 +11,7 @@
 #include "model.hpp"
 #include "observables.hpp"
 #include "serialize.hpp"
+#include "step_count.hpp"
 
 namespace magalign {
 namespace {
@@ -43,9 +44,13 @@ State place_bodies(const Model& m) {
   const Vec3 lo(r + gap, r + gap, r + gap);
   const Vec3 hi(m.side - r - gap, m.side - r - gap, m.initial_height - r - gap);
   Uniform u(m.seed, 1), turn(m.seed, 3);
-  // Hash grid of cells min_dist wide.
+  // Hash grid of cells at least min_dist wide; as the neighbour grid's, widened so that a
+  // tall sparse start box has at most about two cells per sphere (same placement, a wider
+  // search), not one per min_dist^3 of its volume.
+  const double max_cells = std::max(2.0 * n * per, 27.0);
+  const double cell_size = std::max(min_dist, std::cbrt((hi - lo).prod() / max_cells));
   int dims[3];
-  for (int a = 0; a < 3; ++a) dims[a] = std::max(1, static_cast<int>((hi[a] - lo[a]) / min_dist));
+  for (int a = 0; a < 3; ++a) dims[a] = static_cast<int>(std::clamp(std::floor((hi[a] - lo[a]) / cell_size), 1.0, max_cells));
   std::vector<std::vector<int>> cells(static_cast<size_t>(dims[0]) * dims[1] * dims[2]);
   auto cell = [&](const Vec3& p, int a) {
     return std::clamp(static_cast<int>((p[a] - lo[a]) / (hi[a] - lo[a]) * dims[a]), 0, dims[a] - 1);
@@ -214,15 +219,31 @@ struct Simulation::Impl {
     summary.dt_alignment_s = model.dt_alignment;
     summary.contact_time_alignment_s = model.contact_time_alignment;
     summary.normal_damping_ratio = model.normal_damping_ratio;
-    alignment_steps = cycle_steps(model.duration);
+    // A run whose step count cannot be held fails here, loudly: clamped, it would end early
+    // (or after one step) and report the truncated run as done.
+    const double steps = cycle_steps_in(model.duration, model.dt_alignment, model.dipole_every);
+    if (!(steps <= kMaxStageSteps))
+      throw std::invalid_argument(too_many_steps("alignment.dt_s", model.dt_alignment, "alignment.duration_us",
+                                                 model.duration, steps));
+    const double packing_steps = steps_in(model.packing_time_estimate, model.dt_packing);
+    if (model.dt_packing_fixed && !(packing_steps <= kMaxStageSteps))
+      throw std::invalid_argument(too_many_steps("packing.dt_s", model.dt_packing, "the stage 1 estimate",
+                                                 model.packing_time_estimate, packing_steps));
+    alignment_steps = static_cast<long>(steps);
+  }
+
+  static std::string too_many_steps(const char* dt_key, double dt, const char* what, double interval, double steps) {
+    std::ostringstream os;
+    os << dt_key << " = " << dt << " s cannot resolve the run: " << what << " (" << interval * 1e6 << " us) would take "
+       << steps << " steps, more than " << kMaxStageSteps << " can be counted";
+    return os.str();
   }
 
   // Stage 2 counts its steps in whole cycles of dipole_every steps (the dipole forces kick at
   // a cycle's ends), so that samples, frames, checkpoints and the end fall between cycles.
+  // An interval beyond kMaxStageSteps is beyond the run: it never comes.
   long cycle_steps(double interval) const {
-    const double k = std::max(1, model.dipole_every);
-    const double cycles = std::clamp(std::round(interval / (k * model.dt_alignment)), 1.0, 1e15);
-    return static_cast<long>(k * cycles);
+    return clamped_steps(cycle_steps_in(interval, model.dt_alignment, model.dipole_every));
   }
 
   int threads = 1;
@@ -543,6 +564,13 @@ RunResult Simulation::run(const Hooks& hooks) {
       return fail(os.str(), failed_step);
     }
     const long step = e.state().step;
+    if (packing && !(e.state().time + dt > e.state().time)) {
+      close_stage_clock();
+      std::ostringstream os;
+      os << "the step " << dt << " s no longer advances the clock at t = " << e.state().time << " s (packing step " << step
+         << "); the run cannot go on";
+      return fail(os.str(), step);
+    }
     if (packing && e.state().lid_z <= I.model.final_height) I.hold_time += dt;
     if (!packing && I.frame_step(step)) I.frame_due = true;
     if (packing ? e.state().time >= I.next_sample_t : step % I.sample_steps == 0) {

@@ -7,6 +7,7 @@ add_library(magalign_service STATIC
   presets.cpp
   result_files.cpp
   job_submission.cpp
+  job_cost.cpp
   sweep.cpp
   frame_file.cpp
   run_driver.cpp

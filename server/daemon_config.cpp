@@ -49,6 +49,16 @@ Options (each also a key of the --config file, without the dashes and with _ for
                              0 with auth off)
   --http-threads N           threads answering HTTP; an open event stream holds one
                              (default 32)
+  --max-spheres N            a job's largest estimated cost (docs/deploy.md, "Limits"),
+  --max-steps N              each refused with 400 naming it: spheres (bodies x spheres
+  --max-pairs N              per body; default 300000), time steps of both stages from
+  --max-frames N             the resolved dt (1e9), neighbour-list pairs (5e7), stage 2
+  --max-samples N            frames (2000), series rows (2e6), grid cells (2e7), MB of
+  --max-grid-cells N         memory while it runs (4000) and MB kept in the store (2000)
+  --max-memory-mb MB
+  --max-stored-mb MB
+  --max-crash-retries N      unclean restarts a running job is queued again after; at the
+                             next it fails with the reason (default 3)
   --max-time-limit-min N     largest resources.time_limit_min a job may ask for (default
                              10080, a week)
   --max-cpus N               largest resources.cpus a job may ask for (default 64)
@@ -152,6 +162,13 @@ Option int_option(const char* flag, const char* key, Part DaemonConfig::*part, i
           }};
 }
 
+// A limit of a job's estimated cost: a positive number (1e6 is fine).
+Option cost_option(const char* flag, const char* key, double ApiLimits::*field) {
+  return {flag, key, [=](DaemonConfig& c, const std::string& f, const std::string& v) {
+            c.limits.*field = parse_positive(f, v);
+          }};
+}
+
 // A text option of the Slurm executor.
 template <class T>
 Option text_option(const char* flag, const char* key, T SlurmOptions::*field) {
@@ -198,6 +215,18 @@ const std::vector<Option>& options() {
       int_option("--max-time-limit-min", "max_time_limit_min", &DaemonConfig::limits, &ApiLimits::max_time_limit_min,
                  kMinutesPerYear),
       int_option("--max-cpus", "max_cpus", &DaemonConfig::limits, &ApiLimits::max_cpus, kMaxCpus),
+      cost_option("--max-spheres", "max_spheres", &ApiLimits::max_spheres),
+      cost_option("--max-steps", "max_steps", &ApiLimits::max_steps),
+      cost_option("--max-pairs", "max_pairs", &ApiLimits::max_pairs),
+      cost_option("--max-frames", "max_frames", &ApiLimits::max_frames),
+      cost_option("--max-samples", "max_samples", &ApiLimits::max_samples),
+      cost_option("--max-grid-cells", "max_grid_cells", &ApiLimits::max_grid_cells),
+      cost_option("--max-memory-mb", "max_memory_mb", &ApiLimits::max_memory_mb),
+      cost_option("--max-stored-mb", "max_stored_mb", &ApiLimits::max_stored_mb),
+      {"--max-crash-retries", "max_crash_retries",
+       [](DaemonConfig& c, const std::string& f, const std::string& v) {
+         c.max_crash_retries = int(parse_long(f, v, 0, 100));
+       }},
       {"--executor", "executor",
        [](DaemonConfig& c, const std::string& f, const std::string& v) {
          if (v != "local" && v != "slurm") throw ConfigError(f + " needs local or slurm, got \"" + v + "\"");

@@ -26,6 +26,9 @@ struct DaemonConfig {
   std::optional<bool> auth;  // unset: on unless host is a loopback address
   std::optional<long> rate_limit;  // requests per second per client, 0: none; unset: 100 with auth on, else 0
   int http_threads = 32;
+  // Unclean restarts (kill -9, a crash, power loss) a job may be running at and still be
+  // queued again; at the next it fails with the reason (docs/deploy.md).
+  int max_crash_retries = 3;
   std::string executor = "local";  // or "slurm"
   SlurmOptions slurm;              // with executor "slurm"
   bool help = false, version = false;

@@ -57,24 +57,47 @@ void send_json(Response& res, int status, const json& body, int indent = -1) {
 
 // No spec nests deeper than 4 levels; far deeper bodies would only cost stack.
 constexpr int kMaxJsonDepth = 32;
+// GET /jobs/{id}/series: rows of one JSON answer by default and at most (a row is about
+// 350 bytes of JSON).
+constexpr long kSeriesPage = 10000, kMaxSeriesPage = 100000;
 
 // json::parse with a nesting limit: too deep answers 400 naming the top-level key under
 // which it happened, before the deep value is ever built.
+// A number too large for a double (1e999) answers 400 at its path: the parser's events
+// keep the place of the value being read (the key in each object, the index in each array).
 json parse_body(const std::string& text) {
-  std::string top_key;
+  struct Level {
+    bool array;
+    std::string key;  // objects: the key being read
+    long index = 0;   // arrays: the element being read
+  };
+  std::vector<Level> at;
+  auto path = [&]() {
+    std::string p;
+    for (const Level& l : at) p += "/" + (l.array ? std::to_string(l.index) : pointer_token(l.key));
+    return p;
+  };
   auto guard = [&](int depth, json::parse_event_t event, json& parsed) {
-    if (event == json::parse_event_t::key && depth == 1 && parsed.is_string()) top_key = parsed.get<std::string>();
-    if ((event == json::parse_event_t::object_start || event == json::parse_event_t::array_start) &&
-        depth > kMaxJsonDepth) {
-      const std::string path = top_key.empty() ? "" : "/" + pointer_token(top_key);
+    using E = json::parse_event_t;
+    if ((event == E::object_start || event == E::array_start) && depth > kMaxJsonDepth) {
+      const std::string top = at.empty() || at.front().array ? "" : "/" + pointer_token(at.front().key);
       const std::string msg = "nested deeper than " + std::to_string(kMaxJsonDepth) + " levels";
       throw ApiError(400, "the body is " + msg + "; a spec needs at most 4",
-                     json::array({{{"path", path}, {"message", msg}}}));
+                     json::array({{{"path", top}, {"message", msg}}}));
     }
+    if (event == E::object_start || event == E::array_start) at.push_back({event == E::array_start, "", 0});
+    if (event == E::key && !at.empty() && parsed.is_string()) at.back().key = parsed.get<std::string>();
+    if (event == E::object_end || event == E::array_end) at.pop_back();
+    if ((event == E::value || event == E::object_end || event == E::array_end) && !at.empty() && at.back().array)
+      ++at.back().index;
     return true;
   };
   try {
     return json::parse(text, guard);
+  } catch (const json::out_of_range& e) {  // 406: a number that does not fit
+    const std::string msg = "the number is too large for a double (at most about 1.8e308)";
+    throw ApiError(400, "the body has a number too large: " + (at.empty() ? std::string("the body") : path()),
+                   json::array({{{"path", path()}, {"message", msg}}}));
   } catch (const json::parse_error& e) {
     std::string what = e.what();
     if (auto close = what.find("] "); !what.empty() && what[0] == '[' && close != std::string::npos)
@@ -354,7 +377,7 @@ struct HttpApi::Impl {
     }
     const long limit = query_int(req, "limit", 50, 1, 1000);
     const long offset = query_int(req, "offset", 0, 0, 1L << 40);
-    const auto page = api.store_.list_jobs(state, static_cast<int>(limit), static_cast<int>(offset),
+    const auto page = api.store_.list_jobs(state, static_cast<int>(limit), offset,
                                            caller.admin ? std::nullopt : caller.name);
     json jobs = json::array();
     for (const auto& j : page.jobs) jobs.push_back(job_to_json(j));
@@ -419,18 +442,30 @@ struct HttpApi::Impl {
     const std::string stage_text = query_choice(req, "stage", "alignment", {"alignment", "packing"});
     const std::string format = query_choice(req, "format", "json", {"json", "csv"});
     const long offset = query_int(req, "offset", 0, 0, 1L << 40);
+    // JSON in pages of at most kMaxSeriesPage rows (next_offset: where the next starts); the
+    // CSV file whole, streamed a page at a time: neither holds a long series in memory.
+    const long limit = query_int(req, "limit", kSeriesPage, 1, kMaxSeriesPage);
     must_find(api, caller, id);
     const Stage stage = stage_text == "packing" ? Stage::packing : Stage::alignment;
-    const std::vector<Sample> rows = api.store_.series(id, stage, offset);
     if (format == "csv") {
-      std::ostringstream os;
-      write_series_csv(os, rows);
       res.status = 200;
       res.set_header("Content-Disposition", "inline; filename=\"job-" + std::to_string(id) + "-" +
                                                 (stage == Stage::packing ? "packing_series" : "series") + ".csv\"");
-      res.set_content(os.str(), "text/csv");
+      auto next = std::make_shared<std::int64_t>(offset);
+      auto header = std::make_shared<bool>(true);
+      res.set_chunked_content_provider("text/csv", [&api, id, stage, next, header](std::size_t, httplib::DataSink& sink) {
+        std::string text;
+        if (*header) text = series_csv_header() + "\n", *header = false;
+        const std::vector<Sample> rows = api.store_.series(id, stage, *next, kSeriesPage);
+        for (const Sample& s : rows) append_series_csv_row(text, s);
+        *next += static_cast<std::int64_t>(rows.size());
+        if (!text.empty() && !sink.write(text.data(), text.size())) return false;
+        if (rows.size() < static_cast<std::size_t>(kSeriesPage)) sink.done();
+        return true;
+      });
       return;
     }
+    const std::vector<Sample> rows = api.store_.series(id, stage, offset, limit);
     const long total = api.store_.series_count(id, stage);
     // Written by hand: a long series as a json tree costs far more than the text.
     std::string out = "{\"job_id\":" + std::to_string(id) + ",\"stage\":\"" + stage_text + "\",\"columns\":[\"t_s\",\"step\"";
@@ -448,7 +483,10 @@ struct HttpApi::Impl {
       }
       out += ']';
     }
-    out += "],\"offset\":" + std::to_string(offset) + ",\"total\":" + std::to_string(total) + "}\n";
+    const long end = offset + static_cast<long>(rows.size());
+    out += "],\"offset\":" + std::to_string(offset) + ",\"limit\":" + std::to_string(limit) +
+           ",\"next_offset\":" + (end < total ? std::to_string(end) : std::string("null")) +
+           ",\"total\":" + std::to_string(total) + "}\n";
     res.status = 200;
     res.set_content(out, "application/json");
   }
@@ -525,7 +563,7 @@ struct HttpApi::Impl {
     const long limit = query_int(req, "limit", 20, 1, 200);
     const long offset = query_int(req, "offset", 0, 0, 1L << 40);
     json sweeps = json::array();
-    for (const auto& s : api.store_.list_sweeps(static_cast<int>(limit), static_cast<int>(offset),
+    for (const auto& s : api.store_.list_sweeps(static_cast<int>(limit), offset,
                                                 caller.admin ? std::nullopt : caller.name))
       sweeps.push_back(sweep_to_json(s));
     send_json(res, 200, {{"sweeps", sweeps}, {"limit", limit}, {"offset", offset}});

@@ -167,7 +167,7 @@ std::string series_insert_sql() {
 std::string series_select_sql() {
   std::string cols = "t_s, step";
   for (const auto& c : kSeriesValueColumns) cols += std::string(", ") + c.name;
-  return "SELECT " + cols + " FROM series WHERE job_id = ? AND stage = ? AND idx >= ? ORDER BY idx";
+  return "SELECT " + cols + " FROM series WHERE job_id = ? AND stage = ? AND idx >= ? ORDER BY idx LIMIT ?";
 }
 
 }  // namespace
@@ -533,13 +533,14 @@ std::optional<SweepRecord> JobStore::sweep(std::int64_t id) {
   return std::move(list.front());
 }
 
-std::vector<SweepRecord> JobStore::list_sweeps(int limit, int offset, const std::optional<std::string>& owner) {
+std::vector<SweepRecord> JobStore::list_sweeps(int limit, std::int64_t offset, const std::optional<std::string>& owner) {
   std::lock_guard lock(mutex_);
   return read_sweeps_locked(std::nullopt, owner, limit, offset);
 }
 
 std::vector<SweepRecord> JobStore::read_sweeps_locked(std::optional<std::int64_t> id,
-                                                      const std::optional<std::string>& owner, int limit, int offset) {
+                                                      const std::optional<std::string>& owner, int limit,
+                                                      std::int64_t offset) {
   Statement q(db_, "SELECT id, name, definition_json, packings, created_ms, owner FROM sweeps "
                    "WHERE (?1 IS NULL OR id = ?1) AND (?2 IS NULL OR owner = ?2) ORDER BY id DESC LIMIT ?3 OFFSET ?4");
   q.bind(1, id).bind(2, owner).bind(3, limit).bind(4, offset);
@@ -599,7 +600,7 @@ std::optional<JobRecord> JobStore::job(std::int64_t id) {
   return read_job_locked(id, true);
 }
 
-JobStore::JobPage JobStore::list_jobs(std::optional<JobState> state, int limit, int offset,
+JobStore::JobPage JobStore::list_jobs(std::optional<JobState> state, int limit, std::int64_t offset,
                                       const std::optional<std::string>& owner) {
   std::lock_guard lock(mutex_);
   JobPage page;
@@ -708,10 +709,10 @@ void JobStore::replace_series(std::int64_t id, const std::vector<Sample>& packin
   txn.commit();
 }
 
-std::vector<Sample> JobStore::series(std::int64_t id, Stage stage, long offset) {
+std::vector<Sample> JobStore::series(std::int64_t id, Stage stage, std::int64_t offset, std::int64_t limit) {
   std::lock_guard lock(mutex_);
   Statement q(db_, series_select_sql());
-  q.bind(1, id).bind(2, static_cast<int>(stage)).bind(3, offset);
+  q.bind(1, id).bind(2, static_cast<int>(stage)).bind(3, offset).bind(4, limit > 0 ? limit : std::int64_t{-1});
   std::vector<Sample> out;
   while (q.step()) {
     Sample s;
@@ -965,22 +966,44 @@ JobStore::DeleteResult JobStore::delete_job(std::int64_t id) {
   return DeleteResult::deleted;
 }
 
-std::vector<std::int64_t> JobStore::recover_running(const std::string& note) {
-  std::vector<std::int64_t> ids;
-  std::vector<Transition> ts;
+JobStore::Recovery JobStore::recover_running(const std::string& note, int max_crash_retries) {
+  Recovery out;
+  std::vector<std::pair<std::int64_t, Transition>> ts;
   {
     std::lock_guard lock(mutex_);
     Transaction txn(*this);
+    std::vector<std::int64_t> ids;
     Statement q(db_, "SELECT id FROM jobs WHERE state = 'running' ORDER BY id");
     while (q.step()) ids.push_back(q.int64(0));
     for (auto id : ids) {
-      ts.push_back(transition_locked(id, JobState::queued, note));
-      Statement(db_, "UPDATE jobs SET state = 'queued' WHERE id = ?").bind(1, id).run();
+      Statement c(db_, "SELECT COUNT(*) FROM transitions WHERE job_id = ? AND state = 'queued' AND note = ?");
+      c.bind(1, id).bind(2, note);
+      c.step();
+      const std::int64_t before = c.int64(0);
+      if (before < max_crash_retries) {
+        ts.emplace_back(id, transition_locked(id, JobState::queued, note));
+        Statement(db_, "UPDATE jobs SET state = 'queued' WHERE id = ?").bind(1, id).run();
+        out.requeued.push_back(id);
+        continue;
+      }
+      const std::string why = "the daemon stopped uncleanly " + std::to_string(before + 1) +
+                              " times while this job was running (kill -9, a crash or a power loss); not queued "
+                              "again after max_crash_retries = " + std::to_string(max_crash_retries) +
+                              ", as the job itself may bring the daemon down";
+      Transition t = transition_locked(id, JobState::failed, why);
+      Statement(db_, "UPDATE jobs SET state = 'failed', finished_ms = ?, error = ? WHERE id = ?")
+          .bind(1, t.at_ms)
+          .bind(2, why)
+          .bind(3, id)
+          .run();
+      Statement(db_, "DELETE FROM checkpoints WHERE job_id = ?").bind(1, id).run();
+      ts.emplace_back(id, t);
+      out.failed.push_back(id);
     }
     txn.commit();
   }
-  for (std::size_t i = 0; i < ids.size(); ++i) notify(ids[i], ts[i]);
-  return ids;
+  for (const auto& [id, t] : ts) notify(id, t);
+  return out;
 }
 
 void JobStore::save_slurm_job(const SlurmJobRecord& r) {

@@ -200,7 +200,7 @@ class JobStore {
                             const std::optional<std::string>& owner = std::nullopt, std::size_t max_owner_active = 0);
   std::optional<SweepRecord> sweep(std::int64_t id);
   // Newest first; owner set: only that user's sweeps.
-  std::vector<SweepRecord> list_sweeps(int limit, int offset, const std::optional<std::string>& owner = std::nullopt);
+  std::vector<SweepRecord> list_sweeps(int limit, std::int64_t offset, const std::optional<std::string>& owner = std::nullopt);
   // Queued jobs that start from source's packing, to be queued once it is stored.
   std::vector<QueuedJob> followers_ready(std::int64_t source);
   // Queued jobs waiting for the packing of a job (source; none: any job) that ended without
@@ -214,7 +214,7 @@ class JobStore {
     std::int64_t total = 0;       // all jobs matching the filter
   };
   // owner set: only that user's jobs.
-  JobPage list_jobs(std::optional<JobState> state, int limit, int offset,
+  JobPage list_jobs(std::optional<JobState> state, int limit, std::int64_t offset,
                     const std::optional<std::string>& owner = std::nullopt);
   std::map<JobState, std::int64_t> count_by_state();
   // Queued jobs ready to run, highest priority first, then oldest first; not those
@@ -229,7 +229,8 @@ class JobStore {
   void append_series(std::int64_t id, const std::vector<SeriesRow>& rows);
   // The job's whole series, both stages, becomes exactly these samples.
   void replace_series(std::int64_t id, const std::vector<Sample>& packing, const std::vector<Sample>& alignment);
-  std::vector<Sample> series(std::int64_t id, Stage stage, long offset = 0);
+  // From row offset on, at most limit rows (0: all).
+  std::vector<Sample> series(std::int64_t id, Stage stage, std::int64_t offset = 0, std::int64_t limit = 0);
   long series_count(std::int64_t id, Stage stage);
 
   // A fresh start: drops the job's series, packing, checkpoint and frames, resets its stage,
@@ -280,8 +281,13 @@ class JobStore {
   std::vector<SlurmJobRecord> slurm_jobs();  // by job id
   void forget_slurm_job(std::int64_t job);
 
-  // At start: jobs left running by a crash go back to the queue. Returns their ids.
-  std::vector<std::int64_t> recover_running(const std::string& note);
+  // At start: jobs left running by a crash go back to the queue with note, unless they
+  // have been recovered so (a transition with note) max_crash_retries times already: those
+  // fail with the reason, as the job may be what brings the daemon down.
+  struct Recovery {
+    std::vector<std::int64_t> requeued, failed;
+  };
+  Recovery recover_running(const std::string& note, int max_crash_retries);
 
   // Users. add_user throws StoreError when the name is taken; the others return false
   // for an unknown name. update_user writes admin and quota; set_token gives the user a
@@ -312,7 +318,7 @@ class JobStore {
                                                         int priority, const std::optional<std::string>& owner,
                                                         const JobResources& resources);
   std::vector<SweepRecord> read_sweeps_locked(std::optional<std::int64_t> id, const std::optional<std::string>& owner,
-                                              int limit, int offset);
+                                              int limit, std::int64_t offset);
   std::vector<UserRecord> read_users_locked(const std::string& where, const std::string& arg);
   std::optional<JobState> state_locked(std::int64_t id);
   Transition transition_locked(std::int64_t id, JobState to, const std::string& note);

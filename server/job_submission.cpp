@@ -2,7 +2,10 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
+#include <map>
 
+#include "job_cost.hpp"
 #include "json_path.hpp"
 #include "presets.hpp"
 #include "spec_json.hpp"
@@ -26,6 +29,7 @@ json RequestError::body() const {
     b["limit"] = *limit;
     b["limit_value"] = limit_value;
   }
+  if (!cost.is_null()) b["cost"] = cost;
   return b;
 }
 
@@ -117,24 +121,56 @@ json preset_spec_json(const json& body, std::vector<SpecIssue>& issues) {
   return spec;
 }
 
-// The "set" key that put an unknown key into the spec (a typo in it), if any: such a
-// problem is reported at /set/KEY, where the user wrote it. A bad value stays at its
-// path in the resolved spec.
-std::optional<std::string> set_key_behind(const json& body, const SpecIssue& issue) {
+// The "set" keys by the pointers they write and every pointer above them (the first key
+// in order wins), built once per body: an unknown key in the spec (a typo in "set") is
+// reported at /set/KEY, where the user wrote it. A bad value stays at its path in the
+// resolved spec.
+std::map<std::string, std::string> set_keys_by_pointer(const json& body) {
+  std::map<std::string, std::string> out;
   auto set = body.find("set");
-  if (!body.contains("preset") || set == body.end() || !set->is_object()) return std::nullopt;
-  if (issue.message.rfind("unknown key", 0) != 0) return std::nullopt;
+  if (!body.contains("preset") || set == body.end() || !set->is_object()) return out;
   for (const auto& [key, value] : set->items()) {
     std::string pointer;
-    for (const auto& k : split_dotted(key)) {
-      pointer += "/" + pointer_token(k);
-      if (pointer == issue.path) return key;
-    }
+    for (const auto& k : split_dotted(key)) out.emplace(pointer += "/" + pointer_token(k), key);
   }
-  return std::nullopt;
+  return out;
+}
+
+std::size_t count_keys(const json& j, std::size_t so_far) {
+  if (j.is_object()) so_far += j.size();
+  if (j.is_structured())
+    for (const auto& v : j) {
+      if (so_far > kMaxBodyKeys) break;
+      so_far = count_keys(v, so_far);
+    }
+  return so_far;
+}
+
+// A figure of the estimate over its limit: the limit's name, its value, the figure, what
+// the message calls it, and the spec key that most changes it.
+struct Over {
+  const char* limit;
+  double max, value;
+  const char* what;
+  std::string path;
+};
+
+std::string figure(double x) {
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%.4g", x);
+  return buf;
 }
 
 }  // namespace
+
+void check_body_keys(const json& body) {
+  const std::size_t n = count_keys(body, 0);
+  if (n <= kMaxBodyKeys) return;
+  const std::string msg = "the body has more than " + std::to_string(kMaxBodyKeys) +
+                          " object keys (a full spec has about 60); send fewer";
+  throw RequestError("over a limit: " + msg, json::array({{{"path", ""}, {"message", msg}}}))
+      .with_limit("max_body_keys", kMaxBodyKeys);
+}
 
 void check_limits(const Spec& spec, const ApiLimits& limits, ShapeVolumes* volumes) {
   if (spec.particles.count > limits.max_particles) {
@@ -155,12 +191,55 @@ void check_limits(const Spec& spec, const ApiLimits& limits, ShapeVolumes* volum
                    json::array({{{"path", "/alignment/duration_us"}, {"message", msg}}}))
         .with_limit("max_simulated_us", limits.max_simulated_us);
   }
+
+  const JobCost c = estimate_cost(spec, volumes);
+  const bool clumps = spec.particles.shape != "sphere";
+  const bool fixed_packing_dt = spec.packing.dt_s.has_value(), fixed_alignment_dt = spec.alignment.dt_s.has_value();
+  const std::string step_path = c.steps_packing >= c.steps_alignment
+                                    ? (fixed_packing_dt ? "/packing/dt_s" : "/particles/count")
+                                    : (fixed_alignment_dt ? "/alignment/dt_s" : "/alignment/duration_us");
+  // The lists index their entries with int: beyond that no max_pairs lets a job in.
+  const double max_pairs = std::min(limits.max_pairs, kMaxListEntries);
+  const bool all_pairs = !spec.alignment.dipole_cutoff_d;
+  const Over figures[] = {
+      {"max_spheres", limits.max_spheres, c.spheres, "spheres (bodies x spheres per body)",
+       spec.particles.shape == "rod" ? "/particles/rod_spheres" : clumps ? "/particles/shape" : "/particles/count"},
+      {"max_steps", limits.max_steps, c.steps, "time steps (both stages, from the resolved dt)", step_path},
+      {"max_pairs", max_pairs, std::max(c.contact_pairs, c.dipole_pairs), "pairs in a neighbour list",
+       c.dipole_pairs > c.contact_pairs && (all_pairs || c.dipole_pairs > max_pairs) ? "/alignment/dipole_cutoff_d"
+                                                                                    : "/particles/count"},
+      {"max_frames", limits.max_frames, c.frames, "stage 2 frames",
+       spec.output.snapshot_every_us ? "/output/snapshot_every_us" : "/output/snapshot_count"},
+      {"max_samples", limits.max_samples, c.samples, "series rows (both stages)", "/output/sample_every_us"},
+      {"max_grid_cells", limits.max_grid_cells, c.grid_cells, "grid cells (placement and neighbour grids)",
+       "/container/initial_height_d"},
+      {"max_memory_mb", limits.max_memory_mb, c.memory_bytes / 1e6, "MB of memory while it runs", "/particles/count"},
+      {"max_stored_mb", limits.max_stored_mb, c.stored_bytes / 1e6, "MB in the store",
+       c.frames * c.spheres * 60 > c.samples * 300 ? (spec.output.snapshot_every_us ? "/output/snapshot_every_us"
+                                                                                      : "/output/snapshot_count")
+                                                   : "/output/sample_every_us"}};
+  json details = json::array();
+  const Over* first = nullptr;
+  for (const Over& o : figures) {
+    if (!(o.value > o.max)) continue;
+    if (!first) first = &o;
+    std::string msg = "the job would need about " + figure(o.value) + " " + o.what + ", over the daemon's limit " +
+                      o.limit + " = " + figure(o.max);
+    if (o.max == kMaxListEntries) msg += " (the most a list can index)";
+    details.push_back({{"path", o.path}, {"message", msg}});
+  }
+  if (!first) return;
+  RequestError e("over a limit: " + details[0]["message"].get<std::string>(), details);
+  e.with_limit(first->limit, first->max);
+  e.cost = cost_to_json(c);
+  throw e;
 }
 
 Submission parse_submission(const json& body, const ApiLimits& limits, ShapeVolumes* volumes) {
   if (!body.is_object())
     throw RequestError(std::string("the body must be a JSON object (a spec, or {\"preset\": NAME}), got ") +
                             body.type_name());
+  check_body_keys(body);
   ShapeVolumes own_volumes;  // parse_spec and check_limits share the clump's volume
   if (!volumes) volumes = &own_volumes;
   std::vector<SpecIssue> issues;
@@ -179,8 +258,10 @@ Submission parse_submission(const json& body, const ApiLimits& limits, ShapeVolu
     try {
       spec = parse_spec(spec_json, volumes);
     } catch (const SpecError& e) {
+      const auto set_keys = set_keys_by_pointer(body);
       for (SpecIssue i : e.issues()) {
-        if (auto key = set_key_behind(body, i)) i.path = "/set/" + pointer_token(*key);
+        if (i.message.rfind("unknown key", 0) == 0)
+          if (auto key = set_keys.find(i.path); key != set_keys.end()) i.path = "/set/" + pointer_token(key->second);
         issues.push_back(i);
       }
     }

@@ -27,6 +27,7 @@ class RequestError : public std::runtime_error {
   nlohmann::json details;
   std::optional<std::string> limit;
   nlohmann::json limit_value;
+  nlohmann::json cost;  // over a cost limit: the job's estimate (job_cost.hpp cost_to_json)
 };
 
 struct ApiLimits {
@@ -37,9 +38,25 @@ struct ApiLimits {
   std::size_t max_jobs = 100;          // queued plus running per user (auth on); a user's quota may override it
   int max_time_limit_min = 7 * 24 * 60;  // largest resources.time_limit_min
   int max_cpus = 64;                     // largest resources.cpus
+  // A job's estimated cost (job_cost.hpp), each per job (docs/deploy.md, "Limits").
+  double max_spheres = 300000;     // bodies x spheres per body
+  double max_steps = 1e9;          // both stages, from the resolved time steps
+  double max_pairs = 5e7;          // entries of the contact or of the dipole list
+  double max_frames = 2000;        // stage 2 frames kept
+  double max_samples = 2e6;        // series rows, both stages
+  double max_grid_cells = 2e7;     // placement and neighbour grids
+  double max_memory_mb = 4000;     // the run in memory
+  double max_stored_mb = 2000;     // what the store keeps of it
 };
 
 inline constexpr int kMaxPriority = 1000;
+// Most object keys in one POST /jobs or /sweeps body, all levels together (a full spec has
+// about 60): a body of many unknown keys costs its checks, not a simulation.
+inline constexpr std::size_t kMaxBodyKeys = 1000;
+// Entries a neighbour list can index (its offsets are int), whatever max_pairs says.
+inline constexpr double kMaxListEntries = 1e9;
+// Throws RequestError (limit max_body_keys) when body has more object keys than kMaxBodyKeys.
+void check_body_keys(const nlohmann::json& body);
 
 struct Submission {
   Spec spec;
@@ -53,7 +70,8 @@ class ShapeVolumes;
 // this call's own).
 Submission parse_submission(const nlohmann::json& body, const ApiLimits& limits, ShapeVolumes* volumes = nullptr);
 
-// Throws RequestError (with the limit named) when the spec is over one of limits.
+// Throws RequestError (with the limit named, and the estimate as "cost") when the spec is
+// over one of limits: max_particles, max_simulated_us and the cost limits.
 void check_limits(const Spec& spec, const ApiLimits& limits, ShapeVolumes* volumes = nullptr);
 
 }  // namespace magalign

@@ -13,6 +13,7 @@
 #include "model.hpp"
 #include "simulation.hpp"
 #include "spec_json.hpp"
+#include "step_count.hpp"
 
 namespace magalign {
 namespace {
@@ -113,13 +114,13 @@ std::string stage1_deck(const Spec& spec, const Model& m) {
      << "# magalign's packing.dt_s \"auto\" adapts dt every 64 steps; here it is fixed.\n"
      << "timestep " << num(dt) << "\n"
      << "compute ke all ke\nvariable rms equal sqrt(2*c_ke/mass(all))\n"
-     << "thermo_style custom step time v_zlid v_rms\nthermo " << std::max(1L, std::lround(m.packing_sample_every / dt))
+     << "thermo_style custom step time v_zlid v_rms\nthermo " << clamped_steps(steps_in(m.packing_sample_every, dt))
      << "\n"
-     << "run " << static_cast<long>(std::ceil(t_lid / dt)) << "\n"
+     << "run " << static_cast<long>(std::clamp(std::ceil(t_lid / dt), 0.0, kMaxStageSteps)) << "\n"
      << "# Settled: rms body speed below packing.settle_rms_speed_m_s (checked every 64 steps), or\n"
      << "# packing.settle_max_us with the lid at h.\n"
      << "fix settle all halt 64 v_rms < " << num(m.settle_rms_speed) << " error continue\n"
-     << "run " << static_cast<long>(std::ceil(m.settle_max_time / dt)) << "\n"
+     << "run " << static_cast<long>(std::clamp(std::ceil(m.settle_max_time / dt), 0.0, kMaxStageSteps)) << "\n"
      << "write_data packed.data\n";
   return os.str();
 }
@@ -131,8 +132,8 @@ std::string stage2_deck(const Spec& spec, const Model& m, bool from_bed, long fr
   const Vec3 e = m.field * c;
   const Vec3 bhat = m.field.norm() > 0 ? Vec3(m.field.normalized()) : Vec3(0, 0, 1);
   const double dt = m.dt_alignment;
-  const long steps = std::max(1L, std::lround(m.duration / dt) - from_step);
-  const long sample = std::max(1L, std::lround(m.sample_every / dt));
+  const long steps = std::max(1L, clamped_steps(steps_in(m.duration, dt)) - from_step);
+  const long sample = clamped_steps(steps_in(m.sample_every, dt));
   // "none": every pair, as a cutoff longer than the container's diagonal.
   const double rc = m.dipole_cutoff ? *m.dipole_cutoff
                                     : 1.01 * std::sqrt(2 * m.side * m.side + m.final_height * m.final_height);
@@ -358,8 +359,10 @@ std::vector<LammpsAtom> read_lammps_data(const std::string& text) {
       std::vector<std::string> w;
       for (std::string t; ls >> t;) w.push_back(t);
       if (w.size() == 2 && w[1] == "atoms") {
-        n_atoms = static_cast<long>(numbers(w[0], 1, 1, "atom count")[0]);
-        if (n_atoms < 1) throw fail("a bed needs at least one atom");
+        const double count = numbers(w[0], 1, 1, "atom count")[0];
+        if (!(count >= 1 && count <= 2e6 && count == std::floor(count)))
+          throw fail("atom count " + num(count) + "; a bed has 1 ... 2000000 atoms");
+        n_atoms = static_cast<long>(count);
       } else if (w.size() == 3 && w[1] == "atom" && w[2] == "types") {
         if (numbers(w[0], 1, 1, "atom types")[0] != 1) throw fail("one atom type expected (all spheres alike)");
       } else if (w.size() == 4 && ((w[2] == "xlo" && w[3] == "xhi") || (w[2] == "ylo" && w[3] == "yhi") ||
@@ -380,8 +383,8 @@ std::vector<LammpsAtom> read_lammps_data(const std::string& text) {
       // id type x y z diameter density q mux muy muz [ix iy iz]
       std::vector<double> v = numbers(s, 11, 14, "atom");
       if (v.size() == 12 || v.size() == 13) throw fail("atom: expected 11 numbers, or 14 with image flags");
-      const long id = std::lround(v[0]);
-      if (id < 1 || id > n_atoms || id != v[0]) throw fail("atom id " + num(v[0]) + " is not in 1 ... " + std::to_string(n_atoms));
+      const long id = v[0] >= 1 && v[0] <= n_atoms ? std::lround(v[0]) : 0;  // in range before the rounding
+      if (id < 1 || id != v[0]) throw fail("atom id " + num(v[0]) + " is not in 1 ... " + std::to_string(n_atoms));
       if (atoms.count(id)) throw fail("atom id " + std::to_string(id) + " twice");
       if (v[1] != 1) throw fail("atom type " + num(v[1]) + "; one atom type expected");
       if (v.size() == 14 && (v[11] != 0 || v[12] != 0 || v[13] != 0))
@@ -395,7 +398,7 @@ std::vector<LammpsAtom> read_lammps_data(const std::string& text) {
       atoms[id] = a;
     } else if (section == "Velocities") {
       std::vector<double> v = numbers(s, 7, 7, "velocity (id vx vy vz wx wy wz)");
-      const long id = std::lround(v[0]);
+      const long id = v[0] >= 1 && v[0] <= n_atoms ? std::lround(v[0]) : 0;
       if (!atoms.count(id)) throw fail("velocity of atom " + num(v[0]) + ", which the Atoms section does not have");
       if (has_velocity[id]) throw fail("velocity of atom " + std::to_string(id) + " twice");
       has_velocity[id] = true;

@@ -59,8 +59,11 @@ int run_daemon(const DaemonConfig& cfg) {
     if (is_finished(t.state))
       for (const QueuedJob& j : store.release_followers(job.id)) queue.push(j.id, j.priority, j.owner);
   });
-  const auto recovered = store.recover_running("recovered after an unclean shutdown");
-  for (auto id : recovered) log_line("job " + std::to_string(id) + " was running when the daemon died; queued again");
+  const auto recovered = store.recover_running("recovered after an unclean shutdown", cfg.max_crash_retries);
+  for (auto id : recovered.requeued) log_line("job " + std::to_string(id) + " was running when the daemon died; queued again");
+  for (auto id : recovered.failed)
+    log_line("job " + std::to_string(id) + " was running when the daemon died, more than max_crash_retries = " +
+             std::to_string(cfg.max_crash_retries) + " times; failed");
   store.release_followers(std::nullopt);
   const auto queued = store.queued_jobs();
   for (const QueuedJob& j : queued) queue.push(j.id, j.priority, j.owner);

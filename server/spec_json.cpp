@@ -365,7 +365,7 @@ void read_packing(Reader& r, const json& j, PackingSpec& s) {
   r.number(j, p, "settle_rms_speed_m_s", s.settle_rms_speed_m_s, non_negative());
   r.number(j, p, "settle_max_us", s.settle_max_us, closed(0, 1e4));
   r.number(j, p, "impact_steps", s.impact_steps, closed(1, 1000));
-  r.number_or_word(j, p, "dt_s", s.dt_s, left_open(0, 1e-6), "auto");
+  r.number_or_word(j, p, "dt_s", s.dt_s, closed(kMinTimeStep_s, 1e-6), "auto");
 }
 
 void read_alignment(Reader& r, const json& j, AlignmentSpec& s) {
@@ -384,7 +384,7 @@ void read_alignment(Reader& r, const json& j, AlignmentSpec& s) {
       r.number(*v, q, "tolerance", s.plateau.tolerance, positive());
     }
   }
-  r.number_or_word(j, p, "dt_s", s.dt_s, left_open(0, 1e-6), "auto");
+  r.number_or_word(j, p, "dt_s", s.dt_s, closed(kMinTimeStep_s, 1e-6), "auto");
   r.number_or_word(j, p, "dipole_cutoff_d", s.dipole_cutoff_d, {1.0, inf, false, true}, "none");
   r.word(j, p, "easy_axes", s.easy_axes, {"random", "packing"});
 }
@@ -501,6 +501,14 @@ void cross_check(Reader& r, const Spec& s, ShapeVolumes* volumes) {
               num(kMaxStartVolumeFraction * 100) + " %); needs at least " + num(std::ceil(need * 10) / 10) +
               " d for container.side_d = " + num(s.container.side_d) + ", got " + num(s.container.initial_height_d));
   }
+  // A stage 2 step longer than the run cannot resolve it: the run would be one cycle of
+  // dipole_every steps, longer than asked, reported as done.
+  if (s.alignment.dt_s && clean({"/alignment/dt_s", "/alignment/duration_us", "/numerics/dipole_every"}) &&
+      *s.alignment.dt_s * s.numerics.dipole_every > s.alignment.duration_us * 1e-6)
+    r.add("/alignment/dt_s", "a cycle of numerics.dipole_every = " + std::to_string(s.numerics.dipole_every) +
+                                 " steps of " + num(*s.alignment.dt_s) + " s is longer than alignment.duration_us = " +
+                                 num(s.alignment.duration_us) + " us; use at most " +
+                                 approx(s.alignment.duration_us * 1e-6 / s.numerics.dipole_every) + " s");
   // A series is held in memory and written as CSV: keep each below kMaxSeriesRows rows.
   if (clean({"/alignment/duration_us", "/output/sample_every_us"})) {
     const double rows = s.alignment.duration_us / s.output.sample_every_us;

@@ -77,6 +77,9 @@ SpecFigures spec_figures(const Spec& spec, ShapeVolumes* volumes = nullptr);
 inline constexpr double kRandomClosePacking = 0.64;  // filling_density / density must stay below
 inline constexpr double kMaxStartVolumeFraction = 0.3;
 inline constexpr double kMaxSeriesRows = 1e6;  // samples per stage: duration / sample interval
+// Smallest packing.dt_s and alignment.dt_s: far below any contact time of a micrometre grain
+// (the auto steps are about 1e-10 s), and far above the denormal numbers.
+inline constexpr double kMinTimeStep_s = 1e-15;
 
 // [{"path": ..., "message": ...}, ...] for API answers.
 nlohmann::json issues_to_json(const std::vector<SpecIssue>& issues);

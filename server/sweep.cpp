@@ -78,10 +78,25 @@ std::string packing_key(const Spec& spec) {
   return j.dump();
 }
 
+namespace {
+
+RequestError sweep_error(const std::vector<SpecIssue>& issues, const std::optional<RequestError>& over) {
+  RequestError e("invalid sweep", issues_to_json(issues));
+  if (over) {
+    e.with_limit(*over->limit, over->limit_value);
+    e.cost = over->cost;
+  }
+  return e;
+}
+
+}  // namespace
+
 SweepRequest parse_sweep(const json& body, const ApiLimits& limits, ShapeVolumes* volumes) {
   if (!body.is_object())
     throw RequestError(std::string("the body must be a JSON object {\"name\", \"base\", \"axes\"}, got ") + body.type_name());
+  check_body_keys(body);
   std::vector<SpecIssue> issues;
+  std::optional<RequestError> over;  // the first point (or the base) over a limit: its name goes with the 400
   for (const auto& [key, v] : body.items())
     if (key != "name" && key != "base" && key != "axes")
       issues.push_back({"/" + pointer_token(key), "unknown key; a sweep has name, base (a job as POST /jobs takes it) and axes"});
@@ -99,6 +114,7 @@ SweepRequest parse_sweep(const json& body, const ApiLimits& limits, ShapeVolumes
     try {
       base = parse_submission(body.at("base"), limits, volumes);
     } catch (const RequestError& e) {
+      if (e.limit && !over) over = e;
       if (e.details.empty()) issues.push_back({"/base", e.what()});
       for (const auto& d : e.details) issues.push_back({"/base" + d.value("path", ""), d.value("message", "")});
     }
@@ -107,7 +123,7 @@ SweepRequest parse_sweep(const json& body, const ApiLimits& limits, ShapeVolumes
   for (const auto& a : out.axes) count = std::min(count * std::max<std::size_t>(a.values.size(), 1), kMaxSweepPoints + 1);
   if (count > kMaxSweepPoints)
     issues.push_back({"/axes", "the axes make more than " + std::to_string(kMaxSweepPoints) + " points; split the sweep"});
-  if (!issues.empty()) throw RequestError("invalid sweep", issues_to_json(issues));
+  if (!issues.empty()) throw sweep_error(issues, over);
 
   out.name = body.value("name", base->spec.name + " sweep");
   out.priority = base->priority;
@@ -144,6 +160,7 @@ SweepRequest parse_sweep(const json& body, const ApiLimits& limits, ShapeVolumes
       } catch (const SpecError& e) {
         for (const auto& i : e.issues()) point_issues.push_back(locate(i, out.axes, index, label));
       } catch (const RequestError& e) {
+        if (e.limit && !over) over = e;
         for (const auto& d : e.details)
           point_issues.push_back(locate({d.value("path", ""), d.value("message", "")}, out.axes, index, label));
       }
@@ -161,7 +178,7 @@ SweepRequest parse_sweep(const json& body, const ApiLimits& limits, ShapeVolumes
       index[a] = 0;
     }
   }
-  if (!issues.empty()) throw RequestError("invalid sweep", issues_to_json(issues));
+  if (!issues.empty()) throw sweep_error(issues, over);
   return out;
 }
 

@@ -28,6 +28,7 @@ if(TARGET magalignd)
     test_daemon_sweeps.cpp
     test_daemon_auth.cpp
     test_render_cli_pictures.cpp
+    test_daemon_cost.cpp
     # The colour map alone (plain data, no core headers): picture_pixels.hpp reads the
     # pictures' spheres back through it.
     ${PROJECT_SOURCE_DIR}/server/colour_map.cpp
@@ -67,6 +68,8 @@ add_executable(test_jobs
   test_render_service.cpp
   test_sweep.cpp
   test_slurm_executor.cpp
+  test_job_cost.cpp
+  test_crash_retries.cpp
 )
 find_package(PNG REQUIRED)
 target_link_libraries(test_jobs PRIVATE magalign_jobs SQLite::SQLite3 PNG::PNG GTest::gtest_main)

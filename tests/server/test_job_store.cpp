@@ -286,11 +286,11 @@ TEST_F(JobStoreTest, CancelDeleteAndRecovery) {
   EXPECT_EQ(raw("SELECT COUNT(*) FROM transitions WHERE job_id = " + std::to_string(done)), "0");
 
   // A crash left `running` behind: the next open puts it back in the queue.
-  const auto recovered = store.recover_running("recovered after an unclean shutdown");
-  EXPECT_EQ(recovered, std::vector<std::int64_t>{running});
+  const auto recovered = store.recover_running("recovered after an unclean shutdown", 3);
+  EXPECT_EQ(recovered.requeued, std::vector<std::int64_t>{running});
   EXPECT_EQ(store.job(running)->state, JobState::queued);
   EXPECT_EQ(store.job(running)->transitions.back().note, "recovered after an unclean shutdown");
-  EXPECT_TRUE(store.recover_running("again").empty());
+  EXPECT_TRUE(store.recover_running("again", 3).requeued.empty());
 }
 
 TEST_F(JobStoreTest, ListsNewestFirstWithFilterPagingAndCounts) {

@@ -391,10 +391,10 @@ TEST(ParseSpec, DtAutoOrNumber) {
   s = parse_spec({{"packing", {{"dt_s", "auto"}}}, {"alignment", {{"dt_s", "auto"}}}});
   EXPECT_FALSE(s.packing.dt_s.has_value());
   EXPECT_FALSE(s.alignment.dt_s.has_value());
-  EXPECT_EQ(only_issue({{"packing", {{"dt_s", 2e-6}}}}, "/packing/dt_s"), "must be in (0, 1e-06], got 2e-06");
-  EXPECT_EQ(only_issue({{"alignment", {{"dt_s", 0}}}}, "/alignment/dt_s"), "must be in (0, 1e-06], got 0");
+  EXPECT_EQ(only_issue({{"packing", {{"dt_s", 2e-6}}}}, "/packing/dt_s"), "must be in [1e-15, 1e-06], got 2e-06");
+  EXPECT_EQ(only_issue({{"alignment", {{"dt_s", 0}}}}, "/alignment/dt_s"), "must be in [1e-15, 1e-06], got 0");
   EXPECT_EQ(only_issue({{"alignment", {{"dt_s", "Auto"}}}}, "/alignment/dt_s"),
-            "expected \"auto\" or a number in (0, 1e-06], got string \"Auto\"");
+            "expected \"auto\" or a number in [1e-15, 1e-06], got string \"Auto\"");
   EXPECT_EQ(only_issue({{"packing", {{"dt_s", nullptr}}}}, "/packing/dt_s"),
             "expected \"auto\" or a number, got null");
 }

@@ -185,7 +185,7 @@ TEST_F(WorkersTest, AfterACrashRowsBeyondTheCheckpointAreReplacedNotDuplicated) 
   junk.stage = Stage::alignment;
   store_->append_series(id, {{0, junk}});
 
-  EXPECT_EQ(store_->recover_running("recovered after an unclean shutdown"), std::vector<std::int64_t>{id});
+  EXPECT_EQ(store_->recover_running("recovered after an unclean shutdown", 3).requeued, std::vector<std::int64_t>{id});
   JobQueue queue;
   for (const QueuedJob& j : store_->queued_jobs()) queue.push(j.id, j.priority, j.owner);
   WorkerPool pool(*store_, queue, hub_, opts);

@@ -35,6 +35,10 @@ export async function compareView(main, route, signal) {
   async function alphaOf(id) {
     if (!seriesCache.has(id)) {
       const s = await apiJson(`/api/v1/jobs/${id}/series`, { signal });
+      for (let page = s; page.next_offset != null && page.rows.length;) {  // the rest, page by page
+        page = await apiJson(`/api/v1/jobs/${id}/series?offset=${page.next_offset}`, { signal });
+        for (const row of page.rows) s.rows.push(row);
+      }
       const ti = s.columns.indexOf('t_s');
       const ai = s.columns.indexOf('alpha');
       const final = isFinal(byId.get(id).state);

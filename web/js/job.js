@@ -79,9 +79,13 @@ export async function jobView(main, route, signal) {
     }
     series.busy = true;
     try {
-      const s = await apiJson(`${base}/series?offset=${series.rows.length}`, { signal });
-      series.columns = s.columns;
-      series.rows.push(...s.rows);
+      // In pages (docs/api.md): from where the last read ended until there is no next one.
+      for (let s = null; !s || s.next_offset != null;) {
+        s = await apiJson(`${base}/series?offset=${series.rows.length}`, { signal });
+        series.columns = s.columns;
+        for (const row of s.rows) series.rows.push(row);
+        if (!s.rows.length) break;
+      }
       drawSeries();
     } finally {
       series.busy = false;
