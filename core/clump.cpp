@@ -13,6 +13,7 @@ namespace {
 
 // Columns per smallest radius for the overlap correction (docs/model.md: its error).
 constexpr int kColumnsPerRadius = 200;
+constexpr double kMaxColumnTests = 1e8;  // the built-in shapes need at most 1.6e7 (a rod of 100 spheres)
 
 }  // namespace
 
@@ -47,9 +48,16 @@ UnionMassProperties union_mass_properties(const std::vector<Vec3>& c, const std:
       }
     }
   if (std::isfinite(r_min)) {
+    // kColumnsPerRadius columns per smallest radius, but at most kMaxColumnTests column
+    // and sphere tests in all: tiny spheres spread wide (a custom clump) would otherwise
+    // ask for (extent / radius)^2 columns, beyond an int and beyond any wall time.
     const double h = r_min / kColumnsPerRadius;
-    const int nx = static_cast<int>(std::ceil((hi.x() - lo.x()) / h));
-    const int ny = static_cast<int>(std::ceil((hi.y() - lo.y()) / h));
+    double cols[2] = {std::ceil((hi.x() - lo.x()) / h), std::ceil((hi.y() - lo.y()) / h)};
+    while (cols[0] * cols[1] * n > kMaxColumnTests) {
+      double& wider = cols[0] >= cols[1] ? cols[0] : cols[1];
+      wider = std::max(1.0, std::ceil(wider / 2));
+    }
+    const int nx = static_cast<int>(cols[0]), ny = static_cast<int>(cols[1]);
     const double hx = (hi.x() - lo.x()) / nx, hy = (hi.y() - lo.y()) / ny, area = hx * hy;
     std::vector<std::pair<double, double>> seg;
     auto moments = [](double a, double b, double m[3]) {

@@ -12,7 +12,8 @@ build=(build-essential cmake pkg-config libeigen3-dev nlohmann-json3-dev
        libcpp-httplib-dev libsqlite3-dev libssl-dev libosmesa6-dev libpng-dev)
 # slurm-wlm and munge: the tests of the Slurm executor start a one-node cluster on loopback;
 # lammps and openmpi-bin: the same-physics test runs Debian's lmp.
-test=(googletest libgtest-dev libbenchmark-dev chromium slurm-wlm munge lammps openmpi-bin)
+# clang-14 and libfuzzer-14-dev: the fuzz target of the body parsers (tests/fuzz, libFuzzer).
+test=(googletest libgtest-dev libbenchmark-dev chromium slurm-wlm munge lammps openmpi-bin clang-14 libfuzzer-14-dev)
 case "${1:-}" in
   --runtime) packages=("${runtime[@]}") ;;
   --build | "")

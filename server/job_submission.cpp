@@ -67,7 +67,8 @@ JobResources read_resources(const json& body, const ApiLimits& limits, std::vect
       {"time_limit_min", {&r.time_limit_min, limits.max_time_limit_min}}, {"cpus", {&r.cpus, limits.max_cpus}}};
   for (const auto& [key, value] : it->items()) {
     const std::string at = std::string("/resources/").append(pointer_token(key));
-    const auto field = std::find_if(std::begin(fields), std::end(fields), [&](const auto& f) { return key == f.first; });
+    const std::string& name = key;  // clang 14 cannot capture a structured binding
+    const auto field = std::find_if(std::begin(fields), std::end(fields), [&](const auto& f) { return name == f.first; });
     if (field == std::end(fields)) {
       issues.push_back({at, "unknown key; expected time_limit_min, cpus"});
       continue;

@@ -5,6 +5,7 @@
 #include <cstddef>
 #include <cstdint>
 #include <cstdlib>
+#include <memory>
 #include <string>
 
 #include <nlohmann/json.hpp>
@@ -21,16 +22,21 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   const json body = json::parse(data, data + size, nullptr, /*allow_exceptions=*/false);
   if (body.is_discarded()) return 0;  // not JSON: the HTTP layer answers 400 before these parsers
   const ApiLimits limits;
+  // Clump shapes computed once and kept across inputs (as one request's checks share
+  // them): mutations that keep a shape skip its integration, new shapes are still
+  // computed. Bounded, so that memory does not grow with the run.
+  static auto volumes = std::make_unique<ShapeVolumes>();
+  if (volumes->computed() > 500) volumes = std::make_unique<ShapeVolumes>();
   try {
-    (void)parse_submission(body, limits);
+    (void)parse_submission(body, limits, volumes.get());
   } catch (const RequestError&) {
   }
   try {
-    (void)parse_sweep(body, limits);
+    (void)parse_sweep(body, limits, volumes.get());
   } catch (const RequestError&) {
   }
   try {
-    (void)parse_spec(body);
+    (void)parse_spec(body, volumes.get());
   } catch (const SpecError&) {
   }
   return 0;

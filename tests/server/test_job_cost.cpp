@@ -145,6 +145,23 @@ TEST(JobCost, ATallSparseBoxCostsItsSpheresNotItsVolume) {
   EXPECT_LT(c.memory_bytes, 100e6);
 }
 
+// The volume of a custom clump is integrated over columns 1/200 of its smallest radius
+// wide: 50 overlapping pairs of spheres of 0.001 d along 98 d asked for 8e9 columns (and
+// int counts beyond their range). The columns are capped; the check takes well under a second.
+TEST(JobCost, ACustomClumpOfTinySpheresIsMeasuredInBoundedTime) {
+  json spheres = json::array();
+  for (int k = 0; k < 50; ++k)
+    for (double dx : {0.0, 0.001}) spheres.push_back({{"offset_d", {2.0 * k + dx - 49, 0, 0}}, {"radius_d", 0.001}});
+  const json body = {{"particles", {{"count", 10}, {"shape", "custom"}, {"custom_spheres", spheres}}},
+                     {"container", {{"side_d", 300.0}, {"initial_height_d", 400.0}}}};
+  const auto t0 = Clock::now();
+  try {
+    parse_submission(body, ApiLimits{});
+  } catch (const RequestError&) {
+  }
+  EXPECT_LT(std::chrono::duration<double>(Clock::now() - t0).count(), 5.0);
+}
+
 TEST(JobCost, TheLimitsAreDaemonFlagsAndConfigKeys) {
   const DaemonConfig c = parse_daemon_args({"--max-steps", "5000", "--max-spheres", "700", "--max-pairs", "1e6",
                                             "--max-frames", "50", "--max-samples", "9000", "--max-grid-cells", "4000",
