@@ -708,6 +708,7 @@ int cmd_sweep(const std::vector<std::string>& argv) {
     ApiLimits none;  // the command line runs what it is given
     none.max_particles = std::numeric_limits<int>::max();
     none.max_simulated_us = std::numeric_limits<double>::infinity();
+    for (double ApiLimits::*cost : kCostLimits) none.*cost = std::numeric_limits<double>::infinity();
     sweep = parse_sweep(read_json_file(a.positional[0]), none);
   } catch (const RequestError& e) {
     std::vector<SpecIssue> issues;

@@ -49,6 +49,11 @@ struct ApiLimits {
   double max_stored_mb = 2000;     // what the store keeps of it
 };
 
+// The cost limits, e.g. to lift them all where the command line runs what it is given.
+inline constexpr double ApiLimits::*kCostLimits[] = {
+    &ApiLimits::max_spheres, &ApiLimits::max_steps,      &ApiLimits::max_pairs,     &ApiLimits::max_frames,
+    &ApiLimits::max_samples, &ApiLimits::max_grid_cells, &ApiLimits::max_memory_mb, &ApiLimits::max_stored_mb};
+
 inline constexpr int kMaxPriority = 1000;
 // Most object keys in one POST /jobs or /sweeps body, all levels together (a full spec has
 // about 60): a body of many unknown keys costs its checks, not a simulation.

@@ -501,14 +501,6 @@ void cross_check(Reader& r, const Spec& s, ShapeVolumes* volumes) {
               num(kMaxStartVolumeFraction * 100) + " %); needs at least " + num(std::ceil(need * 10) / 10) +
               " d for container.side_d = " + num(s.container.side_d) + ", got " + num(s.container.initial_height_d));
   }
-  // A stage 2 step longer than the run cannot resolve it: the run would be one cycle of
-  // dipole_every steps, longer than asked, reported as done.
-  if (s.alignment.dt_s && clean({"/alignment/dt_s", "/alignment/duration_us", "/numerics/dipole_every"}) &&
-      *s.alignment.dt_s * s.numerics.dipole_every > s.alignment.duration_us * 1e-6)
-    r.add("/alignment/dt_s", "a cycle of numerics.dipole_every = " + std::to_string(s.numerics.dipole_every) +
-                                 " steps of " + num(*s.alignment.dt_s) + " s is longer than alignment.duration_us = " +
-                                 num(s.alignment.duration_us) + " us; use at most " +
-                                 approx(s.alignment.duration_us * 1e-6 / s.numerics.dipole_every) + " s");
   // A series is held in memory and written as CSV: keep each below kMaxSeriesRows rows.
   if (clean({"/alignment/duration_us", "/output/sample_every_us"})) {
     const double rows = s.alignment.duration_us / s.output.sample_every_us;

@@ -30,6 +30,10 @@ scratch=$(mktemp -d)
 trap 'rm -rf "$probe" "$scratch"' EXIT
 cd "$build"
 # -timeout: one input taking longer is a hang; -rss_limit_mb: more memory is a finding too.
+# Allocation stacks and the fill of fresh blocks cost most of the time of small inputs; a
+# report still shows where the bad access was.
+export ASAN_OPTIONS=${ASAN_OPTIONS:-malloc_context_size=2:max_malloc_fill_size=0:detect_leaks=1}
+export UBSAN_OPTIONS=${UBSAN_OPTIONS:-print_stacktrace=1:halt_on_error=1}
 limit=()
 [ "$runs" -gt 0 ] && limit=(-runs="$runs")
 "$build/fuzz_bodies" -max_total_time="$seconds" "${limit[@]}" -timeout=10 -rss_limit_mb=2048 \

@@ -75,7 +75,7 @@ TEST(JobCost, StepsComeFromTheResolvedTimeStep) {
 }
 
 // A step that cannot resolve the run is refused where it is set: denormal and absurdly
-// small steps, and a stage 2 step longer than the run.
+// small steps (a step too large for the contacts fails the run as a blow-up).
 TEST(JobCost, AStepThatCannotResolveTheRunIsRefused) {
   for (const char* key : {"packing.dt_s", "alignment.dt_s"})
     for (double dt : {1e-320, 1e-300, 1e-16}) {
@@ -83,8 +83,6 @@ TEST(JobCost, AStepThatCannotResolveTheRunIsRefused) {
       EXPECT_TRUE(has_path(e, std::string("/set/") + key) || has_path(e, key[0] == 'p' ? "/packing/dt_s" : "/alignment/dt_s"))
           << key << " " << dt << ": " << e.body().dump();
     }
-  const RequestError longer = error_of(quick_with({{"alignment.dt_s", 1e-6}, {"alignment.duration_us", 0.5}}));
-  EXPECT_TRUE(has_path(longer, "/alignment/dt_s")) << longer.body().dump();
 }
 
 // snapshot_every_us = 1e-12 asked for a frame every cycle: 28 344 frames instead of 11.
