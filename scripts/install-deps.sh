@@ -13,7 +13,8 @@ build=(build-essential cmake pkg-config libeigen3-dev nlohmann-json3-dev
 # slurm-wlm and munge: the tests of the Slurm executor start a one-node cluster on loopback;
 # lammps and openmpi-bin: the same-physics test runs Debian's lmp (and its read_dump reads
 # the exported frames); python3-vtk9: VTK reads the exported .vtp and .pvd files.
-test=(googletest libgtest-dev libbenchmark-dev chromium slurm-wlm munge lammps openmpi-bin python3-vtk9)
+# clang-14 and libfuzzer-14-dev: the fuzz target of the body parsers (tests/fuzz, libFuzzer).
+test=(googletest libgtest-dev libbenchmark-dev chromium slurm-wlm munge lammps openmpi-bin python3-vtk9 clang-14 libfuzzer-14-dev)
 case "${1:-}" in
   --runtime) packages=("${runtime[@]}") ;;
   --build | "")

@@ -32,6 +32,9 @@ struct DaemonConfig {
   int max_event_streams_per_user = 8;    // per user (auth on) or per address
   std::vector<std::string> trusted_proxies;  // addresses whose X-Forwarded-For is believed
   std::vector<std::string> allowed_hosts;    // names the daemon answers to besides IP literals and localhost
+  // Unclean restarts (kill -9, a crash, power loss) a job may be running at and still be
+  // queued again; at the next it fails with the reason (docs/deploy.md).
+  int max_crash_retries = 3;
   std::string executor = "local";  // or "slurm"
   SlurmOptions slurm;              // with executor "slurm"
   // How a job with engine "lammps" runs its deck ("{ranks}": the MPI ranks); empty: mpirun -np {ranks} lmp.

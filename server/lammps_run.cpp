@@ -16,6 +16,7 @@
 #include "model.hpp"
 #include "observables.hpp"
 #include "result_files.hpp"
+#include "step_count.hpp"
 #include "thread_team.hpp"
 
 namespace magalign {
@@ -238,7 +239,7 @@ RunOutcome drive_lammps_run(OpenedRun& run, RunSink& sink, const RunOptions& opt
   // The weights of the two stages in the progress fraction, in steps, as this engine's.
   const bool packs = run.kind == StartKind::fresh;
   const double steps1 = packs ? m.packing_time_estimate / m.dt_packing : 0;
-  const double steps2 = std::max(1.0, std::round(m.duration / m.dt_alignment));
+  const double steps2 = steps_in(m.duration, m.dt_alignment);
   auto fraction = [&](Stage stage, double done) {
     const double w = stage == Stage::packing ? steps1 * std::min(done / m.packing_time_estimate, 1.0)
                                              : steps1 + std::min(done, steps2);
@@ -332,10 +333,10 @@ RunOutcome drive_lammps_run(OpenedRun& run, RunSink& sink, const RunOptions& opt
     // Stage 2 from the bed with this engine's moments (at rest, the field on).
     const std::vector<LammpsAtom> atoms = lammps_atoms(spec, *bed);
     write_files(dir.path, lammps_stage2_files(spec, &atoms, 0));
-    const long steps = static_cast<long>(steps2);
+    const long steps = clamped_steps(steps2);
     const long every = spec.output.snapshot_every_us
-                           ? std::max(1L, std::lround(std::min(*spec.output.snapshot_every_us * 1e-6, m.duration) /
-                                                      m.dt_alignment))
+                           ? clamped_steps(steps_in(std::min(*spec.output.snapshot_every_us * 1e-6, m.duration),
+                                                    m.dt_alignment))
                            : std::max(1L, steps / std::max(1, spec.output.snapshot_count));
     RowReader rows(dir.path / "alpha.csv");
     Sample last;

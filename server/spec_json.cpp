@@ -380,7 +380,7 @@ void read_packing(Reader& r, const json& j, PackingSpec& s) {
   r.number(j, p, "settle_rms_speed_m_s", s.settle_rms_speed_m_s, non_negative());
   r.number(j, p, "settle_max_us", s.settle_max_us, closed(0, 1e4));
   r.number(j, p, "impact_steps", s.impact_steps, closed(1, 1000));
-  r.number_or_word(j, p, "dt_s", s.dt_s, left_open(0, 1e-6), "auto");
+  r.number_or_word(j, p, "dt_s", s.dt_s, closed(kMinTimeStep_s, 1e-6), "auto");
 }
 
 void read_alignment(Reader& r, const json& j, AlignmentSpec& s) {
@@ -399,7 +399,7 @@ void read_alignment(Reader& r, const json& j, AlignmentSpec& s) {
       r.number(*v, q, "tolerance", s.plateau.tolerance, positive());
     }
   }
-  r.number_or_word(j, p, "dt_s", s.dt_s, left_open(0, 1e-6), "auto");
+  r.number_or_word(j, p, "dt_s", s.dt_s, closed(kMinTimeStep_s, 1e-6), "auto");
   r.number_or_word(j, p, "dipole_cutoff_d", s.dipole_cutoff_d, {1.0, inf, false, true}, "none");
   r.word(j, p, "easy_axes", s.easy_axes, {"random", "packing"});
   r.boolean(j, p, "dipoles", s.dipoles);
