@@ -31,8 +31,10 @@ TEST_F(DaemonService, HealthAndMetricsAnswer) {
     poll_until(
         [&] {
           m = d.raw_get(path);
+          // The worker lets go of a job just after the store has it succeeded.
           return metric(m.body, "magalign_http_requests_total", {"route=\"/api/v1/jobs/{id}\"", "status=\"404\""})
-              .has_value();
+                     .has_value() &&
+                 metric(m.body, "magalign_busy_workers") == 0.0;
         },
         3s);
     ASSERT_EQ(m.status, 200) << describe(m);
