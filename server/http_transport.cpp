@@ -1,4 +1,5 @@
 #include "http_transport.hpp"
+#include "request_origin.hpp"
 
 #include <arpa/inet.h>
 #include <fcntl.h>
@@ -20,17 +21,6 @@ namespace magalign {
 using Clock = std::chrono::steady_clock;
 
 namespace {
-
-std::string lower(std::string s) {
-  std::transform(s.begin(), s.end(), s.begin(), [](unsigned char c) { return std::tolower(c); });
-  return s;
-}
-
-std::string trim(const std::string& s) {
-  const auto b = s.find_first_not_of(" \t");
-  if (b == std::string::npos) return "";
-  return s.substr(b, s.find_last_not_of(" \t") - b + 1);
-}
 
 const char* reason(int status) {
   switch (status) {
@@ -116,7 +106,7 @@ Framing frame(std::string& buf, const TransportOptions& o, std::size_t& scanned)
       return refuse(400, "a header line is empty or folded (obsolete line folding is not accepted)");
     const auto colon = line.find(':');
     if (colon == std::string::npos) return refuse(400, "a header line has no colon: \"" + line.substr(0, 80) + "\"");
-    const std::string name = lower(line.substr(0, colon)), value = trim(line.substr(colon + 1));
+    const std::string name = header_lower(line.substr(0, colon)), value = header_trim(line.substr(colon + 1));
     if (name.find_first_of(" \t") != std::string::npos) return refuse(400, "a header name contains white space");
     if (name == "transfer-encoding")
       return refuse(411, "request bodies with Transfer-Encoding (" + value.substr(0, 40) +
@@ -129,7 +119,7 @@ Framing frame(std::string& buf, const TransportOptions& o, std::size_t& scanned)
       length = n;
     }
     if (name == "expect") {
-      if (lower(value) != "100-continue") return refuse(400, "Expect supports only 100-continue");
+      if (header_lower(value) != "100-continue") return refuse(400, "Expect supports only 100-continue");
       expect_begin = pos;
       expect_end = eol + 2;
     }

@@ -7,18 +7,19 @@
 
 namespace magalign {
 
-namespace {
-
-std::string lower(std::string s) {
+std::string header_lower(std::string s) {
   std::transform(s.begin(), s.end(), s.begin(), [](unsigned char c) { return std::tolower(c); });
   return s;
 }
 
-std::string trim(const std::string& s) {
+std::string header_trim(const std::string& s) {
   const auto b = s.find_first_not_of(" \t");
   if (b == std::string::npos) return "";
   return s.substr(b, s.find_last_not_of(" \t") - b + 1);
 }
+
+
+namespace {
 
 bool listed(const std::string& name, const std::vector<std::string>& list) {
   return std::any_of(list.begin(), list.end(), [&](const std::string& a) { return host_name(a) == name; });
@@ -32,7 +33,7 @@ bool ip_literal(const std::string& name) {
 }  // namespace
 
 std::string host_name(const std::string& host) {
-  std::string h = lower(trim(host));
+  std::string h = header_lower(header_trim(host));
   if (!h.empty() && h[0] == '[') {
     const auto close = h.find(']');
     return close == std::string::npos ? h : h.substr(1, close - 1);
@@ -51,19 +52,19 @@ bool host_allowed(const std::string& host, const std::vector<std::string>& allow
 bool origin_allowed(const std::string& origin, const std::string& host, const std::vector<std::string>& allowed) {
   const auto scheme = origin.find("://");
   if (scheme == std::string::npos) return false;  // "null" and the like
-  const std::string rest = lower(trim(origin.substr(scheme + 3)));
+  const std::string rest = header_lower(header_trim(origin.substr(scheme + 3)));
   if (rest.empty() || rest.find('/') != std::string::npos) return false;
-  return rest == lower(trim(host)) || listed(host_name(rest), allowed);
+  return rest == header_lower(header_trim(host)) || listed(host_name(rest), allowed);
 }
 
 std::string client_address(const std::vector<std::string>& trusted, const std::string& peer,
                            const std::string& forwarded_for) {
   const auto is_trusted = [&](const std::string& a) { return std::find(trusted.begin(), trusted.end(), a) != trusted.end(); };
-  if (!is_trusted(peer) || trim(forwarded_for).empty()) return peer;
+  if (!is_trusted(peer) || header_trim(forwarded_for).empty()) return peer;
   std::vector<std::string> hops;
   std::istringstream in(forwarded_for);
   for (std::string item; std::getline(in, item, ',');)
-    if (!trim(item).empty()) hops.push_back(trim(item));
+    if (!header_trim(item).empty()) hops.push_back(header_trim(item));
   for (auto it = hops.rbegin(); it != hops.rend(); ++it)
     if (!is_trusted(*it)) return *it;
   return hops.empty() ? peer : hops.front();

@@ -8,6 +8,10 @@
 
 namespace magalign {
 
+// A header name or value in ASCII lower case; without its leading and trailing blanks.
+std::string header_lower(std::string s);
+std::string header_trim(const std::string& s);
+
 // Whether a Host header (name or address, with or without a port) names this daemon: an IP
 // literal, localhost, or one of allowed (case-insensitive). A DNS-rebinding page sends its
 // own name, which is none of these.

@@ -89,21 +89,25 @@ TEST_F(DaemonJobs, LammpsEngineRefusesWhatTheDeckCannotExpressNamingTheKey) {
                        "/engine"));
 }
 
+bool have_lammps() { return std::system("command -v lmp >/dev/null && command -v mpirun >/dev/null") == 0; }
+
+// The quick preset on LAMMPS with 2 MPI ranks, these keys changed.
+json quick_on_lammps(json set) {
+  set["engine"] = "lammps";
+  set["material.contact_lever"] = "radius";
+  set["numerics.threads"] = 2;
+  return {{"preset", "quick"}, {"set", set}};
+}
+
 // The quick bed (smaller and shorter) on LAMMPS with 2 MPI ranks: packed and aligned by lmp,
 // stored as any job.
 TEST_F(DaemonJobs, LammpsEngineRunsQuickOnTwoRanksIntoTheStore) {
-  ASSERT_EQ(std::system("command -v lmp >/dev/null && command -v mpirun >/dev/null"), 0)
-      << "needs LAMMPS and Open MPI: bash scripts/install-deps.sh";
+  ASSERT_TRUE(have_lammps()) << "needs LAMMPS and Open MPI: bash scripts/install-deps.sh";
   Daemon& d = start_daemon();
-  const std::int64_t id = d.submit({{"preset", "quick"},
-                                    {"set",
-                                     {{"engine", "lammps"},
-                                      {"material.contact_lever", "radius"},
-                                      {"numerics.threads", 2},
-                                      {"particles.count", 200},
-                                      {"container.initial_height_d", 12},
-                                      {"packing.settle_max_us", 1},
-                                      {"alignment.duration_us", 0.3}}}});
+  const std::int64_t id = d.submit(quick_on_lammps({{"particles.count", 200},
+                                                    {"container.initial_height_d", 12},
+                                                    {"packing.settle_max_us", 1},
+                                                    {"alignment.duration_us", 0.3}}));
   const json job = d.wait_finished(id, 400s);
   ASSERT_EQ(job.value("state", ""), "succeeded") << job.dump();
   const json& s = job["summary"];
@@ -163,15 +167,9 @@ std::vector<pid_t> descendants(pid_t pid) {
 
 // Cancelling a LAMMPS job stops mpirun and its ranks: nothing of it keeps running.
 TEST_F(DaemonJobs, LammpsEngineJobCancelsAndStopsLammps) {
-  ASSERT_EQ(std::system("command -v lmp >/dev/null && command -v mpirun >/dev/null"), 0)
-      << "needs LAMMPS and Open MPI: bash scripts/install-deps.sh";
+  ASSERT_TRUE(have_lammps()) << "needs LAMMPS and Open MPI: bash scripts/install-deps.sh";
   Daemon& d = start_daemon();
-  const std::int64_t id = d.submit({{"preset", "quick"},
-                                    {"set",
-                                     {{"engine", "lammps"},
-                                      {"material.contact_lever", "radius"},
-                                      {"numerics.threads", 2},
-                                      {"packing.settle_max_us", 1000}}}});
+  const std::int64_t id = d.submit(quick_on_lammps({{"packing.settle_max_us", 1000}}));
   ASSERT_TRUE(poll_until([&] { return d.job(id).value("progress", 0.0) > 0; }, 120s)) << d.job(id).dump();
   std::vector<pid_t> lammps;  // mpirun and its ranks, once they have started
   ASSERT_TRUE(poll_until([&] { return (lammps = descendants(d.pid())).size() >= 3; }, 30s));
