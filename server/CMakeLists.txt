@@ -18,6 +18,7 @@ add_library(magalign_service STATIC
   json_path.cpp
   sweep_folder.cpp
   lammps_deck.cpp
+  lammps_refusals.cpp
 )
 target_include_directories(magalign_service PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(magalign_service PUBLIC magalign_core nlohmann_json::nlohmann_json)

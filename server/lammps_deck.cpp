@@ -77,24 +77,8 @@ std::string neighbours(const Model& m) {
   return "neighbor " + num(m.skin) + " bin\nneigh_modify delay 0 every 1 check yes\n";
 }
 
-// What the deck cannot write at all, as (JSON path, why).
-std::vector<std::pair<std::string, std::string>> deck_refusals(const Spec& spec) {
-  std::vector<std::pair<std::string, std::string>> out;
-  if (spec.particles.shape != "sphere")
-    out.emplace_back("/particles/shape", "only spheres go to LAMMPS here (a clump would need fix rigid/small; "
-                                         "docs/lammps.md), got \"" + spec.particles.shape + "\"");
-  // The options beyond the paper's model have no counterpart in the deck (yet).
-  const Spec paper;
-  const std::string why = "the LAMMPS deck has the paper's model only; leave it at its default";
-  if (spec.material.restitution) out.emplace_back("/material/restitution", why);
-  if (spec.medium.viscosity_Pa_s != paper.medium.viscosity_Pa_s) out.emplace_back("/medium/viscosity_Pa_s", why);
-  if (spec.alignment.field_ramp_us != paper.alignment.field_ramp_us) out.emplace_back("/alignment/field_ramp_us", why);
-  if (spec.alignment.dipoles != paper.alignment.dipoles) out.emplace_back("/alignment/dipoles", why);
-  return out;
-}
-
 Model model_for_deck(const Spec& spec) {
-  const auto refusals = deck_refusals(spec);
+  const auto refusals = lammps_deck_refusals(spec);
   if (!refusals.empty()) {
     std::string key = refusals.front().first.substr(1);
     std::replace(key.begin(), key.end(), '/', '.');
@@ -257,18 +241,6 @@ std::string lammps_data(const Spec& spec, const std::vector<LammpsAtom>& atoms, 
        << num(a.omega[1]) << " " << num(a.omega[2]) << "\n";
   }
   return os.str();
-}
-
-std::vector<std::pair<std::string, std::string>> lammps_engine_refusals(const Spec& spec) {
-  auto out = deck_refusals(spec);
-  if (spec.material.contact_lever != "radius")
-    out.emplace_back("/material/contact_lever",
-                     "engine \"lammps\" puts the contact point at R from each centre, as gran/hertz/history does: "
-                     "set \"radius\" to run this model there, got \"" + spec.material.contact_lever + "\"");
-  if (spec.alignment.plateau.enabled)
-    out.emplace_back("/alignment/plateau/enabled",
-                     "engine \"lammps\" runs the whole alignment.duration_us and cannot stop on a plateau");
-  return out;
 }
 
 DeckFiles lammps_stage1_files(const Spec& spec) {

@@ -27,8 +27,11 @@ struct LammpsAtom {
 // E = c B, c = sqrt(qqr2e / 1e-7), the energies, forces and torques are the magnetic ones.
 double lammps_dipole_scale();
 
-// What a job with engine "lammps" cannot have, each as (JSON path of the key, why): the
-// model the deck cannot express (docs/lammps.md). Empty: LAMMPS runs this spec's model.
+// What the deck cannot write at all, each as (JSON path of the key, why): export refuses
+// the first (server/lammps_refusals.cpp).
+std::vector<std::pair<std::string, std::string>> lammps_deck_refusals(const Spec& spec);
+// What a job with engine "lammps" cannot have: the above, and the model the deck would run
+// differently (docs/lammps.md). Empty: LAMMPS runs this spec's model.
 std::vector<std::pair<std::string, std::string>> lammps_engine_refusals(const Spec& spec);
 
 // The deck's files, name and text, in the order they are written.

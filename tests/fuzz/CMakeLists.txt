@@ -24,6 +24,7 @@ add_library(fuzz_parsers STATIC
   ${ROOT}/server/job_cost.cpp
   ${ROOT}/server/sweep.cpp
   ${ROOT}/server/json_path.cpp
+  ${ROOT}/server/lammps_refusals.cpp
 )
 target_include_directories(fuzz_parsers PUBLIC ${ROOT}/core ${ROOT}/server)
 target_link_libraries(fuzz_parsers PUBLIC Eigen3::Eigen nlohmann_json::nlohmann_json Threads::Threads)

@@ -227,7 +227,9 @@ TEST(DaemonTransport, ChunkedAndEndlessRequestsAreRefused) {
     }
     const std::string answer = r.read(3s);
     EXPECT_LT(sent, 64) << "64 MiB of request line were taken in";
-    if (!answer.empty()) EXPECT_EQ(status_of(answer), 431) << answer.substr(0, 300);
+    if (!answer.empty()) {
+      EXPECT_EQ(status_of(answer), 431) << answer.substr(0, 300);
+    }
   }
   const long after = rss_kib(d.pid());
   EXPECT_LT(after - before, 16 * 1024) << "RSS " << before << " -> " << after << " KiB";
