@@ -75,7 +75,15 @@ int main(int argc, char** argv) {
     else if (arg == "--threads" && a + 1 < argc) thread_counts = numbers(argv[++a]);
     else if (arg == "--dipole-every" && a + 1 < argc) dipole_every = std::atoi(argv[++a]);
     else if (arg == "--steps" && a + 1 < argc) steps2 = std::atol(argv[++a]);
-    else sizes.push_back(std::atoi(argv[a]));
+    else if (const int n = std::atoi(arg.c_str()); n > 0 && arg.find_first_not_of("0123456789") == std::string::npos)
+      sizes.push_back(n);
+    else {
+      std::fprintf(stderr,
+                   "usage: bench_dem [N ...] [--shape sphere|dimer|rod] [--threads LIST] [--dipole-every K] "
+                   "[--steps S]\n(N: bodies, default 1000 8000 64000); not understood: %s\n",
+                   arg.c_str());
+      return 2;
+    }
   }
   for (int t : thread_counts)
     if (t < 1 || t > kMaxThreads || dipole_every < 1 || steps2 < 1) {
