@@ -150,7 +150,8 @@ TEST_F(DaemonSlurm, ALammpsJobRunsInTheBatchJobOnTwoRanks) {
   const json job = d.wait_finished(id, 300s);
   ASSERT_EQ(job.value("state", ""), "succeeded") << job.dump().substr(0, 2000);
   EXPECT_EQ(job["summary"].value("engine", ""), "lammps");
-  EXPECT_GT(std::count(csv(d, id, "alignment").begin(), csv(d, id, "alignment").end(), '\n'), 5);
+  const std::string series = csv(d, id, "alignment");
+  EXPECT_GT(std::count(series.begin(), series.end(), '\n'), 5);
   const std::string log = slurp(d.dir() / "work" / ("job-" + std::to_string(id)) / "lammps" / "log.stage2");
   EXPECT_NE(log.find("on 2 procs"), std::string::npos) << log.substr(0, 2000);
 }
