@@ -113,6 +113,9 @@ int main(int argc, char** argv) {
     s.container.initial_height_d = n * sphere / (start_fraction * s.container.side_d * s.container.side_d);
     s.packing.settle_max_us = 0.0;
     s.packing.slow_zone_d = 0.5;
+    // The compression at the paper's 1 g and Table 1 damping, the same steps as in the older
+    // tables of docs/PERFORMANCE.md (the fast protocol's settling gravity shortens the step).
+    s.packing.protocol = "paper";
     s.alignment.field_T = 1.4;
     s.output.sample_every_us = 1e3;
     s.output.packing_sample_every_us = 1e3;

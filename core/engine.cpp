@@ -122,7 +122,7 @@ Quat random_rotation(double u1, double u2, double u3) {
 
 Engine::Engine(const Model& model, State state, bool dipoles, bool field_on, int threads)
     : model_(&model), st_(std::move(state)), stage_two_(dipoles), dipoles_(dipoles && model.dipoles),
-      field_on_(field_on), team_(threads) {
+      field_on_(field_on), contact_(&model.contact), wall_contact_(&model.wall_contact), team_(threads) {
   const Model& m = model;
   contact_cutoff_ = 2 * m.max_radius + m.skin;
   dipole_cutoff_ = 0;
@@ -332,6 +332,11 @@ void Engine::dipole_forces() {
   });
 }
 
+void Engine::set_packing_damping(bool on) {
+  contact_ = on && !stage_two_ ? &model_->packing_contact : &model_->contact;
+  wall_contact_ = on && !stage_two_ ? &model_->packing_wall_contact : &model_->wall_contact;
+}
+
 std::string Engine::forces(double dt, StageTimes& times, bool dipoles_due, double kick_dt, double time) {
   const Model& m = *model_;
   State& s = st_;
@@ -350,7 +355,7 @@ std::string Engine::forces(double dt, StageTimes& times, bool dipoles_due, doubl
   // (docs/extending.md). First the pair forces over their neighbour lists, each block into its
   // own sums...
   pair_sums(s.neighbours, contact_sums_, [&](ForceStats& stats) {
-    return ContactPairs{m, s.neighbours, v, w, dt, stats};
+    return ContactPairs{m, *contact_, s.neighbours, v, w, dt, stats};
   });
   times.contacts_s += seconds_since(t0);
   if (dipoles_due) {
@@ -358,6 +363,7 @@ std::string Engine::forces(double dt, StageTimes& times, bool dipoles_due, doubl
     times.dipoles_s += seconds_since(t0);
   }
 
+  const Vec3 gravity = gravity_scale_ * m.gravity;
   // ... then, per block, the pair sums added up, the one-body forces on spheres, the sums
   // into bodies (Box2D bodies owning shapes), gravity, and the closing half-kick.
   team_.run(blocks(), [&](int b) {
@@ -368,7 +374,7 @@ std::string Engine::forces(double dt, StageTimes& times, bool dipoles_due, doubl
     auto c1 = Clock::now();
     ForceStats wall_stats;
     double wall_energy = 0, zeeman_energy = 0;
-    WallContacts walls{m, x, v, w, s.lid_z, s.lid_vz, s.wall_history.data(), s.wall_touching.data(), dt, wall_stats};
+    WallContacts walls{m, *wall_contact_, x, v, w, s.lid_z, s.lid_vz, s.wall_history.data(), s.wall_touching.data(), dt, wall_stats};
     one_body_loop(begin, end, walls, f, t, wall_energy);
     auto c2 = Clock::now();
     if (field_on_) {
@@ -389,7 +395,7 @@ std::string Engine::forces(double dt, StageTimes& times, bool dipoles_due, doubl
           s.tau[body] += t[i] + (x[i] - s.x[body]).cross(f[i]);
         }
       }
-      s.f[body] += m.body_mass[body] * m.gravity;
+      s.f[body] += m.body_mass[body] * gravity;
       if (kick_dt > 0) kick(body, 0.5 * kick_dt, dipoles_due);
     }
     auto c3 = Clock::now();

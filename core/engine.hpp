@@ -67,6 +67,12 @@ class Engine {
   State& state() { return st_; }
 
   void set_threads(int threads) { team_.resize(threads); }
+  // Gravity in units of Model::gravity (stage 1's fast protocol settles under more of it).
+  void set_gravity_scale(double scale) { gravity_scale_ = scale; }
+  double gravity_scale() const { return gravity_scale_; }
+  // Stage 1: the packing contacts (Model::packing_contact, packing_wall_contact) in place of
+  // the material's, from the fast protocol's unloading on.
+  void set_packing_damping(bool on);
   int threads() const { return team_.size(); }
 
   // One velocity-Verlet step of length dt; with dipoles, the dipole forces kick at the start
@@ -120,6 +126,9 @@ class Engine {
   // stage_two_: the constructor's dipoles (the bodies keep their numbering); dipoles_: and
   // the model has dipole-dipole interaction.
   bool stage_two_, dipoles_, field_on_;
+  // The contact laws in use: the material's, or in stage 1 the packing ones.
+  const HertzContact::Params *contact_, *wall_contact_;
+  double gravity_scale_ = 1;
   double contact_cutoff_, dipole_cutoff_;  // list ranges including the skin
   std::vector<double> inv_mass_;    // (n_bodies)
   std::vector<Vec3> inv_inertia_;   // (n_bodies x 3) principal, body frame

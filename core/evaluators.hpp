@@ -18,6 +18,7 @@ namespace magalign {
 // Hertz contacts over the contact list, with its tangential springs (SPEC §4).
 struct ContactPairs {
   const Model& m;
+  const HertzContact::Params& law;  // the stage's (Model::contact or packing_contact)
   NeighbourList& list;  // springs and touching flags, by list slot
   const Vec3* v;        // (n_spheres x 3)
   const Vec3* w;        // (n_spheres x 3)
@@ -47,7 +48,7 @@ struct ContactPairs {
       const HertzContact::Input in{r / dist, delta, ri - inset, rj - inset,
                                    ri * rj / reach, mi * mj / (mi + mj), v[i], v[j], w[i], w[j]};
       list.touching[k] = 1;
-      const auto c = HertzContact::evaluate(m.contact, in, list.history[k], dt);
+      const auto c = HertzContact::evaluate(law, in, list.history[k], dt);
       b.set(p, c.force, c.torque_i, c.torque_j, c.energy);
       ++stats.contacts;
       stats.sliding += c.sliding;
@@ -71,9 +72,10 @@ class WallContacts {
  public:
   static constexpr int kMaxWalls = 8;  // the bits of a touching mask
 
-  WallContacts(const Model& m, const Vec3* x, const Vec3* v, const Vec3* w, double lid_z, double lid_vz,
-               Vec3* history, std::uint8_t* touching, double dt, ForceStats& stats)
-      : m_(m), radius_(m.sphere_radius.data()), x_(x), v_(v), w_(w), history_(history), touching_(touching), dt_(dt), stats_(stats),
+  // law: the stage's wall contacts (Model::wall_contact or packing_wall_contact).
+  WallContacts(const Model& m, const HertzContact::Params& law, const Vec3* x, const Vec3* v, const Vec3* w,
+               double lid_z, double lid_vz, Vec3* history, std::uint8_t* touching, double dt, ForceStats& stats)
+      : m_(m), law_(law), radius_(m.sphere_radius.data()), x_(x), v_(v), w_(w), history_(history), touching_(touching), dt_(dt), stats_(stats),
         walls_(static_cast<int>(m.walls.size())) {
     // Where each wall is and how fast it moves in this evaluation: the lid's from the state.
     for (int k = 0; k < walls_; ++k) {
@@ -113,7 +115,7 @@ class WallContacts {
       const HertzContact::Input in{normal_[k], delta, m_.lever_at_radius ? ri : ri - 0.5 * delta, 0.0, ri, mi,
                                    v_[i], velocity_[k], w_[i], Vec3::Zero()};
       bits |= bit;
-      const auto c = HertzContact::evaluate(m_.wall_contact, in, springs[k], dt_);
+      const auto c = HertzContact::evaluate(law_, in, springs[k], dt_);
       f += c.force;
       t += c.torque_i;
       energy += c.energy;
@@ -124,6 +126,7 @@ class WallContacts {
 
  private:
   const Model& m_;
+  const HertzContact::Params& law_;
   const double* radius_;  // (n_spheres)
   const Vec3* x_;  // (n_spheres x 3)
   const Vec3* v_;

@@ -112,6 +112,9 @@ Model build_model(const Spec& s, bool figures_only, const ClumpShape* shape) {
   // The lid's travel at full speed, then the slow zone, then the longest settling.
   const double slow = std::min(m.slow_zone, std::max(0.0, m.initial_height - m.final_height));
   const double fast = std::max(0.0, m.initial_height - m.final_height - slow);
+  const bool fast_protocol = s.packing.protocol == "fast";
+  m.packing_gravity_scale = fast_protocol ? s.packing.gravity_scale : 1.0;
+  m.unload_time = fast_protocol ? s.packing.unload_us * 1e-6 : 0.0;
   m.packing_time_estimate = fast / m.lid_speed + slow / m.lid_slow_speed + m.settle_max_time;
 
   Vec3 dir(s.alignment.field_direction[0], s.alignment.field_direction[1],
@@ -142,12 +145,27 @@ Model build_model(const Spec& s, bool figures_only, const ClumpShape* shape) {
   // stiffness; its half period pi sqrt(m_eff / k) lasts contact_steps steps. Without
   // gravity, the impact rule at the slow lid speed stands in.
   m.packing_impact_steps = s.packing.impact_steps;
-  const double weight =
-      std::max(1.0, m.final_height / d) * (m.mass / m.spheres_per_body) * s.packing.gravity_m_s2;
+  // The weight is that of the settling gravity (packing.gravity_scale in the fast protocol).
+  const double weight = std::max(1.0, m.final_height / d) * (m.mass / m.spheres_per_body) *
+                        s.packing.gravity_m_s2 * m.packing_gravity_scale;
   double dt_rest = m.shortest_contact_time(2.0 * m.lid_slow_speed) / m.packing_impact_steps;
+  m.packing_contact = m.contact, m.packing_wall_contact = m.wall_contact;
   if (weight > 0) {
-    const double k_lin = HertzContact::at_rest(m.contact.kn, rc / 2, weight).stiffness;
-    dt_rest = std::numbers::pi * std::sqrt(mc / 2 / k_lin) / steps;
+    const HertzContact::Resting rest = HertzContact::at_rest(m.contact.kn, rc / 2, weight);
+    dt_rest = std::numbers::pi * std::sqrt(mc / 2 / rest.stiffness) / steps;
+    // The fast protocol's contacts: the gamma dashpots of the material's law, with gamma_n such
+    // that this contact resting under 1 g has packing.damping_ratio,
+    // zeta = m_eff gamma_n sqrt(R_eff delta) / (2 sqrt(k m_eff)).
+    if (fast_protocol) {
+      const HertzContact::Resting rest1 = HertzContact::at_rest(m.contact.kn, rc / 2, weight / m.packing_gravity_scale);
+      const double gamma_n = 2 * s.packing.damping_ratio * std::sqrt(rest1.stiffness * (mc / 2)) /
+                             ((mc / 2) * std::sqrt(rc / 2 * rest1.overlap));
+      for (HertzContact::Params* c : {&m.packing_contact, &m.packing_wall_contact}) {
+        c->eta = c->eta_t_over_n = 0;
+        c->gamma_n = gamma_n;
+        c->gamma_t = s.material.gammat_over_gamman * gamma_n;
+      }
+    }
   }
   m.dt_packing_fixed = s.packing.dt_s.has_value();
   m.dt_packing = s.packing.dt_s.value_or(dt_rest);

@@ -92,6 +92,12 @@ struct Model {
   bool dt_packing_fixed = false;
   double packing_impact_steps = 10;
   double packing_sample_every = 0;
+  // The protocol (packing.protocol, docs/model.md): gravity packing_gravity_scale × gravity
+  // and the packing contacts until the bed settles at the speed scale of that gravity, then
+  // gravity down to 1 × over unload_time, then settled again. The paper's protocol: scale 1,
+  // unload_time 0, the packing contacts those of stage 2.
+  double packing_gravity_scale = 1, unload_time = 0;
+  HertzContact::Params packing_contact, packing_wall_contact;
 
   // Stage 2.
   Vec3 field{0, 0, 0};                   // T, at full strength

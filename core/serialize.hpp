@@ -20,10 +20,11 @@ namespace magalign {
 // count contacts and dipoles apart; 6: the dipole forces kept apart in the state
 // (State::f_slow, tau_slow); 7: the summary's bulk packing fraction, slices and
 // coordination within a gap, t90_stay and the mean alpha of the last 10 % (files of format
-// 6 and older read them as unknown: 0, -1 and no slices). Files of formats 4 and 5 are still read (format 4's one pairs
+// 6 and older read them as unknown: 0, -1 and no slices); 8: a checkpoint holds when stage 1's
+// unloading began (older ones: not yet). Files of formats 4 and 5 are still read (format 4's one pairs
 // time is counted as the contacts'; the dipole forces of a format 5 stage 2 state are taken
 // out of its forces again when it is resumed).
-inline constexpr std::uint32_t kFormatVersion = 7;
+inline constexpr std::uint32_t kFormatVersion = 8;
 inline constexpr std::uint32_t kOldestFormatVersion = 4;
 
 template <class T>

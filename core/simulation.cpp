@@ -201,6 +201,7 @@ struct Simulation::Impl {
   std::unique_ptr<Engine> engine;
   Stage stage = Stage::packing;
   double hold_time = 0;  // stage 1: time with the lid at its final height
+  double unload_start = -1;  // stage 1: when gravity began to come down to 1 g (-1: not yet)
   std::vector<Sample> series_packing, series_alignment;
   Summary summary;
   std::string packing_blob;
@@ -426,6 +427,28 @@ struct Simulation::Impl {
     return std::abs(sum[0] / cnt[0] - sum[1] / cnt[1]) < model.plateau.tolerance;
   }
 
+  // Stage 1 gravity, in units of the model's: the settling gravity of the protocol until the
+  // bed has settled under it, then down to 1 linearly over the unloading time.
+  double gravity_scale() const {
+    const double lambda = model.packing_gravity_scale;
+    if (unload_start < 0) return lambda;
+    const double t = engine->state().time - unload_start;
+    if (!(t < model.unload_time)) return 1.0;
+    return lambda + (1.0 - lambda) * (t / model.unload_time);
+  }
+
+  // Stage 1 settles in two steps with the lid at its final height: the bed settled under the
+  // protocol's gravity (below the settling speed times sqrt(scale), the speed scale of that
+  // gravity) starts the unloading and the packing contacts' damping, which takes away what
+  // the bed still moves before the load is gone; once the unloading is over, the bed settled
+  // under 1 g ends the stage. The paper's protocol (scale 1, no unloading, the packing
+  // contacts the material's) passes both at once. settle_max_time with the lid there ends it
+  // in any case.
+  bool settled() const {
+    return unload_start >= 0 && !(engine->state().time - unload_start < model.unload_time) &&
+           engine->rms_speed() < model.settle_rms_speed;
+  }
+
   // Stage 1 lid: on its schedule, stopping exactly at its final height, then held there.
   void set_lid_speed() {
     State& s = engine->state();
@@ -459,7 +482,7 @@ struct Simulation::Impl {
     BlobWriter w;
     w.pod(kCheckpointMagic), w.pod(kFormatVersion);
     w.pod(model.n_bodies), w.pod(model.seed), w.pod(model.dt_packing), w.pod(model.dt_alignment);
-    w.pod(stage), w.pod(hold_time), w.pod(dt1), w.pod(next_sample_t);
+    w.pod(stage), w.pod(hold_time), w.pod(dt1), w.pod(next_sample_t), w.pod(unload_start);
     write_state(w, engine->state());
     write_samples(w, series_packing), write_samples(w, series_alignment);
     write_summary(w, summary);
@@ -504,6 +527,7 @@ Simulation Simulation::resume(const Spec& spec, const std::string& blob, int thr
   I.hold_time = r.pod<double>();
   I.dt1 = r.pod<double>();
   I.next_sample_t = r.pod<double>();
+  if (version >= 8) I.unload_start = r.pod<double>();
   State s = read_state(r, version);
   I.series_packing = read_samples(r);
   I.series_alignment = read_samples(r);
@@ -556,7 +580,7 @@ RunResult Simulation::run(const Hooks& hooks) {
     Engine& e = *I.engine;
     const bool packing = I.stage == Stage::packing;
     const double dt = packing ? I.dt1 : I.model.dt_alignment;
-    if (packing) I.set_lid_speed();
+    if (packing) I.set_lid_speed(), e.set_gravity_scale(I.gravity_scale()), e.set_packing_damping(I.unload_start >= 0);
     if (auto err = e.step(dt, stage_times()); !err.empty()) {
       close_stage_clock();
       const long failed_step = e.state().step + 1;
@@ -583,9 +607,12 @@ RunResult Simulation::run(const Hooks& hooks) {
     }
     if (I.frame_due) emit();
     const bool poll = step % I.poll_steps == 0;
+    if (packing && poll && e.state().lid_z <= I.model.final_height && I.unload_start < 0 &&
+        e.rms_speed() < I.model.settle_rms_speed * std::sqrt(I.model.packing_gravity_scale))
+      I.unload_start = e.state().time;
     if (packing && poll && e.state().lid_z <= I.model.final_height &&
-        (e.rms_speed() < I.model.settle_rms_speed || I.hold_time >= I.model.settle_max_time)) {
-      I.summary.settled = e.rms_speed() < I.model.settle_rms_speed;
+        (I.settled() || I.hold_time >= I.model.settle_max_time)) {
+      I.summary.settled = I.settled();
       I.finish_packing();
       emit();
       close_stage_clock();

@@ -71,6 +71,14 @@ struct PackingSpec {
   double settle_max_us = 5000.0;       // or after this long with the lid at its final height
   double impact_steps = 10.0;          // auto dt: an impact at the current top speed lasts this many steps
   std::optional<double> dt_s;          // unset: auto (impact rule, capped by the resting-contact rule)
+  // The protocol (docs/model.md, Stage 1): "fast" settles the bed under gravity_scale × g, then
+  // brings gravity down to g over unload_us with its contacts damped to damping_ratio and lets
+  // it settle again; "paper" is the paper's, 1 g and the material's damping throughout (the
+  // three keys below then take no part).
+  std::string protocol = "fast";
+  double gravity_scale = 1000.0;  // "fast": the settling gravity in units of gravity_m_s2
+  double damping_ratio = 0.3;     // "fast": from the unloading on; of the dt rule's resting contact under g
+  double unload_us = 2.0;         // "fast": gravity from gravity_scale × g down to g over this long
 };
 
 struct PlateauSpec {

@@ -12,7 +12,7 @@ steps=${2:-4000}
 dt=3.5e-11
 mkdir -p "$out"
 [ -f "$out/pack/packing.bin" ] ||
-  "$bin" run --preset paper-1.4T --set alignment.duration_us=0.001 --out "$out/pack" --quiet
+  "$bin" run --preset paper-1.4T --set packing.protocol=paper --set alignment.duration_us=0.001 --out "$out/pack" --quiet
 duration_us=$(awk -v n="$steps" -v dt="$dt" 'BEGIN { printf "%.17g", n * dt * 1e6 }')
 sets=(--set alignment.dt_s="$dt" --set alignment.duration_us="$duration_us" --set alignment.dipole_cutoff_d=2.5
       --set output.sample_every_us="$(awk -v dt="$dt" 'BEGIN { printf "%.17g", 500 * dt * 1e6 }')"

@@ -15,7 +15,7 @@ times_ns=(0 20 50 100 200 400 1000)
 mkdir -p "$out"
 # One packing of the paper bed (stage 1 of paper-1.4T; stage 2 cut short).
 [ -f "$out/pack/packing.bin" ] ||
-  "$bin" run --preset paper-1.4T --set alignment.duration_us=0.001 --out "$out/pack" --quiet
+  "$bin" run --preset paper-1.4T --set packing.protocol=paper --set alignment.duration_us=0.001 --out "$out/pack" --quiet
 
 # alpha at each of times_ns from a CSV with t_s in column 1 and alpha in column $2 (the row
 # nearest each time).

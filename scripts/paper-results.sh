@@ -2,13 +2,14 @@
 # The paper's Fig. 2 cases: one packing (stage 1 of paper-1.4T), then stage 2 at 0.1, 0.5
 # and 1.4 T from that same bed (a straight run of each preset packs the identical bed: the
 # three presets differ only in the field). Prints the Markdown table of docs/RESULTS.md.
+# The bed is packed by the paper's literal protocol (packing.protocol "paper"), as part 1 was.
 #   bash scripts/paper-results.sh [OUT_DIR]      (default runs/paper)
 set -euo pipefail
 cd "$(dirname "$0")/.."
 bin=build/server/magalign
 out=${1:-runs/paper}
 mkdir -p "$out"
-[ -f "$out/1.4T/summary.json" ] || "$bin" run --preset paper-1.4T --out "$out/1.4T" --quiet
+[ -f "$out/1.4T/summary.json" ] || "$bin" run --preset paper-1.4T --set packing.protocol=paper --out "$out/1.4T" --quiet
 for f in 0.1 0.5; do
   [ -f "$out/${f}T/summary.json" ] ||
     "$bin" run --preset "paper-${f}T" --packing "$out/1.4T/packing.bin" --out "$out/${f}T" --quiet

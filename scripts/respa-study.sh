@@ -10,7 +10,7 @@ bin=${MAGALIGN:-build/server/magalign}
 out=${1:-runs/respa}
 jobs=${2:-2}
 mkdir -p "$out"
-[ -f "$out/bed/summary.json" ] || "$bin" run --preset paper-1.4T --set alignment.duration_us=0.01 --out "$out/bed" --quiet
+[ -f "$out/bed/summary.json" ] || "$bin" run --preset paper-1.4T --set packing.protocol=paper --set alignment.duration_us=0.01 --out "$out/bed" --quiet
 for field in 0.1 0.5 1.4; do for k in 1 5 10 20 50; do for seed in 1 2 3; do
   echo "$field $k $seed"
 done; done; done | xargs -P "$jobs" -L 1 bash -c '

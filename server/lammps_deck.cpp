@@ -67,8 +67,8 @@ std::string contact_notes(const Spec& spec) {
   return s;
 }
 
-std::string side_walls(const Model& m) {
-  const std::string w = hertz_args(m.wall_contact);
+std::string side_walls(const HertzContact::Params& wall) {
+  const std::string w = hertz_args(wall);
   return "fix wall_x all wall/gran hertz/history " + w + " xplane 0 ${side}\n" +
          "fix wall_y all wall/gran hertz/history " + w + " yplane 0 ${side}\n";
 }
@@ -102,8 +102,15 @@ std::string stage1_deck(const Spec& spec, const Model& m) {
   os << head(m, spec, "stage 1, the packing under the moving lid")
      << "# Reads start.data (magalign's sparse placement from the seed), writes packed.data.\n"
      << "read_data start.data\n" << kTypeMass
-     << contact_notes(spec) << "pair_style gran/hertz/history " << hertz_args(m.contact) << "\npair_coeff * *\n"
-     << neighbours(m) << side_walls(m)
+     << contact_notes(spec);
+  const bool unloads = m.packing_gravity_scale != 1 || m.unload_time > 0;
+  if (spec.packing.protocol == "fast")
+    os << "# packing.protocol \"fast\": gravity is packing.gravity_scale = " << num(m.packing_gravity_scale)
+       << " g until the bed settles, then comes\n# down to g over packing.unload_us with the contacts damped to "
+          "packing.damping_ratio = "
+       << num(spec.packing.damping_ratio) << ".\n";
+  os << "pair_style gran/hertz/history " << hertz_args(m.contact) << "\npair_coeff * *\n"
+     << neighbours(m) << side_walls(m.wall_contact)
      << "fix wall_floor all wall/gran hertz/history " << hertz_args(m.wall_contact) << " zplane 0 NULL\n"
      << "# The lid: a plane region moved by a variable of time, so fix wall/gran/region sees its speed.\n"
      << "variable zgo equal (time<" << num(t_fast) << ")*(" << num(h0) << "-" << num(m.lid_speed) << "*time)+(time>="
@@ -112,7 +119,8 @@ std::string stage1_deck(const Spec& spec, const Model& m) {
      << "variable dz equal v_zlid-" << num(h0) << "\n"
      << "region lid plane 0 0 " << num(h0) << " 0 0 -1 side in move NULL NULL v_dz units box\n"
      << "fix wall_lid all wall/gran/region hertz/history " << hertz_args(m.wall_contact) << " region lid\n"
-     << "fix gravity all gravity " << num(-m.gravity.z()) << " vector 0 0 -1\n"
+     << "variable g equal " << num(-m.gravity.z() * m.packing_gravity_scale) << "\n"
+     << "fix gravity all gravity v_g vector 0 0 -1\n"
      << "fix integrate all nve/sphere\n"
      << "# magalign's packing.dt_s \"auto\" adapts dt every 64 steps; here it is fixed.\n"
      << "timestep " << num(dt) << "\n"
@@ -128,9 +136,28 @@ std::string stage1_deck(const Spec& spec, const Model& m) {
      << "run " << static_cast<long>(std::clamp(std::ceil(t_lid / dt), 0.0, kMaxStageSteps)) << "\n"
      << "# Settled: rms body speed below packing.settle_rms_speed_m_s (checked every 64 steps), or\n"
      << "# packing.settle_max_us with the lid at h.\n"
-     << "fix settle all halt 64 v_rms < " << num(m.settle_rms_speed) << " error continue\n"
-     << "run " << static_cast<long>(std::clamp(std::ceil(m.settle_max_time / dt), 0.0, kMaxStageSteps)) << "\n"
-     << "write_data packed.data\n";
+     << "fix settle all halt 64 v_rms < " << num(m.settle_rms_speed * std::sqrt(m.packing_gravity_scale))
+     << " error continue\n"
+     << "run " << static_cast<long>(std::clamp(std::ceil(m.settle_max_time / dt), 0.0, kMaxStageSteps)) << "\n";
+  if (unloads) {
+    const double g = -m.gravity.z(), lambda = m.packing_gravity_scale;
+    const long unload_steps = static_cast<long>(std::clamp(std::ceil(m.unload_time / dt), 1.0, kMaxStageSteps));
+    os << "# Unloading: gravity from " << num(lambda) << " g down to g, linearly over packing.unload_us, then\n"
+       << "# settled again under g (magalign bounds both settlings together by packing.settle_max_us), with\n"
+       << "# the damped contacts; the walls are fixed anew with them, which drops their tangential springs\n"
+       << "# (magalign keeps them).\n"
+       << "unfix settle\nvariable g delete\n"
+       << "pair_style gran/hertz/history " << hertz_args(m.packing_contact) << "\npair_coeff * *\n"
+       << "unfix wall_x\nunfix wall_y\nunfix wall_floor\nunfix wall_lid\n" << side_walls(m.packing_wall_contact)
+       << "fix wall_floor all wall/gran hertz/history " << hertz_args(m.packing_wall_contact) << " zplane 0 NULL\n"
+       << "fix wall_lid all wall/gran/region hertz/history " << hertz_args(m.packing_wall_contact) << " region lid\n"
+       << "variable g equal " << num(g * lambda) << "+(" << num(g - g * lambda) << ")*elapsed/" << unload_steps << "\n"
+       << "run " << unload_steps << "\n"
+       << "variable g delete\nvariable g equal " << num(g) << "\n"
+       << "fix settle all halt 64 v_rms < " << num(m.settle_rms_speed) << " error continue\n"
+       << "run " << static_cast<long>(std::clamp(std::ceil(m.settle_max_time / dt), 0.0, kMaxStageSteps)) << "\n";
+  }
+  os << "write_data packed.data\n";
   return os.str();
 }
 
@@ -165,7 +192,7 @@ std::string stage2_deck(const Spec& spec, const Model& m, bool from_bed, long fr
      << "pair_style hybrid/overlay gran/hertz/history " << hertz_args(m.contact) << " lj/cut/dipole/cut " << num(rc)
      << " " << num(rc) << "\npair_coeff * * gran/hertz/history\npair_coeff * * lj/cut/dipole/cut 0.0 "
      << num(m.diameter) << "\n"
-     << neighbours(m) << side_walls(m)
+     << neighbours(m) << side_walls(m.wall_contact)
      << "fix wall_z all wall/gran hertz/history " << hertz_args(m.wall_contact) << " zplane 0 "
      << num(m.final_height) << "\n"
      << "fix gravity all gravity " << num(-m.gravity.z()) << " vector 0 0 -1\n"

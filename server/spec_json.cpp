@@ -369,7 +369,8 @@ void read_container(Reader& r, const json& j, ContainerSpec& s) {
 void read_packing(Reader& r, const json& j, PackingSpec& s) {
   const std::string p = "/packing";
   if (!r.object(j, p, {"filling_density_g_cm3", "gravity_m_s2", "lid_speed_m_s", "lid_slow_speed_m_s",
-                       "slow_zone_d", "settle_rms_speed_m_s", "settle_max_us", "impact_steps", "dt_s"}))
+                       "slow_zone_d", "settle_rms_speed_m_s", "settle_max_us", "impact_steps", "dt_s", "protocol",
+                       "gravity_scale", "damping_ratio", "unload_us"}))
     return;
   r.number(j, p, "filling_density_g_cm3", s.filling_density_g_cm3, positive());
   r.number(j, p, "gravity_m_s2", s.gravity_m_s2, closed(0, 1000));
@@ -381,6 +382,23 @@ void read_packing(Reader& r, const json& j, PackingSpec& s) {
   r.number(j, p, "settle_max_us", s.settle_max_us, closed(0, 1e4));
   r.number(j, p, "impact_steps", s.impact_steps, closed(1, 1000));
   r.number_or_word(j, p, "dt_s", s.dt_s, closed(kMinTimeStep_s, 1e-6), "auto");
+  r.word(j, p, "protocol", s.protocol, {"fast", "paper"});
+  // The fast protocol's keys: null is its default; with "paper" they must stay unset.
+  const std::pair<const char*, double*> fast_keys[] = {
+      {"gravity_scale", &s.gravity_scale}, {"damping_ratio", &s.damping_ratio}, {"unload_us", &s.unload_us}};
+  for (const auto& [key, out] : fast_keys) {
+    const json* v = Reader::find(j, key);
+    if (!v || v->is_null()) continue;
+    if (s.protocol == "paper") {
+      r.add(p + "/" + key, "applies to packing.protocol \"fast\" only (the paper's protocol settles under 1 g with "
+                           "the material's damping); leave it out or set packing.protocol to \"fast\"");
+      continue;
+    }
+    const std::string k = key;
+    if (k == "gravity_scale") r.number(j, p, key, *out, closed(1, 1e5));
+    else if (k == "damping_ratio") r.number(j, p, key, *out, closed(0, 2));
+    else r.number(j, p, key, *out, closed(0, 1000));
+  }
 }
 
 void read_alignment(Reader& r, const json& j, AlignmentSpec& s) {
@@ -633,6 +651,7 @@ json spec_to_json(const Spec& s) {
       {"side_d", s.container.side_d},
       {"initial_height_d", s.container.initial_height_d},
   };
+  const bool fast = s.packing.protocol == "fast";
   j["packing"] = {
       {"filling_density_g_cm3", s.packing.filling_density_g_cm3},
       {"gravity_m_s2", s.packing.gravity_m_s2},
@@ -643,6 +662,10 @@ json spec_to_json(const Spec& s) {
       {"settle_max_us", s.packing.settle_max_us},
       {"impact_steps", s.packing.impact_steps},
       {"dt_s", opt(s.packing.dt_s, "auto")},
+      {"protocol", s.packing.protocol},
+      {"gravity_scale", fast ? json(s.packing.gravity_scale) : json(nullptr)},
+      {"damping_ratio", fast ? json(s.packing.damping_ratio) : json(nullptr)},
+      {"unload_us", fast ? json(s.packing.unload_us) : json(nullptr)},
   };
   j["alignment"] = {
       {"field_T", s.alignment.field_T},

@@ -192,6 +192,43 @@ TEST(ModelFromSpec, NormalDampingRatioOfTheRestingContact) {
   expect_rel(m.normal_damping_ratio, c / (2 * std::sqrt(k * mass / 2)), 1e-12, "damping ratio");
 }
 
+// Stage 1's contacts: the paper's protocol keeps the material's; the fast one has gamma
+// dashpots that give the resting contact of the dt rule under 1 g (the column's weight) the
+// damping ratio asked for, with the material's gamma_t / gamma_n.
+TEST(ModelFromSpec, PackingContactsOfTheProtocols) {
+  Spec s = odd_spec();
+  s.packing.protocol = "paper";
+  const Model paper = build_model(s);
+  EXPECT_EQ(paper.packing_gravity_scale, 1);
+  EXPECT_EQ(paper.unload_time, 0);
+  EXPECT_EQ(paper.packing_contact.gamma_n, paper.contact.gamma_n);
+  EXPECT_EQ(paper.packing_wall_contact.mu, paper.wall_contact.mu);
+
+  s.packing.protocol = "fast";
+  s.packing.gravity_scale = 250;
+  s.packing.damping_ratio = 0.45;
+  s.packing.unload_us = 3.5;
+  const Model m = build_model(s);
+  EXPECT_EQ(m.packing_gravity_scale, 250);
+  EXPECT_DOUBLE_EQ(m.unload_time, 3.5e-6);
+  const double d = 2.5e-6, R = d / 2, kn = 0.61 * 170e9;
+  const double mass = 6100.0 * kPi / 6 * d * d * d;
+  const double h_over_d = 7 * mass / (2900.0 * 144 * d * d) / d;
+  const double weight = std::max(1.0, h_over_d) * mass * 7.3;  // at 1 g
+  const double delta = std::pow(weight / (kn * std::sqrt(R / 2)), 2.0 / 3.0);
+  const double k = 1.5 * kn * std::sqrt(R / 2 * delta);
+  for (const HertzContact::Params* c : {&m.packing_contact, &m.packing_wall_contact}) {
+    const double damping = mass / 2 * c->gamma_n * std::sqrt(R / 2 * delta);
+    expect_rel(damping / (2 * std::sqrt(k * mass / 2)), 0.45, 1e-12, "packing damping ratio");
+    expect_rel(c->gamma_t, 0.37 * c->gamma_n, 1e-12, "packing gamma_t");
+    EXPECT_EQ(c->eta, 0);
+    EXPECT_EQ(c->kn, m.contact.kn);
+  }
+  EXPECT_EQ(m.packing_contact.mu, 0.42);
+  EXPECT_EQ(m.packing_wall_contact.mu, 0.17);
+  EXPECT_EQ(m.contact.gamma_n, 3.3e7) << "stage 2 keeps the material's damping";
+}
+
 // The auto steps from docs/model.md ("Time steps"), written out with the spec's numbers.
 TEST(ModelFromSpec, AutoTimeStepsFollowTheirRules) {
   const Spec s = odd_spec();
@@ -212,12 +249,20 @@ TEST(ModelFromSpec, AutoTimeStepsFollowTheirRules) {
   // Stage 1: the bottom contact under the weight of the column (final height / d spheres)
   // oscillates at the linearised Hertz stiffness 1.5 k_n sqrt(R_eff delta); half a period
   // lasts contact_steps steps.
+  // The fast protocol (the default) takes that weight under its settling gravity.
   const double h_over_d = 7 * mass / (2900.0 * 144 * d * d) / d;
-  const double weight = std::max(1.0, h_over_d) * mass * 7.3;
-  const double delta = std::pow(weight / (kn * std::sqrt(R / 2)), 2.0 / 3.0);
-  const double k_lin = 1.5 * kn * std::sqrt(R / 2 * delta);
-  expect_rel(m.dt_packing, kPi * std::sqrt(mass / 2 / k_lin) / steps, 1e-12, "stage 1 dt");
+  auto resting_dt = [&](double g) {
+    const double weight = std::max(1.0, h_over_d) * mass * g;
+    const double delta = std::pow(weight / (kn * std::sqrt(R / 2)), 2.0 / 3.0);
+    const double k_lin = 1.5 * kn * std::sqrt(R / 2 * delta);
+    return kPi * std::sqrt(mass / 2 / k_lin) / steps;
+  };
+  ASSERT_EQ(s.packing.protocol, "fast");
+  expect_rel(m.dt_packing, resting_dt(7.3 * s.packing.gravity_scale), 1e-12, "stage 1 dt, fast protocol");
   EXPECT_FALSE(m.dt_packing_fixed);
+  Spec paper = s;
+  paper.packing.protocol = "paper";
+  expect_rel(build_model(paper).dt_packing, resting_dt(7.3), 1e-12, "stage 1 dt, the paper's protocol");
   // Without gravity the impact rule at twice the slow lid speed stands in.
   Spec weightless = s;
   weightless.packing.gravity_m_s2 = 0;

@@ -367,6 +367,76 @@ TEST(SimulationPacking, ReusedPackingGivesTheSameAlignment) {
   EXPECT_TRUE(same_bodies(ref.sim.engine().state(), reuse.engine().state()));
 }
 
+// small_spec with time to settle: the fast protocol (the default) settles it well within
+// settle_max_us; the paper's does not.
+Spec settling_spec() {
+  Spec s = small_spec();
+  s.packing.settle_max_us = 150;
+  return s;
+}
+
+// The fast protocol (docs/model.md, Stage 1): gravity at its settling scale until the bed
+// settles under it, then down to 1 g over unload_us, then settled again; the bed it leaves
+// has the overlaps of 1 g, not those of the load; and it takes far fewer steps than the
+// paper's protocol on the same bed.
+TEST(SimulationPacking, FastProtocolSettlesLoadedThenUnloadsToOneG) {
+  const Spec spec = settling_spec();
+  ASSERT_EQ(spec.packing.protocol, "fast");
+  Simulation sim(spec);
+  std::vector<double> scale, overlap;
+  Hooks h;
+  h.stop_requested = [&] {
+    if (sim.stage() == Stage::packing)
+      scale.push_back(sim.engine().gravity_scale()), overlap.push_back(sim.engine().state().stats.max_overlap);
+    return false;
+  };
+  const RunResult r = sim.run(h);
+  ASSERT_EQ(r.status, RunStatus::completed) << r.reason;
+  EXPECT_TRUE(sim.summary().settled);
+  ASSERT_GT(scale.size(), 10u);
+  EXPECT_EQ(scale.front(), spec.packing.gravity_scale);
+  EXPECT_EQ(scale.back(), 1.0);
+  EXPECT_TRUE(std::is_sorted(scale.rbegin(), scale.rend())) << "gravity only comes down";
+  const auto loaded_end = std::find_if(scale.begin(), scale.end(), [&](double g) { return g < spec.packing.gravity_scale; });
+  const auto unloaded = std::find(scale.begin(), scale.end(), 1.0);
+  const long unloading_polls = unloaded - loaded_end;
+  // 2 us of unloading at the steps of a loaded bed: many polls of 64 steps.
+  EXPECT_GT(unloading_polls, 20);
+  const double loaded_max = *std::max_element(overlap.begin() + (loaded_end - scale.begin()) / 2,
+                                              overlap.begin() + (loaded_end - scale.begin()));
+  // Hertz: the overlap of a resting contact goes as its load^(2/3), 1000^(2/3) = 100.
+  EXPECT_LT(overlap.back(), loaded_max / 10) << "loaded " << loaded_max << " m, unloaded " << overlap.back() << " m";
+  EXPECT_GT(sim.summary().coordination_packed, 1.0) << "a bed at rest on its contacts";
+
+  Spec paper = spec;
+  paper.packing.protocol = "paper";
+  const Finished literal = run_straight(paper);
+  ASSERT_EQ(literal.result.status, RunStatus::completed) << literal.result.reason;
+  std::printf("stage 1 steps: fast %ld (settled %d), paper %ld (settled %d)\n", sim.summary().steps_packing,
+              int(sim.summary().settled), literal.sim.summary().steps_packing, int(literal.sim.summary().settled));
+  EXPECT_LT(sim.summary().steps_packing * 3, literal.sim.summary().steps_packing);
+}
+
+TEST(SimulationCheckpoint, ResumeMidUnloadingEqualsAStraightRun) {
+  const Spec spec = settling_spec();
+  const Finished ref = run_straight(spec);
+  ASSERT_EQ(ref.result.status, RunStatus::completed) << ref.result.reason;
+  Simulation first(spec);
+  Hooks h;
+  double at = 0;
+  h.stop_requested = [&] {
+    at = first.engine().gravity_scale();
+    return first.stage() == Stage::packing && at > 1 && at < 0.5 * spec.packing.gravity_scale;
+  };
+  const RunResult r1 = first.run(h);
+  ASSERT_EQ(r1.status, RunStatus::cancelled);
+  ASSERT_EQ(r1.stage, Stage::packing) << "stopped half way down, at " << at << " g";
+  Simulation resumed = Simulation::resume(spec, first.checkpoint());
+  const RunResult r2 = resumed.run();
+  ASSERT_EQ(r2.status, RunStatus::completed) << r2.reason;
+  expect_same_run(ref.sim, resumed);
+}
+
 TEST(SimulationPacking, AnotherSeedKeepsThePackingAndDrawsNewAxes) {
   const Spec spec = small_spec();
   const Finished ref = run_straight(spec);
