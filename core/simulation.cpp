@@ -264,10 +264,13 @@ struct Simulation::Impl {
   double packing_dt() {
     if (model.dt_packing_fixed) return model.dt_packing;
     const double v = 2.0 * std::max(engine->max_speed(), model.lid_schedule(engine->state().lid_z));
+    // The resting-contact cap is that of the protocol's gravity; as gravity comes down, the
+    // resting contacts soften (k ~ load^(1/3)) and the cap grows as (lambda / scale)^(1/6).
     // ... and the stiffest contact now, as an impact that reaches its overlap: a bed squeezed
     // by the lid holds overlaps far beyond those of its weight.
-    double dt = std::min(model.dt_packing, model.overlap_contact_time(engine->state().stats.max_overlap) /
-                                               model.packing_impact_steps);
+    const double cap = model.dt_packing * std::pow(model.packing_gravity_scale / gravity_scale(), 1.0 / 6.0);
+    double dt = std::min(cap, model.overlap_contact_time(engine->state().stats.max_overlap) /
+                                  model.packing_impact_steps);
     if (v > 0) {
       dt = std::min(dt, model.shortest_contact_time(v) / model.packing_impact_steps);
     }
@@ -428,13 +431,15 @@ struct Simulation::Impl {
   }
 
   // Stage 1 gravity, in units of the model's: the settling gravity of the protocol until the
-  // bed has settled under it, then down to 1 linearly over the unloading time.
+  // bed has settled under it, then down to 1 geometrically over the unloading time,
+  // lambda^(1 - t / unload_time), so that it falls by the same fraction in every period of
+  // the bed's contacts (a linear ramp would drop the last g at once).
   double gravity_scale() const {
     const double lambda = model.packing_gravity_scale;
     if (unload_start < 0) return lambda;
     const double t = engine->state().time - unload_start;
     if (!(t < model.unload_time)) return 1.0;
-    return lambda + (1.0 - lambda) * (t / model.unload_time);
+    return std::pow(lambda, 1.0 - t / model.unload_time);
   }
 
   // Stage 1 settles in two steps with the lid at its final height: the bed settled under the

@@ -142,7 +142,7 @@ std::string stage1_deck(const Spec& spec, const Model& m) {
   if (unloads) {
     const double g = -m.gravity.z(), lambda = m.packing_gravity_scale;
     const long unload_steps = static_cast<long>(std::clamp(std::ceil(m.unload_time / dt), 1.0, kMaxStageSteps));
-    os << "# Unloading: gravity from " << num(lambda) << " g down to g, linearly over packing.unload_us, then\n"
+    os << "# Unloading: gravity from " << num(lambda) << " g down to g, geometrically over packing.unload_us, then\n"
        << "# settled again under g (magalign bounds both settlings together by packing.settle_max_us), with\n"
        << "# the damped contacts; the walls are fixed anew with them, which drops their tangential springs\n"
        << "# (magalign keeps them).\n"
@@ -151,7 +151,7 @@ std::string stage1_deck(const Spec& spec, const Model& m) {
        << "unfix wall_x\nunfix wall_y\nunfix wall_floor\nunfix wall_lid\n" << side_walls(m.packing_wall_contact)
        << "fix wall_floor all wall/gran hertz/history " << hertz_args(m.packing_wall_contact) << " zplane 0 NULL\n"
        << "fix wall_lid all wall/gran/region hertz/history " << hertz_args(m.packing_wall_contact) << " region lid\n"
-       << "variable g equal " << num(g * lambda) << "+(" << num(g - g * lambda) << ")*elapsed/" << unload_steps << "\n"
+       << "variable g equal " << num(g) << "*" << num(lambda) << "^(1-elapsed/" << unload_steps << ")\n"
        << "run " << unload_steps << "\n"
        << "variable g delete\nvariable g equal " << num(g) << "\n"
        << "fix settle all halt 64 v_rms < " << num(m.settle_rms_speed) << " error continue\n"

@@ -47,6 +47,10 @@ void expect_same(const Spec& a, const Spec& b) {
   EXPECT_EQ(a.packing.settle_max_us, b.packing.settle_max_us);
   EXPECT_EQ(a.packing.impact_steps, b.packing.impact_steps);
   EXPECT_EQ(a.packing.dt_s, b.packing.dt_s);
+  EXPECT_EQ(a.packing.protocol, b.packing.protocol);
+  EXPECT_EQ(a.packing.gravity_scale, b.packing.gravity_scale);
+  EXPECT_EQ(a.packing.damping_ratio, b.packing.damping_ratio);
+  EXPECT_EQ(a.packing.unload_us, b.packing.unload_us);
   EXPECT_EQ(a.alignment.field_T, b.alignment.field_T);
   EXPECT_EQ(a.alignment.field_direction, b.alignment.field_direction);
   EXPECT_EQ(a.alignment.duration_us, b.alignment.duration_us);
@@ -152,6 +156,9 @@ TEST(ParseSpec, EveryKeyChangedRoundTrips) {
   s.packing.settle_max_us = 30;
   s.packing.impact_steps = 12.5;
   s.packing.dt_s = 1e-9;
+  s.packing.gravity_scale = 321;
+  s.packing.damping_ratio = 0.7;
+  s.packing.unload_us = 4.5;
   s.alignment.field_T = 0.7;
   s.alignment.field_direction = {1.0 / std::sqrt(2.0), 0.0, 1.0 / std::sqrt(2.0)};
   s.alignment.duration_us = 2;
@@ -431,6 +438,38 @@ TEST(ParseSpec, PhysicsOptionsBeyondThePaper) {
   EXPECT_TRUE(contains(only_issue({{"alignment", {{"field_ramp", "step"}}}}, "/alignment/field_ramp"),
                        "\"linear\", \"exponential\""));
   EXPECT_EQ(only_issue({{"output", {{"contact_gap_d", 0}}}}, "/output/contact_gap_d"), "must be in (0, 1], got 0");
+}
+
+// Stage 1's protocol: "fast" by default with its three keys; "paper" has none of them (null in
+// the resolved spec, which reads back), and refuses them by name.
+TEST(ParseSpec, PackingProtocolAndItsKeys) {
+  const Spec d = parse_spec(json::object());
+  EXPECT_EQ(d.packing.protocol, "fast");
+  EXPECT_EQ(d.packing.gravity_scale, 1e4);
+  EXPECT_EQ(d.packing.damping_ratio, 0.3);
+  EXPECT_EQ(d.packing.unload_us, 20);
+  const Spec f = parse_spec({{"packing", {{"gravity_scale", 100}, {"damping_ratio", 0.1}, {"unload_us", 5}}}});
+  EXPECT_EQ(f.packing.gravity_scale, 100);
+  EXPECT_EQ(f.packing.damping_ratio, 0.1);
+  EXPECT_EQ(f.packing.unload_us, 5);
+  EXPECT_EQ(parse_spec({{"packing", {{"gravity_scale", nullptr}}}}).packing.gravity_scale, 1e4) << "null: the default";
+
+  const Spec p = parse_spec({{"packing", {{"protocol", "paper"}}}});
+  EXPECT_EQ(p.packing.protocol, "paper");
+  const json resolved = spec_to_json(p);
+  for (const char* key : {"gravity_scale", "damping_ratio", "unload_us"}) {
+    EXPECT_TRUE(resolved["packing"][key].is_null()) << key;
+    EXPECT_TRUE(contains(only_issue({{"packing", {{"protocol", "paper"}, {key, 1}}}}, std::string("/packing/") + key),
+                         "applies to packing.protocol \"fast\" only"))
+        << key;
+  }
+  expect_same(parse_spec(resolved), p);
+  EXPECT_EQ(spec_to_json(d)["packing"]["gravity_scale"], 1e4);
+
+  EXPECT_TRUE(contains(only_issue({{"packing", {{"protocol", "literal"}}}}, "/packing/protocol"), "\"fast\", \"paper\""));
+  EXPECT_EQ(only_issue({{"packing", {{"gravity_scale", 0.5}}}}, "/packing/gravity_scale"), "must be in [1, 1e+05], got 0.5");
+  EXPECT_EQ(only_issue({{"packing", {{"damping_ratio", -1}}}}, "/packing/damping_ratio"), "must be in [0, 2], got -1");
+  EXPECT_EQ(only_issue({{"packing", {{"unload_us", 2000}}}}, "/packing/unload_us"), "must be in [0, 1000], got 2000");
 }
 
 TEST(ParseSpec, ContactLeverAndEasyAxesAreWords) {
