@@ -8,7 +8,9 @@
 
 #include <atomic>
 #include <chrono>
+#include <cerrno>
 #include <cstdio>
+#include <cstring>
 #include <iostream>
 #include <memory>
 #include <mutex>
@@ -33,6 +35,9 @@
 
 namespace magalign {
 namespace {
+
+// Connections waiting for accept(); as many as the transport keeps open by default.
+constexpr int kListenBacklog = 1024;
 
 std::mutex g_log_mutex;
 
@@ -120,9 +125,11 @@ int run_daemon(const DaemonConfig& cfg) {
   HttpServer server(topts);  // an idle keep-alive connection is closed after topts.keep_alive
   // httplib's default adds SO_REUSEPORT, which would let a second daemon share a port
   // that is in use; SO_REUSEADDR alone only allows a quick restart.
-  server.set_socket_options([](int sock) {
+  int listen_fd = -1;  // the last socket httplib made is the one it listens on
+  server.set_socket_options([&listen_fd](int sock) {
     int yes = 1;
     setsockopt(sock, SOL_SOCKET, SO_REUSEADDR, &yes, sizeof yes);
+    listen_fd = sock;
   });
   api.install(server);
 
@@ -134,6 +141,12 @@ int run_daemon(const DaemonConfig& cfg) {
              " (in use, or not an address of this machine); choose another with --listen HOST:PORT");
     return 1;
   }
+  // httplib listens with a backlog of 5 (built into Debian's library): a burst of new
+  // connections (monitors, clients without keep-alive) overflowed it, and every connection
+  // dropped waited 1 s, then 3 s, for its SYN to be sent again. listen() again sets the
+  // backlog (the kernel caps it at net.core.somaxconn).
+  if (::listen(listen_fd, kListenBacklog) != 0)
+    log_line(std::string("cannot widen the listen backlog: ") + std::strerror(errno));
 
   render.start();
   workers.start();
