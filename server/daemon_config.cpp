@@ -76,6 +76,9 @@ Options (each also a key of the --config file, without the dashes and with _ for
   --max-grid-cells N         memory while it runs (4000) and MB kept in the store (2000)
   --max-memory-mb MB
   --max-stored-mb MB
+  --max-user-sphere-steps N  the estimated sphere-steps (spheres x steps) of a user's
+                             queued and running jobs together; a job over it alone is a
+                             400, one that takes the user's jobs over it a 429 (1e14)
   --max-crash-retries N      unclean restarts a running job is queued again after; at the
                              next it fails with the reason (default 3)
   --max-time-limit-min N     largest resources.time_limit_min a job may ask for (default
@@ -263,6 +266,7 @@ const std::vector<Option>& options() {
       cost_option("--max-grid-cells", "max_grid_cells", &ApiLimits::max_grid_cells),
       cost_option("--max-memory-mb", "max_memory_mb", &ApiLimits::max_memory_mb),
       cost_option("--max-stored-mb", "max_stored_mb", &ApiLimits::max_stored_mb),
+      cost_option("--max-user-sphere-steps", "max_user_sphere_steps", &ApiLimits::max_user_sphere_steps),
       {"--max-crash-retries", "max_crash_retries",
        [](DaemonConfig& c, const std::string& f, const std::string& v) {
          c.max_crash_retries = int(parse_long(f, v, 0, 100));

@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <charconv>
+#include <cmath>
 #include <fstream>
 #include <regex>
 #include <sstream>
@@ -291,7 +292,9 @@ struct HttpApi::Impl {
     } catch (const RequestError& e) {
       send_json(res, 400, e.body());
     } catch (const QueueFull& e) {
-      send_error(res, ApiError(429, e.what()).with_limit(e.name, e.limit));
+      // A count stays an integer in the answer.
+      const bool whole = e.limit == std::floor(e.limit) && e.limit < 9e15;
+      send_error(res, ApiError(429, e.what()).with_limit(e.name, whole ? json(std::int64_t(e.limit)) : json(e.limit)));
     } catch (const std::bad_alloc&) {
       send_error(res, 500, "out of memory while answering");
     } catch (const std::exception& e) {
@@ -403,7 +406,8 @@ struct HttpApi::Impl {
     const Submission sub = parse_submission(json_body(api, req), caller.limits);
     const std::int64_t id = api.store_.create_job(sub.spec.name, spec_to_json(sub.spec).dump(), sub.priority,
                                                   caller.limits.max_queued_jobs, caller.name,
-                                                  caller.name ? caller.limits.max_jobs : 0, sub.resources);
+                                                  caller.name ? caller.limits.max_jobs : 0, sub.resources,
+                                                  sub.sphere_steps, caller.limits.max_user_sphere_steps);
     // Read before a worker can take it: the answer is the job as submitted.
     const json answer = job_to_json(must_find(api, caller, id));
     api.queue_.push(id, sub.priority, caller.name.value_or(""));
@@ -602,10 +606,19 @@ struct HttpApi::Impl {
     if (api.shutting_down_) throw ApiError(503, "the daemon is shutting down; submit again once it is back");
     const SweepRequest sweep = parse_sweep(json_body(api, req), caller.limits);
     NewSweep rows{sweep.name, sweep.definition.dump(), sweep.packings, sweep.priority, {}};
-    for (const SweepPoint& p : sweep.points)
-      rows.jobs.push_back({p.spec.name, spec_to_json(p.spec).dump(), p.values.dump(), p.packing_from});
+    double work = 0;
+    for (const SweepPoint& p : sweep.points) {
+      rows.jobs.push_back({p.spec.name, spec_to_json(p.spec).dump(), p.values.dump(), p.packing_from, p.sphere_steps});
+      work += p.sphere_steps;
+    }
+    if (work > caller.limits.max_user_sphere_steps)  // more than could ever be queued at once
+      throw ApiError(400, "over a limit: the sweep's points would need about " + json(work).dump() +
+                              " sphere-steps together, over the daemon's limit max_user_sphere_steps = " +
+                              json(caller.limits.max_user_sphere_steps).dump())
+          .with_limit("max_user_sphere_steps", caller.limits.max_user_sphere_steps);
     const CreatedSweep created = api.store_.create_sweep(rows, caller.limits.max_queued_jobs, caller.name,
-                                                         caller.name ? caller.limits.max_jobs : 0);
+                                                         caller.name ? caller.limits.max_jobs : 0,
+                                                         caller.limits.max_user_sphere_steps);
     const json answer = sweep_to_json(must_find_sweep(api, caller, created.id));
     // The jobs that pack their own bed start now; the others once that bed is stored.
     for (std::size_t i = 0; i < sweep.points.size(); ++i)

@@ -61,6 +61,7 @@ JobCost estimate_cost(const Spec& s, ShapeVolumes* volumes) {
   c.steps_packing = steps_in(m.packing_time_estimate, m.dt_packing);
   c.steps_alignment = cycle_steps_in(m.duration, m.dt_alignment, m.dipole_every);
   c.steps = c.steps_packing + c.steps_alignment;
+  c.sphere_steps = c.spheres * c.steps;
 
   // The packed bed: every sphere under the lid at its final height.
   const double bed = m.side * m.side * std::max(m.final_height, m.diameter);
@@ -106,6 +107,7 @@ nlohmann::json cost_to_json(const JobCost& c) {
   return {{"bodies", c.bodies},
           {"spheres", c.spheres},
           {"steps", c.steps},
+          {"sphere_steps", c.sphere_steps},
           {"steps_packing", c.steps_packing},
           {"steps_alignment", c.steps_alignment},
           {"contact_pairs", c.contact_pairs},

@@ -18,6 +18,7 @@ struct JobCost {
   double steps_packing = 0;    // stage 1 at its largest step (auto: the resting-contact rule), at least
   double steps_alignment = 0;  // stage 2: duration / dt, in whole dipole cycles
   double steps = 0;            // both stages
+  double sphere_steps = 0;     // spheres x steps: the work, what a user's queued jobs are bounded by in all
   double contact_pairs = 0;    // contact list entries (pairs within 2 R_max + skin in the packed bed)
   double dipole_pairs = 0;     // dipole list entries (within the cutoff + skin; all pairs without one)
   double frames = 0;           // stage 2 frames kept (snapshot_count + 1, or one every snapshot_every_us)

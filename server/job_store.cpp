@@ -7,6 +7,7 @@
 
 #include <chrono>
 #include <cmath>
+#include <cstdio>
 #include <cstring>
 #include <limits>
 
@@ -154,6 +155,11 @@ CREATE TABLE slurm_jobs (
   cancel_requested INTEGER NOT NULL DEFAULT 0
 );
 )sql",
+    // 6: each job's estimated work (sphere-steps), which a user's queued and running jobs
+    // are bounded by together (NULL for jobs from before: counted as none).
+    R"sql(
+ALTER TABLE jobs ADD COLUMN work REAL;
+)sql",
 };
 
 std::string series_insert_sql() {
@@ -197,7 +203,7 @@ std::int64_t now_ms() {
   return duration_cast<milliseconds>(system_clock::now().time_since_epoch()).count();
 }
 
-QueueFull::QueueFull(std::string name, std::size_t limit, const std::string& message)
+QueueFull::QueueFull(std::string name, double limit, const std::string& message)
     : std::runtime_error(message), name(std::move(name)), limit(limit) {}
 
 class JobStore::Statement {
@@ -450,7 +456,7 @@ void JobStore::notify(std::int64_t id, const Transition& t) {
 }
 
 void JobStore::check_room_locked(std::size_t adding, std::size_t max_queued, const std::optional<std::string>& owner,
-                                 std::size_t max_owner_active) {
+                                 std::size_t max_owner_active, double adding_work, double max_owner_work) {
   const auto more = static_cast<std::int64_t>(adding);
   if (max_queued > 0) {
     Statement q(db_, "SELECT COUNT(*) FROM jobs WHERE state = 'queued'");
@@ -467,16 +473,29 @@ void JobStore::check_room_locked(std::size_t adding, std::size_t max_queued, con
                       "over your quota: max_jobs = " + std::to_string(max_owner_active) + " queued or running jobs, and " +
                           std::to_string(q.int64(0)) + " of yours are; submit again when some have finished");
   }
+  if (max_owner_work > 0) {
+    Statement q(db_, "SELECT TOTAL(work) FROM jobs WHERE owner IS ? AND state IN ('queued', 'running')");
+    q.bind(1, owner).step();
+    const double active = q.real(0);
+    if (active + adding_work > max_owner_work) {
+      char msg[300];
+      std::snprintf(msg, sizeof msg,
+                    "over your quota: max_user_sphere_steps = %.6g sphere-steps of queued or running jobs together; "
+                    "yours take %.6g and this would add %.6g; submit again when some have finished",
+                    max_owner_work, active, adding_work);
+      throw QueueFull("max_user_sphere_steps", max_owner_work, msg);
+    }
+  }
 }
 
 std::pair<std::int64_t, Transition> JobStore::insert_job_locked(const std::string& name, const std::string& spec_json,
                                                                 int priority, const std::optional<std::string>& owner,
-                                                                const JobResources& resources) {
+                                                                const JobResources& resources, double work) {
   Statement ins(db_,
-                "INSERT INTO jobs (name, spec_json, priority, state, created_ms, owner, time_limit_min, cpus) "
-                "VALUES (?, ?, ?, 'queued', ?, ?, ?, ?)");
+                "INSERT INTO jobs (name, spec_json, priority, state, created_ms, owner, time_limit_min, cpus, work) "
+                "VALUES (?, ?, ?, 'queued', ?, ?, ?, ?, ?)");
   ins.bind(1, name).bind(2, spec_json).bind(3, priority).bind(4, now_ms()).bind(5, owner);
-  ins.bind(6, resources.time_limit_min).bind(7, resources.cpus).run();
+  ins.bind(6, resources.time_limit_min).bind(7, resources.cpus).bind(8, work).run();
   const std::int64_t id = sqlite3_last_insert_rowid(db_);
   const Transition t = transition_locked(id, JobState::queued, "submitted");
   Statement(db_, "UPDATE jobs SET created_ms = ? WHERE id = ?").bind(1, t.at_ms).bind(2, id).run();
@@ -485,13 +504,14 @@ std::pair<std::int64_t, Transition> JobStore::insert_job_locked(const std::strin
 
 std::int64_t JobStore::create_job(const std::string& name, const std::string& spec_json, int priority,
                                   std::size_t max_queued, const std::optional<std::string>& owner,
-                                  std::size_t max_owner_active, const JobResources& resources) {
+                                  std::size_t max_owner_active, const JobResources& resources, double work,
+                                  double max_owner_work) {
   std::pair<std::int64_t, Transition> job;
   {
     std::lock_guard lock(mutex_);
     Transaction txn(*this);
-    check_room_locked(1, max_queued, owner, max_owner_active);
-    job = insert_job_locked(name, spec_json, priority, owner, resources);
+    check_room_locked(1, max_queued, owner, max_owner_active, work, max_owner_work);
+    job = insert_job_locked(name, spec_json, priority, owner, resources, work);
     txn.commit();
   }
   notify(job.first, job.second);
@@ -499,13 +519,16 @@ std::int64_t JobStore::create_job(const std::string& name, const std::string& sp
 }
 
 CreatedSweep JobStore::create_sweep(const NewSweep& sweep, std::size_t max_queued,
-                                   const std::optional<std::string>& owner, std::size_t max_owner_active) {
+                                   const std::optional<std::string>& owner, std::size_t max_owner_active,
+                                   double max_owner_work) {
   CreatedSweep out;
   std::vector<Transition> transitions;
   {
     std::lock_guard lock(mutex_);
     Transaction txn(*this);
-    check_room_locked(sweep.jobs.size(), max_queued, owner, max_owner_active);
+    double work = 0;
+    for (const NewSweepJob& j : sweep.jobs) work += j.work;
+    check_room_locked(sweep.jobs.size(), max_queued, owner, max_owner_active, work, max_owner_work);
     Statement(db_, "INSERT INTO sweeps (name, definition_json, packings, created_ms, owner) VALUES (?, ?, ?, ?, ?)")
         .bind(1, sweep.name)
         .bind(2, sweep.definition_json)
@@ -515,7 +538,7 @@ CreatedSweep JobStore::create_sweep(const NewSweep& sweep, std::size_t max_queue
         .run();
     out.id = sqlite3_last_insert_rowid(db_);
     for (const NewSweepJob& j : sweep.jobs) {
-      const auto [id, t] = insert_job_locked(j.name, j.spec_json, sweep.priority, owner, {});
+      const auto [id, t] = insert_job_locked(j.name, j.spec_json, sweep.priority, owner, {}, j.work);
       Statement set(db_, "UPDATE jobs SET sweep_id = ?, sweep_values = ?, packing_from = ? WHERE id = ?");
       set.bind(1, out.id).bind(2, j.values_json);
       if (j.packing_from) set.bind(3, out.job_ids.at(*j.packing_from));

@@ -117,6 +117,7 @@ struct NewSweepJob {
   std::string name, spec_json;
   std::string values_json;                   // the point's axis values, a JSON array
   std::optional<std::size_t> packing_from;   // index of an earlier job of the sweep
+  double work = 0;                           // its estimated sphere-steps
 };
 struct NewSweep {
   std::string name, definition_json;
@@ -152,13 +153,14 @@ class StoreError : public std::runtime_error {
   using std::runtime_error::runtime_error;
 };
 
-// create_job found a limit on the number of jobs reached: max_queued_jobs (all users) or
-// max_jobs (the owner's queued plus running jobs). name is the limit's config key.
+// create_job found a limit reached: max_queued_jobs (all users), max_jobs (the owner's
+// queued plus running jobs) or max_user_sphere_steps (their estimated work together).
+// name is the limit's config key.
 class QueueFull : public std::runtime_error {
  public:
-  QueueFull(std::string name, std::size_t limit, const std::string& message);
+  QueueFull(std::string name, double limit, const std::string& message);
   std::string name;
-  std::size_t limit;
+  double limit;
 };
 
 class JobStore {
@@ -188,16 +190,20 @@ class JobStore {
   void set_transition_listener(TransitionListener listener);
 
   // Inserts a queued job; max_queued > 0 refuses (QueueFull) when that many are queued,
-  // max_owner_active > 0 when the owner has that many queued or running.
+  // max_owner_active > 0 when the owner has that many queued or running, max_owner_work > 0
+  // when the work of the owner's queued and running jobs (no owner: of all jobs without
+  // one) and this job's would be more than that.
   std::int64_t create_job(const std::string& name, const std::string& spec_json, int priority,
                           std::size_t max_queued = 0, const std::optional<std::string>& owner = std::nullopt,
-                          std::size_t max_owner_active = 0, const JobResources& resources = {});
+                          std::size_t max_owner_active = 0, const JobResources& resources = {}, double work = 0,
+                          double max_owner_work = 0);
 
   // A sweep's jobs, all queued in one transaction (all or none; QueueFull as create_job).
   // A job with packing_from waits (queued_jobs leaves it out) until that job's packing is
   // stored.
   CreatedSweep create_sweep(const NewSweep& sweep, std::size_t max_queued = 0,
-                            const std::optional<std::string>& owner = std::nullopt, std::size_t max_owner_active = 0);
+                            const std::optional<std::string>& owner = std::nullopt, std::size_t max_owner_active = 0,
+                            double max_owner_work = 0);
   std::optional<SweepRecord> sweep(std::int64_t id);
   // Newest first; owner set: only that user's sweeps.
   std::vector<SweepRecord> list_sweeps(int limit, std::int64_t offset, const std::optional<std::string>& owner = std::nullopt);
@@ -313,10 +319,10 @@ class JobStore {
   void migrate();
   JobRecord read_job_locked(std::int64_t id, bool with_transitions);
   void check_room_locked(std::size_t adding, std::size_t max_queued, const std::optional<std::string>& owner,
-                         std::size_t max_owner_active);
+                         std::size_t max_owner_active, double adding_work = 0, double max_owner_work = 0);
   std::pair<std::int64_t, Transition> insert_job_locked(const std::string& name, const std::string& spec_json,
                                                         int priority, const std::optional<std::string>& owner,
-                                                        const JobResources& resources);
+                                                        const JobResources& resources, double work);
   std::vector<SweepRecord> read_sweeps_locked(std::optional<std::int64_t> id, const std::optional<std::string>& owner,
                                               int limit, std::int64_t offset);
   std::vector<UserRecord> read_users_locked(const std::string& where, const std::string& arg);

@@ -173,7 +173,7 @@ void check_body_keys(const json& body) {
       .with_limit("max_body_keys", kMaxBodyKeys);
 }
 
-void check_limits(const Spec& spec, const ApiLimits& limits, ShapeVolumes* volumes) {
+JobCost check_limits(const Spec& spec, const ApiLimits& limits, ShapeVolumes* volumes) {
   if (spec.particles.count > limits.max_particles) {
     const std::string msg = "particles.count is " + std::to_string(spec.particles.count) +
                             ", over the daemon's limit max_particles = " + std::to_string(limits.max_particles);
@@ -218,7 +218,9 @@ void check_limits(const Spec& spec, const ApiLimits& limits, ShapeVolumes* volum
       {"max_stored_mb", limits.max_stored_mb, c.stored_bytes / 1e6, "MB in the store",
        c.frames * c.spheres * 60 > c.samples * 300 ? (spec.output.snapshot_every_us ? "/output/snapshot_every_us"
                                                                                       : "/output/snapshot_count")
-                                                   : "/output/sample_every_us"}};
+                                                   : "/output/sample_every_us"},
+      {"max_user_sphere_steps", limits.max_user_sphere_steps, c.sphere_steps,
+       "sphere-steps (spheres x steps), more than all of a user's jobs together may take", step_path}};
   json details = json::array();
   const Over* first = nullptr;
   for (const Over& o : figures) {
@@ -229,7 +231,7 @@ void check_limits(const Spec& spec, const ApiLimits& limits, ShapeVolumes* volum
     if (o.max == kMaxListEntries) msg += " (the most a list can index)";
     details.push_back({{"path", o.path}, {"message", msg}});
   }
-  if (!first) return;
+  if (!first) return c;
   RequestError e("over a limit: " + details[0]["message"].get<std::string>(), details);
   e.with_limit(first->limit, first->max);
   e.cost = cost_to_json(c);
@@ -268,8 +270,8 @@ Submission parse_submission(const json& body, const ApiLimits& limits, ShapeVolu
     }
   }
   if (!issues.empty() || !spec || !priority) throw RequestError("invalid spec", issues_to_json(issues));
-  check_limits(*spec, limits, volumes);
-  return {*spec, *priority, resources};
+  const JobCost cost = check_limits(*spec, limits, volumes);
+  return {*spec, *priority, resources, cost.sphere_steps};
 }
 
 }  // namespace magalign

@@ -10,6 +10,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "job_cost.hpp"
 #include "job_resources.hpp"
 #include "spec.hpp"
 
@@ -47,12 +48,17 @@ struct ApiLimits {
   double max_grid_cells = 2e7;     // placement and neighbour grids
   double max_memory_mb = 4000;     // the run in memory
   double max_stored_mb = 2000;     // what the store keeps of it
+  // Per user, over all of the user's queued and running jobs (with auth off, all jobs are
+  // one user's): the sphere-steps of their estimates together. One job over it is a 400,
+  // a job that would take the user's jobs over it a 429.
+  double max_user_sphere_steps = 1e14;
 };
 
 // The cost limits, e.g. to lift them all where the command line runs what it is given.
 inline constexpr double ApiLimits::*kCostLimits[] = {
     &ApiLimits::max_spheres, &ApiLimits::max_steps,      &ApiLimits::max_pairs,     &ApiLimits::max_frames,
-    &ApiLimits::max_samples, &ApiLimits::max_grid_cells, &ApiLimits::max_memory_mb, &ApiLimits::max_stored_mb};
+    &ApiLimits::max_samples, &ApiLimits::max_grid_cells, &ApiLimits::max_memory_mb, &ApiLimits::max_stored_mb,
+    &ApiLimits::max_user_sphere_steps};
 
 inline constexpr int kMaxPriority = 1000;
 // Most object keys in one POST /jobs or /sweeps body, all levels together (a full spec has
@@ -67,6 +73,7 @@ struct Submission {
   Spec spec;
   int priority = 0;
   JobResources resources;
+  double sphere_steps = 0;  // its estimated work (JobCost::sphere_steps)
 };
 
 class ShapeVolumes;
@@ -76,7 +83,7 @@ class ShapeVolumes;
 Submission parse_submission(const nlohmann::json& body, const ApiLimits& limits, ShapeVolumes* volumes = nullptr);
 
 // Throws RequestError (with the limit named, and the estimate as "cost") when the spec is
-// over one of limits: max_particles, max_simulated_us and the cost limits.
-void check_limits(const Spec& spec, const ApiLimits& limits, ShapeVolumes* volumes = nullptr);
+// over one of limits: max_particles, max_simulated_us and the cost limits; else the estimate.
+JobCost check_limits(const Spec& spec, const ApiLimits& limits, ShapeVolumes* volumes = nullptr);
 
 }  // namespace magalign

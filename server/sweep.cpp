@@ -156,7 +156,7 @@ SweepRequest parse_sweep(const json& body, const ApiLimits& limits, ShapeVolumes
     if (point_issues.empty()) {
       try {
         point.spec = parse_spec(j, volumes);
-        check_limits(point.spec, limits, volumes);
+        point.sphere_steps = check_limits(point.spec, limits, volumes).sphere_steps;
       } catch (const SpecError& e) {
         for (const auto& i : e.issues()) point_issues.push_back(locate(i, out.axes, index, label));
       } catch (const RequestError& e) {

@@ -29,6 +29,7 @@ struct SweepPoint {
   nlohmann::json values;  // one per axis, in axis order
   // Index of the earlier point whose packing this one reuses; none: it packs its own.
   std::optional<std::size_t> packing_from;
+  double sphere_steps = 0;  // its estimated work (JobCost::sphere_steps)
 };
 
 struct SweepRequest {

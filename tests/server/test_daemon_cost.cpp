@@ -78,5 +78,39 @@ TEST_F(DaemonCost, ALongSeriesIsReadInPagesAndStreamedAsCsv) {
   EXPECT_EQ(std::count(csv.body.begin(), csv.body.end(), '\n'), total + 1);  // the header and every row
 }
 
+// The work a user may have queued and running at once, summed over the jobs' estimates:
+// with the limit at 2.5 jobs' worth, two jobs are in, the third is 429 naming the limit,
+// and once one is cancelled there is room again. One job over it alone is a 400.
+TEST_F(DaemonCost, AUsersQueuedWorkIsBoundedInAll) {
+  DaemonOptions tiny;
+  tiny.extra_args = {"--max-user-sphere-steps", "1"};
+  Daemon& probe = start_daemon(tiny);
+  const Reply alone = probe.post_json("/jobs", long_spec("a"));
+  ASSERT_TRUE(is_error(alone, 400, "", "max_user_sphere_steps")) << describe(alone);
+  EXPECT_EQ(alone.j.value("limit", ""), "max_user_sphere_steps") << alone.body;
+  const double work = alone.j["cost"].value("sphere_steps", 0.0);
+  ASSERT_GT(work, 1) << alone.body;
+
+  DaemonOptions o;
+  std::ostringstream limit;
+  limit.precision(17);
+  limit << 2.5 * work;
+  o.extra_args = {"--max-user-sphere-steps", limit.str()};
+  Daemon& d = start_daemon(o);
+  d.submit(long_spec("a"));
+  const std::int64_t second = d.submit(long_spec("b"));
+  const Reply third = d.post_json("/jobs", long_spec("c"));
+  ASSERT_TRUE(is_error(third, 429, "", "max_user_sphere_steps")) << describe(third);
+  EXPECT_EQ(third.j.value("limit", ""), "max_user_sphere_steps") << third.body;
+  EXPECT_DOUBLE_EQ(third.j.value("limit_value", 0.0), 2.5 * work) << third.body;
+  // A sweep of two such points does not fit beside them either.
+  const json sweep = {{"name", "s"}, {"base", long_spec("s")}, {"axes", {{{"path", "seed"}, {"values", {1, 2}}}}}};
+  const Reply s = d.post_json("/sweeps", sweep);
+  EXPECT_TRUE(is_error(s, 429, "", "max_user_sphere_steps")) << describe(s);
+
+  ASSERT_EQ(d.post_empty("/jobs/" + std::to_string(second) + "/cancel").status, 200);
+  EXPECT_EQ(d.post_json("/jobs", long_spec("c")).status, 201);
+}
+
 }  // namespace
 }  // namespace e2e
