@@ -32,6 +32,8 @@ if(TARGET magalignd)
     test_daemon_faults.cpp
     test_render_cli_pictures.cpp
     test_daemon_cost.cpp
+    test_daemon_backlog.cpp
+    test_daemon_crash_retries.cpp
     # The colour map alone (plain data, no core headers): picture_pixels.hpp reads the
     # pictures' spheres back through it.
     ${PROJECT_SOURCE_DIR}/server/colour_map.cpp
