@@ -1,40 +1,73 @@
 #!/usr/bin/env bash
-# The unit and end-to-end tests of the service again under sanitizers, each in its own
-# build folder at -O1 with only the test programs it runs (part of scripts/test.sh):
-#   build-asan: AddressSanitizer + UndefinedBehaviorSanitizer: the core and service unit
-#     tests, the daemon's parts (store, queue, workers, tokens), its routes, and the end-to-end
-#     tests that attack it (transport, faults, bad requests, users) against an ASan magalignd.
-#   build-tsan: ThreadSanitizer: the daemon's concurrency tests (queue, workers, event hub,
-#     store, render thread).
-# Any sanitizer report fails the test that caused it. MAGALIGN_SANITIZE=asan or tsan runs one.
+# The daemon's unit and end-to-end tests again under sanitizers, in a build folder of their
+# own at -O1 with only the programs they run. Part of the suite: the CTest tests
+# sanitize_asan and sanitize_tsan run it (tests/CMakeLists.txt).
+#
+#   sanitize.sh asan DIR TEST_DAEMON   AddressSanitizer + UndefinedBehaviorSanitizer: the core
+#       and service unit tests, the daemon's parts (store, queue, workers, event hub, tokens,
+#       cost, crash retries) and its routes; then TEST_DAEMON (the end-to-end test program
+#       of the ordinary build: an HTTP client, nothing of the daemon in it) drives an ASan
+#       magalignd through the tests that attack it (transport, faults, bad bodies, cost).
+#   sanitize.sh tsan DIR               ThreadSanitizer: the concurrency tests of the queue,
+#       workers, event hub, store and render thread.
+#
+# Any sanitizer report fails the test that caused it (-fno-sanitize-recover=all,
+# halt_on_error), and so this script.
 set -euo pipefail
 cd "$(dirname "$0")/.."
+mode="${1:?usage: sanitize.sh asan|tsan DIR [TEST_DAEMON]}"
+dir="${2:?usage: sanitize.sh asan|tsan DIR [TEST_DAEMON]}"
 jobs="$(nproc)"
-which="${MAGALIGN_SANITIZE:-asan tsan}"
 launcher=()
 if command -v ccache >/dev/null; then
   launcher=(-DCMAKE_CXX_COMPILER_LAUNCHER=ccache -DCMAKE_C_COMPILER_LAUNCHER=ccache)
 fi
 
-configure() {  # DIR FLAGS
-  cmake -S . -B "$1" -DCMAKE_BUILD_TYPE=Sanitize -DCMAKE_CXX_FLAGS_SANITIZE="-O1 -g -fno-omit-frame-pointer $2" \
-    -DCMAKE_EXE_LINKER_FLAGS="$2" -DMAGALIGN_BENCH=OFF "${launcher[@]}" >/dev/null
+configure() {  # FLAGS
+  # -g1: line tables for the reports' stacks, at a fraction of -g's compile time.
+  cmake -S . -B "$dir" -DCMAKE_BUILD_TYPE=Sanitize \
+    -DCMAKE_CXX_FLAGS_SANITIZE="-O1 -g1 -fno-omit-frame-pointer $1" -DCMAKE_EXE_LINKER_FLAGS="$1" \
+    -DMAGALIGN_BENCH=OFF "${launcher[@]}" >/dev/null
 }
 
-if [[ " $which " == *" asan "* ]]; then
-  configure build-asan "-fsanitize=address,undefined -fno-sanitize-recover=undefined"
-  cmake --build build-asan -j "$jobs" --target test_core test_server test_jobs test_http test_daemon
-  ASAN_OPTIONS=detect_leaks=1:abort_on_error=0:detect_stack_use_after_return=0 \
-  UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 \
-  LSAN_OPTIONS=suppressions="$PWD/tests/sanitizer/lsan.supp":print_suppressions=0 \
-    ctest --test-dir build-asan --output-on-failure -j "$jobs" --timeout 600 \
-      -R '^(Engine|Serialize|NeighbourGrid|PairLoop|Hertz|Dipole|Clump|Observables|SpecJson|JobSubmission|JobStore|JobQueue|Workers|EventHub|Auth|RateLimiter|Routes|HttpRoutes|DaemonTransport|DaemonFaults|FullDisk|DaemonErrors|DaemonAuth)'
-fi
-
-if [[ " $which " == *" tsan "* ]]; then
-  configure build-tsan "-fsanitize=thread"
-  cmake --build build-tsan -j "$jobs" --target test_jobs
-  TSAN_OPTIONS=halt_on_error=1:second_deadlock_stack=1 \
-    ctest --test-dir build-tsan --output-on-failure -j "$jobs" --timeout 600 \
-      -R '^(JobStore|JobQueue|Workers|EventHub|RenderService)'
-fi
+case "$mode" in
+  asan)
+    daemon_tests="${3:?sanitize.sh asan needs the test_daemon of the ordinary build}"
+    configure "-fsanitize=address,undefined -fno-sanitize-recover=all"
+    cmake --build "$dir" -j "$jobs" --target test_core test_server test_jobs test_http magalignd
+    export ASAN_OPTIONS=detect_leaks=1:abort_on_error=0:detect_stack_use_after_return=0:halt_on_error=1
+    export UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1
+    export LSAN_OPTIONS=suppressions="$PWD/tests/sanitizer/lsan.supp":print_suppressions=0
+    # The engine at -O1 with ASan is ~10x slower than the ordinary build: the long physics
+    # runs (the regression beds, the LAMMPS comparison) stay in the ordinary suite.
+    ctest --test-dir "$dir" --output-on-failure -j "$jobs" --timeout 600 \
+      -R '^(Engine|Serialize|NeighbourGrid|PairLoop|Hertz|Dipole|Clump|Observables|RunBounds|SpecJson|Presets|ResultFiles|TextHelpers|JobSubmission|JobStore|JobQueue|Workers|EventHub|Auth|RateLimiter|JobCost|CrashRetries|Sweep|Routes|HttpRoutes)'
+    # magalignd under ASan writes its reports to its stderr log and exits 1 (then the test
+    # that stopped it fails); log_path keeps a copy where this script looks for it.
+    reports="$dir/daemon-reports"
+    rm -rf "$reports" && mkdir -p "$reports"
+    MAGALIGN_DAEMON="$dir/server/magalignd" ASAN_OPTIONS="$ASAN_OPTIONS:log_path=$reports/asan" \
+      UBSAN_OPTIONS="$UBSAN_OPTIONS:log_path=$reports/ubsan" \
+      "$daemon_tests" --gtest_filter='DaemonTransport.*:DaemonFaults.*:FullDisk.*:DaemonErrors.*:DaemonCost.*:DaemonAuth.*'
+    if compgen -G "$reports/*" >/dev/null; then
+      echo "sanitizer reports of magalignd:" >&2
+      cat "$reports"/* >&2
+      exit 1
+    fi
+    ;;
+  tsan)
+    configure "-fsanitize=thread"
+    cmake --build "$dir" -j "$jobs" --target test_jobs
+    # ThreadSanitizer of GCC 12 cannot map its shadow memory with more than 28 bits of mmap
+    # randomisation (newer kernels default to 32): run without address randomisation then.
+    run=()
+    if [[ "$(cat /proc/sys/vm/mmap_rnd_bits 2>/dev/null || echo 28)" -gt 28 ]]; then run=(setarch "$(uname -m)" -R); fi
+    TSAN_OPTIONS=halt_on_error=1:second_deadlock_stack=1 \
+      "${run[@]}" ctest --test-dir "$dir" --output-on-failure -j "$jobs" --timeout 600 \
+      -R '^(JobStore|JobQueue|Workers|EventHub|RenderService|CrashRetries)'
+    ;;
+  *)
+    echo "usage: sanitize.sh asan|tsan DIR [TEST_DAEMON]" >&2
+    exit 2
+    ;;
+esac

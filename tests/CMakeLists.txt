@@ -7,3 +7,14 @@ add_subdirectory(web)
 # from the corpus in tests/fuzz/corpus. Skipped (77) where clang cannot link libFuzzer.
 add_test(NAME fuzz_bodies COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/fuzz/run_fuzz.sh ${CMAKE_BINARY_DIR}/fuzz 60)
 set_tests_properties(fuzz_bodies PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 900)
+
+# The daemon's tests again under sanitizers, each in a build folder of its own at -O1
+# (scripts/sanitize.sh): ASan + UBSan (unit tests, and this build's end-to-end tests against
+# an ASan magalignd) and TSan (queue, workers, event hub, store). Each builds what it runs.
+if(TARGET test_daemon)
+  add_test(NAME sanitize_asan COMMAND bash ${PROJECT_SOURCE_DIR}/scripts/sanitize.sh asan ${CMAKE_BINARY_DIR}/asan
+                                      $<TARGET_FILE:test_daemon>)
+  set_tests_properties(sanitize_asan PROPERTIES TIMEOUT 1200)
+endif()
+add_test(NAME sanitize_tsan COMMAND bash ${PROJECT_SOURCE_DIR}/scripts/sanitize.sh tsan ${CMAKE_BINARY_DIR}/tsan)
+set_tests_properties(sanitize_tsan PROPERTIES TIMEOUT 1200)

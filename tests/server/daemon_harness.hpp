@@ -45,6 +45,13 @@ using namespace std::chrono_literals;
 
 inline const std::string kApi = "/api/v1";
 
+// The magalignd under test: this build's, or MAGALIGN_DAEMON's (scripts/sanitize.sh runs
+// these tests against a sanitizer build of it).
+inline std::string magalignd_path() {
+  const char* other = std::getenv("MAGALIGN_DAEMON");
+  return other && *other ? other : MAGALIGND_PATH;
+}
+
 inline double seconds_since(Clock::time_point t0) {
   return std::chrono::duration<double>(Clock::now() - t0).count();
 }
@@ -217,7 +224,7 @@ class Daemon {
   std::vector<std::string> argv() const {
     std::ostringstream ck;
     ck << options_.checkpoint_every_s;
-    std::vector<std::string> a = {MAGALIGND_PATH,
+    std::vector<std::string> a = {magalignd_path(),
                                   "--listen", "127.0.0.1:0",
                                   "--port-file", port_file().string(),
                                   "--db", db_path().string(),

@@ -13,7 +13,7 @@ namespace {
 int magalignd(const Daemon& d, std::vector<std::string> args, std::string* out = nullptr) {
   static int runs = 0;
   const std::string tag = "admin-" + std::to_string(++runs);
-  args.insert(args.begin(), MAGALIGND_PATH);
+  args.insert(args.begin(), magalignd_path());
   args.insert(args.end(), {"--db", d.db_path().string()});
   const pid_t pid = spawn(args, d.dir() / (tag + ".out"), d.dir() / (tag + ".err"));
   const auto st = wait_exit(pid, 20s);

@@ -160,7 +160,7 @@ TEST_F(DaemonService, CommandLineFlagsAndExitCodes) {
 
   const fs::path dir = d.dir();
   auto run = [&](std::vector<std::string> args, const std::string& log) {
-    args.insert(args.begin(), MAGALIGND_PATH);
+    args.insert(args.begin(), magalignd_path());
     return run_command(args, dir / log, 5s);
   };
   const std::vector<std::string> base = {"--listen", "127.0.0.1:0", "--db", (dir / "other.db").string()};
