@@ -41,14 +41,14 @@ case "$mode" in
     # The engine at -O1 with ASan is ~10x slower than the ordinary build: the long physics
     # runs (the regression beds, the LAMMPS comparison) stay in the ordinary suite.
     ctest --test-dir "$dir" --output-on-failure -j "$jobs" --timeout 600 \
-      -R '^(Engine|Serialize|NeighbourGrid|PairLoop|Hertz|Dipole|Clump|Observables|RunBounds|SpecJson|Presets|ResultFiles|TextHelpers|JobSubmission|JobStore|JobQueue|Workers|EventHub|Auth|RateLimiter|JobCost|CrashRetries|Sweep|Routes|HttpRoutes)'
+      -R '^(Clump|Dipole|FieldTorque|Engine|HertzContact|Model|Neighbour|Observables|OneBodyLoop|PairLoop|DipolesOff|FieldRamp|PackingProfile|Restitution|StokesDrag|RunBounds|StoredFormat|Simulation|IssuesToJson|ParseSpec|SetPath|SpecFigures|SpecToJson|Presets|FilesTest|RunResultToJson|SeriesCsv|SummaryToJson|ResultFolderTest|RunDriver|JsonPath|ParseNumber|RateLimiter|Sha256|Tokens|UserNames|JobStateNames|JobStoreTest|JobQueue|RateMeter|WorkersTest|DaemonConfig|Submission|RenderServiceTest|Sweep|JobCost|BodyChecks|CrashRetries|HttpRoutes)\.'
     # magalignd under ASan writes its reports to its stderr log and exits 1 (then the test
     # that stopped it fails); log_path keeps a copy where this script looks for it.
     reports="$dir/daemon-reports"
     rm -rf "$reports" && mkdir -p "$reports"
     MAGALIGN_DAEMON="$dir/server/magalignd" ASAN_OPTIONS="$ASAN_OPTIONS:log_path=$reports/asan" \
       UBSAN_OPTIONS="$UBSAN_OPTIONS:log_path=$reports/ubsan" \
-      "$daemon_tests" --gtest_filter='DaemonTransport.*:DaemonFaults.*:FullDisk.*:DaemonErrors.*:DaemonCost.*:DaemonAuth.*'
+      "$daemon_tests" --gtest_filter='DaemonTransport.*:DaemonFaults.*:FullDisk.*:DaemonErrors.*:DaemonCost.*:DaemonAuth.*:DaemonCrashRetries.*'
     if compgen -G "$reports/*" >/dev/null; then
       echo "sanitizer reports of magalignd:" >&2
       cat "$reports"/* >&2
@@ -64,7 +64,7 @@ case "$mode" in
     if [[ "$(cat /proc/sys/vm/mmap_rnd_bits 2>/dev/null || echo 28)" -gt 28 ]]; then run=(setarch "$(uname -m)" -R); fi
     TSAN_OPTIONS=halt_on_error=1:second_deadlock_stack=1 \
       "${run[@]}" ctest --test-dir "$dir" --output-on-failure -j "$jobs" --timeout 600 \
-      -R '^(JobStore|JobQueue|Workers|EventHub|RenderService|CrashRetries)'
+      -R '^(JobStoreTest|JobQueue|WorkersTest|RenderServiceTest|CrashRetries)\.'
     ;;
   *)
     echo "usage: sanitize.sh asan|tsan DIR [TEST_DAEMON]" >&2
