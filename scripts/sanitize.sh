@@ -1,7 +1,10 @@
 #!/usr/bin/env bash
 # The daemon's unit and end-to-end tests again under sanitizers, in a build folder of their
-# own at -O1 with only the programs they run. Part of the suite: the CTest tests
-# sanitize_asan and sanitize_tsan run it (tests/CMakeLists.txt).
+# own at -O1 with only the programs they run. The CTest tests sanitize_asan and
+# sanitize_tsan run it when the build is configured with -DMAGALIGN_SANITIZE_TESTS=ON
+# (tests/CMakeLists.txt); by hand, after scripts/build.sh:
+#   bash scripts/sanitize.sh asan build-asan build/tests/server/test_daemon
+#   bash scripts/sanitize.sh tsan build-tsan
 #
 #   sanitize.sh asan DIR TEST_DAEMON   AddressSanitizer + UndefinedBehaviorSanitizer: the core
 #       and service unit tests, the daemon's parts (store, queue, workers, event hub, tokens,
