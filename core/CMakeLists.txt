@@ -6,6 +6,7 @@ add_library(magalign_core STATIC
   observables.cpp
   model.cpp
   clump.cpp
+  size_distribution.cpp
   neighbour_grid.cpp
   serialize.cpp
   records.cpp

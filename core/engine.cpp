@@ -80,7 +80,7 @@ State state_at_rest(const Model& m, std::vector<Vec3> x, std::vector<Quat> q) {
   return s;
 }
 
-void sort_spatially(const Model& m, State& s) {
+std::vector<int> sort_spatially(const Model& m, State& s) {
   const int n = m.n_bodies, per = m.spheres_per_body;
   // Cells of one diameter, numbered with the bed's longest axis slowest, so that a block of
   // consecutive bodies is a slab of the bed and its partners lie in the next few slabs.
@@ -112,6 +112,7 @@ void sort_spatially(const Model& m, State& s) {
   renumber_touching(s.neighbours, new_sphere);
   s.dipole_neighbours = NeighbourList{};  // rebuilt before use
   s.dipole_neighbours.keeps_history = false;
+  return new_index;
 }
 
 Quat random_rotation(double u1, double u2, double u3) {
@@ -124,7 +125,8 @@ Engine::Engine(const Model& model, State state, bool dipoles, bool field_on, int
     : model_(&model), st_(std::move(state)), stage_two_(dipoles), dipoles_(dipoles && model.dipoles),
       field_on_(field_on), team_(threads) {
   const Model& m = model;
-  contact_cutoff_ = 2 * m.max_radius + m.skin;
+  // The contact list covers the largest pair and the adhesive range beyond contact.
+  contact_cutoff_ = 2 * m.max_radius + m.vdw.cutoff + m.skin;
   dipole_cutoff_ = 0;
   if (dipoles_) {
     const double diagonal =
@@ -220,7 +222,9 @@ std::string Engine::rebuild_if_needed(double displacement2, StageTimes& times) {
   }
   // A gas (stage 1) mixes the bodies: once the blocks' sums span far more than the spheres,
   // renumber them in space again (stage 2 keeps its numbering: frames name the bodies).
-  if (!stage_two_ && !contact_sums_.at.empty() && contact_sums_.at.back() > 4 * static_cast<size_t>(m.n_spheres)) {
+  // (Not with a size distribution: the model's per-body sizes cannot follow from here.)
+  if (!stage_two_ && !m.sizes_vary && !contact_sums_.at.empty() &&
+      contact_sums_.at.back() > 4 * static_cast<size_t>(m.n_spheres)) {
     sort_spatially(m, st_);
     sync_spheres();
   }

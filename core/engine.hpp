@@ -140,8 +140,9 @@ class Engine {
 State state_at_rest(const Model& m, std::vector<Vec3> x, std::vector<Quat> q);
 
 // Renumbers the bodies in the order of a grid of one-diameter cells, the bed's longest axis
-// slowest, so that neighbours sit close in memory; a body's spheres move with it.
-void sort_spatially(const Model& m, State& s);
+// slowest, so that neighbours sit close in memory; a body's spheres move with it. Returns
+// the renumbering (new_index[old] = new), for renumber_bodies of a model whose sizes vary.
+std::vector<int> sort_spatially(const Model& m, State& s);
 
 // A uniformly random rotation from three uniforms in [0, 1) (Shoemake).
 Quat random_rotation(double u1, double u2, double u3);

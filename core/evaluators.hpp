@@ -15,7 +15,8 @@
 
 namespace magalign {
 
-// Hertz contacts over the contact list, with its tangential springs (SPEC §4).
+// Hertz contacts over the contact list, with its tangential springs (SPEC §4), and the van der
+// Waals adhesion of material.hamaker_J (within its range beyond contact too).
 struct ContactPairs {
   const Model& m;
   NeighbourList& list;  // springs and touching flags, by list slot
@@ -29,7 +30,9 @@ struct ContactPairs {
     const double reach = m.sphere_radius[i] + m.sphere_radius[j];
     if (r2 < reach * reach) return true;
     if (list.touching[k]) list.touching[k] = 0, list.history[k].setZero();  // parted
-    return false;
+    // Adhesion reaches beyond contact (the list's range covers it: Engine).
+    const double range = reach + m.vdw.cutoff;
+    return m.vdw.cutoff > 0 && r2 < range * range;
   }
 
   void evaluate(int i, PairBatch& b) {
@@ -46,13 +49,25 @@ struct ContactPairs {
       const Vec3 r(b.rx[p], b.ry[p], b.rz[p]);
       const HertzContact::Input in{r / dist, delta, ri - inset, rj - inset,
                                    ri * rj / reach, mi * mj / (mi + mj), v[i], v[j], w[i], w[j]};
-      list.touching[k] = 1;
-      const auto c = HertzContact::evaluate(m.contact, in, list.history[k], dt);
-      b.set(p, c.force, c.torque_i, c.torque_j, c.energy);
-      ++stats.contacts;
-      stats.sliding += c.sliding;
-      if (delta > stats.max_overlap) stats.max_overlap = delta, stats.worst_i = i, stats.worst_j = j;
+      if (delta > 0) {
+        list.touching[k] = 1;
+        const auto c = HertzContact::evaluate(m.contact, in, list.history[k], dt);
+        b.set(p, c.force, c.torque_i, c.torque_j, c.energy);
+        ++stats.contacts;
+        stats.sliding += c.sliding;
+        if (delta > stats.max_overlap) stats.max_overlap = delta, stats.worst_i = i, stats.worst_j = j;
+      } else {  // within the adhesive range only
+        b.set(p, Vec3::Zero(), Vec3::Zero(), Vec3::Zero(), 0.0);
+      }
+      if (m.vdw.hamaker > 0) add_adhesion(b, p, in.n, in.r_eff, -delta);
     }
+  }
+
+  // Van der Waals attraction along the normal, its potential into the pair's energy.
+  void add_adhesion(PairBatch& b, int p, const Vec3& n, double r_eff, double gap) const {
+    const auto a = VanDerWaals::evaluate(m.vdw, r_eff, gap);
+    b.fx[p] -= a.attraction * n.x(), b.fy[p] -= a.attraction * n.y(), b.fz[p] -= a.attraction * n.z();
+    b.u[p] += a.energy;
   }
 };
 

@@ -3,10 +3,12 @@
 #include <algorithm>
 #include <cmath>
 #include <numbers>
+#include <stdexcept>
 
 #include <Eigen/Eigenvalues>
 
 #include "clump.hpp"
+#include "size_distribution.hpp"
 
 namespace magalign {
 
@@ -30,7 +32,7 @@ Model build_model(const Spec& s, bool figures_only, const ClumpShape* shape) {
     m.volume = 4.0 / 3.0 * std::numbers::pi * R * R * R;
     offset = {Vec3::Zero()}, radius = {R}, moment = {sigma * m.mass};
     inertia = Vec3::Constant(0.4 * m.mass * R * R);
-    m.max_radius = m.contact_radius = R;
+    m.max_radius = m.min_radius = m.contact_radius = R;
     m.contact_mass = m.mass;
   } else {
     // A clump (docs/model.md): each sphere carries sigma x its share of the mass, shared by
@@ -54,6 +56,7 @@ Model build_model(const Spec& s, bool figures_only, const ClumpShape* shape) {
       moment.push_back(sigma * m.mass * k.radius[j] * k.radius[j] * k.radius[j] / sum_v);
       m.max_radius = std::max(m.max_radius, d * k.radius[j]);
       m.contact_radius = std::min(m.contact_radius, d * k.radius[j]);
+      m.min_radius = m.contact_radius;
       const Vec3& r = offset.back();
       Eigen::Matrix3d S;
       S << 0, -r.z(), r.y(), r.z(), 0, -r.x(), -r.y(), r.x(), 0;
@@ -79,6 +82,31 @@ Model build_model(const Spec& s, bool figures_only, const ClumpShape* shape) {
     m.body_inertia.assign(m.n_bodies, inertia);
     m.body_volume.assign(m.n_bodies, m.volume);
   }
+  // A size distribution (spheres only, the parser sees to it): each body its own diameter,
+  // mass, inertia and moment sigma x its mass; the auto time steps take the smallest.
+  const std::vector<double> sizes = body_diameters_d(s.particles, m.n_bodies, s.seed);
+  // The stage 2 speed scale's body (below): the one body, or the smallest of a distribution.
+  double e_moment = m.moment, e_diameter = d, e_inertia = inertia.minCoeff();
+  if (!sizes.empty()) {
+    m.sizes_vary = true;
+    double sum_mass = 0, sum_volume = 0;
+    m.max_radius = 0, m.min_radius = INFINITY;
+    for (int b = 0; b < m.n_bodies; ++b) {
+      const double r = 0.5 * d * sizes[b];
+      const double volume = 4.0 / 3.0 * std::numbers::pi * r * r * r, mass = rho * volume;
+      sum_mass += mass, sum_volume += volume;
+      m.max_radius = std::max(m.max_radius, r), m.min_radius = std::min(m.min_radius, r);
+      if (figures_only) continue;
+      m.sphere_radius[b] = r, m.sphere_moment[b] = sigma * mass;
+      m.body_mass[b] = mass, m.body_volume[b] = volume;
+      m.body_inertia[b] = Vec3::Constant(0.4 * mass * r * r);
+    }
+    m.mass = sum_mass / m.n_bodies, m.volume = sum_volume / m.n_bodies, m.moment = sigma * m.mass;
+    m.contact_radius = m.min_radius;
+    m.contact_mass = rho * 4.0 / 3.0 * std::numbers::pi * std::pow(m.min_radius, 3);
+    e_moment = sigma * m.contact_mass, e_diameter = 2 * m.min_radius;
+    e_inertia = 0.4 * m.contact_mass * m.min_radius * m.min_radius;
+  }
 
   const double E = s.material.youngs_modulus_GPa * 1e9;
   m.contact.kn = s.material.kn_over_E * E;
@@ -95,6 +123,9 @@ Model build_model(const Spec& s, bool figures_only, const ClumpShape* shape) {
   m.wall_contact = m.contact;
   m.wall_contact.mu = s.material.wall_friction.value_or(s.material.friction);
   m.lever_at_radius = s.material.contact_lever == "radius";
+  m.vdw.hamaker = s.material.hamaker_J;
+  m.vdw.min_separation = s.material.vdw_min_separation_nm * 1e-9;
+  m.vdw.cutoff = s.material.hamaker_J > 0 ? s.material.vdw_cutoff_d * d : 0.0;
   m.gravity = Vec3(0, 0, -s.packing.gravity_m_s2);
 
   m.side = s.container.side_d * d;
@@ -154,11 +185,14 @@ Model build_model(const Spec& s, bool figures_only, const ClumpShape* shape) {
 
   // Stage 2: the speed scale is that of a pair that turns all the magnetic energy it can
   // release (Zeeman |m|B plus a head-to-tail contact 2 mu0 m^2 / (4 pi d^3)) into relative
-  // motion; the field rotation period must also be resolved by 100 steps.
-  const double e_mag = m.moment * s.alignment.field_T + 2.0 * kMu0Over4Pi * m.moment * m.moment / (d * d * d);
+  // motion; the field rotation period must also be resolved by 100 steps. With a size
+  // distribution, the smallest sphere's (the speed does not depend on the size, the rotation
+  // rate grows as 1/d).
+  const double e_mag = e_moment * s.alignment.field_T +
+                       2.0 * kMu0Over4Pi * e_moment * e_moment / (e_diameter * e_diameter * e_diameter);
   const double magnetic_speed = std::max(std::sqrt(2.0 * e_mag / (mc / 2)), 1e-3);
   m.contact_time_alignment = m.shortest_contact_time(magnetic_speed);
-  const double omega = std::sqrt(e_mag / inertia.minCoeff());
+  const double omega = std::sqrt(e_mag / e_inertia);
   const double dt_rot = omega > 0 ? 2.0 * std::numbers::pi / omega / 100.0 : m.dt_packing;
   m.dt_alignment =
       s.alignment.dt_s.value_or(std::min(m.contact_time_alignment / steps, dt_rot));
@@ -178,6 +212,38 @@ Model build_model(const Spec& s, bool figures_only, const ClumpShape* shape) {
     m.normal_damping_ratio = c / (2 * std::sqrt(rest.stiffness * m_eff));
   }
   return m;
+}
+
+void renumber_bodies(Model& m, const std::vector<int>& new_index) {
+  if (!m.sizes_vary) return;
+  auto permute = [&](auto& a) {
+    auto old = a;
+    for (size_t b = 0; b < new_index.size(); ++b) a[new_index[b]] = old[b];
+  };
+  permute(m.sphere_radius), permute(m.sphere_moment), permute(m.body_mass), permute(m.body_inertia);
+  permute(m.body_volume);
+}
+
+void order_sizes_as(Model& m, const std::vector<double>& radius) {
+  if (!m.sizes_vary) return;
+  const int n = m.n_bodies;
+  auto by_size = [](const std::vector<double>& r) {
+    std::vector<int> k(r.size());
+    for (size_t i = 0; i < k.size(); ++i) k[i] = static_cast<int>(i);
+    std::stable_sort(k.begin(), k.end(), [&](int a, int b) { return r[a] < r[b]; });
+    return k;
+  };
+  bool same = static_cast<int>(radius.size()) == n;
+  std::vector<int> mine = by_size(m.sphere_radius), theirs = same ? by_size(radius) : std::vector<int>{};
+  for (int k = 0; same && k < n; ++k)
+    same = std::abs(m.sphere_radius[mine[k]] - radius[theirs[k]]) <= 1e-12 * m.diameter;
+  if (!same)
+    throw std::invalid_argument("the stored bed does not match the spec: its sphere sizes are not those of "
+                                "particles.size_distribution (with particles.count and seed)");
+  // The model's k-th smallest body goes where the stored bed has its k-th smallest.
+  std::vector<int> new_index(n);
+  for (int k = 0; k < n; ++k) new_index[mine[k]] = theirs[k];
+  renumber_bodies(m, new_index);
 }
 
 std::vector<Wall> box_walls(double side) {

@@ -8,6 +8,7 @@
 
 #include "dipole_dipole.hpp"
 #include "hertz_contact.hpp"
+#include "van_der_waals.hpp"
 #include "spec.hpp"
 #include "vec.hpp"
 
@@ -46,8 +47,12 @@ struct Model {
   std::vector<double> body_mass;     // (n_bodies) kg
   std::vector<Vec3> body_inertia;    // (n_bodies x 3) kg m^2, principal moments (body frame)
   std::vector<double> body_volume;   // (n_bodies) m^3, of the union of its spheres
-  // One body (all bodies are alike), also in a model built without its arrays.
+  // One body (all bodies are alike), also in a model built without its arrays; with a size
+  // distribution, the mean body (N mass is the bed's).
   double mass = 0, volume = 0, moment = 0;  // kg, m^3 (the union), |m| = sigma M in A m^2
+  // particles.size_distribution other than monodisperse: every sphere (body) has a size of its
+  // own, and the per-body arrays follow the bodies when they are renumbered (renumber_bodies).
+  bool sizes_vary = false;
   Vec3 easy_axis_body{0, 0, 1};      // unit, body frame
   bool spheres_are_bodies = true;    // every body is one sphere at its centre of mass
   std::string shape = "sphere";      // particles.shape; the spheres of body b are
@@ -55,6 +60,7 @@ struct Model {
 
   double diameter = 0;  // m, the length unit of the spec
   double max_radius = 0;
+  double min_radius = 0;  // the smallest sphere
   // What the auto time steps take for the fastest contact of a body's sphere: the smallest
   // radius, and the smallest mass a contact on any of its spheres can feel (docs/model.md;
   // M itself for a sphere).
@@ -68,6 +74,7 @@ struct Model {
   HertzContact::Params contact;       // particle-particle
   HertzContact::Params wall_contact;  // particle-wall (wall friction)
   bool lever_at_radius = false;       // material.contact_lever "radius": levers R, not R - delta/2
+  VanDerWaals::Params vdw;            // particle-particle adhesion (hamaker 0: none)
   Vec3 gravity{0, 0, 0};              // m/s^2
   double viscosity = 0;               // Pa s, medium.viscosity_Pa_s: Stokes drag on every sphere (0: none)
 
@@ -125,5 +132,13 @@ struct Model {
 // allocating for two million spheres; such a model cannot be stepped. shape: the clump's
 // shape when the caller has it already (clump_shape(spec.particles)), else computed here.
 Model build_model(const Spec& spec, bool figures_only = false, const ClumpShape* shape = nullptr);
+
+// With Model::sizes_vary: the per-body and per-sphere arrays renumbered as the bodies
+// (new_index[old] = new, sort_spatially's); otherwise nothing to do.
+void renumber_bodies(Model& m, const std::vector<int>& new_index);
+// With Model::sizes_vary: the bodies' sizes put in the order of a stored bed (a packing or a
+// checkpoint: its sphere radii, m). Throws std::invalid_argument naming
+// particles.size_distribution if the stored sizes are not the model's.
+void order_sizes_as(Model& m, const std::vector<double>& sphere_radius);
 
 }  // namespace magalign

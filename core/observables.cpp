@@ -23,6 +23,29 @@ double alpha(const Model& m, const State& s) {
   return msum > 0 ? a / msum : 0;
 }
 
+void alpha_by_size_class(const Model& m, const State& s, int classes, std::vector<double>& diameter_d,
+                         std::vector<double>& alpha) {
+  diameter_d.clear(), alpha.clear();
+  if (!m.sizes_vary || m.n_bodies < classes) return;
+  std::vector<int> order(m.n_bodies);  // spheres are bodies here
+  for (int b = 0; b < m.n_bodies; ++b) order[b] = b;
+  std::stable_sort(order.begin(), order.end(), [&](int a, int b) { return m.sphere_radius[a] < m.sphere_radius[b]; });
+  const Vec3 bhat = field_axis(m);
+  for (int c = 0; c < classes; ++c) {
+    const int lo = static_cast<int>(static_cast<long>(m.n_bodies) * c / classes);
+    const int hi = static_cast<int>(static_cast<long>(m.n_bodies) * (c + 1) / classes);
+    double dsum = 0, msum = 0, a = 0;
+    for (int k = lo; k < hi; ++k) {
+      const int b = order[k];
+      dsum += 2 * m.sphere_radius[b] / m.diameter;
+      msum += m.sphere_moment[b];
+      a += m.sphere_moment[b] * cos_phi(m, s, b, bhat);
+    }
+    diameter_d.push_back(dsum / std::max(1, hi - lo));
+    alpha.push_back(msum > 0 ? a / msum : 0);
+  }
+}
+
 void add_to_cos_histogram(std::vector<double>& h, double c) {
   const int bins = static_cast<int>(h.size());
   h[std::clamp(static_cast<int>((c + 1) * 0.5 * bins), 0, bins - 1)] += 1;

@@ -16,6 +16,10 @@ Vec3 field_axis(const Model& m);
 double cos_phi(const Model& m, const State& s, int body, const Vec3& bhat);
 // alpha = sum |m_i| cos(phi_i) / sum |m_i| over the spheres (SPEC §6).
 double alpha(const Model& m, const State& s);
+// A bed whose sizes vary: its bodies in `classes` classes of equal count by diameter
+// (smallest first), each class's mean diameter (in d) and alpha; both empty for equal sizes.
+void alpha_by_size_class(const Model& m, const State& s, int classes, std::vector<double>& diameter_d,
+                         std::vector<double>& alpha);
 // Counts of bodies by cos(phi), `bins` bins over [-1, 1].
 std::vector<double> cos_histogram(const Model& m, const State& s, int bins);
 // One body's cos(phi) into a histogram of bins over [-1, 1].

@@ -92,6 +92,9 @@ struct Summary {
   double alpha_mean_last10 = 0;  // mean alpha of the samples in the last 10 % of stage 2
   std::vector<double> cos_histogram;  // final cos(phi) counts, bins over [-1, 1]
   double coordination_final = 0, sliding_fraction_final = 0;
+  // A size distribution's bodies in three classes of equal count by diameter (smallest first):
+  // each class's mean diameter in d and its alpha (|m|-weighted); empty for equal spheres.
+  std::vector<double> size_class_diameter_d, alpha_by_size_class;
   // contact physics worth reporting (SPEC §4 note)
   double normal_damping_ratio = 0;  // gamma_n m_eff sqrt(R delta) / (2 sqrt(k m_eff)) at rest overlap
   double contact_time_alignment_s = 0;

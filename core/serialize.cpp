@@ -37,7 +37,7 @@ void stage_times_fields_v4(S& s, F&& f) {
   f(s.total_s), f(s.steps);
 }
 
-static_assert(sizeof(Summary) == 424, "a new Summary field: store it below");
+static_assert(sizeof(Summary) == 472, "a new Summary field: store it below");
 template <class S, class F>
 void summary_scalars(S& s, F&& f) {
   f(s.n_bodies), f(s.dt_packing_s), f(s.dt_packing_min_s), f(s.steps_packing), f(s.lid_height_d), f(s.bed_height_d);
@@ -129,6 +129,7 @@ void write_summary(BlobWriter& w, const Summary& s) {
   w.array(s.cos_histogram);
   summary_scalars_v7(s, writer(w));
   w.array(s.packing_fraction_slices);
+  w.array(s.size_class_diameter_d), w.array(s.alpha_by_size_class);
 }
 
 Summary read_summary(BlobReader& r, std::uint32_t version) {
@@ -143,6 +144,7 @@ Summary read_summary(BlobReader& r, std::uint32_t version) {
     summary_scalars_v7(s, reader(r));
     s.packing_fraction_slices = r.array<double>();
   }
+  if (version >= 8) s.size_class_diameter_d = r.array<double>(), s.alpha_by_size_class = r.array<double>();
   return s;
 }
 

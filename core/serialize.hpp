@@ -22,8 +22,10 @@ namespace magalign {
 // coordination within a gap, t90_stay and the mean alpha of the last 10 % (files of format
 // 6 and older read them as unknown: 0, -1 and no slices). Files of formats 4 and 5 are still read (format 4's one pairs
 // time is counted as the contacts'; the dipole forces of a format 5 stage 2 state are taken
-// out of its forces again when it is resumed).
-inline constexpr std::uint32_t kFormatVersion = 7;
+// out of its forces again when it is resumed). 8: every sphere's radius (size distributions)
+// in packings and checkpoints, and the summary's alpha by size class (older files: equal
+// spheres, no classes).
+inline constexpr std::uint32_t kFormatVersion = 8;
 inline constexpr std::uint32_t kOldestFormatVersion = 4;
 
 template <class T>

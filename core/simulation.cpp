@@ -34,13 +34,15 @@ class Uniform {
 };
 
 // Random sequential addition: bodies at random, each clump in a random orientation, no two
-// spheres of different bodies closer than 2 R_max + 0.05 d, every sphere clear of the walls
-// (SPEC §5 "placed sparsely at random, without overlap").
-State place_bodies(const Model& m) {
+// spheres of different bodies closer than R_i + R_j + 0.05 d, every sphere clear of the walls
+// by R_max + 0.05 d (SPEC §5 "placed sparsely at random, without overlap"). The bodies are
+// then renumbered in space, and a model whose sizes vary with them.
+State place_bodies(Model& m) {
   std::vector<Vec3> x, xs;  // bodies, spheres placed
   std::vector<Quat> q;
   const int n = m.n_bodies, per = m.spheres_per_body;
   const double r = m.max_radius, gap = 0.05 * m.diameter, min_dist = 2 * r + gap;
+  std::vector<double> rs;  // radii of the spheres placed
   const Vec3 lo(r + gap, r + gap, r + gap);
   const Vec3 hi(m.side - r - gap, m.side - r - gap, m.initial_height - r - gap);
   Uniform u(m.seed, 1), turn(m.seed, 3);
@@ -58,14 +60,14 @@ State place_bodies(const Model& m) {
   auto cell_of = [&](const Vec3& p) -> std::vector<int>& {
     return cells[(static_cast<size_t>(cell(p, 2)) * dims[1] + cell(p, 1)) * dims[0] + cell(p, 0)];
   };
-  auto free_at = [&](const Vec3& p) {
+  auto free_at = [&](const Vec3& p, double rp) {
     if ((p - lo).minCoeff() < 0 || (hi - p).minCoeff() < 0) return false;
     const int cx = cell(p, 0), cy = cell(p, 1), cz = cell(p, 2);
     for (int z = std::max(cz - 1, 0); z <= std::min(cz + 1, dims[2] - 1); ++z)
       for (int y = std::max(cy - 1, 0); y <= std::min(cy + 1, dims[1] - 1); ++y)
         for (int c = std::max(cx - 1, 0); c <= std::min(cx + 1, dims[0] - 1); ++c)
           for (int k : cells[(static_cast<size_t>(z) * dims[1] + y) * dims[0] + c])
-            if ((xs[k] - p).squaredNorm() < min_dist * min_dist) return false;
+            if ((xs[k] - p).squaredNorm() < (rp + rs[k] + gap) * (rp + rs[k] + gap)) return false;
     return true;
   };
   const long max_attempts = 2000L * n + 10000;
@@ -86,9 +88,14 @@ State place_bodies(const Model& m) {
       qb = random_rotation(u1, u2, u3);
     }
     bool free = true;
-    for (int k = 0; free && k < per; ++k) free = free_at(spheres[k] = p + qb * m.sphere_offset[k]);
+    const size_t first = x.size() * per;  // the body's first sphere
+    for (int k = 0; free && k < per; ++k)
+      free = free_at(spheres[k] = p + qb * m.sphere_offset[k], m.sphere_radius[first + k]);
     if (!free) continue;
-    for (const Vec3& c : spheres) cell_of(c).push_back(static_cast<int>(xs.size())), xs.push_back(c);
+    for (int k = 0; k < per; ++k) {
+      cell_of(spheres[k]).push_back(static_cast<int>(xs.size()));
+      xs.push_back(spheres[k]), rs.push_back(m.sphere_radius[first + k]);
+    }
     x.push_back(p);
     q.push_back(qb);
   }
@@ -99,7 +106,7 @@ State place_bodies(const Model& m) {
     }
   }
   State s = state_at_rest(m, std::move(x), std::move(q));
-  sort_spatially(m, s);
+  renumber_bodies(m, sort_spatially(m, s));
   return s;
 }
 
@@ -144,6 +151,7 @@ struct PackedBed {
   std::string shape;                     // particles.shape
   std::vector<Vec3> offset;              // (spheres per body x 3) body frame, m
   std::vector<double> radius;            // (spheres per body) m
+  std::vector<double> sphere_radius;     // (n_spheres) m, every sphere's; format 8 on (else empty)
   Vec3 easy_axis = Vec3::UnitZ();        // body frame, as packed
   std::vector<Vec3> x, wall_history;
   std::vector<Quat> q;
@@ -170,8 +178,10 @@ PackedBed read_packing(const std::string& blob) {
   p.contacts.start = r.array<int>(), p.contacts.j = r.array<int>();
   p.contacts.history = r.array<Vec3>(), p.contacts.touching = r.array<std::uint8_t>();
   p.figures = read_summary(r, version);
+  if (version >= 8) p.sphere_radius = r.array<double>();
   if (!r.at_end() || static_cast<int>(p.x.size()) != p.n_bodies || p.q.size() != p.x.size() ||
-      p.offset.empty() || p.offset.size() != p.radius.size())
+      p.offset.empty() || p.offset.size() != p.radius.size() ||
+      (version >= 8 && p.sphere_radius.size() != p.x.size() * p.offset.size()))
     throw std::invalid_argument("packing file is corrupt");
   return p;
 }
@@ -184,9 +194,9 @@ void check_shape(const PackedBed& p, const Model& m) {
                                 "\" but the packing was made with \"" + p.shape + "\"");
   const auto per = static_cast<size_t>(m.spheres_per_body);
   bool same = p.offset.size() == per;
-  for (size_t k = 0; same && k < per; ++k)
+  for (size_t k = 0; same && k < per; ++k)  // (sizes that vary: order_sizes_as compares them)
     same = (p.offset[k] - m.sphere_offset[k]).norm() <= 1e-12 * m.diameter &&
-           std::abs(p.radius[k] - m.sphere_radius[k]) <= 1e-12 * m.diameter;
+           (m.sizes_vary || std::abs(p.radius[k] - m.sphere_radius[k]) <= 1e-12 * m.diameter);
   if (!same)
     throw std::invalid_argument("the packing does not match the spec: its " + m.shape +
                                 " clumps have other spheres (particles.spacing_d, particles.rod_spheres, "
@@ -278,7 +288,7 @@ struct Simulation::Impl {
     const State& s = engine->state();
     BlobWriter w;
     w.pod(kPackingMagic), w.pod(kFormatVersion);
-    w.pod(model.n_bodies), w.pod(model.diameter), w.pod(model.body_mass[0]);
+    w.pod(model.n_bodies), w.pod(model.diameter), w.pod(model.mass);
     w.pod(model.side), w.pod(model.final_height);
     const auto per = model.sphere_offset.begin() + model.spheres_per_body;
     w.str(model.shape), w.array(std::vector<Vec3>(model.sphere_offset.begin(), per));
@@ -291,6 +301,7 @@ struct Simulation::Impl {
     Summary figures = summary;  // the bed's figures; wall-clock times stay with the run
     figures.time_packing = {};
     write_summary(w, figures);
+    w.array(model.sphere_radius);
     return w.take();
   }
 
@@ -301,7 +312,11 @@ struct Simulation::Impl {
     check_same("bodies", "particles.count", p.n_bodies, model.n_bodies);
     check_shape(p, model);
     check_same("diameter in m", "particles.diameter_um", p.diameter, model.diameter);
-    check_same("body mass in kg", "particles.density_g_cm3", p.body_mass, model.body_mass[0]);
+    check_same("body mass in kg", "particles.density_g_cm3", p.body_mass, model.mass);
+    if (model.sizes_vary && p.sphere_radius.empty())
+      throw std::invalid_argument("the packing does not match the spec: it was made before size distributions, of "
+                                  "equal spheres; particles.size_distribution must be monodisperse");
+    order_sizes_as(model, p.sphere_radius);
     check_same("container side in m", "container.side_d", p.side, model.side);
     check_same("lid height in m", "packing.filling_density_g_cm3", p.final_height, model.final_height);
     State s = state_at_rest(model, std::move(p.x), std::move(p.q));
@@ -312,7 +327,8 @@ struct Simulation::Impl {
     check_sizes(model, s, false);
 
     const int n = model.n_bodies;
-    sort_spatially(model, s);  // the gas of stage 1 has shuffled them: restore memory locality
+    // The gas of stage 1 has shuffled them: restore memory locality.
+    renumber_bodies(model, sort_spatially(model, s));
     // Easy axes: a sphere's orientation is free (its contacts do not depend on it), so it is
     // drawn anew from this run's seed (unless alignment.easy_axes keeps the packed ones);
     // then each moment points along its axis the way that
@@ -405,6 +421,7 @@ struct Simulation::Impl {
     s.p2_final = o.p2;
     alignment_series_figures(series_alignment, s);
     s.cos_histogram = engine->cos_histogram(model.histogram_bins);
+    alpha_by_size_class(model, engine->state(), 3, s.size_class_diameter_d, s.alpha_by_size_class);
     s.coordination_final = o.coordination;
     s.sliding_fraction_final = o.sliding_fraction;
   }
@@ -460,6 +477,7 @@ struct Simulation::Impl {
     w.pod(kCheckpointMagic), w.pod(kFormatVersion);
     w.pod(model.n_bodies), w.pod(model.seed), w.pod(model.dt_packing), w.pod(model.dt_alignment);
     w.pod(stage), w.pod(hold_time), w.pod(dt1), w.pod(next_sample_t);
+    w.array(model.sphere_radius);
     write_state(w, engine->state());
     write_samples(w, series_packing), write_samples(w, series_alignment);
     write_summary(w, summary);
@@ -504,6 +522,12 @@ Simulation Simulation::resume(const Spec& spec, const std::string& blob, int thr
   I.hold_time = r.pod<double>();
   I.dt1 = r.pod<double>();
   I.next_sample_t = r.pod<double>();
+  if (version >= 8) {
+    order_sizes_as(I.model, r.array<double>());
+  } else if (I.model.sizes_vary) {
+    throw std::invalid_argument("the checkpoint was made before size distributions; particles.size_distribution "
+                                "must be monodisperse");
+  }
   State s = read_state(r, version);
   I.series_packing = read_samples(r);
   I.series_alignment = read_samples(r);
@@ -654,7 +678,7 @@ Frame Simulation::packing_frame(const std::string& blob) {
       const Vec3 c = p.x[b] + p.q[b] * p.offset[k];
       f.centre_m.push_back({c.x(), c.y(), c.z()});
       f.moment_dir.push_back({d.x(), d.y(), d.z()});
-      f.radius_m.push_back(p.radius[k]);
+      f.radius_m.push_back(p.sphere_radius.empty() ? p.radius[k] : p.sphere_radius[b * p.offset.size() + k]);
       f.body.push_back(b);
     }
     f.alpha += d.z() / p.n_bodies;
@@ -669,6 +693,8 @@ std::string Simulation::packing_of_bed(const Spec& spec, const std::vector<std::
   Impl& I = *sim.impl_;
   const Model& m = I.model;
   if (!m.spheres_are_bodies) throw std::invalid_argument("particles.shape: a bed from elsewhere must be of spheres");
+  if (m.sizes_vary)
+    throw std::invalid_argument("particles.size_distribution: a bed from elsewhere must be of equal spheres");
   check_same("bodies", "particles.count", static_cast<double>(centre_m.size()), m.n_bodies);
   std::vector<Vec3> x;
   std::vector<Quat> q;

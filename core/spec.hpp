@@ -18,9 +18,27 @@ struct CustomSphere {
   bool operator==(const CustomSphere&) const = default;
 };
 
+// One class of a table of sizes (particles.size_distribution.table).
+struct SizeClass {
+  double diameter_d = 1.0;  // in units of particles.diameter_um
+  double fraction = 1.0;    // share of the bodies (or of the volume), any positive weight
+  bool operator==(const SizeClass&) const = default;
+};
+
+// The spread of sphere sizes (docs/model.md, Size distributions). The bed holds the
+// distribution's N quantiles (stratified); the seed shuffles them among the bodies.
+struct SizeDistributionSpec {
+  std::string kind = "monodisperse";  // monodisperse, lognormal or table
+  double gsd = 1.5;                   // lognormal: geometric standard deviation, > 1
+  // lognormal: the distribution cut to these quantiles of the untruncated one.
+  std::array<double, 2> truncate_quantiles = {0.01, 0.99};
+  std::vector<SizeClass> table;       // table: its classes
+  std::string fractions = "number";   // table: the fractions are of the bodies or of the volume
+};
+
 struct ParticlesSpec {
   int count = 1000;
-  double diameter_um = 1.0;
+  double diameter_um = 1.0;  // the length unit d; a size distribution's median
   double density_g_cm3 = 7.5;                   // Table 1: sintered Nd-Fe-B
   double specific_magnetization_Am2_kg = 148.6;  // Table 1: sigma
   // A body is a sphere of diameter d or a rigid clump of spheres (docs/model.md, Clumps).
@@ -30,6 +48,7 @@ struct ParticlesSpec {
   std::string plate_kind = "hexagon";           // plate: triangle (3 spheres) or hexagon (7)
   std::vector<CustomSphere> custom_spheres;     // custom: the spheres, shape frame
   std::array<double, 3> easy_axis_body = {0.0, 0.0, 1.0};  // shape frame, unit (the parser normalises)
+  SizeDistributionSpec size_distribution;   // spheres only
 };
 
 struct MaterialSpec {
@@ -49,6 +68,12 @@ struct MaterialSpec {
   // granular damping coeff_restitution; docs/model.md); the tangential one is
   // gammat_over_gamman times it.
   std::optional<double> restitution;
+  // Van der Waals adhesion between particles (docs/model.md, Cohesion), off at 0: the
+  // Hamaker constant, the separation at which the force saturates (contact, DMT), and the
+  // gap beyond which it is cut off.
+  double hamaker_J = 0;
+  double vdw_min_separation_nm = 0.4;
+  double vdw_cutoff_d = 0.05;
 };
 
 // The gas around the particles (docs/model.md, Stokes drag).

@@ -67,6 +67,8 @@ json summary_to_json(const Summary& s, const Spec& spec, double wall_s) {
       {"cos_histogram", {{"lo", -1.0}, {"hi", 1.0}, {"counts", s.cos_histogram}}},
       {"coordination_final", s.coordination_final},
       {"sliding_fraction_final", s.sliding_fraction_final},
+      {"size_class_diameter_d", s.size_class_diameter_d},
+      {"alpha_by_size_class", s.alpha_by_size_class},
       {"normal_damping_ratio", s.normal_damping_ratio},
       {"contact_time_alignment_s", s.contact_time_alignment_s},
       // cost

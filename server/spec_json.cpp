@@ -2,6 +2,7 @@
 
 #include "clump.hpp"  // core: no HTTP headers in this file, so Eigen is safe here
 #include "model.hpp"
+#include "size_distribution.hpp"
 
 #include <algorithm>
 #include <charconv>
@@ -275,10 +276,57 @@ bool valid_utf8(const std::string& s) {
   }
 }
 
+// particles.size_distribution (docs/spec.md); on any issue it stays monodisperse, so that the
+// later checks see a bed they can measure.
+void read_size_distribution(Reader& r, const json& j, SizeDistributionSpec& s) {
+  const std::string p = "/particles/size_distribution";
+  const std::size_t before = r.issues.size();
+  SizeDistributionSpec d;
+  if (!r.object(j, p, {"kind", "gsd", "truncate_quantiles", "table", "fractions"})) return;
+  r.word(j, p, "kind", d.kind, {"monodisperse", "lognormal", "table"});
+  r.number(j, p, "gsd", d.gsd, {1, 10, true, false});
+  if (const json* v = Reader::find(j, "truncate_quantiles")) {
+    const std::string q = p + "/truncate_quantiles";
+    if (!v->is_array() || v->size() != 2) {
+      r.add(q, "expected [lower, upper] quantiles in (0, 1), e.g. [0.01, 0.99], " + got(*v));
+    } else {
+      for (std::size_t k = 0; k < 2; ++k)
+        if (auto x = r.checked_number((*v)[k], q + "/" + std::to_string(k), {0, 1, true, true}))
+          d.truncate_quantiles[k] = *x;
+      if (r.issues.size() == before && !(d.truncate_quantiles[0] < d.truncate_quantiles[1]))
+        r.add(q, "the lower quantile must be below the upper, got " + shown(*v));
+    }
+  }
+  r.word(j, p, "fractions", d.fractions, {"number", "volume"});
+  if (const json* v = Reader::find(j, "table")) {
+    const std::string q = p + "/table";
+    if (!v->is_array() || v->empty() || v->size() > 100) {
+      r.add(q, std::string("expected an array of 1 to 100 classes {\"diameter_d\": d, \"fraction\": f}, ") +
+                   (v->is_array() ? "got " + std::to_string(v->size()) + " elements" : got(*v)));
+    } else {
+      for (std::size_t i = 0; i < v->size(); ++i) {
+        const std::string e = q + "/" + std::to_string(i);
+        SizeClass c;
+        if (!r.object((*v)[i], e, {"diameter_d", "fraction"})) continue;
+        if (!Reader::find((*v)[i], "diameter_d") || !Reader::find((*v)[i], "fraction"))
+          r.add(e, "needs \"diameter_d\" (in particles.diameter_um) and \"fraction\"");
+        r.number((*v)[i], e, "diameter_d", c.diameter_d, closed(0.05, 20));
+        r.number((*v)[i], e, "fraction", c.fraction, positive());
+        d.table.push_back(c);
+      }
+    }
+  }
+  if (d.kind == "table" && d.table.empty() && r.issues.size() == before)
+    r.add(p + "/table", "kind \"table\" needs its classes here, e.g. [{\"diameter_d\": 0.5, \"fraction\": 1}, "
+                        "{\"diameter_d\": 1, \"fraction\": 1}]");
+  if (r.issues.size() == before) s = std::move(d);
+}
+
 void read_particles(Reader& r, const json& j, ParticlesSpec& s) {
   const std::string p = "/particles";
   if (!r.object(j, p, {"count", "diameter_um", "density_g_cm3", "specific_magnetization_Am2_kg", "shape",
-                       "spacing_d", "rod_spheres", "plate_kind", "custom_spheres", "easy_axis_body"}))
+                       "spacing_d", "rod_spheres", "plate_kind", "custom_spheres", "easy_axis_body",
+                       "size_distribution"}))
     return;
   r.integer(j, p, "count", s.count, 1, 2'000'000);
   r.number(j, p, "diameter_um", s.diameter_um, left_open(0, 1000));
@@ -315,6 +363,12 @@ void read_particles(Reader& r, const json& j, ParticlesSpec& s) {
     }
   }
   r.direction(j, p, "easy_axis_body", s.easy_axis_body, "[0, 0, 1] along a rod");
+  if (const json* v = Reader::find(j, "size_distribution")) read_size_distribution(r, *v, s.size_distribution);
+  if (s.shape != "sphere" && s.size_distribution.kind != "monodisperse") {
+    r.add(p + "/size_distribution", "a size distribution is for spheres only (particles.shape \"sphere\"; "
+                                    "docs/model.md, Size distributions), got particles.shape \"" + s.shape + "\"");
+    s.size_distribution = SizeDistributionSpec{};
+  }
   if (s.shape == "custom" && s.custom_spheres.empty()) {
     if (!r.bad(p + "/custom_spheres", r.issues.size()))
       r.add(p + "/custom_spheres", "particles.shape \"custom\" needs its spheres here, e.g. "
@@ -326,7 +380,8 @@ void read_particles(Reader& r, const json& j, ParticlesSpec& s) {
 void read_material(Reader& r, const json& j, MaterialSpec& s) {
   const std::string p = "/material";
   if (!r.object(j, p, {"youngs_modulus_GPa", "kn_over_E", "kt_over_kn", "gamma_n_per_s_m",
-                       "gammat_over_gamman", "friction", "wall_friction", "contact_lever", "restitution"}))
+                       "gammat_over_gamman", "friction", "wall_friction", "contact_lever", "restitution",
+                       "hamaker_J", "vdw_min_separation_nm", "vdw_cutoff_d"}))
     return;
   r.number(j, p, "youngs_modulus_GPa", s.youngs_modulus_GPa, left_open(0, 2000));
   r.number(j, p, "kn_over_E", s.kn_over_E, left_open(0, 10));
@@ -351,6 +406,9 @@ void read_material(Reader& r, const json& j, MaterialSpec& s) {
       s.restitution = *x;
     }
   }
+  r.number(j, p, "hamaker_J", s.hamaker_J, closed(0, 1e-17));
+  r.number(j, p, "vdw_min_separation_nm", s.vdw_min_separation_nm, left_open(0, 100));
+  r.number(j, p, "vdw_cutoff_d", s.vdw_cutoff_d, left_open(0, 1));
 }
 
 void read_medium(Reader& r, const json& j, MediumSpec& s) {
@@ -522,6 +580,25 @@ void cross_check(Reader& r, const Spec& s, ShapeVolumes* volumes) {
               num(kMaxStartVolumeFraction * 100) + " %); needs at least " + num(std::ceil(need * 10) / 10) +
               " d for container.side_d = " + num(s.container.side_d) + ", got " + num(s.container.initial_height_d));
   }
+  // The largest sphere of a size distribution must fit the box.
+  if (clean({"/particles/size_distribution", "/container/side_d"}) && s.particles.size_distribution.kind != "monodisperse") {
+    const SizeDistributionSpec& d = s.particles.size_distribution;
+    double largest = 0;
+    if (d.kind == "lognormal") largest = std::exp(std::log(d.gsd) * normal_quantile(d.truncate_quantiles[1]));
+    for (const SizeClass& c : d.table) largest = d.kind == "table" ? std::max(largest, c.diameter_d) : largest;
+    if (largest > 0.5 * s.container.side_d)
+      r.add("/particles/size_distribution",
+            "its largest sphere, " + approx(largest) + " d, must be at most half of container.side_d = " +
+                num(s.container.side_d));
+  }
+  // Adhesion: the gap where it saturates must lie within its range.
+  if (s.material.hamaker_J > 0 &&
+      clean({"/material/vdw_min_separation_nm", "/material/vdw_cutoff_d", "/particles/diameter_um"}) &&
+      !(s.material.vdw_min_separation_nm * 1e-3 < s.material.vdw_cutoff_d * s.particles.diameter_um))
+    r.add("/material/vdw_cutoff_d", "the adhesive range, " + num(s.material.vdw_cutoff_d) + " d = " +
+                                        approx(s.material.vdw_cutoff_d * s.particles.diameter_um * 1e3) +
+                                        " nm, must exceed material.vdw_min_separation_nm = " +
+                                        num(s.material.vdw_min_separation_nm));
   // A series is held in memory and written as CSV: keep each below kMaxSeriesRows rows.
   if (clean({"/alignment/duration_us", "/output/sample_every_us"})) {
     const double rows = s.alignment.duration_us / s.output.sample_every_us;
@@ -614,7 +691,15 @@ json spec_to_json(const Spec& s) {
       {"plate_kind", s.particles.plate_kind},
       {"custom_spheres", json::array()},
       {"easy_axis_body", s.particles.easy_axis_body},
+      {"size_distribution",
+       {{"kind", s.particles.size_distribution.kind},
+        {"gsd", s.particles.size_distribution.gsd},
+        {"truncate_quantiles", s.particles.size_distribution.truncate_quantiles},
+        {"table", json::array()},
+        {"fractions", s.particles.size_distribution.fractions}}},
   };
+  for (const SizeClass& c : s.particles.size_distribution.table)
+    j["particles"]["size_distribution"]["table"].push_back({{"diameter_d", c.diameter_d}, {"fraction", c.fraction}});
   for (const CustomSphere& c : s.particles.custom_spheres)
     j["particles"]["custom_spheres"].push_back({{"offset_d", c.offset_d}, {"radius_d", c.radius_d}});
   j["material"] = {
@@ -627,6 +712,9 @@ json spec_to_json(const Spec& s) {
       {"wall_friction", s.material.wall_friction ? json(*s.material.wall_friction) : json(nullptr)},
       {"contact_lever", s.material.contact_lever},
       {"restitution", s.material.restitution ? json(*s.material.restitution) : json(nullptr)},
+      {"hamaker_J", s.material.hamaker_J},
+      {"vdw_min_separation_nm", s.material.vdw_min_separation_nm},
+      {"vdw_cutoff_d", s.material.vdw_cutoff_d},
   };
   j["medium"] = {{"viscosity_Pa_s", s.medium.viscosity_Pa_s}};
   j["container"] = {

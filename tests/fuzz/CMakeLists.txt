@@ -18,6 +18,7 @@ add_link_options(${SANITIZE})
 add_library(fuzz_parsers STATIC
   ${ROOT}/core/model.cpp
   ${ROOT}/core/clump.cpp
+  ${ROOT}/core/size_distribution.cpp
   ${ROOT}/server/spec_json.cpp
   ${ROOT}/server/presets.cpp
   ${ROOT}/server/job_submission.cpp
