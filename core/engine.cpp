@@ -109,6 +109,7 @@ std::vector<int> sort_spatially(const Model& m, State& s) {
   permute(s.x, 1), permute(s.v, 1), permute(s.q, 1), permute(s.w, 1), permute(s.lb, 1);
   permute(s.f, 1), permute(s.tau, 1), permute(s.f_slow, 1), permute(s.tau_slow, 1), permute(s.moment_sign, 1);
   permute(s.wall_history, static_cast<int>(m.walls.size()) * per), permute(s.wall_touching, per);
+  permute(s.wall_rolling, static_cast<int>(m.walls.size()) * per);
   renumber_touching(s.neighbours, new_sphere);
   s.dipole_neighbours = NeighbourList{};  // rebuilt before use
   s.dipole_neighbours.keeps_history = false;
@@ -142,6 +143,11 @@ Engine::Engine(const Model& model, State state, bool dipoles, bool field_on, int
   assert(m.walls.size() <= static_cast<size_t>(WallContacts::kMaxWalls));
   st_.wall_history.resize(static_cast<size_t>(m.n_spheres) * m.walls.size(), Vec3::Zero());
   st_.wall_touching.resize(m.n_spheres, 0);
+  // Rolling springs only with rolling resistance (a state stored without them starts them at 0).
+  st_.neighbours.keeps_rolling = m.rolling.mu > 0;
+  if (!st_.neighbours.keeps_rolling) st_.neighbours.rolling.clear(), st_.wall_rolling.clear();
+  else if (st_.neighbours.rolling.size() != st_.neighbours.j.size()) st_.neighbours.rolling.assign(st_.neighbours.j.size(), Vec3::Zero());
+  if (st_.neighbours.keeps_rolling) st_.wall_rolling.resize(st_.wall_history.size(), Vec3::Zero());
   for (int b = 0; b < m.n_bodies; ++b) {
     inv_mass_.push_back(1.0 / m.body_mass[b]);
     inv_inertia_.push_back(m.body_inertia[b].cwiseInverse());
@@ -372,7 +378,8 @@ std::string Engine::forces(double dt, StageTimes& times, bool dipoles_due, doubl
     auto c1 = Clock::now();
     ForceStats wall_stats;
     double wall_energy = 0, zeeman_energy = 0;
-    WallContacts walls{m, x, v, w, s.lid_z, s.lid_vz, s.wall_history.data(), s.wall_touching.data(), dt, wall_stats};
+    WallContacts walls{m, x, v, w, s.lid_z, s.lid_vz, s.wall_history.data(), s.wall_touching.data(), dt, wall_stats,
+                       s.wall_rolling.empty() ? nullptr : s.wall_rolling.data()};
     one_body_loop(begin, end, walls, f, t, wall_energy);
     auto c2 = Clock::now();
     if (field_on_) {

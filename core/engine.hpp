@@ -42,6 +42,7 @@ struct State {
   // Walls: Model::walls (x=0, x=side, y=0, y=side, z=0 (floor), z=lid).
   std::vector<Vec3> wall_history;          // (n_spheres*walls x 3) tangential springs, m
   std::vector<std::uint8_t> wall_touching; // (n_spheres) bit k set while touching wall k
+  std::vector<Vec3> wall_rolling;          // (n_spheres*walls x 3) rolling springs, m (rolling resistance; else empty)
   double lid_z = 0, lid_vz = 0;
   NeighbourList neighbours;         // contact range (2 R_max + skin), with the springs
   NeighbourList dipole_neighbours;  // dipole range (r_c + skin) in stage 2; empty otherwise

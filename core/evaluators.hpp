@@ -29,7 +29,10 @@ struct ContactPairs {
   bool interacts(int i, int j, int k, double r2) {
     const double reach = m.sphere_radius[i] + m.sphere_radius[j];
     if (r2 < reach * reach) return true;
-    if (list.touching[k]) list.touching[k] = 0, list.history[k].setZero();  // parted
+    if (list.touching[k]) {  // parted
+      list.touching[k] = 0, list.history[k].setZero();
+      if (!list.rolling.empty()) list.rolling[k].setZero();
+    }
     // Adhesion reaches beyond contact (the list's range covers it: Engine).
     const double range = reach + m.vdw.cutoff;
     return m.vdw.cutoff > 0 && r2 < range * range;
@@ -53,6 +56,7 @@ struct ContactPairs {
         list.touching[k] = 1;
         const auto c = HertzContact::evaluate(m.contact, in, list.history[k], dt);
         b.set(p, c.force, c.torque_i, c.torque_j, c.energy);
+        if (m.rolling.mu > 0) add_rolling(b, p, in, c.normal_force, list.rolling[k]);
         ++stats.contacts;
         stats.sliding += c.sliding;
         if (delta > stats.max_overlap) stats.max_overlap = delta, stats.worst_i = i, stats.worst_j = j;
@@ -61,6 +65,15 @@ struct ContactPairs {
       }
       if (m.vdw.hamaker > 0) add_adhesion(b, p, in.n, in.r_eff, -delta);
     }
+  }
+
+  // Rolling resistance: torques only, its spring's energy into the pair's.
+  void add_rolling(PairBatch& b, int p, const HertzContact::Input& in, double fn, Vec3& xi) const {
+    const auto r = RollingResistance::evaluate(m.rolling, m.contact, in.n, in.r_eff, in.m_eff, in.delta, in.w_i,
+                                               in.w_j, fn, xi, dt);
+    b.tix[p] += r.torque_i.x(), b.tiy[p] += r.torque_i.y(), b.tiz[p] += r.torque_i.z();
+    b.tjx[p] -= r.torque_i.x(), b.tjy[p] -= r.torque_i.y(), b.tjz[p] -= r.torque_i.z();
+    b.u[p] += r.energy;
   }
 
   // Van der Waals attraction along the normal, its potential into the pair's energy.
@@ -86,9 +99,11 @@ class WallContacts {
  public:
   static constexpr int kMaxWalls = 8;  // the bits of a touching mask
 
+  // rolling: (n_spheres * walls x 3) the rolling springs, with Model::rolling on (else nullptr).
   WallContacts(const Model& m, const Vec3* x, const Vec3* v, const Vec3* w, double lid_z, double lid_vz,
-               Vec3* history, std::uint8_t* touching, double dt, ForceStats& stats)
-      : m_(m), radius_(m.sphere_radius.data()), x_(x), v_(v), w_(w), history_(history), touching_(touching), dt_(dt), stats_(stats),
+               Vec3* history, std::uint8_t* touching, double dt, ForceStats& stats, Vec3* rolling = nullptr)
+      : m_(m), radius_(m.sphere_radius.data()), x_(x), v_(v), w_(w), history_(history), rolling_(rolling),
+        touching_(touching), dt_(dt), stats_(stats),
         walls_(static_cast<int>(m.walls.size())) {
     // Where each wall is and how fast it moves in this evaluation: the lid's from the state.
     for (int k = 0; k < walls_; ++k) {
@@ -122,7 +137,10 @@ class WallContacts {
       const unsigned bit = 1u << k;
       const double delta = ri - sign_[k] * (p[axis_[k]] - position_[k]);
       if (delta <= 0) {
-        if (bits & bit) bits &= ~bit, springs[k].setZero();
+        if (bits & bit) {
+          bits &= ~bit, springs[k].setZero();
+          if (rolling_) rolling_[static_cast<size_t>(i) * walls_ + k].setZero();
+        }
         continue;
       }
       const HertzContact::Input in{normal_[k], delta, m_.lever_at_radius ? ri : ri - 0.5 * delta, 0.0, ri, mi,
@@ -132,6 +150,13 @@ class WallContacts {
       f += c.force;
       t += c.torque_i;
       energy += c.energy;
+      if (rolling_) {  // a wall: R_eff = R_i, m_eff = m_i, at rest
+        const auto r = RollingResistance::evaluate(m_.rolling, m_.wall_contact, in.n, ri, mi, delta, w_[i],
+                                                   Vec3::Zero(), c.normal_force,
+                                                   rolling_[static_cast<size_t>(i) * walls_ + k], dt_);
+        t += r.torque_i;
+        energy += r.energy;
+      }
       if (delta > stats_.max_overlap) stats_.max_overlap = delta, stats_.worst_i = i, stats_.worst_j = -1 - k;
     }
     touching_[i] = static_cast<std::uint8_t>(bits);
@@ -144,6 +169,7 @@ class WallContacts {
   const Vec3* v_;
   const Vec3* w_;
   Vec3* history_;           // (n_spheres * walls x 3)
+  Vec3* rolling_;           // (n_spheres * walls x 3) or nullptr
   std::uint8_t* touching_;  // (n_spheres) bit k while touching wall k
   double dt_;
   ForceStats& stats_;

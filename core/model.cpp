@@ -126,6 +126,9 @@ Model build_model(const Spec& s, bool figures_only, const ClumpShape* shape) {
   m.vdw.hamaker = s.material.hamaker_J;
   m.vdw.min_separation = s.material.vdw_min_separation_nm * 1e-9;
   m.vdw.cutoff = s.material.hamaker_J > 0 ? s.material.vdw_cutoff_d * d : 0.0;
+  m.rolling.mu = s.material.rolling_friction;
+  m.rolling.k_over_kt = s.material.rolling_stiffness_over_kt;
+  m.rolling.c_over_ct = s.material.rolling_damping_over_gammat;
   m.gravity = Vec3(0, 0, -s.packing.gravity_m_s2);
 
   m.side = s.container.side_d * d;

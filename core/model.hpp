@@ -8,6 +8,7 @@
 
 #include "dipole_dipole.hpp"
 #include "hertz_contact.hpp"
+#include "rolling_resistance.hpp"
 #include "van_der_waals.hpp"
 #include "spec.hpp"
 #include "vec.hpp"
@@ -75,6 +76,7 @@ struct Model {
   HertzContact::Params wall_contact;  // particle-wall (wall friction)
   bool lever_at_radius = false;       // material.contact_lever "radius": levers R, not R - delta/2
   VanDerWaals::Params vdw;            // particle-particle adhesion (hamaker 0: none)
+  RollingResistance::Params rolling;  // particle and wall contacts (mu 0: none)
   Vec3 gravity{0, 0, 0};              // m/s^2
   double viscosity = 0;               // Pa s, medium.viscosity_Pa_s: Stokes drag on every sphere (0: none)
 

@@ -51,6 +51,7 @@ void build_neighbours(NeighbourList& list, const Vec3* x, int n, const std::vect
   std::swap(old.j, list.j);
   std::swap(old.history, list.history);
   std::swap(old.touching, list.touching);
+  std::swap(old.rolling, list.rolling);
   const bool have_old = static_cast<int>(old.start.size()) == n + 1;
 
   // Each block's rows into a list of its own, then the blocks one after another.
@@ -87,6 +88,9 @@ void build_neighbours(NeighbourList& list, const Vec3* x, int n, const std::vect
   } else {
     list.history.clear(), list.touching.clear();
   }
+  const bool rolling = list.keeps_history && list.keeps_rolling;
+  const bool carry_rolling = carry && old.rolling.size() == old.j.size();
+  if (rolling) list.rolling.assign(list.j.size(), Vec3::Zero());
   team.run(blocks, [&](int blk) {
     std::copy(partners[blk].begin(), partners[blk].end(), list.j.begin() + list.start[row_start[blk]]);
     if (!carry) return;
@@ -100,6 +104,7 @@ void build_neighbours(NeighbourList& list, const Vec3* x, int n, const std::vect
         if (k < k_end && list.j[k] == old.j[o]) {
           list.history[k] = old.history[o];
           list.touching[k] = 1;
+          if (rolling && carry_rolling) list.rolling[k] = old.rolling[o];
         }
       }
     }
@@ -112,8 +117,9 @@ void build_neighbours(NeighbourList& list, const Vec3* x, int n, const std::vect
 void renumber_touching(NeighbourList& list, const std::vector<int>& new_index) {
   struct Pair {
     int i, j;
-    Vec3 h;
+    Vec3 h, roll;  // the rolling spring does not flip: v_r = R_eff (w_i - w_j) x n keeps its sign
   };
+  const bool rolling = list.rolling.size() == list.j.size() && !list.j.empty();
   std::vector<Pair> pairs;
   const int n = static_cast<int>(new_index.size());
   for (int i = 0; i + 1 < static_cast<int>(list.start.size()); ++i)
@@ -122,15 +128,16 @@ void renumber_touching(NeighbourList& list, const std::vector<int>& new_index) {
       int a = new_index[i], b = new_index[list.j[k]];
       Vec3 h = list.history[k];
       if (a > b) std::swap(a, b), h = -h;  // the spring is of v_i - v_j: it flips with the pair
-      pairs.push_back({a, b, h});
+      pairs.push_back({a, b, h, rolling ? list.rolling[k] : Vec3::Zero()});
     }
   std::sort(pairs.begin(), pairs.end(),
             [](const Pair& p, const Pair& q) { return p.i != q.i ? p.i < q.i : p.j < q.j; });
   list.start.assign(n + 1, 0);
-  list.j.clear(), list.history.clear(), list.touching.clear();
+  list.j.clear(), list.history.clear(), list.touching.clear(), list.rolling.clear();
   for (const Pair& p : pairs) {
     ++list.start[p.i + 1];
     list.j.push_back(p.j), list.history.push_back(p.h), list.touching.push_back(1);
+    if (rolling) list.rolling.push_back(p.roll);
   }
   for (int i = 0; i < n; ++i) list.start[i + 1] += list.start[i];
   list.x_ref.clear();

@@ -17,6 +17,10 @@ struct NeighbourList {
   std::vector<int> j;              // (n_pairs) partner of the owning sphere i, j > i
   std::vector<Vec3> history;       // (n_pairs x 3) tangential spring of the contact, m (empty without)
   std::vector<std::uint8_t> touching;  // (n_pairs) 1 while the pair is in contact (empty without)
+  // (n_pairs x 3) rolling spring of the contact, m (rolling resistance; else empty); it rides
+  // along with the tangential one.
+  bool keeps_rolling = false;
+  std::vector<Vec3> rolling;
   std::vector<Vec3> x_ref;         // (n_spheres x 3) positions at the last build
   double cutoff = 0;               // interaction range + skin
   long builds = 0;

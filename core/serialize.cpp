@@ -63,16 +63,16 @@ auto reader(BlobReader& r) {
 
 }  // namespace
 
-static_assert(sizeof(NeighbourList) == 144 && sizeof(State) == 808, "a new State field: store it below");
+static_assert(sizeof(NeighbourList) == 176 && sizeof(State) == 896, "a new State field: store it below");
 
 void write_state(BlobWriter& w, const State& s) {
   w.array(s.x), w.array(s.v), w.array(s.q), w.array(s.w), w.array(s.f), w.array(s.tau);
   w.array(s.f_slow), w.array(s.tau_slow);
   w.array(s.lb), w.array(s.moment_sign);
-  w.array(s.wall_history), w.array(s.wall_touching);
+  w.array(s.wall_history), w.array(s.wall_touching), w.array(s.wall_rolling);
   w.pod(s.lid_z), w.pod(s.lid_vz);
   const NeighbourList& n = s.neighbours;
-  w.array(n.start), w.array(n.j), w.array(n.history), w.array(n.touching), w.array(n.x_ref);
+  w.array(n.start), w.array(n.j), w.array(n.history), w.array(n.touching), w.array(n.rolling), w.array(n.x_ref);
   w.pod(n.cutoff), w.pod(n.builds);
   const NeighbourList& d = s.dipole_neighbours;
   w.array(d.start), w.array(d.j), w.array(d.x_ref), w.pod(d.cutoff), w.pod(d.builds);
@@ -87,10 +87,13 @@ State read_state(BlobReader& r, std::uint32_t version) {
   if (version >= 6) s.f_slow = r.array<Vec3>(), s.tau_slow = r.array<Vec3>();  // format 5: in f and tau
   s.lb = r.array<Vec3>(), s.moment_sign = r.array<double>();
   s.wall_history = r.array<Vec3>(), s.wall_touching = r.array<std::uint8_t>();
+  if (version >= 8) s.wall_rolling = r.array<Vec3>();
   s.lid_z = r.pod<double>(), s.lid_vz = r.pod<double>();
   NeighbourList& n = s.neighbours;
   n.start = r.array<int>(), n.j = r.array<int>(), n.history = r.array<Vec3>();
-  n.touching = r.array<std::uint8_t>(), n.x_ref = r.array<Vec3>();
+  n.touching = r.array<std::uint8_t>();
+  if (version >= 8) n.rolling = r.array<Vec3>();
+  n.x_ref = r.array<Vec3>();
   n.cutoff = r.pod<double>(), n.builds = r.pod<long>();
   NeighbourList& d = s.dipole_neighbours;
   d.keeps_history = false;

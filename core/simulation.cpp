@@ -125,6 +125,8 @@ void check_sizes(const Model& m, const State& s, bool dynamics) {
   bool ok = s.x.size() == nb && s.q.size() == nb && s.wall_history.size() == m.walls.size() * ns &&
             s.wall_touching.size() == ns && l.start.size() == ns + 1 &&
             l.j.size() == l.history.size() && l.j.size() == l.touching.size() &&
+            (l.rolling.empty() || l.rolling.size() == l.j.size()) &&
+            (s.wall_rolling.empty() || s.wall_rolling.size() == s.wall_history.size()) &&
             static_cast<size_t>(l.start.back()) == l.j.size() && l.start.front() == 0;
   if (dynamics)
     ok = ok && s.v.size() == nb && s.w.size() == nb && s.f.size() == nb && s.tau.size() == nb &&
@@ -178,7 +180,7 @@ PackedBed read_packing(const std::string& blob) {
   p.contacts.start = r.array<int>(), p.contacts.j = r.array<int>();
   p.contacts.history = r.array<Vec3>(), p.contacts.touching = r.array<std::uint8_t>();
   p.figures = read_summary(r, version);
-  if (version >= 8) p.sphere_radius = r.array<double>();
+  if (version >= 8) p.sphere_radius = r.array<double>(), p.contacts.rolling = r.array<Vec3>();
   if (!r.at_end() || static_cast<int>(p.x.size()) != p.n_bodies || p.q.size() != p.x.size() ||
       p.offset.empty() || p.offset.size() != p.radius.size() ||
       (version >= 8 && p.sphere_radius.size() != p.x.size() * p.offset.size()))
@@ -302,6 +304,7 @@ struct Simulation::Impl {
     figures.time_packing = {};
     write_summary(w, figures);
     w.array(model.sphere_radius);
+    w.array(s.neighbours.rolling);
     return w.take();
   }
 

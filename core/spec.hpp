@@ -74,6 +74,12 @@ struct MaterialSpec {
   double hamaker_J = 0;
   double vdw_min_separation_nm = 0.4;
   double vdw_cutoff_d = 0.05;
+  // Rolling resistance of particle and wall contacts (docs/model.md, Rolling resistance), off
+  // at 0: the slider's coefficient mu_r (torque cap mu_r R_eff F_n), the spring's and the
+  // dashpot's scale against the tangential ones.
+  double rolling_friction = 0;
+  double rolling_stiffness_over_kt = 1;
+  double rolling_damping_over_gammat = 1;
 };
 
 // The gas around the particles (docs/model.md, Stokes drag).

@@ -19,6 +19,8 @@ std::vector<std::pair<std::string, std::string>> lammps_deck_refusals(const Spec
   if (spec.particles.size_distribution.kind != paper.particles.size_distribution.kind)
     out.emplace_back("/particles/size_distribution", why);
   if (spec.material.hamaker_J != paper.material.hamaker_J) out.emplace_back("/material/hamaker_J", why);
+  if (spec.material.rolling_friction != paper.material.rolling_friction)
+    out.emplace_back("/material/rolling_friction", why);
   return out;
 }
 

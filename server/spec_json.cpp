@@ -381,7 +381,8 @@ void read_material(Reader& r, const json& j, MaterialSpec& s) {
   const std::string p = "/material";
   if (!r.object(j, p, {"youngs_modulus_GPa", "kn_over_E", "kt_over_kn", "gamma_n_per_s_m",
                        "gammat_over_gamman", "friction", "wall_friction", "contact_lever", "restitution",
-                       "hamaker_J", "vdw_min_separation_nm", "vdw_cutoff_d"}))
+                       "hamaker_J", "vdw_min_separation_nm", "vdw_cutoff_d", "rolling_friction",
+                       "rolling_stiffness_over_kt", "rolling_damping_over_gammat"}))
     return;
   r.number(j, p, "youngs_modulus_GPa", s.youngs_modulus_GPa, left_open(0, 2000));
   r.number(j, p, "kn_over_E", s.kn_over_E, left_open(0, 10));
@@ -409,6 +410,9 @@ void read_material(Reader& r, const json& j, MaterialSpec& s) {
   r.number(j, p, "hamaker_J", s.hamaker_J, closed(0, 1e-17));
   r.number(j, p, "vdw_min_separation_nm", s.vdw_min_separation_nm, left_open(0, 100));
   r.number(j, p, "vdw_cutoff_d", s.vdw_cutoff_d, left_open(0, 1));
+  r.number(j, p, "rolling_friction", s.rolling_friction, closed(0, 1));
+  r.number(j, p, "rolling_stiffness_over_kt", s.rolling_stiffness_over_kt, left_open(0, 10));
+  r.number(j, p, "rolling_damping_over_gammat", s.rolling_damping_over_gammat, closed(0, 10));
 }
 
 void read_medium(Reader& r, const json& j, MediumSpec& s) {
@@ -715,6 +719,9 @@ json spec_to_json(const Spec& s) {
       {"hamaker_J", s.material.hamaker_J},
       {"vdw_min_separation_nm", s.material.vdw_min_separation_nm},
       {"vdw_cutoff_d", s.material.vdw_cutoff_d},
+      {"rolling_friction", s.material.rolling_friction},
+      {"rolling_stiffness_over_kt", s.material.rolling_stiffness_over_kt},
+      {"rolling_damping_over_gammat", s.material.rolling_damping_over_gammat},
   };
   j["medium"] = {{"viscosity_Pa_s", s.medium.viscosity_Pa_s}};
   j["container"] = {

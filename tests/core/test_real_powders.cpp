@@ -153,7 +153,7 @@ TEST(SizeDistribution, TableOfVolumeFractionsCountsBodies) {
   EXPECT_EQ(std::count(d.begin(), d.end(), 1.0), 100);
 }
 
-// A short run of a log-normal bed with adhesion.
+// A short run of a log-normal bed with adhesion and rolling resistance.
 Spec polydisperse_run() {
   Spec s;
   s.seed = 3;
@@ -167,6 +167,7 @@ Spec polydisperse_run() {
   s.packing.settle_max_us = 1;
   s.numerics.dipole_every = 5;
   s.material.hamaker_J = 1e-19;
+  s.material.rolling_friction = 0.1;
   return s;
 }
 
@@ -181,7 +182,7 @@ std::string fingerprint(const Simulation& sim) {
   return w.take();
 }
 
-// DESIGN §14 with sizes that vary and adhesion: 1 and 2 threads, and a run stopped in each
+// DESIGN §14 with sizes that vary, adhesion and rolling resistance: 1 and 2 threads, and a run stopped in each
 // stage and resumed from its checkpoint, give the same bits; the summary has alpha by size.
 TEST(SizeDistribution, RunIsTheSameOnAnyThreadCountAndAfterAResume) {
   const Spec spec = polydisperse_run();
@@ -319,6 +320,83 @@ TEST(Cohesion, AdhesiveCollisionKeepsItsEnergyOrSticks) {
   std::printf("critical speed about %.4g m/s\n", v_c);
   EXPECT_TRUE(collide(spec, 0.3 * v_c).stuck);
   EXPECT_FALSE(collide(spec, 3 * v_c).stuck);
+}
+
+// Rolling resistance on the floor: one sphere resting under a raised gravity (so that it
+// stops within a few 1e5 steps), at its Hertz overlap, far from the side walls.
+struct OnFloor {
+  Model m;
+  State s;
+  double dt;
+};
+OnFloor on_floor(double mu_r) {
+  Spec spec;
+  spec.particles.count = 1;
+  spec.material.rolling_friction = mu_r;
+  OnFloor f{free_model(spec), {}, 0};
+  f.m.gravity = Vec3(0, 0, -1e4);
+  f.s = at_rest(f.m);
+  const double R = f.m.sphere_radius[0], mass = f.m.body_mass[0];
+  const auto rest = HertzContact::at_rest(f.m.wall_contact.kn, R, mass * 1e4);
+  f.s.x[0] = Vec3(20 * kD, 50 * kD, R - rest.overlap);
+  f.dt = std::numbers::pi * std::sqrt(mass / rest.stiffness) / 50;
+  return f;
+}
+
+// A sphere rolling without slip at v_0 on the floor feels the torque mu_r R F_n of the
+// slider; (m + I / R^2) dv/dt = -mu_r F_n gives the deceleration mu_r g / 1.4 and the
+// distance 0.7 v_0^2 / (mu_r g). Without rolling resistance it rolls on.
+TEST(RollingResistance, SphereRollingOnTheFloorStopsAtThePredictedDistance) {
+  const double v0 = 0.01, g = 1e4;
+  for (double mu_r : {0.1, 0.0}) {
+    OnFloor f = on_floor(mu_r);
+    const double R = f.m.sphere_radius[0];
+    f.s.v[0] = Vec3(v0, 0, 0), f.s.w[0] = Vec3(0, v0 / R, 0);
+    const double x0 = f.s.x[0].x();
+    Engine e(f.m, f.s, false, false);
+    StageTimes times;
+    ASSERT_EQ(e.compute_forces(f.dt, times), "");
+    const double predicted = mu_r > 0 ? 0.7 * v0 * v0 / (mu_r * g) : 0;
+    const double t_stop = 1.4 * v0 / (0.1 * g);
+    double travelled = -1;
+    for (long k = 0; k * f.dt < 1.2 * t_stop; ++k) {
+      ASSERT_EQ(e.step(f.dt, times), "");
+      if (e.state().v[0].x() <= 0) {
+        travelled = e.state().x[0].x() - x0;
+        break;
+      }
+    }
+    if (mu_r > 0) {
+      std::printf("rolled %.5g m, predicted %.5g m\n", travelled, predicted);
+      EXPECT_NEAR(travelled, predicted, 0.02 * predicted);
+      // It stays: the spring holds it (the slider no longer slips).
+      for (int k = 0; k < 2000; ++k) ASSERT_EQ(e.step(f.dt, times), "");
+      EXPECT_LT(std::abs(e.state().x[0].x() - x0 - travelled), 1e-3 * predicted);
+    } else {
+      EXPECT_LT(travelled, 0);  // never stopped
+      EXPECT_GT(e.state().v[0].x(), 0.99 * v0);
+    }
+  }
+}
+
+// A torque on the sphere (the field's on its moment, about y) below the limit mu_r R F_n is
+// held by the rolling spring: the sphere does not turn; above it, it rolls away.
+TEST(RollingResistance, TorqueBelowTheLimitIsResisted) {
+  const double mu_r = 0.1, g = 1e4;
+  for (double share : {0.5, 2.0}) {
+    OnFloor f = on_floor(mu_r);
+    const double R = f.m.sphere_radius[0], mass = f.m.body_mass[0];
+    const double limit = mu_r * R * mass * g;
+    f.m.field = Vec3(share * limit / f.m.sphere_moment[0], 0, 0);  // m x B along +y, |m| B = share x limit
+    Engine e(f.m, f.s, false, true);
+    StageTimes times;
+    ASSERT_EQ(e.compute_forces(f.dt, times), "");
+    for (int k = 0; k < 100000; ++k) ASSERT_EQ(e.step(f.dt, times), "");
+    const double turned = std::asin(std::min(1.0, std::abs((e.state().q[0] * Vec3::UnitZ()).x())));
+    std::printf("torque %.1f x the limit: turned %.3g rad\n", share, turned);
+    if (share < 1) EXPECT_LT(turned, 1e-4);
+    else EXPECT_GT(turned, 1e-2);
+  }
 }
 
 }  // namespace
