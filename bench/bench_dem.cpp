@@ -3,10 +3,11 @@
 // as N grows, on 1 or more threads. Prints a Markdown table (docs/PERFORMANCE.md quotes it).
 //
 //   bench_dem [--shape sphere|dimer|rod] [--threads 1,2] [--dipole-every K] [--steps S]
-//             [--lognormal GSD] [--hamaker J] [N ...]
+//             [--lognormal GSD] [--hamaker J] [--rolling MU] [N ...]
 //
 // --lognormal: spheres of a log-normal size distribution of median d (particles.size_distribution);
-// --hamaker: van der Waals adhesion of this Hamaker constant (material.hamaker_J).
+// --hamaker: van der Waals adhesion of this Hamaker constant (material.hamaker_J);
+// --rolling: rolling resistance of this coefficient (material.rolling_friction).
 //
 // Defaults: sphere, 1 thread, the spec's numerics.dipole_every, 2000 stage 2 steps,
 // N = 1000 8000 64000. N counts spheres: with --shape dimer (touching pairs) or rod
@@ -73,7 +74,7 @@ int main(int argc, char** argv) {
   std::string shape = "sphere";
   int dipole_every = Spec{}.numerics.dipole_every;
   long steps2 = 2000;
-  double gsd = 0, hamaker = 0;
+  double gsd = 0, hamaker = 0, rolling = 0;
   for (int a = 1; a < argc; ++a) {
     const std::string arg = argv[a];
     if (arg == "--shape" && a + 1 < argc) shape = argv[++a];
@@ -82,21 +83,22 @@ int main(int argc, char** argv) {
     else if (arg == "--steps" && a + 1 < argc) steps2 = std::atol(argv[++a]);
     else if (arg == "--lognormal" && a + 1 < argc) gsd = std::atof(argv[++a]);
     else if (arg == "--hamaker" && a + 1 < argc) hamaker = std::atof(argv[++a]);
+    else if (arg == "--rolling" && a + 1 < argc) rolling = std::atof(argv[++a]);
     else if (const int n = std::atoi(arg.c_str()); n > 0 && arg.find_first_not_of("0123456789") == std::string::npos)
       sizes.push_back(n);
     else {
       std::fprintf(stderr,
                    "usage: bench_dem [N ...] [--shape sphere|dimer|rod] [--threads LIST] [--dipole-every K] "
-                   "[--steps S] [--lognormal GSD] [--hamaker J]\n(N: bodies, default 1000 8000 64000); not understood: %s\n",
+                   "[--steps S] [--lognormal GSD] [--hamaker J] [--rolling MU]\n(N: bodies, default 1000 8000 64000); not understood: %s\n",
                    arg.c_str());
       return 2;
     }
   }
   for (int t : thread_counts)
-    if (t < 1 || t > kMaxThreads || dipole_every < 1 || steps2 < 1 || !(hamaker >= 0 && hamaker <= 1e-17) ||
+    if (t < 1 || t > kMaxThreads || dipole_every < 1 || steps2 < 1 || !(hamaker >= 0 && hamaker <= 1e-17) || !(rolling >= 0 && rolling <= 1) ||
         (gsd != 0 && !(gsd > 1 && gsd <= 10)) || (gsd != 0 && shape != "sphere")) {
       std::fprintf(stderr, "--threads, --dipole-every and --steps take positive numbers, --hamaker [0, 1e-17], "
-                           "--lognormal (1, 10] with spheres\n");
+                           "--lognormal (1, 10] with spheres, --rolling [0, 1]\n");
       return 2;
     }
   const int per_body = shape == "sphere" ? 1 : shape == "dimer" ? 2 : shape == "rod" ? 3 : 0;
@@ -127,6 +129,7 @@ int main(int argc, char** argv) {
     s.output.packing_sample_every_us = 1e3;
     s.numerics.dipole_every = dipole_every;
     s.material.hamaker_J = hamaker;
+    s.material.rolling_friction = rolling;
     if (gsd > 0) s.particles.size_distribution.kind = "lognormal", s.particles.size_distribution.gsd = gsd;
     s.alignment.duration_us = steps2 * build_model(s, true).dt_alignment * 1e6;
     Simulation sim(s, threads);

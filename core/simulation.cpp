@@ -35,12 +35,20 @@ class Uniform {
 
 // Random sequential addition: bodies at random, each clump in a random orientation, no two
 // spheres of different bodies closer than R_i + R_j + 0.05 d, every sphere clear of the walls
-// by R_max + 0.05 d (SPEC §5 "placed sparsely at random, without overlap"). The bodies are
-// then renumbered in space, and a model whose sizes vary with them.
+// by R_max + 0.05 d (SPEC §5 "placed sparsely at random, without overlap"); spheres of many
+// sizes are placed largest first. The bodies are then renumbered in space, and a model
+// whose sizes vary with them.
 State place_bodies(Model& m) {
   std::vector<Vec3> x, xs;  // bodies, spheres placed
   std::vector<Quat> q;
   const int n = m.n_bodies, per = m.spheres_per_body;
+  if (m.sizes_vary) {  // largest first: the large spheres find room while the box is empty
+    std::vector<int> order(n), new_index(n);
+    for (int b = 0; b < n; ++b) order[b] = b;
+    std::stable_sort(order.begin(), order.end(), [&](int a, int b) { return m.sphere_radius[a] > m.sphere_radius[b]; });
+    for (int k = 0; k < n; ++k) new_index[order[k]] = k;
+    renumber_bodies(m, new_index);
+  }
   const double r = m.max_radius, gap = 0.05 * m.diameter, min_dist = 2 * r + gap;
   std::vector<double> rs;  // radii of the spheres placed
   const Vec3 lo(r + gap, r + gap, r + gap);

@@ -34,6 +34,7 @@ struct SizeDistributionSpec {
   std::array<double, 2> truncate_quantiles = {0.01, 0.99};
   std::vector<SizeClass> table;       // table: its classes
   std::string fractions = "number";   // table: the fractions are of the bodies or of the volume
+  bool operator==(const SizeDistributionSpec&) const = default;
 };
 
 struct ParticlesSpec {

@@ -300,8 +300,8 @@ void read_size_distribution(Reader& r, const json& j, SizeDistributionSpec& s) {
   r.word(j, p, "fractions", d.fractions, {"number", "volume"});
   if (const json* v = Reader::find(j, "table")) {
     const std::string q = p + "/table";
-    if (!v->is_array() || v->empty() || v->size() > 100) {
-      r.add(q, std::string("expected an array of 1 to 100 classes {\"diameter_d\": d, \"fraction\": f}, ") +
+    if (!v->is_array() || v->size() > 100) {
+      r.add(q, std::string("expected an array of at most 100 classes {\"diameter_d\": d, \"fraction\": f}, ") +
                    (v->is_array() ? "got " + std::to_string(v->size()) + " elements" : got(*v)));
     } else {
       for (std::size_t i = 0; i < v->size(); ++i) {

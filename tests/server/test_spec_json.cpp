@@ -26,6 +26,13 @@ void expect_same(const Spec& a, const Spec& b) {
   EXPECT_EQ(a.particles.plate_kind, b.particles.plate_kind);
   EXPECT_EQ(a.particles.custom_spheres, b.particles.custom_spheres);
   EXPECT_EQ(a.particles.easy_axis_body, b.particles.easy_axis_body);
+  EXPECT_EQ(a.particles.size_distribution, b.particles.size_distribution);
+  EXPECT_EQ(a.material.hamaker_J, b.material.hamaker_J);
+  EXPECT_EQ(a.material.vdw_min_separation_nm, b.material.vdw_min_separation_nm);
+  EXPECT_EQ(a.material.vdw_cutoff_d, b.material.vdw_cutoff_d);
+  EXPECT_EQ(a.material.rolling_friction, b.material.rolling_friction);
+  EXPECT_EQ(a.material.rolling_stiffness_over_kt, b.material.rolling_stiffness_over_kt);
+  EXPECT_EQ(a.material.rolling_damping_over_gammat, b.material.rolling_damping_over_gammat);
   EXPECT_EQ(a.material.youngs_modulus_GPa, b.material.youngs_modulus_GPa);
   EXPECT_EQ(a.material.kn_over_E, b.material.kn_over_E);
   EXPECT_EQ(a.material.kt_over_kn, b.material.kt_over_kn);
@@ -194,9 +201,12 @@ TEST(SpecToJson, WritesEveryKeyAndTheWordsForUnsetOptionals) {
   EXPECT_EQ(j.size(), 11u);
   EXPECT_EQ(j["engine"], "magalign");
   EXPECT_EQ(j["medium"].size(), 1u);
-  EXPECT_EQ(j["particles"].size(), 10u);
+  EXPECT_EQ(j["particles"].size(), 11u);
+  EXPECT_EQ(j["particles"]["size_distribution"]["kind"], "monodisperse");
   EXPECT_EQ(j["particles"]["custom_spheres"], json::array());
-  EXPECT_EQ(j["material"].size(), 9u);
+  EXPECT_EQ(j["material"].size(), 15u);
+  EXPECT_EQ(j["material"]["hamaker_J"], 0.0);
+  EXPECT_EQ(j["material"]["rolling_friction"], 0.0);
   EXPECT_EQ(j["container"].size(), 2u);
   EXPECT_EQ(j["packing"].size(), 9u);
   EXPECT_EQ(j["alignment"].size(), 10u);
@@ -649,4 +659,68 @@ TEST(SetPath, Errors) {
 }
 
 }  // namespace
+// Real powders (docs/spec.md): the size distribution, adhesion and rolling resistance keys
+// round-trip, and each bad value is a 400 at its path.
+TEST(ParseSpec, RealPowderKeysRoundTrip) {
+  Spec s;
+  s.particles.size_distribution.kind = "table";
+  s.particles.size_distribution.table = {{0.5, 0.1 + 0.2}, {1.5, 2}};
+  s.particles.size_distribution.fractions = "volume";
+  s.particles.size_distribution.gsd = 1.7;
+  s.particles.size_distribution.truncate_quantiles = {0.05, 0.9};
+  s.material.hamaker_J = 1.5e-19;
+  s.material.vdw_min_separation_nm = 0.3;
+  s.material.vdw_cutoff_d = 0.1;
+  s.material.rolling_friction = 0.05;
+  s.material.rolling_stiffness_over_kt = 0.5;
+  s.material.rolling_damping_over_gammat = 0.2;
+  expect_same(parse_spec(json::parse(spec_to_json(s).dump())), s);
+  s.particles.size_distribution = {};
+  s.particles.size_distribution.kind = "lognormal";
+  expect_same(parse_spec(spec_to_json(s)), s);
+}
+
+TEST(ParseSpec, RealPowderKeysAreChecked) {
+  const std::string p = "/particles/size_distribution";
+  auto dist = [](json d) { return json{{"particles", {{"size_distribution", d}}}}; };
+  only_issue(dist({{"kind", "gaussian"}}), p + "/kind");
+  only_issue(dist({{"kind", "lognormal"}, {"gsd", 1.0}}), p + "/gsd");
+  only_issue(dist({{"kind", "lognormal"}, {"truncate_quantiles", {0.9, 0.1}}}), p + "/truncate_quantiles");
+  only_issue(dist({{"kind", "lognormal"}, {"truncate_quantiles", {0.0, 0.9}}}), p + "/truncate_quantiles/0");
+  only_issue(dist({{"kind", "table"}}), p + "/table");
+  only_issue(dist({{"kind", "table"}, {"table", {{{"diameter_d", 0.01}, {"fraction", 1}}}}}), p + "/table/0/diameter_d");
+  only_issue(dist({{"kind", "table"}, {"table", {{{"diameter_d", 1}, {"fraction", 0}}}}}), p + "/table/0/fraction");
+  only_issue(dist({{"kind", "table"}, {"table", {{{"diameter_d", 1}}}}}), p + "/table/0");
+  only_issue(dist({{"kind", "table"}, {"fractions", "mass"}, {"table", {{{"diameter_d", 1}, {"fraction", 1}}}}}),
+             p + "/fractions");
+  only_issue(dist({{"knid", "table"}}), p + "/knid");
+  // Clumps take no distribution; the largest sphere must fit the box.
+  auto m = only_issue({{"particles", {{"shape", "rod"}, {"size_distribution", {{"kind", "lognormal"}}}}}}, p);
+  EXPECT_TRUE(contains(m, "spheres only")) << m;
+  m = only_issue({{"particles",
+                  {{"count", 10}, {"size_distribution", {{"kind", "table"}, {"table", {{{"diameter_d", 6}, {"fraction", 1}}}}}}}}},
+                 p);
+  EXPECT_TRUE(contains(m, "half of container.side_d")) << m;
+  // Adhesion and rolling resistance.
+  only_issue({{"material", {{"hamaker_J", -1e-19}}}}, "/material/hamaker_J");
+  only_issue({{"material", {{"hamaker_J", 1e-19}, {"vdw_cutoff_d", 0.0001}}}}, "/material/vdw_cutoff_d");
+  only_issue({{"material", {{"rolling_friction", 2}}}}, "/material/rolling_friction");
+  only_issue({{"material", {{"rolling_stiffness_over_kt", 0}}}}, "/material/rolling_stiffness_over_kt");
+  // The LAMMPS engine refuses each, naming it.
+  const json lammps = {{"engine", "lammps"}, {"material", {{"contact_lever", "radius"}}}};
+  json j = lammps;
+  j["material"]["hamaker_J"] = 1e-19;
+  only_issue(j, "/material/hamaker_J");
+  j = lammps;
+  j["material"]["rolling_friction"] = 0.1;
+  only_issue(j, "/material/rolling_friction");
+  j = lammps;
+  j["particles"] = {{"size_distribution", {{"kind", "lognormal"}}}};
+  only_issue(j, p);
+  // A log-normal bed's figures are the mean body's: the lid height grows with <d^3>.
+  Spec wide;
+  wide.particles.size_distribution.kind = "lognormal";
+  EXPECT_GT(spec_figures(wide).lid_height_d, 1.5 * spec_figures(Spec{}).lid_height_d);
+}
+
 }  // namespace magalign
