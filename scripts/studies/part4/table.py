@@ -1,7 +1,7 @@
 #!/usr/bin/env python3
 """A Markdown table of a `magalign sweep` folder, one row per point with the seed left out:
 mean +- sample standard deviation over the seeds of alpha_final, the packed bed's bulk
-packing fraction and coordination, and alpha of the three size classes (smallest first)
+packing fraction and coordination, the coordination at the end of stage 2, and alpha of the three size classes (smallest first)
 where the bed has them.
 
     scripts/studies/part4/table.py runs/p4/sizes-quick particles.size_distribution.kind alignment.field_T
@@ -37,20 +37,21 @@ def main():
         s = json.loads(summary_file.read_text())
         if s.get("status") != "completed":
             continue
-        row = rows.setdefault(tuple(str(get(spec, k)) for k in keys), {"alpha": [], "phi": [], "z": [], "classes": []})
+        row = rows.setdefault(tuple(str(get(spec, k)) for k in keys), {"alpha": [], "phi": [], "z": [], "z2": [], "classes": []})
         row["alpha"].append(s["alpha_final"])
         row["phi"].append(s["packing_fraction_bulk"])
         row["z"].append(s["coordination_packed"])
+        row["z2"].append(s["coordination_final"])
         if s.get("alpha_by_size_class"):
             row["classes"].append(s["alpha_by_size_class"])
-    print("| " + " | ".join(keys) + " | alpha_final | packing_fraction_bulk | coordination_packed | "
+    print("| " + " | ".join(keys) + " | alpha_final | packing_fraction_bulk | coordination_packed | coordination_final | "
           "alpha small / middle / large third | seeds |")
-    print("|" + "---|" * (len(keys) + 5))
+    print("|" + "---|" * (len(keys) + 6))
     for key, r in rows.items():
         classes = "–"
         if r["classes"]:
             classes = " / ".join(cell([c[k] for c in r["classes"]]) for k in range(3))
-        print("| " + " | ".join(key) + f" | {cell(r['alpha'])} | {cell(r['phi'])} | {cell(r['z'])} | {classes} | "
+        print("| " + " | ".join(key) + f" | {cell(r['alpha'])} | {cell(r['phi'])} | {cell(r['z'])} | {cell(r['z2'])} | {classes} | "
               f"{len(r['alpha'])} |")
 
 
