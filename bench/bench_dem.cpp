@@ -130,7 +130,10 @@ int main(int argc, char** argv) {
     s.numerics.dipole_every = dipole_every;
     s.material.hamaker_J = hamaker;
     s.material.rolling_friction = rolling;
-    if (gsd > 0) s.particles.size_distribution.kind = "lognormal", s.particles.size_distribution.gsd = gsd;
+    if (gsd > 0) {  // the same start fraction: the start box grows with the mean sphere volume
+      s.particles.size_distribution.kind = "lognormal", s.particles.size_distribution.gsd = gsd;
+      s.container.initial_height_d *= build_model(s, true).volume / (sphere * 1e-18);
+    }
     s.alignment.duration_us = steps2 * build_model(s, true).dt_alignment * 1e6;
     Simulation sim(s, threads);
     const RunResult r = sim.run();
