@@ -80,7 +80,7 @@ State state_at_rest(const Model& m, std::vector<Vec3> x, std::vector<Quat> q) {
   return s;
 }
 
-void sort_spatially(const Model& m, State& s) {
+std::vector<int> sort_spatially(const Model& m, State& s) {
   const int n = m.n_bodies, per = m.spheres_per_body;
   // Cells of one diameter, numbered with the bed's longest axis slowest, so that a block of
   // consecutive bodies is a slab of the bed and its partners lie in the next few slabs.
@@ -109,9 +109,11 @@ void sort_spatially(const Model& m, State& s) {
   permute(s.x, 1), permute(s.v, 1), permute(s.q, 1), permute(s.w, 1), permute(s.lb, 1);
   permute(s.f, 1), permute(s.tau, 1), permute(s.f_slow, 1), permute(s.tau_slow, 1), permute(s.moment_sign, 1);
   permute(s.wall_history, static_cast<int>(m.walls.size()) * per), permute(s.wall_touching, per);
+  permute(s.wall_rolling, static_cast<int>(m.walls.size()) * per);
   renumber_touching(s.neighbours, new_sphere);
   s.dipole_neighbours = NeighbourList{};  // rebuilt before use
   s.dipole_neighbours.keeps_history = false;
+  return new_index;
 }
 
 Quat random_rotation(double u1, double u2, double u3) {
@@ -124,7 +126,8 @@ Engine::Engine(const Model& model, State state, bool dipoles, bool field_on, int
     : model_(&model), st_(std::move(state)), stage_two_(dipoles), dipoles_(dipoles && model.dipoles),
       field_on_(field_on), contact_(&model.contact), wall_contact_(&model.wall_contact), team_(threads) {
   const Model& m = model;
-  contact_cutoff_ = 2 * m.max_radius + m.skin;
+  // The contact list covers the largest pair and the adhesive range beyond contact.
+  contact_cutoff_ = 2 * m.max_radius + m.vdw.cutoff + m.skin;
   dipole_cutoff_ = 0;
   if (dipoles_) {
     const double diagonal =
@@ -140,6 +143,11 @@ Engine::Engine(const Model& model, State state, bool dipoles, bool field_on, int
   assert(m.walls.size() <= static_cast<size_t>(WallContacts::kMaxWalls));
   st_.wall_history.resize(static_cast<size_t>(m.n_spheres) * m.walls.size(), Vec3::Zero());
   st_.wall_touching.resize(m.n_spheres, 0);
+  // Rolling springs only with rolling resistance (a state stored without them starts them at 0).
+  st_.neighbours.keeps_rolling = m.rolling.mu > 0;
+  if (!st_.neighbours.keeps_rolling) st_.neighbours.rolling.clear(), st_.wall_rolling.clear();
+  else if (st_.neighbours.rolling.size() != st_.neighbours.j.size()) st_.neighbours.rolling.assign(st_.neighbours.j.size(), Vec3::Zero());
+  if (st_.neighbours.keeps_rolling) st_.wall_rolling.resize(st_.wall_history.size(), Vec3::Zero());
   for (int b = 0; b < m.n_bodies; ++b) {
     inv_mass_.push_back(1.0 / m.body_mass[b]);
     inv_inertia_.push_back(m.body_inertia[b].cwiseInverse());
@@ -220,7 +228,9 @@ std::string Engine::rebuild_if_needed(double displacement2, StageTimes& times) {
   }
   // A gas (stage 1) mixes the bodies: once the blocks' sums span far more than the spheres,
   // renumber them in space again (stage 2 keeps its numbering: frames name the bodies).
-  if (!stage_two_ && !contact_sums_.at.empty() && contact_sums_.at.back() > 4 * static_cast<size_t>(m.n_spheres)) {
+  // (Not with a size distribution: the model's per-body sizes cannot follow from here.)
+  if (!stage_two_ && !m.sizes_vary && !contact_sums_.at.empty() &&
+      contact_sums_.at.back() > 4 * static_cast<size_t>(m.n_spheres)) {
     sort_spatially(m, st_);
     sync_spheres();
   }
@@ -374,7 +384,8 @@ std::string Engine::forces(double dt, StageTimes& times, bool dipoles_due, doubl
     auto c1 = Clock::now();
     ForceStats wall_stats;
     double wall_energy = 0, zeeman_energy = 0;
-    WallContacts walls{m, *wall_contact_, x, v, w, s.lid_z, s.lid_vz, s.wall_history.data(), s.wall_touching.data(), dt, wall_stats};
+    WallContacts walls{m, *wall_contact_, x, v, w, s.lid_z, s.lid_vz, s.wall_history.data(), s.wall_touching.data(), dt,
+                       wall_stats, s.wall_rolling.empty() ? nullptr : s.wall_rolling.data()};
     one_body_loop(begin, end, walls, f, t, wall_energy);
     auto c2 = Clock::now();
     if (field_on_) {

@@ -42,6 +42,7 @@ struct State {
   // Walls: Model::walls (x=0, x=side, y=0, y=side, z=0 (floor), z=lid).
   std::vector<Vec3> wall_history;          // (n_spheres*walls x 3) tangential springs, m
   std::vector<std::uint8_t> wall_touching; // (n_spheres) bit k set while touching wall k
+  std::vector<Vec3> wall_rolling;          // (n_spheres*walls x 3) rolling springs, m (rolling resistance; else empty)
   double lid_z = 0, lid_vz = 0;
   NeighbourList neighbours;         // contact range (2 R_max + skin), with the springs
   NeighbourList dipole_neighbours;  // dipole range (r_c + skin) in stage 2; empty otherwise
@@ -149,8 +150,9 @@ class Engine {
 State state_at_rest(const Model& m, std::vector<Vec3> x, std::vector<Quat> q);
 
 // Renumbers the bodies in the order of a grid of one-diameter cells, the bed's longest axis
-// slowest, so that neighbours sit close in memory; a body's spheres move with it.
-void sort_spatially(const Model& m, State& s);
+// slowest, so that neighbours sit close in memory; a body's spheres move with it. Returns
+// the renumbering (new_index[old] = new), for renumber_bodies of a model whose sizes vary.
+std::vector<int> sort_spatially(const Model& m, State& s);
 
 // A uniformly random rotation from three uniforms in [0, 1) (Shoemake).
 Quat random_rotation(double u1, double u2, double u3);
