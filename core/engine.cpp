@@ -137,6 +137,14 @@ Engine::Engine(const Model& model, State state, bool dipoles, bool field_on, int
     if (dipoles_) fd_.assign(m.n_spheres, Vec3::Zero()), td_.assign(m.n_spheres, Vec3::Zero());
   }
   st_.ms.resize(m.n_spheres, Vec3::Zero());
+  if (m.magnetization.induced()) {
+    moment_energy_.assign(m.n_spheres, 0.0);
+    if (dipoles_) {
+      // A demagnetised powder when the field switches on: no dipolar field yet.
+      if (st_.b_dip.size() != static_cast<size_t>(m.n_spheres)) st_.b_dip.assign(m.n_spheres, Vec3::Zero());
+      field_scratch_.resize(m.n_spheres);
+    }
+  }
   assert(m.walls.size() <= static_cast<size_t>(WallContacts::kMaxWalls));
   st_.wall_history.resize(static_cast<size_t>(m.n_spheres) * m.walls.size(), Vec3::Zero());
   st_.wall_touching.resize(m.n_spheres, 0);
@@ -153,6 +161,7 @@ Engine::Engine(const Model& model, State state, bool dipoles, bool field_on, int
   if (m.n_bodies == 0) block_body_ = {0, 0};
   const int k = blocks();
   wall_stats_.resize(k), wall_energy_.resize(k), zeeman_energy_.resize(k), moved2_.resize(k), block_s_.resize(k);
+  moment_change_.resize(k);
   sync_spheres();
   if (dipoles_ && (st_.f_slow.size() != static_cast<size_t>(m.n_bodies))) {
     // A stage 2 state stored before the dipole forces were kept apart: its forces hold them;
@@ -160,17 +169,17 @@ Engine::Engine(const Model& model, State state, bool dipoles, bool field_on, int
     const bool held = st_.f.size() == static_cast<size_t>(m.n_bodies) && st_.step > 0;
     st_.f_slow.assign(m.n_bodies, Vec3::Zero()), st_.tau_slow.assign(m.n_bodies, Vec3::Zero());
     if (held && rebuild_if_needed(0, scratch_times_).empty()) {
-      dipole_forces();
+      dipole_forces(st_.time);
       for (int b = 0; b < m.n_bodies; ++b) st_.f[b] -= st_.f_slow[b], st_.tau[b] -= st_.tau_slow[b];
     }
   }
 }
 
 void Engine::sync_spheres() {
-  team_.run(blocks(), [&](int blk) { sync_block(blk); });
+  team_.run(blocks(), [&](int blk) { sync_block(blk, st_.time); });
 }
 
-void Engine::sync_block(int blk) {
+void Engine::sync_block(int blk, double time) {
   const Model& m = *model_;
   for (int s = first_sphere(blk); s < first_sphere(blk + 1); ++s) {
     const int b = m.sphere_body[s];
@@ -180,7 +189,55 @@ void Engine::sync_block(int blk) {
       st_.vs[s] = st_.v[b] + st_.w[b].cross(off);
       st_.ws[s] = st_.w[b];
     }
-    st_.ms[s] = (m.sphere_moment[s] * st_.moment_sign[b]) * (st_.q[b] * m.easy_axis_body);
+    if (!m.magnetization.induced()) {
+      st_.ms[s] = (m.sphere_moment[s] * st_.moment_sign[b]) * (st_.q[b] * m.easy_axis_body);
+      continue;
+    }
+    set_moment(s, time);
+  }
+}
+
+// An induced moment in the applied field at `time` and the dipolar field of the last
+// evaluation.
+void Engine::set_moment(int s, double time) {
+  const Model& m = *model_;
+  const int b = m.sphere_body[s];
+  Vec3 field = field_on_ ? m.field_at(time) : Vec3::Zero();
+  if (!st_.b_dip.empty()) field += st_.b_dip[s];
+  const double r = m.sphere_radius[s];
+  const MomentState ms = equilibrium_moment(m.magnetization, m.sphere_moment[s], 4.0 / 3.0 * std::numbers::pi * r * r * r,
+                                            st_.q[b] * m.easy_axis_body, field, st_.moment_sign[b]);
+  st_.ms[s] = ms.moment;
+  moment_energy_[s] = ms.energy;
+}
+
+// The moments and their dipolar fields solve each other: B_dip from the moments, the moments
+// anew in B + B_dip, until no moment changes by more than kTolerance of its saturation (or
+// kMaxIterations passes). Each pass is one Jacobi sweep started from the moments of the last
+// step, so that one or two passes suffice while the bed moves slowly.
+void Engine::magnetize(double time) {
+  constexpr int kMaxIterations = 50;
+  constexpr double kTolerance = 1e-9;
+  const Model& m = *model_;
+  State& s = st_;
+  const double rc2 = m.dipole_cutoff ? *m.dipole_cutoff * *m.dipole_cutoff : std::numeric_limits<double>::infinity();
+  for (int pass = 0; pass < kMaxIterations; ++pass) {
+    pair_sums(s.dipole_neighbours, dipole_sums_, [&](ForceStats&) { return DipoleFieldPairs{s.ms.data(), rc2}; });
+    team_.run(blocks(), [&](int b) {
+      const int begin = first_sphere(b), end = first_sphere(b + 1);
+      for (int i = begin; i < end; ++i) field_scratch_[i].setZero(), s.b_dip[i].setZero();
+      add_sums(dipole_sums_, b, field_scratch_.data(), s.b_dip.data());
+      double change = 0;
+      for (int i = begin; i < end; ++i) {
+        const Vec3 before = s.ms[i];
+        set_moment(i, time);
+        change = std::max(change, (s.ms[i] - before).norm() / m.sphere_moment[i]);
+      }
+      moment_change_[b] = change;
+    });
+    double change = 0;
+    for (double c : moment_change_) change = std::isnan(c) ? INFINITY : std::max(change, c);
+    if (change <= kTolerance) break;
   }
 }
 
@@ -308,9 +365,10 @@ void Engine::kick(int b, double half, bool slow) {
 }
 
 // The dipole forces and torques on the bodies, into State::f_slow and tau_slow.
-void Engine::dipole_forces() {
+void Engine::dipole_forces(double time) {
   const Model& m = *model_;
   State& s = st_;
+  if (m.magnetization.induced()) magnetize(time);
   const bool sab = m.spheres_are_bodies;
   const Vec3* x = sphere_positions(m, s);
   const double rc2 = m.dipole_cutoff ? *m.dipole_cutoff * *m.dipole_cutoff
@@ -354,7 +412,7 @@ std::string Engine::forces(double dt, StageTimes& times, bool dipoles_due, doubl
   });
   times.contacts_s += seconds_since(t0);
   if (dipoles_due) {
-    dipole_forces();
+    dipole_forces(time);
     times.dipoles_s += seconds_since(t0);
   }
 
@@ -375,6 +433,8 @@ std::string Engine::forces(double dt, StageTimes& times, bool dipoles_due, doubl
       FieldTorques field{s.ms.data(), m.field_at(time)};
       one_body_loop(begin, end, field, f, t, zeeman_energy);
     }
+    if (!moment_energy_.empty())  // induced moments: their self- and anisotropy energy
+      for (int i = begin; i < end; ++i) zeeman_energy += moment_energy_[i];
     if (m.viscosity > 0) {
       StokesDrag drag{m.sphere_radius.data(), v, w, m.viscosity};
       double none = 0;
@@ -458,7 +518,7 @@ std::string Engine::step(double dt, StageTimes& times) {
         s.w[b] = s.q[b] * inv_inertia_[b].cwiseProduct(s.lb[b]);
       }
     }
-    if (sync) sync_block(blk);
+    if (sync) sync_block(blk, s.time + dt);
     // How far the spheres have moved since the lists were built.
     double d2 = 0;
     const NeighbourList& l = s.neighbours;

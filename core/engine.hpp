@@ -36,6 +36,9 @@ struct State {
   // Model::dipole_every = k they act as impulses every k steps (r-RESPA, docs/model.md).
   std::vector<Vec3> f_slow, tau_slow;  // (n_bodies x 3)
   std::vector<double> moment_sign;  // (n_bodies) +1/-1: which way along the easy axis m points
+  // Stage 2 with induced moments and dipoles (Model::magnetization): the neighbours' dipolar
+  // field at each sphere, T, of the last dipole evaluation; empty otherwise.
+  std::vector<Vec3> b_dip;  // (n_spheres x 3)
   // Spheres (empty when every body is one sphere: then the body arrays are used).
   std::vector<Vec3> xs, vs, ws, fs, ts;  // (n_spheres x 3)
   std::vector<Vec3> ms;     // (n_spheres x 3) world moments, A m^2 (always filled)
@@ -105,8 +108,12 @@ class Engine {
   // that length.
   std::string forces(double dt, StageTimes& times, bool dipoles_due, double kick_dt, double time);
   std::string rebuild_if_needed(double displacement2, StageTimes& times);
-  void dipole_forces();
-  void sync_block(int block);  // sync_spheres for one block's spheres
+  void dipole_forces(double time);
+  // Induced moments: the dipolar fields and moments solved together (fixed-point iteration,
+  // docs/model.md) at stage time `time`.
+  void magnetize(double time);
+  void sync_block(int block, double time);  // sync_spheres for one block's spheres
+  void set_moment(int sphere, double time);  // an induced moment (core/magnetization.hpp)
   void size_sums(PairSums& sums, const NeighbourList& list) const;
   template <class MakePair>
   void pair_sums(const NeighbourList& list, PairSums& sums, MakePair make_pair);
@@ -129,6 +136,12 @@ class Engine {
   std::vector<int> block_body_;
   PairSums contact_sums_, dipole_sums_;
   std::vector<Vec3> fd_, td_;          // clumps: dipole forces and torques per sphere (n_spheres x 3)
+  // Induced moments: each sphere's self- and anisotropy energy (n_spheres), set with its
+  // moment; the pair loop's unused force sums of the field pass (n_spheres x 3); the
+  // largest moment change of each block in an iteration.
+  std::vector<double> moment_energy_;
+  std::vector<Vec3> field_scratch_;
+  std::vector<double> moment_change_;
   std::vector<ForceStats> wall_stats_;  // (blocks)
   std::vector<double> wall_energy_, zeeman_energy_, moved2_;  // (blocks)
   std::vector<std::array<double, 3>> block_s_;  // (blocks) thread seconds of a task's parts

@@ -65,6 +65,24 @@ struct DipolePairs {
   void evaluate(int i, PairBatch& b) const;  // vectorised (evaluators.cpp)
 };
 
+// The dipolar field of each moment at its partners over the dipole list, within the cutoff:
+// for induced moments (core/magnetization.hpp). The field at i goes into the torque slot of
+// i and the field at j into j's; no force, no energy.
+struct DipoleFieldPairs {
+  const Vec3* partner_vector;  // (n_spheres x 3) world moments, A m^2
+  double cutoff2;              // m^2; infinity: every listed pair
+
+  bool interacts(int, int, int, double r2) const { return r2 < cutoff2; }
+  void evaluate(int i, PairBatch& b) const {
+    const Vec3 mi = partner_vector[i];
+    for (int p = 0; p < b.n; ++p) {
+      const Vec3 r(b.rx[p], b.ry[p], b.rz[p]);
+      const Vec3 mj(b.qx[p], b.qy[p], b.qz[p]);
+      b.set(p, Vec3::Zero(), dipole_field(r, mj), dipole_field(r, mi), 0.0);
+    }
+  }
+};
+
 // The walls of the model, each a Hertz contact partner of infinite mass and radius with its
 // own spring per sphere (docs/model.md).
 class WallContacts {

@@ -121,6 +121,8 @@ Model build_model(const Spec& s, bool figures_only, const ClumpShape* shape) {
   m.field_ramp = s.alignment.field_ramp_us * 1e-6;
   m.field_ramp_exponential = s.alignment.field_ramp == "exponential";
   m.dipoles = s.alignment.dipoles;
+  m.magnetization.demag_limited = s.particles.magnetization == "demag_limited";
+  if (s.particles.anisotropy_field_T) m.magnetization.anisotropy_field = *s.particles.anisotropy_field_T;
   if (s.alignment.dipole_cutoff_d) m.dipole_cutoff = *s.alignment.dipole_cutoff_d * d;
   m.duration = s.alignment.duration_us * 1e-6;
   m.plateau = s.alignment.plateau;

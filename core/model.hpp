@@ -8,6 +8,7 @@
 
 #include "dipole_dipole.hpp"
 #include "hertz_contact.hpp"
+#include "magnetization.hpp"
 #include "spec.hpp"
 #include "vec.hpp"
 
@@ -101,6 +102,10 @@ struct Model {
   bool field_ramp_exponential = false;
   Vec3 field_at(double t) const;         // the applied field at stage 2 time t
   bool dipoles = true;                   // alignment.dipoles: false, no dipole-dipole interaction
+  // particles.magnetization and anisotropy_field_T: with magnetization.induced(), every
+  // moment is the energy minimum in the applied plus the neighbours' dipolar field
+  // (core/magnetization.hpp); else sphere_moment along +-easy axis.
+  Magnetization magnetization;
   std::optional<double> dipole_cutoff;   // m; nullopt: all pairs
   bool easy_axes_from_packing = false;   // alignment.easy_axes "packing": spheres keep the packed axes
   double duration = 0;

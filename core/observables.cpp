@@ -108,6 +108,14 @@ Sample observe(const Model& m, const State& s, Stage stage) {
   o.packing_fraction = top > 0 ? volume / (m.side * m.side * top) : 0;
   o.lid_height_d = s.lid_z / m.diameter;
   o.rms_speed_m_s = rms_speed(s);
+  double along = 0, size = 0, saturation = 0;
+  for (int i = 0; i < m.n_spheres; ++i) {
+    along += s.ms[i].dot(bhat);
+    size += s.ms[i].norm();
+    saturation += m.sphere_moment[i];
+  }
+  o.alpha_moment = size > 0 ? along / size : 0;
+  o.magnetization = saturation > 0 ? along / saturation : 0;
   return o;
 }
 

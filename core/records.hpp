@@ -27,6 +27,11 @@ struct Sample {
   double packing_fraction = 0;  // sphere volume / (side^2 x bed height)
   double lid_height_d = 0;
   double rms_speed_m_s = 0;
+  // The moments (docs/model.md, Magnetisation): sum m_i . B^ / sum |m_i|, the alignment of the
+  // moments in the field (alpha is that of the easy axes, what remains once the field is
+  // off); and sum m_i . B^ / sum m_s,i, the in-field magnetisation over saturation. Both equal
+  // alpha for rigid moments.
+  double alpha_moment = 0, magnetization = 0;
 };
 
 // Where every sphere is and which way its moment points at one instant: what a picture of
@@ -90,6 +95,10 @@ struct Summary {
   double t90_s = -1;  // first time alpha reached alpha_0 + 0.9 (alpha_final - alpha_0); -1 if never
   double t90_stay_s = -1;  // the last entry into that band (alpha stays there from then on); -1 if none
   double alpha_mean_last10 = 0;  // mean alpha of the samples in the last 10 % of stage 2
+  double alpha_moment_final = 0, magnetization_final = 0;  // the last sample's (Sample)
+  // Predicted remanence B_r = alpha_mean_last10 J_s V alpha_p (SPEC §6; alpha_p the packing
+  // fraction under the lid) when particles.polarization_T gives J_s; -1 otherwise.
+  double remanence_T = -1;
   std::vector<double> cos_histogram;  // final cos(phi) counts, bins over [-1, 1]
   double coordination_final = 0, sliding_fraction_final = 0;
   // contact physics worth reporting (SPEC §4 note)

@@ -16,12 +16,17 @@ void force_stats_fields(S& s, F&& f) {
 
 // Formats 4 and 5 store a sample as the raw struct was laid out: the stage and 4 bytes of
 // padding, then the step and the figures.
-static_assert(sizeof(Sample) == 144, "a new Sample field: store it below");
+static_assert(sizeof(Sample) == 160, "a new Sample field: store it below");
 template <class S, class F>
 void sample_fields(S& s, F&& f) {
   f(s.step), f(s.t_s), f(s.alpha), f(s.p2), f(s.ke_trans_J), f(s.ke_rot_J), f(s.e_zeeman_J);
   f(s.e_dipolar_J), f(s.e_elastic_J), f(s.e_gravity_J), f(s.coordination), f(s.max_overlap_d);
   f(s.sliding_fraction), f(s.bed_height_d), f(s.packing_fraction), f(s.lid_height_d), f(s.rms_speed_m_s);
+}
+// Format 8 on, after them (older files: unknown, 0).
+template <class S, class F>
+void sample_fields_v8(S& s, F&& f) {
+  f(s.alpha_moment), f(s.magnetization);
 }
 
 static_assert(sizeof(StageTimes) == 72, "a new StageTimes field: store it below");
@@ -37,7 +42,7 @@ void stage_times_fields_v4(S& s, F&& f) {
   f(s.total_s), f(s.steps);
 }
 
-static_assert(sizeof(Summary) == 424, "a new Summary field: store it below");
+static_assert(sizeof(Summary) == 448, "a new Summary field: store it below");
 template <class S, class F>
 void summary_scalars(S& s, F&& f) {
   f(s.n_bodies), f(s.dt_packing_s), f(s.dt_packing_min_s), f(s.steps_packing), f(s.lid_height_d), f(s.bed_height_d);
@@ -53,6 +58,11 @@ template <class S, class F>
 void summary_scalars_v7(S& s, F&& f) {
   f(s.packing_fraction_bulk), f(s.coordination_packed_gap), f(s.t90_stay_s), f(s.alpha_mean_last10);
 }
+// Format 8 on, after the slices (older files: 0, 0 and no remanence).
+template <class S, class F>
+void summary_scalars_v8(S& s, F&& f) {
+  f(s.alpha_moment_final), f(s.magnetization_final), f(s.remanence_T);
+}
 
 auto writer(BlobWriter& w) {
   return [&w](const auto& v) { w.pod(v); };
@@ -63,7 +73,7 @@ auto reader(BlobReader& r) {
 
 }  // namespace
 
-static_assert(sizeof(NeighbourList) == 144 && sizeof(State) == 808, "a new State field: store it below");
+static_assert(sizeof(NeighbourList) == 144 && sizeof(State) == 832, "a new State field: store it below");
 
 void write_state(BlobWriter& w, const State& s) {
   w.array(s.x), w.array(s.v), w.array(s.q), w.array(s.w), w.array(s.f), w.array(s.tau);
@@ -78,6 +88,7 @@ void write_state(BlobWriter& w, const State& s) {
   w.array(d.start), w.array(d.j), w.array(d.x_ref), w.pod(d.cutoff), w.pod(d.builds);
   force_stats_fields(s.stats, writer(w));
   w.pod(s.time), w.pod(s.step);
+  w.array(s.b_dip);
 }
 
 State read_state(BlobReader& r, std::uint32_t version) {
@@ -98,6 +109,7 @@ State read_state(BlobReader& r, std::uint32_t version) {
   d.cutoff = r.pod<double>(), d.builds = r.pod<long>();
   force_stats_fields(s.stats, reader(r));
   s.time = r.pod<double>(), s.step = r.pod<long>();
+  if (version >= 8) s.b_dip = r.array<Vec3>();
   return s;
 }
 
@@ -106,10 +118,11 @@ void write_samples(BlobWriter& w, const std::vector<Sample>& series) {
   for (const Sample& s : series) {
     w.pod(s.stage), w.pod(std::uint32_t{0});
     sample_fields(s, writer(w));
+    sample_fields_v8(s, writer(w));
   }
 }
 
-std::vector<Sample> read_samples(BlobReader& r) {
+std::vector<Sample> read_samples(BlobReader& r, std::uint32_t version) {
   const auto n = r.pod<std::uint64_t>();
   std::vector<Sample> series;
   for (std::uint64_t k = 0; k < n; ++k) {
@@ -117,6 +130,7 @@ std::vector<Sample> read_samples(BlobReader& r) {
     s.stage = r.pod<Stage>();
     r.pod<std::uint32_t>();
     sample_fields(s, reader(r));
+    if (version >= 8) sample_fields_v8(s, reader(r));
     series.push_back(s);
   }
   return series;
@@ -129,6 +143,7 @@ void write_summary(BlobWriter& w, const Summary& s) {
   w.array(s.cos_histogram);
   summary_scalars_v7(s, writer(w));
   w.array(s.packing_fraction_slices);
+  summary_scalars_v8(s, writer(w));
 }
 
 Summary read_summary(BlobReader& r, std::uint32_t version) {
@@ -143,6 +158,7 @@ Summary read_summary(BlobReader& r, std::uint32_t version) {
     summary_scalars_v7(s, reader(r));
     s.packing_fraction_slices = r.array<double>();
   }
+  if (version >= 8) summary_scalars_v8(s, reader(r));
   return s;
 }
 

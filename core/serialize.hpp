@@ -20,10 +20,12 @@ namespace magalign {
 // count contacts and dipoles apart; 6: the dipole forces kept apart in the state
 // (State::f_slow, tau_slow); 7: the summary's bulk packing fraction, slices and
 // coordination within a gap, t90_stay and the mean alpha of the last 10 % (files of format
-// 6 and older read them as unknown: 0, -1 and no slices). Files of formats 4 and 5 are still read (format 4's one pairs
+// 6 and older read them as unknown: 0, -1 and no slices); 8: induced moments' dipolar
+// field in the state (State::b_dip), the moments' alpha and magnetisation in the samples and
+// summary, the predicted remanence (older files: empty, 0 and -1). Files of formats 4 and 5 are still read (format 4's one pairs
 // time is counted as the contacts'; the dipole forces of a format 5 stage 2 state are taken
 // out of its forces again when it is resumed).
-inline constexpr std::uint32_t kFormatVersion = 7;
+inline constexpr std::uint32_t kFormatVersion = 8;
 inline constexpr std::uint32_t kOldestFormatVersion = 4;
 
 template <class T>
@@ -96,7 +98,7 @@ class BlobReader {
 void write_state(BlobWriter& w, const State& s);
 State read_state(BlobReader& r, std::uint32_t version = kFormatVersion);
 void write_samples(BlobWriter& w, const std::vector<Sample>& series);
-std::vector<Sample> read_samples(BlobReader& r);
+std::vector<Sample> read_samples(BlobReader& r, std::uint32_t version = kFormatVersion);
 // version: of the file being read.
 void write_summary(BlobWriter& w, const Summary& s);
 Summary read_summary(BlobReader& r, std::uint32_t version = kFormatVersion);

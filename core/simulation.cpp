@@ -403,7 +403,12 @@ struct Simulation::Impl {
     s.plateaued = plateaued;
     s.alpha_final = o.alpha;
     s.p2_final = o.p2;
+    s.alpha_moment_final = o.alpha_moment;
+    s.magnetization_final = o.magnetization;
     alignment_series_figures(series_alignment, s);
+    if (spec.particles.polarization_T)
+      s.remanence_T = s.alpha_mean_last10 * *spec.particles.polarization_T * spec.particles.phase_fraction *
+                      s.packing_fraction_lid;
     s.cos_histogram = engine->cos_histogram(model.histogram_bins);
     s.coordination_final = o.coordination;
     s.sliding_fraction_final = o.sliding_fraction;
@@ -505,8 +510,8 @@ Simulation Simulation::resume(const Spec& spec, const std::string& blob, int thr
   I.dt1 = r.pod<double>();
   I.next_sample_t = r.pod<double>();
   State s = read_state(r, version);
-  I.series_packing = read_samples(r);
-  I.series_alignment = read_samples(r);
+  I.series_packing = read_samples(r, version);
+  I.series_alignment = read_samples(r, version);
   I.summary = read_summary(r, version);
   I.packing_blob = r.str();
   if (!r.at_end()) throw std::invalid_argument("checkpoint is corrupt");

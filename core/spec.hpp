@@ -30,6 +30,17 @@ struct ParticlesSpec {
   std::string plate_kind = "hexagon";           // plate: triangle (3 spheres) or hexagon (7)
   std::vector<CustomSphere> custom_spheres;     // custom: the spheres, shape frame
   std::array<double, 3> easy_axis_body = {0.0, 0.0, 1.0};  // shape frame, unit (the parser normalises)
+  // How a sphere's moment answers the field (docs/model.md, Magnetisation): "rigid", |m| =
+  // sigma * mass along the easy axis (the paper); "demag_limited", a multidomain sphere whose
+  // moment along the easy axis follows the internal field up to saturation. Set, the
+  // anisotropy field mu0 H_A (T) lets the moment turn out of the easy axis (Stoner-Wohlfarth);
+  // unset, it stays on the axis. Either non-default: spheres only.
+  std::string magnetization = "rigid";
+  std::optional<double> anisotropy_field_T;
+  // Set: the summary predicts the remanence B_r = alpha J_s V alpha_p (SPEC §6) with this
+  // saturation polarisation J_s (T) and main-phase volume fraction V.
+  std::optional<double> polarization_T;
+  double phase_fraction = 1.0;
 };
 
 struct MaterialSpec {

@@ -154,6 +154,11 @@ CREATE TABLE slurm_jobs (
   cancel_requested INTEGER NOT NULL DEFAULT 0
 );
 )sql",
+    // 6: the moments' alignment and magnetisation in the series (NULL for older rows).
+    R"sql(
+ALTER TABLE series ADD COLUMN alpha_moment REAL;
+ALTER TABLE series ADD COLUMN magnetization REAL;
+)sql",
 };
 
 std::string series_insert_sql() {

@@ -16,6 +16,8 @@ std::vector<std::pair<std::string, std::string>> lammps_deck_refusals(const Spec
   if (spec.medium.viscosity_Pa_s != paper.medium.viscosity_Pa_s) out.emplace_back("/medium/viscosity_Pa_s", why);
   if (spec.alignment.field_ramp_us != paper.alignment.field_ramp_us) out.emplace_back("/alignment/field_ramp_us", why);
   if (spec.alignment.dipoles != paper.alignment.dipoles) out.emplace_back("/alignment/dipoles", why);
+  if (spec.particles.magnetization != paper.particles.magnetization) out.emplace_back("/particles/magnetization", why);
+  if (spec.particles.anisotropy_field_T) out.emplace_back("/particles/anisotropy_field_T", why);
   return out;
 }
 

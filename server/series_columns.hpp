@@ -14,7 +14,7 @@ struct SeriesValueColumn {
   double Sample::*member;
 };
 
-inline constexpr std::array<SeriesValueColumn, 15> kSeriesValueColumns = {{
+inline constexpr std::array<SeriesValueColumn, 17> kSeriesValueColumns = {{
     {"alpha", &Sample::alpha},
     {"p2", &Sample::p2},
     {"ke_trans_J", &Sample::ke_trans_J},
@@ -30,6 +30,8 @@ inline constexpr std::array<SeriesValueColumn, 15> kSeriesValueColumns = {{
     {"packing_fraction", &Sample::packing_fraction},
     {"lid_height_d", &Sample::lid_height_d},
     {"rms_speed_m_s", &Sample::rms_speed_m_s},
+    {"alpha_moment", &Sample::alpha_moment},
+    {"magnetization", &Sample::magnetization},
 }};
 
 }  // namespace magalign

@@ -278,7 +278,8 @@ bool valid_utf8(const std::string& s) {
 void read_particles(Reader& r, const json& j, ParticlesSpec& s) {
   const std::string p = "/particles";
   if (!r.object(j, p, {"count", "diameter_um", "density_g_cm3", "specific_magnetization_Am2_kg", "shape",
-                       "spacing_d", "rod_spheres", "plate_kind", "custom_spheres", "easy_axis_body"}))
+                       "spacing_d", "rod_spheres", "plate_kind", "custom_spheres", "easy_axis_body",
+                       "magnetization", "anisotropy_field_T", "polarization_T", "phase_fraction"}))
     return;
   r.integer(j, p, "count", s.count, 1, 2'000'000);
   r.number(j, p, "diameter_um", s.diameter_um, left_open(0, 1000));
@@ -315,6 +316,23 @@ void read_particles(Reader& r, const json& j, ParticlesSpec& s) {
     }
   }
   r.direction(j, p, "easy_axis_body", s.easy_axis_body, "[0, 0, 1] along a rod");
+  r.word(j, p, "magnetization", s.magnetization, {"rigid", "demag_limited"});
+  auto optional_number = [&](const char* key, std::optional<double>& out, Range range, const char* what) {
+    if (const json* v = Reader::find(j, key)) {
+      if (v->is_null()) out.reset();
+      else if (auto x = r.checked_number(*v, p + "/" + key, range, what)) out = *x;
+    }
+  };
+  optional_number("anisotropy_field_T", s.anisotropy_field_T, closed(0.01, 1000),
+                  "null (the moment stays on the easy axis) or a number");
+  optional_number("polarization_T", s.polarization_T, closed(0, 10), "null (no predicted remanence) or a number");
+  r.number(j, p, "phase_fraction", s.phase_fraction, left_open(0, 1));
+  if (s.shape != "sphere" && !r.bad(p + "/shape", r.issues.size())) {
+    if (s.magnetization != "rigid")
+      r.add(p + "/magnetization", "\"" + s.magnetization + "\" is for spheres only (particles.shape \"sphere\"), got shape \"" + s.shape + "\"");
+    if (s.anisotropy_field_T)
+      r.add(p + "/anisotropy_field_T", "is for spheres only (particles.shape \"sphere\"), got shape \"" + s.shape + "\"");
+  }
   if (s.shape == "custom" && s.custom_spheres.empty()) {
     if (!r.bad(p + "/custom_spheres", r.issues.size()))
       r.add(p + "/custom_spheres", "particles.shape \"custom\" needs its spheres here, e.g. "
@@ -614,6 +632,10 @@ json spec_to_json(const Spec& s) {
       {"plate_kind", s.particles.plate_kind},
       {"custom_spheres", json::array()},
       {"easy_axis_body", s.particles.easy_axis_body},
+      {"magnetization", s.particles.magnetization},
+      {"anisotropy_field_T", s.particles.anisotropy_field_T ? json(*s.particles.anisotropy_field_T) : json(nullptr)},
+      {"polarization_T", s.particles.polarization_T ? json(*s.particles.polarization_T) : json(nullptr)},
+      {"phase_fraction", s.particles.phase_fraction},
   };
   for (const CustomSphere& c : s.particles.custom_spheres)
     j["particles"]["custom_spheres"].push_back({{"offset_d", c.offset_d}, {"radius_d", c.radius_d}});

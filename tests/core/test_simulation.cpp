@@ -45,7 +45,7 @@ bool same_bits(double a, double b) {
 #define MAGALIGN_SAMPLE_DOUBLES(X)                                                            \
   X(t_s) X(alpha) X(p2) X(ke_trans_J) X(ke_rot_J) X(e_zeeman_J) X(e_dipolar_J) X(e_elastic_J) \
   X(e_gravity_J) X(coordination) X(max_overlap_d) X(sliding_fraction) X(bed_height_d)         \
-  X(packing_fraction) X(lid_height_d) X(rms_speed_m_s)
+  X(packing_fraction) X(lid_height_d) X(rms_speed_m_s) X(alpha_moment) X(magnetization)
 
 ::testing::AssertionResult same_series(const std::vector<Sample>& a, const std::vector<Sample>& b) {
   if (a.size() != b.size())
@@ -307,6 +307,63 @@ Spec options_spec() {
 
 TEST(SimulationCheckpoint, ResumeMidAlignmentWithThePhysicsOptions) {
   check_resume(Stage::alignment, 20, options_spec());
+}
+
+// Induced moments (docs/model.md, Magnetisation): multidomain with anisotropy, and rigid
+// with anisotropy in a field strong enough to switch some moments, with the dipoles every
+// 1 and every 5 steps.
+Spec induced_spec(const std::string& magnetization, int dipole_every) {
+  Spec s = small_spec();
+  s.particles.magnetization = magnetization;
+  s.particles.anisotropy_field_T = 2.0;
+  s.alignment.field_T = magnetization == "rigid" ? 1.5 : 0.2;
+  s.alignment.field_ramp_us = 0.02;
+  s.numerics.dipole_every = dipole_every;
+  return s;
+}
+
+TEST(SimulationCheckpoint, ResumeMidAlignmentWithInducedMoments) {
+  for (const char* mz : {"demag_limited", "rigid"}) {
+    SCOPED_TRACE(mz);
+    check_resume(Stage::alignment, 20, induced_spec(mz, mz == std::string("rigid") ? 1 : 10));
+  }
+}
+
+TEST(SimulationThreads, InducedMomentsGiveTheSameBitsOnAnyThreadCount) {
+  for (int every : {1, 5}) {
+    SCOPED_TRACE(every);
+    Spec spec = threaded_spec("sphere", every);
+    spec.particles.magnetization = "demag_limited";
+    spec.particles.anisotropy_field_T = 7.5;
+    spec.alignment.field_T = 0.1;
+    const Finished one = run_on(spec, 1);
+    ASSERT_EQ(one.result.status, RunStatus::completed) << one.result.reason;
+    const Finished two = run_on(spec, 2);
+    ASSERT_EQ(two.result.status, RunStatus::completed) << two.result.reason;
+    expect_same_run(one.sim, two.sim);
+    // The moments are smaller than saturation and turned out of the easy axes.
+    const Summary& s = one.sim.summary();
+    EXPECT_LT(s.magnetization_final, s.alpha_moment_final);
+    EXPECT_GT(s.magnetization_final, 0);
+  }
+}
+
+// The predicted remanence B_r = alpha J_s V alpha_p (SPEC §6), alpha the mean of the last
+// 10 %, alpha_p the packing fraction under the lid; none without J_s.
+TEST(SimulationSummary, PredictedRemanence) {
+  Spec spec = small_spec();
+  const Finished plain = run_straight(spec);
+  EXPECT_EQ(plain.sim.summary().remanence_T, -1);
+  spec.particles.polarization_T = 1.61;
+  spec.particles.phase_fraction = 0.97;
+  const Finished run = run_straight(spec);
+  const Summary& s = run.sim.summary();
+  EXPECT_GT(s.alpha_mean_last10, 0.5);
+  EXPECT_EQ(s.remanence_T, s.alpha_mean_last10 * 1.61 * 0.97 * s.packing_fraction_lid);
+  EXPECT_NEAR(s.packing_fraction_lid, spec.packing.filling_density_g_cm3 / spec.particles.density_g_cm3, 1e-3);
+  // Rigid moments: the moments' alignment and the magnetisation are alpha's.
+  EXPECT_NEAR(s.alpha_moment_final, s.alpha_final, 1e-12);
+  EXPECT_NEAR(s.magnetization_final, s.alpha_final, 1e-12);
 }
 
 TEST(SimulationCheckpoint, ResumeMidPackingWithThePhysicsOptions) {

@@ -26,6 +26,10 @@ void expect_same(const Spec& a, const Spec& b) {
   EXPECT_EQ(a.particles.plate_kind, b.particles.plate_kind);
   EXPECT_EQ(a.particles.custom_spheres, b.particles.custom_spheres);
   EXPECT_EQ(a.particles.easy_axis_body, b.particles.easy_axis_body);
+  EXPECT_EQ(a.particles.magnetization, b.particles.magnetization);
+  EXPECT_EQ(a.particles.anisotropy_field_T, b.particles.anisotropy_field_T);
+  EXPECT_EQ(a.particles.polarization_T, b.particles.polarization_T);
+  EXPECT_EQ(a.particles.phase_fraction, b.particles.phase_fraction);
   EXPECT_EQ(a.material.youngs_modulus_GPa, b.material.youngs_modulus_GPa);
   EXPECT_EQ(a.material.kn_over_E, b.material.kn_over_E);
   EXPECT_EQ(a.material.kt_over_kn, b.material.kt_over_kn);
@@ -126,6 +130,8 @@ TEST(ParseSpec, EveryKeyChangedRoundTrips) {
   s.particles.plate_kind = "triangle";
   s.particles.custom_spheres = {{{0.0, 0.0, 0.0}, 0.5}, {{0.1 + 0.2, -0.6, 0.0}, 0.4}};
   s.particles.easy_axis_body = {0.0, 1.0, 0.0};
+  s.particles.polarization_T = 1.6 + 0.01;
+  s.particles.phase_fraction = 0.97;
   s.material.youngs_modulus_GPa = 160;
   s.material.kn_over_E = 0.7;
   s.material.kt_over_kn = 0.6;
@@ -400,6 +406,39 @@ TEST(ParseSpec, WallFrictionNullOrNumber) {
             "must be in [0, 1], got 2");
   EXPECT_EQ(only_issue({{"material", {{"wall_friction", "same"}}}}, "/material/wall_friction"),
             "expected null (same as friction) or a number, got string \"same\"");
+}
+
+// The magnetisation model and the remanence's inputs: off by default, each range and word
+// checked; spheres only; the LAMMPS deck refuses them by name.
+TEST(ParseSpec, MagnetizationModel) {
+  const Spec d = parse_spec(json::object());
+  EXPECT_EQ(d.particles.magnetization, "rigid");
+  EXPECT_FALSE(d.particles.anisotropy_field_T.has_value());
+  EXPECT_FALSE(d.particles.polarization_T.has_value());
+  const Spec s = parse_spec({{"particles", {{"magnetization", "demag_limited"}, {"anisotropy_field_T", 7.5},
+                                            {"polarization_T", 1.61}, {"phase_fraction", 0.95}}}});
+  EXPECT_EQ(s.particles.magnetization, "demag_limited");
+  EXPECT_EQ(s.particles.anisotropy_field_T, 7.5);
+  EXPECT_EQ(s.particles.polarization_T, 1.61);
+  EXPECT_EQ(s.particles.phase_fraction, 0.95);
+  expect_same(parse_spec(spec_to_json(s)), s);
+  EXPECT_TRUE(contains(only_issue({{"particles", {{"magnetization", "soft"}}}}, "/particles/magnetization"),
+                       "expected one of"));
+  EXPECT_EQ(only_issue({{"particles", {{"anisotropy_field_T", 0}}}}, "/particles/anisotropy_field_T"),
+            "must be in [0.01, 1000], got 0");
+  EXPECT_TRUE(contains(only_issue({{"particles", {{"anisotropy_field_T", "high"}}}}, "/particles/anisotropy_field_T"),
+                       "null (the moment stays on the easy axis) or a number"));
+  EXPECT_EQ(only_issue({{"particles", {{"phase_fraction", 0}}}}, "/particles/phase_fraction"), "must be in (0, 1], got 0");
+  EXPECT_TRUE(contains(only_issue({{"particles", {{"shape", "dimer"}, {"magnetization", "demag_limited"}}}},
+                                  "/particles/magnetization"), "spheres only"));
+  EXPECT_TRUE(contains(only_issue({{"particles", {{"shape", "rod"}, {"anisotropy_field_T", 7}}}},
+                                  "/particles/anisotropy_field_T"), "spheres only"));
+  const json lammps = {{"engine", "lammps"}, {"material", {{"contact_lever", "radius"}}}};
+  json a = lammps, b = lammps;
+  a["particles"] = {{"magnetization", "demag_limited"}};
+  b["particles"] = {{"anisotropy_field_T", 7.5}};
+  only_issue(a, "/particles/magnetization");
+  only_issue(b, "/particles/anisotropy_field_T");
 }
 
 // The options beyond the paper's model: off by default, each range and word checked.
