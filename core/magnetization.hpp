@@ -75,7 +75,7 @@ inline double sw_sine(double b_a, double b_par, double b_perp) {
 // `axis` (unit) in the field b (T). sign (+1/-1) is the branch of a rigid Stoner-Wohlfarth
 // moment (which way along the axis it points); it flips where the field has left that
 // branch without a minimum (the astroid's switching field). demag_limited takes the global
-// minimum, which has no hysteresis.
+// minimum, which has no hysteresis, and leaves sign alone.
 inline MomentState equilibrium_moment(const Magnetization& mz, double m_s, double volume, const Vec3& axis,
                                       const Vec3& b, double& sign) {
   const double b_par = b.dot(axis);
@@ -95,18 +95,20 @@ inline MomentState equilibrium_moment(const Magnetization& mz, double m_s, doubl
       const double e_anis = sw ? b_a * m_perp * m_perp / (2 * m_s) : 0.0;
       return {m_par * axis + m_perp * across, e_self + e_anis};
     }
-    // Saturated: one domain, the branch the field's axial part points along.
-    if (b_par != 0) sign = b_par > 0 ? 1.0 : -1.0;
   }
+  // demag_limited, saturated: one domain, on the branch the field's axial part points along.
+  double branch = sign;
+  if (mz.demag_limited && b_par != 0) branch = b_par > 0 ? 1.0 : -1.0;
   const double e_self = mz.demag_limited ? kSphereDemag * kMu0 * m_s / (2 * volume) * m_s : 0.0;
-  if (!sw) return {(sign * m_s) * axis, e_self};
-  double u = magnetization_detail::sw_sine(b_a, sign * b_par, b_perp);
-  if (u < 0) {  // switched: the other branch always has a minimum
-    sign = -sign;
-    u = magnetization_detail::sw_sine(b_a, sign * b_par, b_perp);
+  if (!sw) return {(branch * m_s) * axis, e_self};
+  double u = magnetization_detail::sw_sine(b_a, branch * b_par, b_perp);
+  if (u < 0) {  // switched (rigid only): the other branch always has a minimum
+    branch = -branch;
+    sign = branch;
+    u = magnetization_detail::sw_sine(b_a, branch * b_par, b_perp);
   }
   const double c = std::sqrt(std::max(0.0, 1 - u * u));
-  return {m_s * ((sign * c) * axis + u * across), e_self + 0.5 * b_a * m_s * u * u};
+  return {m_s * ((branch * c) * axis + u * across), e_self + 0.5 * b_a * m_s * u * u};
 }
 
 // The dipolar field of a point dipole m at r from it (T): mu0 / (4 pi) (3 r^(r^.m) - m) / r^3.

@@ -72,6 +72,11 @@ double max_speed(const Model& m, const State& s) {
   return std::sqrt(v2);
 }
 
+double predicted_remanence(const ParticlesSpec& p, const Summary& s) {
+  if (!p.polarization_T) return -1;
+  return s.alpha_mean_last10 * *p.polarization_T * p.phase_fraction * s.packing_fraction_lid;
+}
+
 Sample observe(const Model& m, const State& s, Stage stage) {
   Sample o;
   o.stage = stage;

@@ -27,6 +27,11 @@ void add_to_cos_histogram(std::vector<double>& h, double c);
 // run.
 void alignment_series_figures(const std::vector<Sample>& series, Summary& s);
 
+// The predicted remanence B_r = alpha_mean_last10 J_s V alpha_p (SPEC §6; J_s
+// particles.polarization_T, V particles.phase_fraction, alpha_p packing_fraction_lid) of a
+// summary whose figures are set; -1 without J_s.
+double predicted_remanence(const ParticlesSpec& p, const Summary& s);
+
 double rms_speed(const State& s);                    // of the bodies' centres
 double max_speed(const Model& m, const State& s);    // of the spheres: a turning clump's outrun its centre
 

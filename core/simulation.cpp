@@ -123,6 +123,7 @@ void check_sizes(const Model& m, const State& s, bool dynamics) {
     ok = ok && s.v.size() == nb && s.w.size() == nb && s.f.size() == nb && s.tau.size() == nb &&
          s.moment_sign.size() == nb && s.lb.size() == (m.spheres_are_bodies ? 0 : nb) &&
          (s.f_slow.empty() || s.f_slow.size() == nb) && s.tau_slow.size() == s.f_slow.size() &&
+         (s.b_dip.empty() || s.b_dip.size() == ns) &&
          (l.x_ref.empty() || l.x_ref.size() == ns);
   for (size_t k = 0; ok && k < l.j.size(); ++k) ok = l.j[k] >= 0 && static_cast<size_t>(l.j[k]) < ns;
   const NeighbourList& d = s.dipole_neighbours;
@@ -406,9 +407,7 @@ struct Simulation::Impl {
     s.alpha_moment_final = o.alpha_moment;
     s.magnetization_final = o.magnetization;
     alignment_series_figures(series_alignment, s);
-    if (spec.particles.polarization_T)
-      s.remanence_T = s.alpha_mean_last10 * *spec.particles.polarization_T * spec.particles.phase_fraction *
-                      s.packing_fraction_lid;
+    s.remanence_T = predicted_remanence(spec.particles, s);
     s.cos_histogram = engine->cos_histogram(model.histogram_bins);
     s.coordination_final = o.coordination;
     s.sliding_fraction_final = o.sliding_fraction;

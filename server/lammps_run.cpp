@@ -348,6 +348,7 @@ RunOutcome drive_lammps_run(OpenedRun& run, RunSink& sink, const RunOptions& opt
       s.stage = Stage::alignment;
       s.t_s = r[0], s.step = std::lround(r[1]), s.alpha = r[2], s.ke_trans_J = r[3], s.ke_rot_J = r[4];
       s.e_zeeman_J = r[5], s.e_dipolar_J = r[6], s.p2 = r[7], s.coordination = r[8];
+      s.alpha_moment = s.magnetization = s.alpha;  // rigid moments (the deck refuses the others)
       s.lid_height_d = m.final_height / m.diameter;
       o.series_alignment.push_back(s);
       guarded([&] { sink.sample(s, static_cast<long>(o.series_alignment.size()) - 1); });
@@ -379,6 +380,8 @@ RunOutcome drive_lammps_run(OpenedRun& run, RunSink& sink, const RunOptions& opt
     s.alpha_final = last.alpha;
     s.p2_final = last.p2;
     alignment_series_figures(o.series_alignment, s);
+    s.alpha_moment_final = s.magnetization_final = last.alpha;
+    s.remanence_T = predicted_remanence(spec.particles, s);
     s.coordination_final = last.coordination;
     s.sliding_fraction_final = 0;  // not in LAMMPS's output
     s.cos_histogram.assign(std::max(1, spec.output.histogram_bins), 0.0);

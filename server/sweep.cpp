@@ -75,6 +75,9 @@ std::string packing_key(const Spec& spec) {
   for (const char* stage2 : {"name", "alignment", "output"}) j.erase(stage2);
   // Stage 2's multiple time stepping, and the threads, which change no bit.
   for (const char* key : {"dipole_every", "threads"}) j["numerics"].erase(key);
+  // The magnetisation model and the remanence's inputs: stage 1 has no magnetics.
+  for (const char* key : {"magnetization", "anisotropy_field_T", "polarization_T", "phase_fraction"})
+    j["particles"].erase(key);
   return j.dump();
 }
 

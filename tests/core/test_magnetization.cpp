@@ -208,7 +208,8 @@ TEST(InducedMoments, TwoSpheresHeadToTailBelowSaturation) {
     ASSERT_LT(want, kMs);
     for (int i = 0; i < 2; ++i) {
       EXPECT_NEAR(e.state().ms[i].z(), want, 1e-9 * want) << "gap " << gap;
-      EXPECT_NEAR(e.state().b_dip[i].z(), kMu0 * want / (2 * kPi * r * r * r), 1e-9 * b);
+      // The field of the moments one pass before the last (within the iteration's tolerance).
+      EXPECT_NEAR(e.state().b_dip[i].z(), kMu0 * want / (2 * kPi * r * r * r), 1e-8 * b);
     }
     const double pull = 6e-7 * want * want / (r * r * r * r);
     EXPECT_NEAR(e.state().f_slow[0].z(), pull, 1e-8 * pull);

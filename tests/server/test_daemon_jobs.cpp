@@ -15,7 +15,8 @@ namespace {
 const std::vector<std::string> kColumns = {
     "t_s",          "step",         "alpha",         "p2",          "ke_trans_J",    "ke_rot_J",
     "e_zeeman_J",   "e_dipolar_J",  "e_elastic_J",   "e_gravity_J", "coordination",  "max_overlap_d",
-    "sliding_fraction", "bed_height_d", "packing_fraction", "lid_height_d", "rms_speed_m_s"};
+    "sliding_fraction", "bed_height_d", "packing_fraction", "lid_height_d", "rms_speed_m_s",
+    "alpha_moment", "magnetization"};
 
 std::string id_path(std::int64_t id, const std::string& rest = "") { return "/jobs/" + std::to_string(id) + rest; }
 

@@ -108,6 +108,10 @@ TEST(Sweep, PointsThatDifferOnlyInStageTwoShareThePackingOfTheFirst) {
   // Nor do stage 2's multiple time stepping and the thread count; the skin does.
   other.numerics.dipole_every = 7, other.numerics.threads = 2;
   EXPECT_EQ(packing_key(other), packing_key(s.points[0].spec));
+  // Nor the magnetisation model and the remanence's inputs (stage 1 has no magnetics).
+  other.particles.magnetization = "demag_limited", other.particles.anisotropy_field_T = 7.5;
+  other.particles.polarization_T = 1.6, other.particles.phase_fraction = 0.9;
+  EXPECT_EQ(packing_key(other), packing_key(s.points[0].spec));
   other.numerics.skin_d = 0.2;
   EXPECT_NE(packing_key(other), packing_key(s.points[0].spec));
   other.packing.filling_density_g_cm3 = 3.0;
