@@ -58,11 +58,13 @@ inline double sw_sine(double b_a, double b_par, double b_perp) {
   for (int it = 0; it < 100; ++it) {
     const double s = std::sqrt(1 - u * u);
     const double g = phi(u) - b_perp;
+    if (g == 0) return u;
     if (g < 0) lo = u;
     else hi = u;
     const double dg = b_a + b_par / (s * s * s);
+    // Newton's step where it stays in the bracket (its ends included), else bisection.
     double next = dg > 0 ? u - g / dg : 0.5 * (lo + hi);
-    if (!(next > lo && next < hi)) next = 0.5 * (lo + hi);
+    if (!(next >= lo && next <= hi)) next = 0.5 * (lo + hi);
     if (std::abs(next - u) <= 1e-15 || hi - lo <= 1e-15) return next;
     u = next;
   }

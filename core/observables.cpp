@@ -113,8 +113,9 @@ Sample observe(const Model& m, const State& s, Stage stage) {
   o.packing_fraction = top > 0 ? volume / (m.side * m.side * top) : 0;
   o.lid_height_d = s.lid_z / m.diameter;
   o.rms_speed_m_s = rms_speed(s);
+  // The moments exist in stage 2 only (stage 1 has no magnetics): 0 before.
   double along = 0, size = 0, saturation = 0;
-  for (int i = 0; i < m.n_spheres; ++i) {
+  for (int i = 0; i < m.n_spheres && stage == Stage::alignment; ++i) {
     along += s.ms[i].dot(bhat);
     size += s.ms[i].norm();
     saturation += m.sphere_moment[i];
