@@ -86,16 +86,17 @@ TEST(SeriesCsv, HeaderAndFullPrecisionRows) {
   EXPECT_FALSE(std::getline(in, extra));
   EXPECT_EQ(header,
             "t_s,step,alpha,p2,ke_trans_J,ke_rot_J,e_zeeman_J,e_dipolar_J,e_elastic_J,e_gravity_J,coordination,"
-            "max_overlap_d,sliding_fraction,bed_height_d,packing_fraction,lid_height_d,rms_speed_m_s");
+            "max_overlap_d,sliding_fraction,bed_height_d,packing_fraction,lid_height_d,rms_speed_m_s,alpha_moment,"
+            "magnetization");
   std::vector<std::string> cells;
   std::stringstream ss(row1);
   for (std::string c; std::getline(ss, c, ',');) cells.push_back(c);
-  ASSERT_EQ(cells.size(), 17u);
+  ASSERT_EQ(cells.size(), 19u);
   EXPECT_EQ(std::stod(cells[0]), 1.0 / 3.0);
   EXPECT_EQ(cells[1], "42");
   EXPECT_EQ(std::stod(cells[2]), 0.1 + 0.2);
   EXPECT_EQ(std::stod(cells[16]), 1e-300);
-  EXPECT_EQ(row2, "0,43,0,0,0,0,0,0,0,0,0,0,0,0,0,0,0");
+  EXPECT_EQ(row2, "0,43,0,0,0,0,0,0,0,0,0,0,0,0,0,0,0,0,0");
 }
 
 // The CSV, the store and the API follow one list of columns.

@@ -200,7 +200,10 @@ TEST(SpecToJson, WritesEveryKeyAndTheWordsForUnsetOptionals) {
   EXPECT_EQ(j.size(), 11u);
   EXPECT_EQ(j["engine"], "magalign");
   EXPECT_EQ(j["medium"].size(), 1u);
-  EXPECT_EQ(j["particles"].size(), 10u);
+  EXPECT_EQ(j["particles"].size(), 14u);
+  EXPECT_EQ(j["particles"]["magnetization"], "rigid");
+  EXPECT_TRUE(j["particles"]["anisotropy_field_T"].is_null());
+  EXPECT_TRUE(j["particles"]["polarization_T"].is_null());
   EXPECT_EQ(j["particles"]["custom_spheres"], json::array());
   EXPECT_EQ(j["material"].size(), 9u);
   EXPECT_EQ(j["container"].size(), 2u);
