@@ -95,6 +95,11 @@ double max_speed(const Model& m, const State& s) {
   return std::sqrt(v2);
 }
 
+double predicted_remanence(const ParticlesSpec& p, const Summary& s) {
+  if (!p.polarization_T) return -1;
+  return s.alpha_mean_last10 * *p.polarization_T * p.phase_fraction * s.packing_fraction_lid;
+}
+
 Sample observe(const Model& m, const State& s, Stage stage) {
   Sample o;
   o.stage = stage;
@@ -131,6 +136,15 @@ Sample observe(const Model& m, const State& s, Stage stage) {
   o.packing_fraction = top > 0 ? volume / (m.side * m.side * top) : 0;
   o.lid_height_d = s.lid_z / m.diameter;
   o.rms_speed_m_s = rms_speed(s);
+  // The moments exist in stage 2 only (stage 1 has no magnetics): 0 before.
+  double along = 0, size = 0, saturation = 0;
+  for (int i = 0; i < m.n_spheres && stage == Stage::alignment; ++i) {
+    along += s.ms[i].dot(bhat);
+    size += s.ms[i].norm();
+    saturation += m.sphere_moment[i];
+  }
+  o.alpha_moment = size > 0 ? along / size : 0;
+  o.magnetization = saturation > 0 ? along / saturation : 0;
   return o;
 }
 

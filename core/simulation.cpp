@@ -140,6 +140,7 @@ void check_sizes(const Model& m, const State& s, bool dynamics) {
     ok = ok && s.v.size() == nb && s.w.size() == nb && s.f.size() == nb && s.tau.size() == nb &&
          s.moment_sign.size() == nb && s.lb.size() == (m.spheres_are_bodies ? 0 : nb) &&
          (s.f_slow.empty() || s.f_slow.size() == nb) && s.tau_slow.size() == s.f_slow.size() &&
+         (s.b_dip.empty() || s.b_dip.size() == ns) &&
          (l.x_ref.empty() || l.x_ref.size() == ns);
   for (size_t k = 0; ok && k < l.j.size(); ++k) ok = l.j[k] >= 0 && static_cast<size_t>(l.j[k]) < ns;
   const NeighbourList& d = s.dipole_neighbours;
@@ -434,7 +435,10 @@ struct Simulation::Impl {
     s.plateaued = plateaued;
     s.alpha_final = o.alpha;
     s.p2_final = o.p2;
+    s.alpha_moment_final = o.alpha_moment;
+    s.magnetization_final = o.magnetization;
     alignment_series_figures(series_alignment, s);
+    s.remanence_T = predicted_remanence(spec.particles, s);
     s.cos_histogram = engine->cos_histogram(model.histogram_bins);
     alpha_by_size_class(model, engine->state(), 3, s.size_class_diameter_d, s.alpha_by_size_class);
     s.coordination_final = o.coordination;
@@ -569,8 +573,8 @@ Simulation Simulation::resume(const Spec& spec, const std::string& blob, int thr
                                 "must be monodisperse");
   }
   State s = read_state(r, version);
-  I.series_packing = read_samples(r);
-  I.series_alignment = read_samples(r);
+  I.series_packing = read_samples(r, version);
+  I.series_alignment = read_samples(r, version);
   I.summary = read_summary(r, version);
   I.packing_blob = r.str();
   if (!r.at_end()) throw std::invalid_argument("checkpoint is corrupt");

@@ -160,6 +160,11 @@ CREATE TABLE slurm_jobs (
     R"sql(
 ALTER TABLE jobs ADD COLUMN work REAL;
 )sql",
+    // 7: the moments' alignment and magnetisation in the series (NULL for older rows).
+    R"sql(
+ALTER TABLE series ADD COLUMN alpha_moment REAL;
+ALTER TABLE series ADD COLUMN magnetization REAL;
+)sql",
 };
 
 std::string series_insert_sql() {

@@ -21,6 +21,8 @@ std::vector<std::pair<std::string, std::string>> lammps_deck_refusals(const Spec
   if (spec.material.hamaker_J != paper.material.hamaker_J) out.emplace_back("/material/hamaker_J", why);
   if (spec.material.rolling_friction != paper.material.rolling_friction)
     out.emplace_back("/material/rolling_friction", why);
+  if (spec.particles.magnetization != paper.particles.magnetization) out.emplace_back("/particles/magnetization", why);
+  if (spec.particles.anisotropy_field_T) out.emplace_back("/particles/anisotropy_field_T", why);
   return out;
 }
 

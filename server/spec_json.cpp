@@ -326,7 +326,7 @@ void read_particles(Reader& r, const json& j, ParticlesSpec& s) {
   const std::string p = "/particles";
   if (!r.object(j, p, {"count", "diameter_um", "density_g_cm3", "specific_magnetization_Am2_kg", "shape",
                        "spacing_d", "rod_spheres", "plate_kind", "custom_spheres", "easy_axis_body",
-                       "size_distribution"}))
+                       "size_distribution", "magnetization", "anisotropy_field_T", "polarization_T", "phase_fraction"}))
     return;
   r.integer(j, p, "count", s.count, 1, 2'000'000);
   r.number(j, p, "diameter_um", s.diameter_um, left_open(0, 1000));
@@ -368,6 +368,23 @@ void read_particles(Reader& r, const json& j, ParticlesSpec& s) {
     r.add(p + "/size_distribution", "a size distribution is for spheres only (particles.shape \"sphere\"; "
                                     "docs/model.md, Size distributions), got particles.shape \"" + s.shape + "\"");
     s.size_distribution = SizeDistributionSpec{};
+  }
+  r.word(j, p, "magnetization", s.magnetization, {"rigid", "demag_limited"});
+  auto optional_number = [&](const char* key, std::optional<double>& out, Range range, const char* what) {
+    if (const json* v = Reader::find(j, key)) {
+      if (v->is_null()) out.reset();
+      else if (auto x = r.checked_number(*v, p + "/" + key, range, what)) out = *x;
+    }
+  };
+  optional_number("anisotropy_field_T", s.anisotropy_field_T, closed(0.01, 1000),
+                  "null (the moment stays on the easy axis) or a number");
+  optional_number("polarization_T", s.polarization_T, closed(0, 10), "null (no predicted remanence) or a number");
+  r.number(j, p, "phase_fraction", s.phase_fraction, left_open(0, 1));
+  if (s.shape != "sphere" && !r.bad(p + "/shape", r.issues.size())) {
+    if (s.magnetization != "rigid")
+      r.add(p + "/magnetization", "\"" + s.magnetization + "\" is for spheres only (particles.shape \"sphere\"), got shape \"" + s.shape + "\"");
+    if (s.anisotropy_field_T)
+      r.add(p + "/anisotropy_field_T", "is for spheres only (particles.shape \"sphere\"), got shape \"" + s.shape + "\"");
   }
   if (s.shape == "custom" && s.custom_spheres.empty()) {
     if (!r.bad(p + "/custom_spheres", r.issues.size()))
@@ -719,6 +736,10 @@ json spec_to_json(const Spec& s) {
         {"truncate_quantiles", s.particles.size_distribution.truncate_quantiles},
         {"table", json::array()},
         {"fractions", s.particles.size_distribution.fractions}}},
+      {"magnetization", s.particles.magnetization},
+      {"anisotropy_field_T", s.particles.anisotropy_field_T ? json(*s.particles.anisotropy_field_T) : json(nullptr)},
+      {"polarization_T", s.particles.polarization_T ? json(*s.particles.polarization_T) : json(nullptr)},
+      {"phase_fraction", s.particles.phase_fraction},
   };
   for (const SizeClass& c : s.particles.size_distribution.table)
     j["particles"]["size_distribution"]["table"].push_back({{"diameter_d", c.diameter_d}, {"fraction", c.fraction}});
