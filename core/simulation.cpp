@@ -474,16 +474,17 @@ struct Simulation::Impl {
     return std::pow(lambda, 1.0 - t / model.unload_time);
   }
 
-  // Stage 1 settles in two steps with the lid at its final height: the bed settled under the
-  // protocol's gravity (below the settling speed times sqrt(scale), the speed scale of that
-  // gravity) starts the unloading and the packing contacts' damping, which takes away what
-  // the bed still moves before the load is gone; once the unloading is over, the bed settled
-  // under 1 g ends the stage. The paper's protocol (scale 1, no unloading, the packing
-  // contacts the material's) passes both at once. settle_max_time with the lid there ends it
-  // in any case.
-  bool settled() const {
-    return unload_start >= 0 && !(engine->state().time - unload_start < model.unload_time) &&
-           engine->rms_speed() < model.settle_rms_speed;
+  // Stage 1 ends with the lid at its final height. The paper's protocol: once the bed has
+  // settled under g. The fast one: once the bed has settled under the protocol's gravity
+  // (below the settling speed times sqrt(scale), the speed scale of that gravity) and gravity
+  // has come down to g with the damped contacts; what the bed still moves then is discarded,
+  // as at every end of stage 1 (stage 2 starts at rest), and summary.settled says whether it
+  // was below the settling speed. settle_max_time with the lid there ends it in any case.
+  bool settled() const { return engine->rms_speed() < model.settle_rms_speed; }
+  bool packing_done() const {
+    if (model.unload_time > 0 || model.packing_gravity_scale != 1)
+      return unload_start >= 0 && !(engine->state().time - unload_start < model.unload_time);
+    return unload_start >= 0 && settled();
   }
 
   // Stage 1 lid: on its schedule, stopping exactly at its final height, then held there.
@@ -655,7 +656,7 @@ RunResult Simulation::run(const Hooks& hooks) {
         e.rms_speed() < I.model.settle_rms_speed * std::sqrt(I.model.packing_gravity_scale))
       I.unload_start = e.state().time;
     if (packing && poll && e.state().lid_z <= I.model.final_height &&
-        (I.settled() || I.hold_time >= I.model.settle_max_time)) {
+        (I.packing_done() || I.hold_time >= I.model.settle_max_time)) {
       I.summary.settled = I.settled();
       I.finish_packing();
       emit();

@@ -118,7 +118,7 @@ struct PackingSpec {
   // brings gravity down to g over unload_us with its contacts damped to damping_ratio and lets
   // it settle again; "paper" is the paper's, 1 g and the material's damping throughout (the
   // three keys below then take no part).
-  std::string protocol = "fast";
+  std::string protocol = "paper";
   double gravity_scale = 1e4;     // "fast": the settling gravity in units of gravity_m_s2
   double damping_ratio = 0.3;     // "fast": from the unloading on; of the dt rule's resting contact under g
   double unload_us = 20.0;        // "fast": gravity from gravity_scale × g down to g over this long

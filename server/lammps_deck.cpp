@@ -146,6 +146,9 @@ std::string stage1_deck(const Spec& spec, const Model& m) {
        << "# settled again under g (magalign bounds both settlings together by packing.settle_max_us), with\n"
        << "# the damped contacts; the walls are fixed anew with them, which drops their tangential springs\n"
        << "# (magalign keeps them).\n"
+       << "# Only a bed that settled under the load is unloaded (as magalign does); else stage 1 ends here.\n"
+       << "variable settled equal v_rms<" << num(m.settle_rms_speed * std::sqrt(lambda)) << "\n"
+       << "if \"${settled} == 0\" then \"jump SELF packed\"\n"
        << "unfix settle\nvariable g delete\n"
        << "pair_style gran/hertz/history " << hertz_args(m.packing_contact) << "\npair_coeff * *\n"
        << "unfix wall_x\nunfix wall_y\nunfix wall_floor\nunfix wall_lid\n" << side_walls(m.packing_wall_contact)
@@ -157,6 +160,7 @@ std::string stage1_deck(const Spec& spec, const Model& m) {
        << "fix settle all halt 64 v_rms < " << num(m.settle_rms_speed) << " error continue\n"
        << "run " << static_cast<long>(std::clamp(std::ceil(m.settle_max_time / dt), 0.0, kMaxStageSteps)) << "\n";
   }
+  if (unloads) os << "label packed\n";
   os << "write_data packed.data\n";
   return os.str();
 }

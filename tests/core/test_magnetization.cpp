@@ -13,6 +13,7 @@
 #include "magnetization.hpp"
 #include "model.hpp"
 #include "observables.hpp"
+#include "free_spheres.hpp"
 
 namespace magalign {
 namespace {
@@ -139,11 +140,7 @@ Model one_sphere(const Magnetization& mz, double b) {
   Spec spec;
   spec.particles.count = 1;
   spec.alignment.field_T = b;
-  Model m = build_model(spec);
-  m.gravity = Vec3::Zero();
-  m.side = 100 * kD;
-  m.walls = box_walls(m.side);
-  m.initial_height = m.final_height = 100 * kD;
+  Model m = free_model(spec);
   m.magnetization = mz;
   return m;
 }

@@ -249,7 +249,7 @@ TEST(ModelFromSpec, AutoTimeStepsFollowTheirRules) {
   // Stage 1: the bottom contact under the weight of the column (final height / d spheres)
   // oscillates at the linearised Hertz stiffness 1.5 k_n sqrt(R_eff delta); half a period
   // lasts contact_steps steps.
-  // The fast protocol (the default) takes that weight under its settling gravity.
+  // The fast protocol takes that weight under its settling gravity.
   const double h_over_d = 7 * mass / (2900.0 * 144 * d * d) / d;
   auto resting_dt = [&](double g) {
     const double weight = std::max(1.0, h_over_d) * mass * g;
@@ -257,12 +257,13 @@ TEST(ModelFromSpec, AutoTimeStepsFollowTheirRules) {
     const double k_lin = 1.5 * kn * std::sqrt(R / 2 * delta);
     return kPi * std::sqrt(mass / 2 / k_lin) / steps;
   };
-  ASSERT_EQ(s.packing.protocol, "fast");
-  expect_rel(m.dt_packing, resting_dt(7.3 * s.packing.gravity_scale), 1e-12, "stage 1 dt, fast protocol");
+  ASSERT_EQ(s.packing.protocol, "paper");
+  expect_rel(m.dt_packing, resting_dt(7.3), 1e-12, "stage 1 dt, the paper's protocol");
   EXPECT_FALSE(m.dt_packing_fixed);
-  Spec paper = s;
-  paper.packing.protocol = "paper";
-  expect_rel(build_model(paper).dt_packing, resting_dt(7.3), 1e-12, "stage 1 dt, the paper's protocol");
+  Spec fast = s;
+  fast.packing.protocol = "fast";
+  expect_rel(build_model(fast).dt_packing, resting_dt(7.3 * fast.packing.gravity_scale), 1e-12,
+             "stage 1 dt, the fast protocol");
   // Without gravity the impact rule at twice the slow lid speed stands in.
   Spec weightless = s;
   weightless.packing.gravity_m_s2 = 0;

@@ -11,28 +11,13 @@
 #include "engine.hpp"
 #include "model.hpp"
 #include "observables.hpp"
+#include "free_spheres.hpp"
 
 namespace magalign {
 namespace {
 
 constexpr double kD = 1e-6;
 
-// The Table 1 model for n spheres in a box so large that no wall is reached, no gravity.
-Model free_model(int n, const Spec& base = Spec{}) {
-  Spec spec = base;
-  spec.particles.count = n;
-  Model m = build_model(spec);
-  m.gravity = Vec3::Zero();
-  m.side = 100 * kD;
-  m.walls = box_walls(m.side);
-  m.initial_height = m.final_height = 100 * kD;
-  return m;
-}
-
-State at_rest(const Model& m) {
-  return state_at_rest(m, std::vector<Vec3>(m.n_bodies, Vec3::Constant(50 * kD)),
-                       std::vector<Quat>(m.n_bodies, Quat::Identity()));
-}
 
 // Two spheres head on along x at relative speed v (near the box's origin, where a step's
 // displacement is resolved finely); the relative speed after they part over v.

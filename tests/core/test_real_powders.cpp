@@ -16,6 +16,7 @@
 #include "serialize.hpp"
 #include "simulation.hpp"
 #include "size_distribution.hpp"
+#include "free_spheres.hpp"
 
 namespace magalign {
 namespace {
@@ -30,20 +31,6 @@ Spec two_sizes(double small_d, double large_d) {
   return spec;
 }
 
-// A model for a few free spheres: a box so large that no wall is reached, no gravity.
-Model free_model(const Spec& spec) {
-  Model m = build_model(spec);
-  m.gravity = Vec3::Zero();
-  m.side = 100 * kD;
-  m.walls = box_walls(m.side);
-  m.initial_height = m.final_height = 100 * kD;
-  return m;
-}
-
-State at_rest(const Model& m) {
-  return state_at_rest(m, std::vector<Vec3>(m.n_bodies, Vec3::Constant(50 * kD)),
-                       std::vector<Quat>(m.n_bodies, Quat::Identity()));
-}
 
 TEST(SizeDistribution, MonodisperseIsEqualSpheres) {
   const Model m = build_model(Spec{});

@@ -202,6 +202,38 @@ TEST(LammpsDeck, CheckpointBedMovesOnFromItsStep) {
   EXPECT_EQ(from, "");
 }
 
+// The fast packing protocol in the deck: a variable gravity brought down after the first
+// settling, the damped contacts for the unloading; LAMMPS runs it to the packed bed.
+TEST(LammpsDeck, FastProtocolStageOneRunsInLammps) {
+  ASSERT_EQ(std::system("command -v lmp >/dev/null"), 0) << "needs LAMMPS (lmp): bash scripts/install-deps.sh";
+  nlohmann::json j = find_preset("quick").overlay;
+  j.merge_patch({{"particles", {{"count", 60}}},
+                 {"container", {{"side_d", 4.0}, {"initial_height_d", 20.0}}},
+                 {"packing", {{"protocol", "fast"}, {"settle_max_us", 150.0}, {"unload_us", 1.0}}}});
+  const Spec spec = parse_spec(j);
+  TempDir dir;
+  std::map<std::string, std::string> by_name;
+  for (const auto& [name, text] : lammps_deck(spec, nullptr)) write_file_atomic(dir.path / name, text), by_name[name] = text;
+  const std::string& deck = by_name["in.stage1"];
+  EXPECT_NE(deck.find("fix gravity all gravity v_g vector 0 0 -1"), std::string::npos) << deck;
+  EXPECT_NE(deck.find("^(1-elapsed/"), std::string::npos) << deck;
+  const Model m = build_model(spec);
+  const auto first = deck.find("pair_style gran/hertz/history ");
+  EXPECT_NE(deck.find("pair_style gran/hertz/history ", first + 1), std::string::npos) << "given again for the unloading";
+  EXPECT_GT(m.packing_contact.gamma_n, m.contact.gamma_n * 100) << "the unloading's contacts are damped";
+  const std::string cmd = "cd " + dir.path.string() + " && lmp -in in.stage1 -log log.stage1 -screen none";
+  if (std::system(cmd.c_str()) != 0) {
+    const std::string log = read_file(dir.path / "log.stage1");
+    FAIL() << log.substr(log.size() > 3000 ? log.size() - 3000 : 0);
+  }
+  const std::string log = read_file(dir.path / "log.stage1");
+  EXPECT_NE(log.find("^(1-elapsed/"), std::string::npos) << "the bed settled under the load and was unloaded (the "
+                                                                    "command echoed as it runs): " << log.substr(log.size() > 3000 ? log.size() - 3000 : 0);
+  const auto atoms = read_lammps_data(read_file(dir.path / "packed.data"));
+  ASSERT_EQ(atoms.size(), 60u);
+  for (const auto& a : atoms) EXPECT_LE(a.x[2], m.final_height * (1 + 1e-9)) << "under the lid";
+}
+
 TEST(LammpsSamePhysics, StageTwoFromOneBedAgreesWithLammps) {
   ASSERT_EQ(std::system("command -v lmp >/dev/null"), 0) << "needs LAMMPS (lmp): bash scripts/install-deps.sh";
   const Spec spec = bed_spec();

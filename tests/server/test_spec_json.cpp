@@ -169,6 +169,7 @@ TEST(ParseSpec, EveryKeyChangedRoundTrips) {
   s.packing.settle_max_us = 30;
   s.packing.impact_steps = 12.5;
   s.packing.dt_s = 1e-9;
+  s.packing.protocol = "fast";
   s.packing.gravity_scale = 321;
   s.packing.damping_ratio = 0.7;
   s.packing.unload_us = 4.5;
@@ -224,7 +225,9 @@ TEST(SpecToJson, WritesEveryKeyAndTheWordsForUnsetOptionals) {
   EXPECT_EQ(j["material"]["hamaker_J"], 0.0);
   EXPECT_EQ(j["material"]["rolling_friction"], 0.0);
   EXPECT_EQ(j["container"].size(), 2u);
-  EXPECT_EQ(j["packing"].size(), 9u);
+  EXPECT_EQ(j["packing"].size(), 13u);
+  EXPECT_EQ(j["packing"]["protocol"], "paper");
+  EXPECT_TRUE(j["packing"]["gravity_scale"].is_null());
   EXPECT_EQ(j["alignment"].size(), 10u);
   EXPECT_EQ(j["alignment"]["plateau"].size(), 3u);
   EXPECT_EQ(j["numerics"].size(), 5u);
@@ -492,21 +495,24 @@ TEST(ParseSpec, PhysicsOptionsBeyondThePaper) {
   EXPECT_EQ(only_issue({{"output", {{"contact_gap_d", 0}}}}, "/output/contact_gap_d"), "must be in (0, 1], got 0");
 }
 
-// Stage 1's protocol: "fast" by default with its three keys; "paper" has none of them (null in
-// the resolved spec, which reads back), and refuses them by name.
+// Stage 1's protocol: "paper" by default, with none of the fast protocol's three keys (null in
+// the resolved spec, which reads back), and refusing them by name; "fast" with its keys.
 TEST(ParseSpec, PackingProtocolAndItsKeys) {
-  const Spec d = parse_spec(json::object());
+  const Spec d = parse_spec({{"packing", {{"protocol", "fast"}}}});
+  EXPECT_EQ(parse_spec(json::object()).packing.protocol, "paper");
   EXPECT_EQ(d.packing.protocol, "fast");
   EXPECT_EQ(d.packing.gravity_scale, 1e4);
   EXPECT_EQ(d.packing.damping_ratio, 0.3);
   EXPECT_EQ(d.packing.unload_us, 20);
-  const Spec f = parse_spec({{"packing", {{"gravity_scale", 100}, {"damping_ratio", 0.1}, {"unload_us", 5}}}});
+  const Spec f = parse_spec(
+      {{"packing", {{"protocol", "fast"}, {"gravity_scale", 100}, {"damping_ratio", 0.1}, {"unload_us", 5}}}});
   EXPECT_EQ(f.packing.gravity_scale, 100);
   EXPECT_EQ(f.packing.damping_ratio, 0.1);
   EXPECT_EQ(f.packing.unload_us, 5);
-  EXPECT_EQ(parse_spec({{"packing", {{"gravity_scale", nullptr}}}}).packing.gravity_scale, 1e4) << "null: the default";
+  EXPECT_EQ(parse_spec({{"packing", {{"protocol", "fast"}, {"gravity_scale", nullptr}}}}).packing.gravity_scale, 1e4)
+      << "null: the default";
 
-  const Spec p = parse_spec({{"packing", {{"protocol", "paper"}}}});
+  const Spec p = parse_spec(json::object());
   EXPECT_EQ(p.packing.protocol, "paper");
   const json resolved = spec_to_json(p);
   for (const char* key : {"gravity_scale", "damping_ratio", "unload_us"}) {
@@ -519,9 +525,12 @@ TEST(ParseSpec, PackingProtocolAndItsKeys) {
   EXPECT_EQ(spec_to_json(d)["packing"]["gravity_scale"], 1e4);
 
   EXPECT_TRUE(contains(only_issue({{"packing", {{"protocol", "literal"}}}}, "/packing/protocol"), "\"fast\", \"paper\""));
-  EXPECT_EQ(only_issue({{"packing", {{"gravity_scale", 0.5}}}}, "/packing/gravity_scale"), "must be in [1, 1e+05], got 0.5");
-  EXPECT_EQ(only_issue({{"packing", {{"damping_ratio", -1}}}}, "/packing/damping_ratio"), "must be in [0, 2], got -1");
-  EXPECT_EQ(only_issue({{"packing", {{"unload_us", 2000}}}}, "/packing/unload_us"), "must be in [0, 1000], got 2000");
+  EXPECT_EQ(only_issue({{"packing", {{"protocol", "fast"}, {"gravity_scale", 0.5}}}}, "/packing/gravity_scale"),
+            "must be in [1, 1e+05], got 0.5");
+  EXPECT_EQ(only_issue({{"packing", {{"protocol", "fast"}, {"damping_ratio", -1}}}}, "/packing/damping_ratio"),
+            "must be in [0, 2], got -1");
+  EXPECT_EQ(only_issue({{"packing", {{"protocol", "fast"}, {"unload_us", 2000}}}}, "/packing/unload_us"),
+            "must be in [0, 1000], got 2000");
 }
 
 TEST(ParseSpec, ContactLeverAndEasyAxesAreWords) {
