@@ -11,7 +11,7 @@ bin=${MAGALIGN:-build/server/magalign}
 out=${1:-runs/protocol}
 jobs=${2:-2}
 shift $(( $# < 2 ? $# : 2 ))
-fast_sets="$*"
+export FAST_SETS="$*"
 mkdir -p "$out"
 done_run() { [ -f "$1/summary.json" ] && grep -q '"status": "completed"' "$1/summary.json"; }
 export -f done_run
@@ -21,9 +21,9 @@ for protocol in paper fast; do for seed in 1 2 3; do echo "$protocol $seed"; don
   xargs -P "$jobs" -L 1 bash -c '
     dir="$0/$2-s$3/bed"
     done_run "$dir" && exit 0
-    sets=""; [ "$2" = fast ] && sets="$4"
+    sets=""; [ "$2" = fast ] && sets="$FAST_SETS"
     "$1" run --preset paper-1.4T --set packing.protocol="$2" $sets --set seed="$3" --set alignment.duration_us=0.01 \
-      --set numerics.threads=1 --out "$dir" --quiet' "$out" "$bin" "$fast_sets"
+      --set numerics.threads=1 --out "$dir" --quiet' "$out" "$bin"
 # Stage 2 from each bed.
 for protocol in paper fast; do for seed in 1 2 3; do for field in 0.1 0.5 1.4; do
   echo "$protocol $seed $field"
