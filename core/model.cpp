@@ -157,6 +157,7 @@ Model build_model(const Spec& s, bool figures_only, const ClumpShape* shape) {
   m.easy_axes_from_packing = s.alignment.easy_axes == "packing";
   m.field_ramp = s.alignment.field_ramp_us * 1e-6;
   m.field_ramp_exponential = s.alignment.field_ramp == "exponential";
+  if (s.alignment.field_pulse_us) m.field_pulse = *s.alignment.field_pulse_us * 1e-6;
   m.dipoles = s.alignment.dipoles;
   m.magnetization.demag_limited = s.particles.magnetization == "demag_limited";
   if (s.particles.anisotropy_field_T) m.magnetization.anisotropy_field = *s.particles.anisotropy_field_T;
@@ -275,6 +276,7 @@ std::vector<Wall> box_walls(double side) {
 }
 
 Vec3 Model::field_at(double t) const {
+  if (t >= field_pulse) return Vec3::Zero();
   if (!(field_ramp > 0) || (!field_ramp_exponential && t >= field_ramp)) return field;
   const double share = field_ramp_exponential ? -std::expm1(-t / field_ramp) : t / field_ramp;
   return share * field;

@@ -115,6 +115,7 @@ struct Model {
   // seconds, or exponential with that time constant.
   double field_ramp = 0;
   bool field_ramp_exponential = false;
+  double field_pulse = INFINITY;         // s (alignment.field_pulse_us): the field is 0 from then on
   Vec3 field_at(double t) const;         // the applied field at stage 2 time t
   bool dipoles = true;                   // alignment.dipoles: false, no dipole-dipole interaction
   // particles.magnetization and anisotropy_field_T: with magnetization.induced(), every

@@ -91,6 +91,7 @@ class BlobReader {
   [[noreturn]] static void fail() { throw std::invalid_argument("file is truncated or corrupt"); }
   void raw(void* p, size_t n) {
     if (n > in_.size() - pos_) fail();
+    if (n == 0) return;  // an empty array's data() may be null, which memcpy may not take
     std::memcpy(p, in_.data() + pos_, n);
     pos_ += n;
   }

@@ -146,6 +146,9 @@ struct AlignmentSpec {
   // field_ramp_us, "exponential" is B (1 - exp(-t / field_ramp_us)).
   double field_ramp_us = 0;
   std::string field_ramp = "linear";
+  // unset ("none"): the field stays on to the end; else it is switched off (to 0 at once)
+  // field_pulse_us after it came on, and the run goes on in zero field.
+  std::optional<double> field_pulse_us;
 };
 
 struct NumericsSpec {

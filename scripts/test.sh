@@ -3,5 +3,6 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 bash scripts/install-deps.sh
-bash scripts/build.sh
+# With the daemon's tests again under ASan + UBSan and TSan (tests/CMakeLists.txt).
+bash scripts/build.sh -DMAGALIGN_SANITIZE_TESTS=ON
 ctest --test-dir build --output-on-failure -j "$(nproc)" --timeout 600

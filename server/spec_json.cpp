@@ -127,6 +127,27 @@ class Reader {
     return true;
   }
 
+  // obj[key], if present, as an array of at most 100 objects with only the keys allowed:
+  // each(element, its path) for every element that is such an object, else an issue naming
+  // what was expected (shape, e.g. {"x": 1}). False if the key is absent or not such an array.
+  template <class Each>
+  bool objects(const json& obj, const std::string& path, std::string_view key, const std::string& shape,
+               const std::vector<std::string_view>& keys, Each each) {
+    const json* v = find(obj, key);
+    if (!v) return false;
+    const std::string q = path + "/" + std::string(key);
+    if (!v->is_array() || v->size() > 100) {
+      add(q, "expected an array of at most 100 " + shape + ", " +
+                 (v->is_array() ? "got " + std::to_string(v->size()) + " elements" : got(*v)));
+      return false;
+    }
+    for (std::size_t i = 0; i < v->size(); ++i) {
+      const std::string e = q + "/" + std::to_string(i);
+      if (object((*v)[i], e, keys)) each((*v)[i], e);
+    }
+    return true;
+  }
+
   static const json* find(const json& obj, std::string_view key) {
     auto it = obj.find(key);
     return it == obj.end() ? nullptr : &*it;
@@ -298,24 +319,15 @@ void read_size_distribution(Reader& r, const json& j, SizeDistributionSpec& s) {
     }
   }
   r.word(j, p, "fractions", d.fractions, {"number", "volume"});
-  if (const json* v = Reader::find(j, "table")) {
-    const std::string q = p + "/table";
-    if (!v->is_array() || v->size() > 100) {
-      r.add(q, std::string("expected an array of at most 100 classes {\"diameter_d\": d, \"fraction\": f}, ") +
-                   (v->is_array() ? "got " + std::to_string(v->size()) + " elements" : got(*v)));
-    } else {
-      for (std::size_t i = 0; i < v->size(); ++i) {
-        const std::string e = q + "/" + std::to_string(i);
-        SizeClass c;
-        if (!r.object((*v)[i], e, {"diameter_d", "fraction"})) continue;
-        if (!Reader::find((*v)[i], "diameter_d") || !Reader::find((*v)[i], "fraction"))
-          r.add(e, "needs \"diameter_d\" (in particles.diameter_um) and \"fraction\"");
-        r.number((*v)[i], e, "diameter_d", c.diameter_d, closed(0.05, 20));
-        r.number((*v)[i], e, "fraction", c.fraction, positive());
-        d.table.push_back(c);
-      }
-    }
-  }
+  r.objects(j, p, "table", "classes {\"diameter_d\": d, \"fraction\": f}", {"diameter_d", "fraction"},
+            [&](const json& c, const std::string& e) {
+              SizeClass k;
+              if (!Reader::find(c, "diameter_d") || !Reader::find(c, "fraction"))
+                r.add(e, "needs \"diameter_d\" (in particles.diameter_um) and \"fraction\"");
+              r.number(c, e, "diameter_d", k.diameter_d, closed(0.05, 20));
+              r.number(c, e, "fraction", k.fraction, positive());
+              d.table.push_back(k);
+            });
   if (d.kind == "table" && d.table.empty() && r.issues.size() == before)
     r.add(p + "/table", "kind \"table\" needs its classes here, e.g. [{\"diameter_d\": 0.5, \"fraction\": 1}, "
                         "{\"diameter_d\": 1, \"fraction\": 1}]");
@@ -336,32 +348,25 @@ void read_particles(Reader& r, const json& j, ParticlesSpec& s) {
   r.number(j, p, "spacing_d", s.spacing_d, left_open(0, 1));
   r.integer(j, p, "rod_spheres", s.rod_spheres, 2, 100);
   r.word(j, p, "plate_kind", s.plate_kind, {"triangle", "hexagon"});
-  if (const json* v = Reader::find(j, "custom_spheres")) {
-    const std::string q = p + "/custom_spheres";
-    if (!v->is_array() || v->size() > 100) {
-      r.add(q, std::string("expected an array of at most 100 spheres {\"offset_d\": [x, y, z], \"radius_d\": r}, ") +
-                   (v->is_array() ? "got " + std::to_string(v->size()) + " elements" : got(*v)));
-    } else {
-      const std::size_t before = r.issues.size();
-      std::vector<CustomSphere> spheres(v->size());
-      for (std::size_t i = 0; i < v->size(); ++i) {
-        const std::string e = q + "/" + std::to_string(i);
-        if (!r.object((*v)[i], e, {"offset_d", "radius_d"})) continue;
-        if (!Reader::find((*v)[i], "offset_d")) r.add(e, "needs \"offset_d\": [x, y, z] (in d)");
-        if (const json* o = Reader::find((*v)[i], "offset_d")) {
-          if (!o->is_array() || o->size() != 3) {
-            r.add(e + "/offset_d", "expected an array of 3 numbers [x, y, z], " + got(*o));
-          } else {
-            for (std::size_t k = 0; k < 3; ++k)
-              if (auto x = r.checked_number((*o)[k], e + "/offset_d/" + std::to_string(k), closed(-100, 100)))
-                spheres[i].offset_d[k] = *x;
-          }
+  const std::size_t before_spheres = r.issues.size();
+  std::vector<CustomSphere> spheres;
+  const bool listed = r.objects(
+      j, p, "custom_spheres", "spheres {\"offset_d\": [x, y, z], \"radius_d\": r}", {"offset_d", "radius_d"},
+      [&](const json& c, const std::string& e) {
+        CustomSphere& sphere = spheres.emplace_back();
+        const json* o = Reader::find(c, "offset_d");
+        if (!o) {
+          r.add(e, "needs \"offset_d\": [x, y, z] (in d)");
+        } else if (!o->is_array() || o->size() != 3) {
+          r.add(e + "/offset_d", "expected an array of 3 numbers [x, y, z], " + got(*o));
+        } else {
+          for (std::size_t k = 0; k < 3; ++k)
+            if (auto x = r.checked_number((*o)[k], e + "/offset_d/" + std::to_string(k), closed(-100, 100)))
+              sphere.offset_d[k] = *x;
         }
-        r.number((*v)[i], e, "radius_d", spheres[i].radius_d, left_open(0, 5));
-      }
-      if (r.issues.size() == before) s.custom_spheres = std::move(spheres);
-    }
-  }
+        r.number(c, e, "radius_d", sphere.radius_d, left_open(0, 5));
+      });
+  if (listed && r.issues.size() == before_spheres) s.custom_spheres = std::move(spheres);
   r.direction(j, p, "easy_axis_body", s.easy_axis_body, "[0, 0, 1] along a rod");
   if (const json* v = Reader::find(j, "size_distribution")) read_size_distribution(r, *v, s.size_distribution);
   if (s.shape != "sphere" && s.size_distribution.kind != "monodisperse") {
@@ -483,7 +488,7 @@ void read_packing(Reader& r, const json& j, PackingSpec& s) {
 void read_alignment(Reader& r, const json& j, AlignmentSpec& s) {
   const std::string p = "/alignment";
   if (!r.object(j, p, {"field_T", "field_direction", "duration_us", "plateau", "dt_s", "dipole_cutoff_d",
-                       "easy_axes", "dipoles", "field_ramp_us", "field_ramp"}))
+                       "easy_axes", "dipoles", "field_ramp_us", "field_ramp", "field_pulse_us"}))
     return;
   r.number(j, p, "field_T", s.field_T, closed(0, 100));
   r.direction(j, p, "field_direction", s.field_direction, "[0, 0, 1] for +z");
@@ -502,6 +507,7 @@ void read_alignment(Reader& r, const json& j, AlignmentSpec& s) {
   r.boolean(j, p, "dipoles", s.dipoles);
   r.number(j, p, "field_ramp_us", s.field_ramp_us, closed(0, 1e5));
   r.word(j, p, "field_ramp", s.field_ramp, {"linear", "exponential"});
+  r.number_or_word(j, p, "field_pulse_us", s.field_pulse_us, left_open(0, 1e5), "none");
 }
 
 void read_numerics(Reader& r, const json& j, NumericsSpec& s) {
@@ -797,6 +803,7 @@ json spec_to_json(const Spec& s) {
       {"dipoles", s.alignment.dipoles},
       {"field_ramp_us", s.alignment.field_ramp_us},
       {"field_ramp", s.alignment.field_ramp},
+      {"field_pulse_us", opt(s.alignment.field_pulse_us, "none")},
   };
   j["numerics"] = {
       {"skin_d", s.numerics.skin_d},

@@ -140,6 +140,14 @@ TEST(FieldRamp, FieldAtFollowsTheRamp) {
     EXPECT_NEAR(linear.field_at(t).z(), std::min(t_us / 0.2, 1.0), 1e-12) << t_us;
     EXPECT_NEAR(expo.field_at(t).z(), 1 - std::exp(-t_us / 0.2), 1e-12) << t_us;
   }
+  // alignment.field_pulse_us: the ramp up to the pulse's end, then no field.
+  spec.alignment.field_ramp = "linear";
+  spec.alignment.field_pulse_us = 0.3;
+  const Model pulse = build_model(spec, true);
+  EXPECT_NEAR(pulse.field_at(0.1e-6).z(), 0.5, 1e-12);
+  EXPECT_EQ(pulse.field_at(0.299e-6), pulse.field);
+  EXPECT_EQ(pulse.field_at(0.3e-6), Vec3::Zero());
+  EXPECT_EQ(pulse.field_at(1e-6), Vec3::Zero());
 }
 
 // The engine applies the field of the moment: the Zeeman energy -m . B(t) at every step of a

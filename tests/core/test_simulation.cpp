@@ -296,12 +296,13 @@ TEST(SimulationCheckpoint, ResumeMidAlignmentEqualsAStraightRun) {
 TEST(SimulationCheckpoint, ResumeMidPackingEqualsAStraightRun) { check_resume(Stage::packing, 300); }
 
 // The options beyond the paper's model (docs/model.md): a restitution dashpot, drag in a
-// gas, a ramped field; small_spec with each.
+// gas, a ramped field that is switched off again; small_spec with each.
 Spec options_spec() {
   Spec s = small_spec();
   s.material.restitution = 0.5;
   s.medium.viscosity_Pa_s = 1.8e-5;
   s.alignment.field_ramp_us = 0.05;
+  s.alignment.field_pulse_us = 0.06;  // off within the run's 0.1 us
   return s;
 }
 

@@ -74,6 +74,7 @@ void expect_same(const Spec& a, const Spec& b) {
   EXPECT_EQ(a.alignment.dipoles, b.alignment.dipoles);
   EXPECT_EQ(a.alignment.field_ramp_us, b.alignment.field_ramp_us);
   EXPECT_EQ(a.alignment.field_ramp, b.alignment.field_ramp);
+  EXPECT_EQ(a.alignment.field_pulse_us, b.alignment.field_pulse_us);
   EXPECT_EQ(a.numerics.skin_d, b.numerics.skin_d);
   EXPECT_EQ(a.numerics.contact_steps, b.numerics.contact_steps);
   EXPECT_EQ(a.numerics.max_overlap_d, b.numerics.max_overlap_d);
@@ -157,6 +158,7 @@ TEST(ParseSpec, EveryKeyChangedRoundTrips) {
   s.alignment.dipoles = false;
   s.alignment.field_ramp_us = 0.35;
   s.alignment.field_ramp = "exponential";
+  s.alignment.field_pulse_us = 0.1 + 0.7;
   s.output.contact_gap_d = 0.02;
   s.container.side_d = 12;
   s.container.initial_height_d = 250;
@@ -212,6 +214,7 @@ TEST(SpecToJson, WritesEveryKeyAndTheWordsForUnsetOptionals) {
   EXPECT_EQ(j["alignment"]["dipoles"], true);
   EXPECT_EQ(j["alignment"]["field_ramp_us"], 0.0);
   EXPECT_EQ(j["alignment"]["field_ramp"], "linear");
+  EXPECT_EQ(j["alignment"]["field_pulse_us"], "none");
   EXPECT_EQ(j.size(), 11u);
   EXPECT_EQ(j["engine"], "magalign");
   EXPECT_EQ(j["medium"].size(), 1u);
@@ -228,7 +231,7 @@ TEST(SpecToJson, WritesEveryKeyAndTheWordsForUnsetOptionals) {
   EXPECT_EQ(j["packing"].size(), 13u);
   EXPECT_EQ(j["packing"]["protocol"], "paper");
   EXPECT_TRUE(j["packing"]["gravity_scale"].is_null());
-  EXPECT_EQ(j["alignment"].size(), 10u);
+  EXPECT_EQ(j["alignment"].size(), 11u);
   EXPECT_EQ(j["alignment"]["plateau"].size(), 3u);
   EXPECT_EQ(j["numerics"].size(), 5u);
   EXPECT_EQ(j["numerics"]["threads"], "auto");
@@ -471,16 +474,23 @@ TEST(ParseSpec, PhysicsOptionsBeyondThePaper) {
   EXPECT_EQ(d.medium.viscosity_Pa_s, 0);
   EXPECT_TRUE(d.alignment.dipoles);
   EXPECT_EQ(d.alignment.field_ramp_us, 0);
+  EXPECT_FALSE(d.alignment.field_pulse_us.has_value());
+  EXPECT_EQ(spec_to_json(d)["alignment"]["field_pulse_us"], "none");
   const Spec s = parse_spec({{"material", {{"restitution", 0.5}}},
                              {"medium", {{"viscosity_Pa_s", 1.8e-5}}},
-                             {"alignment", {{"dipoles", false}, {"field_ramp_us", 0.5}, {"field_ramp", "exponential"}}},
+                             {"alignment", {{"dipoles", false}, {"field_ramp_us", 0.5}, {"field_ramp", "exponential"},
+                                            {"field_pulse_us", 1.5}}},
                              {"output", {{"contact_gap_d", 0.05}}}});
   EXPECT_EQ(s.material.restitution, 0.5);
   EXPECT_EQ(s.medium.viscosity_Pa_s, 1.8e-5);
   EXPECT_FALSE(s.alignment.dipoles);
   EXPECT_EQ(s.alignment.field_ramp_us, 0.5);
   EXPECT_EQ(s.alignment.field_ramp, "exponential");
+  EXPECT_EQ(s.alignment.field_pulse_us, 1.5);
   EXPECT_EQ(s.output.contact_gap_d, 0.05);
+  EXPECT_FALSE(parse_spec({{"alignment", {{"field_pulse_us", "none"}}}}).alignment.field_pulse_us.has_value());
+  EXPECT_EQ(only_issue({{"alignment", {{"field_pulse_us", 0}}}}, "/alignment/field_pulse_us"),
+            "must be in (0, 1e+05], got 0");
   EXPECT_FALSE(parse_spec({{"material", {{"restitution", nullptr}}}}).material.restitution.has_value());
   EXPECT_EQ(only_issue({{"material", {{"restitution", 0}}}}, "/material/restitution"), "must be in [0.01, 1], got 0");
   EXPECT_EQ(only_issue({{"material", {{"restitution", "high"}}}}, "/material/restitution"),
