@@ -135,6 +135,8 @@ Engine::Engine(const Model& model, State state, bool dipoles, bool field_on, int
     dipole_cutoff_ = m.dipole_cutoff.value_or(2 * diagonal) + m.skin;
   }
   st_.dipole_neighbours.keeps_history = false;
+  mean_field_ = dipoles_ && m.mean_field;
+  assert(!mean_field_ || m.mean_field_height > 0);  // set_mean_field_bed
   if (!m.spheres_are_bodies) {
     for (auto* a : {&st_.xs, &st_.vs, &st_.ws, &st_.fs, &st_.ts}) a->assign(m.n_spheres, Vec3::Zero());
     if (dipoles_) fd_.assign(m.n_spheres, Vec3::Zero()), td_.assign(m.n_spheres, Vec3::Zero());
@@ -169,6 +171,7 @@ Engine::Engine(const Model& model, State state, bool dipoles, bool field_on, int
   if (m.n_bodies == 0) block_body_ = {0, 0};
   const int k = blocks();
   wall_stats_.resize(k), wall_energy_.resize(k), zeeman_energy_.resize(k), moved2_.resize(k), block_s_.resize(k);
+  if (mean_field_) mean_field_energy_.resize(k);
   moment_change_.resize(k);
   sync_spheres();
   if (dipoles_ && (st_.f_slow.size() != static_cast<size_t>(m.n_bodies))) {
@@ -231,10 +234,14 @@ void Engine::magnetize(double time) {
   const double rc2 = m.dipole_cutoff ? *m.dipole_cutoff * *m.dipole_cutoff : std::numeric_limits<double>::infinity();
   for (int pass = 0; pass < kMaxIterations; ++pass) {
     pair_sums(s.dipole_neighbours, dipole_sums_, [&](ForceStats&) { return DipoleFieldPairs{s.ms.data(), rc2}; });
+    // The mean field beyond the cutoff belongs to the dipolar field the moments answer.
+    const Vec3 b_mf = mean_field_ ? mean_field() : Vec3::Zero();
     team_.run(blocks(), [&](int b) {
       const int begin = first_sphere(b), end = first_sphere(b + 1);
       for (int i = begin; i < end; ++i) field_scratch_[i].setZero(), s.b_dip[i].setZero();
       add_sums(dipole_sums_, b, field_scratch_.data(), s.b_dip.data());
+      if (mean_field_)
+        for (int i = begin; i < end; ++i) s.b_dip[i] += b_mf;
       double change = 0;
       for (int i = begin; i < end; ++i) {
         const Vec3 before = s.ms[i];
@@ -386,9 +393,16 @@ void Engine::dipole_forces(double time) {
   pair_sums(s.dipole_neighbours, dipole_sums_, [&](ForceStats&) { return DipolePairs{s.ms.data(), rc2}; });
   Vec3* fd = sab ? s.f_slow.data() : fd_.data();
   Vec3* td = sab ? s.tau_slow.data() : td_.data();
+  const Vec3 b_mf = mean_field_ ? mean_field() : Vec3::Zero();
   team_.run(blocks(), [&](int b) {
     for (int i = first_sphere(b); i < first_sphere(b + 1); ++i) fd[i].setZero(), td[i].setZero();
     add_sums(dipole_sums_, b, fd, td);
+    if (mean_field_) {  // after the pairs, sphere by sphere: the same order on any thread count
+      MeanFieldTorques far{s.ms.data(), b_mf};
+      double energy = 0;
+      one_body_loop(first_sphere(b), first_sphere(b + 1), far, fd, td, energy);
+      mean_field_energy_[b] = energy;
+    }
     if (sab) return;
     for (int body = block_body_[b]; body < block_body_[b + 1]; ++body) {
       s.f_slow[body].setZero(), s.tau_slow[body].setZero();
@@ -398,6 +412,14 @@ void Engine::dipole_forces(double time) {
       }
     }
   });
+}
+
+// B_mf of the moments as they are: their sum in sphere order (one thread, so that no
+// partition changes its bits).
+Vec3 Engine::mean_field() const {
+  Vec3 sum = Vec3::Zero();
+  for (const Vec3& m : st_.ms) sum += m;
+  return BoxMeanField::field(model_->mean_field_box, sum);
 }
 
 void Engine::set_packing_damping(bool on) {
@@ -499,6 +521,8 @@ std::string Engine::forces(double dt, StageTimes& times, bool dipoles_due, doubl
   for (int b = 0; b < blocks(); ++b) merge(wall_stats_[b], wall_energy_[b]);
   if (dipoles_due)
     for (double e : dipole_sums_.energy) st.e_dipolar += e;
+  if (dipoles_due && mean_field_)
+    for (double e : mean_field_energy_) st.e_dipolar += e;
   for (double e : zeeman_energy_) st.e_zeeman += e;
   s.stats = st;
 

@@ -17,7 +17,7 @@ namespace magalign {
 
 // Outputs of the last force evaluation that observables need.
 struct ForceStats {
-  double e_elastic = 0, e_dipolar = 0, e_zeeman = 0;
+  double e_elastic = 0, e_dipolar = 0, e_zeeman = 0;  // e_dipolar: the pairs and alignment.mean_field's E_mf
   long contacts = 0, sliding = 0;  // particle-particle
   double max_overlap = 0;
   int worst_i = -1, worst_j = -1;  // the pair (or sphere and wall: j = -1 - wall) of max_overlap
@@ -119,6 +119,7 @@ class Engine {
   // Induced moments: the dipolar fields and moments solved together (fixed-point iteration,
   // docs/model.md) at stage time `time`.
   void magnetize(double time);
+  Vec3 mean_field() const;  // alignment.mean_field: B_mf of the current moments (T)
   void sync_block(int block, double time);  // sync_spheres for one block's spheres
   void set_moment(int sphere, double time);  // an induced moment (core/magnetization.hpp)
   void size_sums(PairSums& sums, const NeighbourList& list) const;
@@ -134,6 +135,7 @@ class Engine {
   // stage_two_: the constructor's dipoles (the bodies keep their numbering); dipoles_: and
   // the model has dipole-dipole interaction.
   bool stage_two_, dipoles_, field_on_;
+  bool mean_field_ = false;  // dipoles_ and Model::mean_field
   // The contact laws in use: the material's, or in stage 1 the packing ones.
   const HertzContact::Params *contact_, *wall_contact_;
   double gravity_scale_ = 1;
@@ -153,6 +155,7 @@ class Engine {
   std::vector<Vec3> field_scratch_;
   std::vector<double> moment_change_;
   std::vector<ForceStats> wall_stats_;  // (blocks)
+  std::vector<double> mean_field_energy_;  // (blocks) E_mf's share of each block's spheres; mean field only
   std::vector<double> wall_energy_, zeeman_energy_, moved2_;  // (blocks)
   std::vector<std::array<double, 3>> block_s_;  // (blocks) thread seconds of a task's parts
   StageTimes scratch_times_;                    // of work outside the stages' clocks

@@ -216,6 +216,21 @@ struct FieldTorques {
   }
 };
 
+// The bed's mean field beyond the dipole cutoff on every moment (alignment.mean_field,
+// core/mean_field.hpp): torque m x B_mf, and each moment's half of the pair-like energy,
+// -1/2 m . B_mf, so that the spheres' shares add up to E_mf.
+struct MeanFieldTorques {
+  const Vec3* moment;  // (n_spheres x 3)
+  Vec3 field;          // T, B_mf of the current moments
+
+  bool acts_on(int) const { return true; }
+  void evaluate(int i, Vec3&, Vec3& t, double& energy) const {
+    const auto z = FieldTorque::evaluate(moment[i], field);
+    t += z.torque;
+    energy += 0.5 * z.energy;
+  }
+};
+
 // Stokes drag of a still gas on every sphere (medium.viscosity_Pa_s; docs/model.md):
 // F = -6 pi eta R v, T = -8 pi eta R^3 w, no energy (it only takes).
 struct StokesDrag {

@@ -1,6 +1,7 @@
 #include "model.hpp"
 
 #include <algorithm>
+#include <cassert>
 #include <cmath>
 #include <numbers>
 #include <stdexcept>
@@ -161,6 +162,7 @@ Model build_model(const Spec& s, bool figures_only, const ClumpShape* shape) {
   m.magnetization.demag_limited = s.particles.magnetization == "demag_limited";
   if (s.particles.anisotropy_field_T) m.magnetization.anisotropy_field = *s.particles.anisotropy_field_T;
   if (s.alignment.dipole_cutoff_d) m.dipole_cutoff = *s.alignment.dipole_cutoff_d * d;
+  m.mean_field = s.alignment.mean_field == "box";
   m.duration = s.alignment.duration_us * 1e-6;
   m.plateau = s.alignment.plateau;
   m.sample_every = s.output.sample_every_us * 1e-6;
@@ -235,6 +237,12 @@ Model build_model(const Spec& s, bool figures_only, const ClumpShape* shape) {
     m.normal_damping_ratio = c / (2 * std::sqrt(rest.stiffness * m_eff));
   }
   return m;
+}
+
+void set_mean_field_bed(Model& m, double height) {
+  assert(height > 0);
+  m.mean_field_height = height;
+  m.mean_field_box = BoxMeanField::of_prism(m.side, m.side, height);
 }
 
 void renumber_bodies(Model& m, const std::vector<int>& new_index) {

@@ -11,6 +11,7 @@
 #include "rolling_resistance.hpp"
 #include "van_der_waals.hpp"
 #include "magnetization.hpp"
+#include "mean_field.hpp"
 #include "spec.hpp"
 #include "vec.hpp"
 
@@ -122,6 +123,12 @@ struct Model {
   // (core/magnetization.hpp); else sphere_moment along +-easy axis.
   Magnetization magnetization;
   std::optional<double> dipole_cutoff;   // m; nullopt: all pairs
+  // alignment.mean_field "box": the demagnetising mean field of the bed beyond the cutoff
+  // (core/mean_field.hpp) acts with the dipoles. Its prism (the container's base times the
+  // bed's height at the start of stage 2) is set by set_mean_field_bed once the bed is known.
+  bool mean_field = false;
+  double mean_field_height = 0;  // m; 0: not set yet
+  BoxMeanField::Params mean_field_box;
   bool easy_axes_from_packing = false;   // alignment.easy_axes "packing": spheres keep the packed axes
   double duration = 0;
   PlateauSpec plateau;
@@ -145,6 +152,10 @@ struct Model {
 // allocating for two million spheres; such a model cannot be stepped. shape: the clump's
 // shape when the caller has it already (clump_shape(spec.particles)), else computed here.
 Model build_model(const Spec& spec, bool figures_only = false, const ClumpShape* shape = nullptr);
+
+// alignment.mean_field "box": the prism of the bed of this height (m, the top of its highest
+// sphere at the start of stage 2) on the container's base, fixed for the run.
+void set_mean_field_bed(Model& m, double height);
 
 // With Model::sizes_vary: the per-body and per-sphere arrays renumbered as the bodies
 // (new_index[old] = new, sort_spatially's); otherwise nothing to do.

@@ -197,6 +197,19 @@ PackedBed read_packing(const std::string& blob) {
   return p;
 }
 
+// The top of the packed bed's highest sphere (m): the height of alignment.mean_field's prism,
+// from the packing file, so that a resumed run takes the same as a straight one.
+double packed_bed_top(const PackedBed& p) {
+  const size_t per = p.offset.size();
+  double top = 0;
+  for (size_t b = 0; b < p.x.size(); ++b)
+    for (size_t k = 0; k < per; ++k) {
+      const double r = p.sphere_radius.empty() ? p.radius[k] : p.sphere_radius[b * per + k];
+      top = std::max(top, (p.x[b] + p.q[b] * p.offset[k]).z() + r);
+    }
+  return top;
+}
+
 // The clumps of a packing must be those of the spec: its shape and its spheres (the easy
 // axis may differ: stage 1 has no magnetics).
 void check_shape(const PackedBed& p, const Model& m) {
@@ -335,6 +348,7 @@ struct Simulation::Impl {
     order_sizes_as(model, p.sphere_radius);
     check_same("container side in m", "container.side_d", p.side, model.side);
     check_same("lid height in m", "packing.filling_density_g_cm3", p.final_height, model.final_height);
+    if (model.mean_field) set_mean_field_bed(model, packed_bed_top(p));
     State s = state_at_rest(model, std::move(p.x), std::move(p.q));
     s.wall_history = std::move(p.wall_history), s.wall_touching = std::move(p.wall_touching);
     s.lid_z = p.lid_z;
@@ -581,6 +595,7 @@ Simulation Simulation::resume(const Spec& spec, const std::string& blob, int thr
   if (!r.at_end()) throw std::invalid_argument("checkpoint is corrupt");
   check_sizes(I.model, s, true);
   const bool s2 = I.stage != Stage::packing;
+  if (s2 && I.model.mean_field) set_mean_field_bed(I.model, packed_bed_top(read_packing(I.packing_blob)));
   I.engine = std::make_unique<Engine>(I.model, std::move(s), s2, s2 && I.model.field.norm() > 0, I.threads);
   if (s2) I.sample_steps = I.cycle_steps(I.model.sample_every);
   if (s2) I.frame_steps = I.snapshot_steps();

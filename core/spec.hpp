@@ -137,6 +137,10 @@ struct AlignmentSpec {
   PlateauSpec plateau;
   std::optional<double> dt_s;                   // unset: auto (contact-time rule, magnetic speed)
   std::optional<double> dipole_cutoff_d = 2.5;  // unset ("none"): all pairs interact
+  // "box": the demagnetising mean field of the bed beyond the cutoff, mu0 (1/3 - N) M of a
+  // uniformly magnetised prism (docs/model.md, Mean field beyond the cutoff); "none": the
+  // cutoff's remainder is left out (the paper).
+  std::string mean_field = "none";
   // Spheres' easy axes at the start: "random" (drawn from the seed, SPEC §5) or "packing"
   // (as the packing file holds them: a bed imported with its moments, docs/lammps.md).
   std::string easy_axes = "random";

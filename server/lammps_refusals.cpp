@@ -16,6 +16,7 @@ std::vector<std::pair<std::string, std::string>> lammps_deck_refusals(const Spec
   if (spec.medium.viscosity_Pa_s != paper.medium.viscosity_Pa_s) out.emplace_back("/medium/viscosity_Pa_s", why);
   if (spec.alignment.field_ramp_us != paper.alignment.field_ramp_us) out.emplace_back("/alignment/field_ramp_us", why);
   if (spec.alignment.dipoles != paper.alignment.dipoles) out.emplace_back("/alignment/dipoles", why);
+  if (spec.alignment.mean_field != paper.alignment.mean_field) out.emplace_back("/alignment/mean_field", why);
   if (spec.particles.size_distribution.kind != paper.particles.size_distribution.kind)
     out.emplace_back("/particles/size_distribution", why);
   if (spec.material.hamaker_J != paper.material.hamaker_J) out.emplace_back("/material/hamaker_J", why);

@@ -483,7 +483,7 @@ void read_packing(Reader& r, const json& j, PackingSpec& s) {
 void read_alignment(Reader& r, const json& j, AlignmentSpec& s) {
   const std::string p = "/alignment";
   if (!r.object(j, p, {"field_T", "field_direction", "duration_us", "plateau", "dt_s", "dipole_cutoff_d",
-                       "easy_axes", "dipoles", "field_ramp_us", "field_ramp"}))
+                       "mean_field", "easy_axes", "dipoles", "field_ramp_us", "field_ramp"}))
     return;
   r.number(j, p, "field_T", s.field_T, closed(0, 100));
   r.direction(j, p, "field_direction", s.field_direction, "[0, 0, 1] for +z");
@@ -502,6 +502,15 @@ void read_alignment(Reader& r, const json& j, AlignmentSpec& s) {
   r.boolean(j, p, "dipoles", s.dipoles);
   r.number(j, p, "field_ramp_us", s.field_ramp_us, closed(0, 1e5));
   r.word(j, p, "field_ramp", s.field_ramp, {"linear", "exponential"});
+  r.word(j, p, "mean_field", s.mean_field, {"none", "box"});
+  // The mean field stands for the pairs beyond the cutoff: there are none without one, and no
+  // far field without dipoles.
+  if (s.mean_field != "none" && !s.dipole_cutoff_d)
+    r.add(p + "/mean_field", "\"" + s.mean_field + "\" is the field of the pairs beyond alignment.dipole_cutoff_d, "
+                             "which is \"none\" (all pairs interact already); set a cutoff or leave mean_field \"none\"");
+  else if (s.mean_field != "none" && !s.dipoles)
+    r.add(p + "/mean_field", "\"" + s.mean_field + "\" is a dipolar field, but alignment.dipoles is false; "
+                             "leave mean_field \"none\"");
 }
 
 void read_numerics(Reader& r, const json& j, NumericsSpec& s) {
@@ -793,6 +802,7 @@ json spec_to_json(const Spec& s) {
         {"tolerance", s.alignment.plateau.tolerance}}},
       {"dt_s", opt(s.alignment.dt_s, "auto")},
       {"dipole_cutoff_d", opt(s.alignment.dipole_cutoff_d, "none")},
+      {"mean_field", s.alignment.mean_field},
       {"easy_axes", s.alignment.easy_axes},
       {"dipoles", s.alignment.dipoles},
       {"field_ramp_us", s.alignment.field_ramp_us},

@@ -223,6 +223,36 @@ INSTANTIATE_TEST_SUITE_P(Field, EngineEnergy,
                                   std::to_string(std::get<1>(info.param));
                          });
 
+// The same with alignment.mean_field on (core/mean_field.hpp): a cutoff beyond the cluster,
+// so that no pair crosses it, and the mean field of a column 2 x 2 x 6 d around it, as
+// strong as the applied field. Energy and torque of the mean field must match for the error
+// to shrink as dt^2.
+TEST(EngineEnergy, MeanFieldErrorShrinksFourfoldWhenDtHalves) {
+  for (int every : {1, 10}) {
+    Model m = free_space_model(8);
+    m.dipole_every = every;
+    m.contact.mu = 0, m.contact.kt = 0, m.contact.gamma_n = 0, m.contact.gamma_t = 0;
+    m.dipole_cutoff = 40 * kD;
+    m.mean_field = true;
+    set_mean_field_bed(m, 6 * kD);
+    m.mean_field_box = BoxMeanField::of_prism(2 * kD, 2 * kD, 6 * kD);
+    m.field = Vec3(0, 0, 0.05);
+    const double dt0 = pair_contact_time(m, 3.0) / 50;
+    double prev = 0;
+    for (int h = 0; h < 3; ++h) {
+      const double dt = dt0 / (1 << h);
+      const DriftRun r = energy_drift(m, dt, 0.5e-6, true);
+      std::printf("every %d, dt %.3g s: max |E - E0| = %.3g J (E0 %.3g J)\n", every, dt, r.max_dev, r.e0);
+      EXPECT_GT(r.contact_steps, 0);
+      if (h > 0) {
+        EXPECT_GT(prev / r.max_dev, 3.0) << every;
+        EXPECT_LT(prev / r.max_dev, 5.5) << every;
+      }
+      prev = r.max_dev;
+    }
+  }
+}
+
 // One free sphere whose moment starts 2 degrees off the field: a pendulum of angular
 // frequency sqrt(|m| B / I) (SPEC §4 note).
 TEST(EngineField, SmallAngleOscillationPeriod) {

@@ -183,6 +183,17 @@ Finished run_on(const Spec& spec, int threads) {
   return {std::move(sim), r};
 }
 
+// Runs spec on one and on two threads, expects both to complete with the same bits, and
+// returns the run on one.
+Finished on_one_and_two_threads(const Spec& spec) {
+  Finished one = run_on(spec, 1);
+  EXPECT_EQ(one.result.status, RunStatus::completed) << one.result.reason;
+  const Finished two = run_on(spec, 2);
+  EXPECT_EQ(two.result.status, RunStatus::completed) << two.result.reason;
+  expect_same_run(one.sim, two.sim);
+  return one;
+}
+
 // DESIGN §14: a fixed partition and fixed reduction orders, so the thread count never
 // changes a bit; for spheres and clumps, with the dipoles every step or every few.
 class SimulationThreads : public ::testing::TestWithParam<std::tuple<std::string, int>> {};
@@ -218,11 +229,7 @@ TEST(SimulationThreads, PhysicsOptionsGiveTheSameBitsOnAnyThreadCount) {
     spec.alignment.field_ramp_us = 0.01;
     spec.alignment.field_ramp = "exponential";
     spec.alignment.dipoles = dipoles;
-    const Finished one = run_on(spec, 1);
-    ASSERT_EQ(one.result.status, RunStatus::completed) << one.result.reason;
-    const Finished two = run_on(spec, 2);
-    ASSERT_EQ(two.result.status, RunStatus::completed) << two.result.reason;
-    expect_same_run(one.sim, two.sim);
+    on_one_and_two_threads(spec);
   }
 }
 
@@ -336,15 +343,41 @@ TEST(SimulationThreads, InducedMomentsGiveTheSameBitsOnAnyThreadCount) {
     spec.particles.magnetization = "demag_limited";
     spec.particles.anisotropy_field_T = 7.5;
     spec.alignment.field_T = 0.1;
-    const Finished one = run_on(spec, 1);
-    ASSERT_EQ(one.result.status, RunStatus::completed) << one.result.reason;
-    const Finished two = run_on(spec, 2);
-    ASSERT_EQ(two.result.status, RunStatus::completed) << two.result.reason;
-    expect_same_run(one.sim, two.sim);
+    const Finished one = on_one_and_two_threads(spec);
     // The moments are smaller than saturation and turned out of the easy axes.
     const Summary& s = one.sim.summary();
     EXPECT_LT(s.magnetization_final, s.alpha_moment_final);
     EXPECT_GT(s.magnetization_final, 0);
+  }
+}
+
+// alignment.mean_field "box" (docs/model.md, Mean field beyond the cutoff), with fixed and
+// with induced moments: the same bits on one and two threads, and resumed mid-alignment;
+// and it changes stage 2, not stage 1.
+TEST(SimulationThreads, MeanFieldGivesTheSameBitsOnAnyThreadCount) {
+  for (const char* mz : {"rigid", "demag_limited"}) {
+    SCOPED_TRACE(mz);
+    Spec spec = threaded_spec("sphere", 5);
+    spec.particles.magnetization = mz;
+    spec.alignment.field_T = 0.1;
+    spec.alignment.mean_field = "box";
+    const Finished one = on_one_and_two_threads(spec);
+    spec.alignment.mean_field = "none";
+    const Finished plain = run_on(spec, 1);
+    ASSERT_EQ(plain.result.status, RunStatus::completed) << plain.result.reason;
+    EXPECT_TRUE(same_series(one.sim.series(Stage::packing), plain.sim.series(Stage::packing)));
+    EXPECT_FALSE(same_series(one.sim.series(Stage::alignment), plain.sim.series(Stage::alignment)));
+  }
+}
+
+TEST(SimulationCheckpoint, ResumeMidAlignmentWithTheMeanField) {
+  Spec rigid = small_spec();
+  rigid.alignment.field_T = 0.1;
+  Spec induced = induced_spec("demag_limited", 10);
+  for (Spec* spec : {&rigid, &induced}) {
+    SCOPED_TRACE(spec->particles.magnetization);
+    spec->alignment.mean_field = "box";
+    check_resume(Stage::alignment, 20, *spec);
   }
 }
 

@@ -70,6 +70,7 @@ void expect_same(const Spec& a, const Spec& b) {
   EXPECT_EQ(a.alignment.plateau.tolerance, b.alignment.plateau.tolerance);
   EXPECT_EQ(a.alignment.dt_s, b.alignment.dt_s);
   EXPECT_EQ(a.alignment.dipole_cutoff_d, b.alignment.dipole_cutoff_d);
+  EXPECT_EQ(a.alignment.mean_field, b.alignment.mean_field);
   EXPECT_EQ(a.alignment.easy_axes, b.alignment.easy_axes);
   EXPECT_EQ(a.alignment.dipoles, b.alignment.dipoles);
   EXPECT_EQ(a.alignment.field_ramp_us, b.alignment.field_ramp_us);
@@ -212,6 +213,7 @@ TEST(SpecToJson, WritesEveryKeyAndTheWordsForUnsetOptionals) {
   EXPECT_EQ(j["alignment"]["dipoles"], true);
   EXPECT_EQ(j["alignment"]["field_ramp_us"], 0.0);
   EXPECT_EQ(j["alignment"]["field_ramp"], "linear");
+  EXPECT_EQ(j["alignment"]["mean_field"], "none");
   EXPECT_EQ(j.size(), 11u);
   EXPECT_EQ(j["engine"], "magalign");
   EXPECT_EQ(j["medium"].size(), 1u);
@@ -493,6 +495,26 @@ TEST(ParseSpec, PhysicsOptionsBeyondThePaper) {
   EXPECT_TRUE(contains(only_issue({{"alignment", {{"field_ramp", "step"}}}}, "/alignment/field_ramp"),
                        "\"linear\", \"exponential\""));
   EXPECT_EQ(only_issue({{"output", {{"contact_gap_d", 0}}}}, "/output/contact_gap_d"), "must be in (0, 1], got 0");
+}
+
+// alignment.mean_field: "none" by default, "box" reads back, and it is refused by name where
+// there is no remainder of a cutoff to stand for (all pairs, no dipoles) and by LAMMPS.
+TEST(ParseSpec, MeanFieldBeyondTheCutoff) {
+  EXPECT_EQ(parse_spec(json::object()).alignment.mean_field, "none");
+  const Spec s = parse_spec({{"alignment", {{"mean_field", "box"}, {"dipole_cutoff_d", 4}}}});
+  EXPECT_EQ(s.alignment.mean_field, "box");
+  expect_same(parse_spec(spec_to_json(s)), s);
+  EXPECT_TRUE(contains(only_issue({{"alignment", {{"mean_field", "sphere"}}}}, "/alignment/mean_field"),
+                       "\"none\", \"box\""));
+  EXPECT_TRUE(contains(only_issue({{"alignment", {{"mean_field", "box"}, {"dipole_cutoff_d", "none"}}}},
+                                  "/alignment/mean_field"),
+                       "all pairs interact already"));
+  EXPECT_TRUE(contains(only_issue({{"alignment", {{"mean_field", "box"}, {"dipoles", false}}}}, "/alignment/mean_field"),
+                       "alignment.dipoles is false"));
+  // Without the option, neither refusal.
+  EXPECT_NO_THROW(parse_spec({{"alignment", {{"dipole_cutoff_d", "none"}, {"dipoles", false}}}}));
+  json lammps = {{"engine", "lammps"}, {"material", {{"contact_lever", "radius"}}}, {"alignment", {{"mean_field", "box"}}}};
+  EXPECT_TRUE(contains(only_issue(lammps, "/alignment/mean_field"), "the paper's model only"));
 }
 
 // Stage 1's protocol: "paper" by default, with none of the fast protocol's three keys (null in
