@@ -230,7 +230,7 @@ TEST(SpecToJson, WritesEveryKeyAndTheWordsForUnsetOptionals) {
   EXPECT_EQ(j["packing"].size(), 13u);
   EXPECT_EQ(j["packing"]["protocol"], "paper");
   EXPECT_TRUE(j["packing"]["gravity_scale"].is_null());
-  EXPECT_EQ(j["alignment"].size(), 10u);
+  EXPECT_EQ(j["alignment"].size(), 11u);
   EXPECT_EQ(j["alignment"]["plateau"].size(), 3u);
   EXPECT_EQ(j["numerics"].size(), 5u);
   EXPECT_EQ(j["numerics"]["threads"], "auto");
