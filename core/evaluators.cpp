@@ -6,7 +6,7 @@ namespace {
 // The dipole kernel over a batch (the partners' moments in q), in an AVX-512 or AVX2 clone
 // where the CPU has one. No clone uses fused multiply-add (-ffp-contract=off), so all give
 // the same bits.
-__attribute__((target_clones("avx512f", "avx2", "default"))) void dipole_batch(PairBatch& b, double ix, double iy,
+MAGALIGN_TARGET_CLONES("avx512f", "avx2", "default") void dipole_batch(PairBatch& b, double ix, double iy,
                                                                     double iz) {
   for (int p = 0; p < b.n; ++p) {
     const auto o = DipoleDipole::kernel(b.rx[p], b.ry[p], b.rz[p], ix, iy, iz, b.qx[p], b.qy[p], b.qz[p]);

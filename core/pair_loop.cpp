@@ -4,7 +4,7 @@ namespace magalign {
 
 // In an AVX2 clone where the CPU has one (as the dipole kernel): adds only, so both clones
 // give the same bits.
-__attribute__((target_clones("avx2", "default"))) void accumulate_pairs(const PairBatch& b, Vec3& fi, Vec3& ti,
+MAGALIGN_TARGET_CLONES("avx2", "default") void accumulate_pairs(const PairBatch& b, Vec3& fi, Vec3& ti,
                                                                         Vec3* f, Vec3* t, int base,
                                                                         double& energy) {
   for (int p = 0; p < b.n; ++p) {

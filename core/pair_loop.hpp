@@ -10,6 +10,15 @@
 #include "neighbour_grid.hpp"
 #include "vec.hpp"
 
+// A kernel in clones for the CPU's vector units, chosen at run time (the loader calls a
+// resolver). ThreadSanitizer's instrumentation of that resolver runs before the sanitizer has
+// started and crashes the program, so a TSan build has the default version only.
+#if defined(__SANITIZE_THREAD__)
+#define MAGALIGN_TARGET_CLONES(...)
+#else
+#define MAGALIGN_TARGET_CLONES(...) __attribute__((target_clones(__VA_ARGS__)))
+#endif
+
 namespace magalign {
 
 // The interacting partners of one sphere i, gathered into plain arrays so that an evaluator

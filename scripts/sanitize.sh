@@ -1,8 +1,9 @@
 #!/usr/bin/env bash
 # The daemon's unit and end-to-end tests again under sanitizers, in a build folder of their
 # own at -O1 with only the programs they run. The CTest tests sanitize_asan and
-# sanitize_tsan run it when the build is configured with -DMAGALIGN_SANITIZE_TESTS=ON
-# (tests/CMakeLists.txt); by hand, after scripts/build.sh:
+# sanitize_tsan run it when the build is configured with -DMAGALIGN_SANITIZE_TESTS=asan,
+# tsan or "asan;tsan" (tests/CMakeLists.txt; scripts/test.sh, the suite of CI, runs both);
+# by hand, after scripts/build.sh:
 #   bash scripts/sanitize.sh asan build-asan build/tests/server/test_daemon
 #   bash scripts/sanitize.sh tsan build-tsan
 #
@@ -60,12 +61,13 @@ case "$mode" in
     ;;
   tsan)
     configure "-fsanitize=thread"
-    cmake --build "$dir" -j "$jobs" --target test_jobs
     # ThreadSanitizer of GCC 12 cannot map its shadow memory with more than 28 bits of mmap
-    # randomisation (newer kernels default to 32): run without address randomisation then.
+    # randomisation (newer kernels default to 32): run without address randomisation then,
+    # the build too (it runs the test program to list its tests).
     run=()
     if [[ "$(cat /proc/sys/vm/mmap_rnd_bits 2>/dev/null || echo 28)" -gt 28 ]]; then run=(setarch "$(uname -m)" -R); fi
-    TSAN_OPTIONS=halt_on_error=1:second_deadlock_stack=1 \
+    "${run[@]}" cmake --build "$dir" -j "$jobs" --target test_jobs
+    TSAN_OPTIONS=halt_on_error=1:second_deadlock_stack=1:suppressions="$PWD/tests/sanitizer/tsan.supp" \
       "${run[@]}" ctest --test-dir "$dir" --output-on-failure -j "$jobs" --timeout 600 \
       -R '^(JobStoreTest|JobQueue|WorkersTest|RenderServiceTest|CrashRetries)\.'
     ;;

@@ -3,6 +3,7 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 bash scripts/install-deps.sh
-# With the daemon's tests again under ASan + UBSan and TSan (tests/CMakeLists.txt).
-bash scripts/build.sh -DMAGALIGN_SANITIZE_TESTS=ON
+# With the unit and end-to-end tests again under ASan + UBSan, and the concurrency tests
+# under TSan (tests/CMakeLists.txt).
+bash scripts/build.sh "-DMAGALIGN_SANITIZE_TESTS=asan;tsan"
 ctest --test-dir build --output-on-failure -j "$(nproc)" --timeout 600

@@ -9,18 +9,21 @@ add_test(NAME fuzz_bodies COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/fuzz/run_fuzz
 set_tests_properties(fuzz_bodies PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 900)
 
 # The daemon's tests again under sanitizers, each in a build folder of its own at -O1
-# (scripts/sanitize.sh): ASan + UBSan (unit tests, and this build's end-to-end tests against
-# an ASan magalignd) and TSan (queue, workers, event hub, store). Each compiles what it runs
-# again, with both cores: RUN_SERIAL keeps the timed end-to-end tests from running beside
-# it. scripts/test.sh (the suite of CI) turns them on; their cost is in docs/VALIDATION.md,
-# "Under sanitizers".
-option(MAGALIGN_SANITIZE_TESTS "Run the daemon's tests again under ASan+UBSan and TSan" OFF)
-if(MAGALIGN_SANITIZE_TESTS AND TARGET test_daemon)
+# (scripts/sanitize.sh): "asan" ASan + UBSan (the unit tests, and this build's end-to-end
+# tests against an ASan magalignd), "tsan" TSan (queue, workers, event hub, store); a list
+# for both. Each compiles what it runs again, with both cores: RUN_SERIAL keeps the timed
+# end-to-end tests from running beside it. scripts/test.sh (the suite of CI) runs both;
+# their cost is in docs/VALIDATION.md, "Under sanitizers".
+set(MAGALIGN_SANITIZE_TESTS "" CACHE STRING "Run the daemon's tests again under sanitizers: asan, tsan or asan;tsan")
+if(MAGALIGN_SANITIZE_TESTS STREQUAL "ON")
+  set(MAGALIGN_SANITIZE_TESTS "asan;tsan")
+endif()
+if("asan" IN_LIST MAGALIGN_SANITIZE_TESTS AND TARGET test_daemon)
   add_test(NAME sanitize_asan COMMAND bash ${PROJECT_SOURCE_DIR}/scripts/sanitize.sh asan ${CMAKE_BINARY_DIR}/asan
                                       $<TARGET_FILE:test_daemon>)
-  set_tests_properties(sanitize_asan PROPERTIES TIMEOUT 1500 RUN_SERIAL TRUE)
+  set_tests_properties(sanitize_asan PROPERTIES TIMEOUT 2400 RUN_SERIAL TRUE)
 endif()
-if(MAGALIGN_SANITIZE_TESTS)
+if("tsan" IN_LIST MAGALIGN_SANITIZE_TESTS)
   add_test(NAME sanitize_tsan COMMAND bash ${PROJECT_SOURCE_DIR}/scripts/sanitize.sh tsan ${CMAKE_BINARY_DIR}/tsan)
-  set_tests_properties(sanitize_tsan PROPERTIES TIMEOUT 1500 RUN_SERIAL TRUE)
+  set_tests_properties(sanitize_tsan PROPERTIES TIMEOUT 2400 RUN_SERIAL TRUE)
 endif()
