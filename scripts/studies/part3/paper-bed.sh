@@ -37,7 +37,7 @@ from pathlib import Path
 variants, out = sys.argv[1], Path(sys.argv[2])
 names = [l.split(":", 1)[0] for l in open(variants) if l.strip() and not l.lstrip().startswith("#")]
 keys = ["alpha_final", "alpha_mean_last10", "alpha_moment_final", "t90_stay_s"]
-print("| variant | " + " | ".join(k.replace("_s", " (µs)") if k.endswith("_s") else k for k in keys) + " | seeds |")
+print("| variant | " + " | ".join(k[:-2] + " (µs)" if k.endswith("_s") else k for k in keys) + " | seeds |")
 print("|---|" + "---|" * (len(keys) + 1))
 for name in names:
     runs = [json.loads(p.read_text()) for p in sorted((out / name).glob("s*/summary.json"))]
