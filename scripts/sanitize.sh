@@ -2,7 +2,7 @@
 # The daemon's unit and end-to-end tests again under sanitizers, in a build folder of their
 # own at -O1 with only the programs they run. The CTest tests sanitize_asan and
 # sanitize_tsan run it when the build is configured with -DMAGALIGN_SANITIZE_TESTS=asan,
-# tsan or "asan;tsan" (tests/CMakeLists.txt; scripts/test.sh, the suite of CI, runs both);
+# tsan or "asan;tsan" (tests/CMakeLists.txt; scripts/test.sh, the suite of CI, runs tsan);
 # by hand, after scripts/build.sh:
 #   bash scripts/sanitize.sh asan build-asan build/tests/server/test_daemon
 #   bash scripts/sanitize.sh tsan build-tsan

@@ -12,7 +12,7 @@ set_tests_properties(fuzz_bodies PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 900)
 # (scripts/sanitize.sh): "asan" ASan + UBSan (the unit tests, and this build's end-to-end
 # tests against an ASan magalignd), "tsan" TSan (queue, workers, event hub, store); a list
 # for both. Each compiles what it runs again, with both cores: RUN_SERIAL keeps the timed
-# end-to-end tests from running beside it. scripts/test.sh (the suite of CI) runs both;
+# end-to-end tests from running beside it. scripts/test.sh (the suite of CI) runs "tsan";
 # their cost is in docs/VALIDATION.md, "Under sanitizers".
 set(MAGALIGN_SANITIZE_TESTS "" CACHE STRING "Run the daemon's tests again under sanitizers: asan, tsan or asan;tsan")
 if(MAGALIGN_SANITIZE_TESTS STREQUAL "ON")
