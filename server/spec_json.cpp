@@ -730,6 +730,7 @@ json spec_to_json(const Spec& s) {
   auto opt = [](const std::optional<double>& v, const char* word) -> json {
     return v ? json(*v) : json(word);
   };
+  auto nullable = [](const std::optional<double>& v) -> json { return v ? json(*v) : json(nullptr); };
   json j;
   j["name"] = s.name;
   j["seed"] = s.seed;
@@ -752,8 +753,8 @@ json spec_to_json(const Spec& s) {
         {"table", json::array()},
         {"fractions", s.particles.size_distribution.fractions}}},
       {"magnetization", s.particles.magnetization},
-      {"anisotropy_field_T", s.particles.anisotropy_field_T ? json(*s.particles.anisotropy_field_T) : json(nullptr)},
-      {"polarization_T", s.particles.polarization_T ? json(*s.particles.polarization_T) : json(nullptr)},
+      {"anisotropy_field_T", nullable(s.particles.anisotropy_field_T)},
+      {"polarization_T", nullable(s.particles.polarization_T)},
       {"phase_fraction", s.particles.phase_fraction},
   };
   for (const SizeClass& c : s.particles.size_distribution.table)
@@ -767,9 +768,9 @@ json spec_to_json(const Spec& s) {
       {"gamma_n_per_s_m", s.material.gamma_n_per_s_m},
       {"gammat_over_gamman", s.material.gammat_over_gamman},
       {"friction", s.material.friction},
-      {"wall_friction", s.material.wall_friction ? json(*s.material.wall_friction) : json(nullptr)},
+      {"wall_friction", nullable(s.material.wall_friction)},
       {"contact_lever", s.material.contact_lever},
-      {"restitution", s.material.restitution ? json(*s.material.restitution) : json(nullptr)},
+      {"restitution", nullable(s.material.restitution)},
       {"hamaker_J", s.material.hamaker_J},
       {"vdw_min_separation_nm", s.material.vdw_min_separation_nm},
       {"vdw_cutoff_d", s.material.vdw_cutoff_d},
