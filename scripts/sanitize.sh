@@ -7,11 +7,13 @@
 #   bash scripts/sanitize.sh asan build-asan build/tests/server/test_daemon
 #   bash scripts/sanitize.sh tsan build-tsan
 #
-#   sanitize.sh asan DIR TEST_DAEMON   AddressSanitizer + UndefinedBehaviorSanitizer: the core
-#       and service unit tests, the daemon's parts (store, queue, workers, event hub, tokens,
+#   sanitize.sh asan DIR TEST_DAEMON   AddressSanitizer + UndefinedBehaviorSanitizer: the
+#       service unit tests, the daemon's parts (store, queue, workers, event hub, tokens,
 #       cost, crash retries) and its routes; then TEST_DAEMON (the end-to-end test program
 #       of the ordinary build: an HTTP client, nothing of the daemon in it) drives an ASan
 #       magalignd through the tests that attack it (transport, faults, bad bodies, cost).
+#       (The engine's unit tests run under ASan + UBSan in every suite, in the clang tree of
+#       tests/fuzz/clang_tree.sh.)
 #   sanitize.sh tsan DIR               ThreadSanitizer: the concurrency tests of the queue,
 #       workers, event hub, store and render thread.
 #
@@ -38,14 +40,14 @@ case "$mode" in
   asan)
     daemon_tests="${3:?sanitize.sh asan needs the test_daemon of the ordinary build}"
     configure "-fsanitize=address,undefined -fno-sanitize-recover=all"
-    cmake --build "$dir" -j "$jobs" --target test_core test_server test_jobs test_http magalignd
+    cmake --build "$dir" -j "$jobs" --target test_server test_jobs test_http magalignd
     export ASAN_OPTIONS=detect_leaks=1:abort_on_error=0:detect_stack_use_after_return=0:halt_on_error=1
     export UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1
     export LSAN_OPTIONS=suppressions="$PWD/tests/sanitizer/lsan.supp":print_suppressions=0
     # The engine at -O1 with ASan is ~10x slower than the ordinary build: the long physics
     # runs (the regression beds, the LAMMPS comparison) stay in the ordinary suite.
     ctest --test-dir "$dir" --output-on-failure -j "$jobs" --timeout 600 \
-      -R '^(Clump|Dipole|FieldTorque|Engine|HertzContact|Model|Neighbour|Observables|OneBodyLoop|PairLoop|DipolesOff|FieldRamp|PackingProfile|Restitution|StokesDrag|RunBounds|StoredFormat|Simulation|IssuesToJson|ParseSpec|SetPath|SpecFigures|SpecToJson|Presets|FilesTest|RunResultToJson|SeriesCsv|SummaryToJson|ResultFolderTest|RunDriver|JsonPath|ParseNumber|RateLimiter|Sha256|Tokens|UserNames|JobStateNames|JobStoreTest|JobQueue|RateMeter|WorkersTest|DaemonConfig|Submission|RenderServiceTest|Sweep|JobCost|BodyChecks|CrashRetries|HttpRoutes)\.'
+      -R '^(IssuesToJson|ParseSpec|SetPath|SpecFigures|SpecToJson|Presets|FilesTest|RunResultToJson|SeriesCsv|SummaryToJson|ResultFolderTest|RunDriver|JsonPath|ParseNumber|RateLimiter|Sha256|Tokens|UserNames|JobStateNames|JobStoreTest|JobQueue|RateMeter|WorkersTest|DaemonConfig|Submission|RenderServiceTest|Sweep|JobCost|BodyChecks|CrashRetries|HttpRoutes)\.'
     # magalignd under ASan writes its reports to its stderr log and exits 1 (then the test
     # that stopped it fails); log_path keeps a copy where this script looks for it.
     reports="$dir/daemon-reports"

@@ -3,10 +3,15 @@ add_subdirectory(core)
 add_subdirectory(server)
 add_subdirectory(web)
 
-# The body parsers under libFuzzer (clang, ASan + UBSan; built on its own in fuzz/): 60 s
-# from the corpus in tests/fuzz/corpus. Skipped (77) where clang cannot link libFuzzer.
-add_test(NAME fuzz_bodies COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/fuzz/run_fuzz.sh ${CMAKE_BINARY_DIR}/fuzz 60)
-set_tests_properties(fuzz_bodies PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 900)
+# The clang tree (tests/fuzz/clang_tree.sh): the engine and the body parsers built again by
+# clang under ASan + UBSan; then the engine's unit tests in it, and the body parsers under
+# libFuzzer for 60 s from the corpus in tests/fuzz/corpus. Skipped (77) where clang cannot
+# link libFuzzer.
+add_test(NAME clang_tree_build COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/fuzz/clang_tree.sh build ${CMAKE_BINARY_DIR}/clang)
+add_test(NAME asan_core_units COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/fuzz/clang_tree.sh units ${CMAKE_BINARY_DIR}/clang)
+add_test(NAME fuzz_bodies COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/fuzz/clang_tree.sh fuzz ${CMAKE_BINARY_DIR}/clang 60)
+set_tests_properties(clang_tree_build PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 1200 FIXTURES_SETUP clang_tree)
+set_tests_properties(asan_core_units fuzz_bodies PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 900 FIXTURES_REQUIRED clang_tree)
 
 # The daemon's tests again under sanitizers, each in a build folder of its own at -O1
 # (scripts/sanitize.sh): "asan" ASan + UBSan (the unit tests, and this build's end-to-end
