@@ -55,15 +55,20 @@ void ThreadTeam::resize(int threads) {
   }
   // A worker waits for the run after the generation it was started in, whenever it starts.
   const unsigned now = generation_.load(std::memory_order_relaxed);
-  for (int k = 1; k < threads; ++k) workers_.emplace_back([this, now] { work(now); });
+  ranges_ = std::vector<Range>(threads);
+  for (int k = 1; k < threads; ++k) workers_.emplace_back([this, k, now] { work(k, now); });
 }
 
-void ThreadTeam::take_tasks() {
-  for (int k = next_.fetch_add(chunk_, std::memory_order_relaxed); k < tasks_;
-       k = next_.fetch_add(chunk_, std::memory_order_relaxed)) {
-    const int end = std::min(tasks_, k + chunk_);
-    for (int t = k; t < end; ++t) call_(ctx_, t);
-    done_.fetch_add(end - k, std::memory_order_release);
+// Thread self's own range first, then the others' in turn, a task at a time.
+void ThreadTeam::take_tasks(int self) {
+  const int n = static_cast<int>(ranges_.size());
+  for (int r = 0; r < n; ++r) {
+    Range& range = ranges_[(self + r) % n];
+    int done = 0;
+    for (int k = range.next.fetch_add(1, std::memory_order_relaxed); k < range.end;
+         k = range.next.fetch_add(1, std::memory_order_relaxed), ++done)
+      call_(ctx_, k);
+    if (done) done_.fetch_add(done, std::memory_order_release);
   }
 }
 
@@ -74,17 +79,20 @@ void ThreadTeam::take_tasks() {
 void ThreadTeam::dispatch(int tasks, Call call, void* ctx) {
   generation_.fetch_add(1, std::memory_order_seq_cst);  // odd: setting up
   spin_until([&] { return inside_.load(std::memory_order_seq_cst) == 0; });
-  call_ = call, ctx_ = ctx, tasks_ = tasks;
-  chunk_ = std::max(1, tasks / (2 * size()));  // a few claims per thread, still some balance
-  next_.store(0, std::memory_order_relaxed);
+  call_ = call, ctx_ = ctx;
+  const int n = size();
+  for (int t = 0; t < n; ++t) {
+    ranges_[t].next.store(static_cast<int>(static_cast<long>(tasks) * t / n), std::memory_order_relaxed);
+    ranges_[t].end = static_cast<int>(static_cast<long>(tasks) * (t + 1) / n);
+  }
   done_.store(0, std::memory_order_relaxed);
   generation_.fetch_add(1, std::memory_order_release);  // even: published
   generation_.notify_all();
-  take_tasks();
+  take_tasks(0);
   spin_until([&] { return done_.load(std::memory_order_acquire) == tasks; });
 }
 
-void ThreadTeam::work(unsigned seen) {
+void ThreadTeam::work(int self, unsigned seen) {
   for (;;) {
     unsigned now = generation_.load(std::memory_order_acquire);
     for (int spin = 0; (now == seen || now % 2) && spin < kSpins; ++spin) {
@@ -99,7 +107,7 @@ void ThreadTeam::work(unsigned seen) {
     inside_.fetch_add(1, std::memory_order_seq_cst);
     if (generation_.load(std::memory_order_seq_cst) == now) {
       seen = now;
-      take_tasks();
+      take_tasks(self);
     }
     inside_.fetch_sub(1, std::memory_order_release);
   }

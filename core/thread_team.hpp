@@ -1,7 +1,10 @@
 // A team of threads for the engine's loops. run(tasks, fn) calls fn(task) once for every
 // task in [0, tasks), spread over the team (the calling thread takes part). A task writes
 // only outputs of its own, so which thread runs it never changes the answer (DESIGN §14):
-// the engine's partition into tasks depends on the bed, not on the team.
+// the engine's partition into tasks depends on the bed, not on the team. Each thread first
+// works through a range of its own, the same at every run, so that a block's data stays in
+// that core's cache from loop to loop and step to step; a thread done early (or one the
+// system did not schedule) takes what is left of the others' ranges.
 #pragma once
 
 #include <atomic>
@@ -37,17 +40,20 @@ class ThreadTeam {
  private:
   using Call = void (*)(void*, int);
   void dispatch(int tasks, Call call, void* ctx);
-  void work(unsigned seen);
-  void take_tasks();
+  void work(int self, unsigned seen);
+  void take_tasks(int self);
 
   std::vector<std::thread> workers_;
   Call call_ = nullptr;
   void* ctx_ = nullptr;
-  int tasks_ = 0;
-  int chunk_ = 1;                       // tasks taken at a time
-  // Each on a cache line of its own: the threads write them, and would otherwise pass one
-  // line back and forth at every task.
-  alignas(64) std::atomic<int> next_{0};            // the next task to take
+  // Thread t's range of tasks, next ... end-1. Each on a cache line of its own (as the
+  // counters below): the threads write them, and would otherwise pass one line back and
+  // forth at every task.
+  struct alignas(64) Range {
+    std::atomic<int> next{0};
+    int end = 0;
+  };
+  std::vector<Range> ranges_;
   alignas(64) std::atomic<int> done_{0};            // tasks of the current run done
   alignas(64) std::atomic<int> inside_{0};          // workers looking at a run
   alignas(64) std::atomic<unsigned> generation_{0}; // odd while a run is set up, even once published

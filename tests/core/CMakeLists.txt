@@ -14,6 +14,7 @@ add_executable(test_core
   test_real_powders.cpp
   test_magnetization.cpp
   test_mean_field.cpp
+  test_thread_team.cpp
 )
 target_link_libraries(test_core PRIVATE magalign_core GTest::gtest_main)
 target_compile_definitions(test_core PRIVATE MAGALIGN_CORE_FIXTURES="${CMAKE_CURRENT_SOURCE_DIR}/fixtures")
