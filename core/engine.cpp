@@ -294,7 +294,7 @@ std::string Engine::rebuild_if_needed(double displacement2, StageTimes& times) {
   // renumber them in space again (stage 2 keeps its numbering: frames name the bodies).
   // (Not with a size distribution: the model's per-body sizes cannot follow from here.)
   if (!stage_two_ && !m.sizes_vary && !contact_sums_.at.empty() &&
-      contact_sums_.at.back() > 4 * static_cast<size_t>(m.n_spheres)) {
+      contact_sums_.span > 4 * static_cast<size_t>(m.n_spheres)) {
     sort_spatially(m, st_);
     sync_spheres();
   }
@@ -314,16 +314,40 @@ std::string Engine::rebuild_if_needed(double displacement2, StageTimes& times) {
 void Engine::size_sums(PairSums& sums, const NeighbourList& list) const {
   const int k = blocks();
   sums.at.assign(k + 1, 0);
-  sums.end.assign(k, 0);
+  sums.ghost_at.assign(k + 1, 0);
+  sums.ghost.clear();
+  sums.entry.resize(list.j.size());
+  sums.span = 0;
+  for (int b = 0; b < k; ++b) {
+    const int begin = first_sphere(b), end = first_sphere(b + 1);
+    const auto from = sums.ghost.size();
+    int last = end;
+    for (int kk = list.start[begin]; kk < list.start[end]; ++kk)
+      if (list.j[kk] >= end) sums.ghost.push_back(list.j[kk]), last = std::max(last, list.j[kk] + 1);
+    sums.span += static_cast<size_t>(last - begin);
+    const auto ghosts = sums.ghost.begin() + static_cast<std::ptrdiff_t>(from);
+    std::sort(ghosts, sums.ghost.end());
+    sums.ghost.erase(std::unique(ghosts, sums.ghost.end()), sums.ghost.end());
+    const int own = end - begin;
+    for (int kk = list.start[begin]; kk < list.start[end]; ++kk) {
+      const int j = list.j[kk];
+      sums.entry[kk] = j < end ? j - begin
+                               : own + static_cast<int>(std::lower_bound(ghosts, sums.ghost.end(), j) - ghosts);
+    }
+    sums.ghost_at[b + 1] = static_cast<int>(sums.ghost.size());
+    sums.at[b + 1] = sums.at[b] + static_cast<size_t>(own + sums.ghost_at[b + 1] - sums.ghost_at[b]);
+  }
+  sums.ghost_cut.assign(static_cast<size_t>(k) * (k + 1), 0);
+  for (int b = 0; b < k; ++b) {
+    int g = sums.ghost_at[b];
+    for (int c = 0; c <= k; ++c) {
+      const int first = first_sphere(c);
+      while (g < sums.ghost_at[b + 1] && sums.ghost[g] < first) ++g;
+      sums.ghost_cut[static_cast<size_t>(b) * (k + 1) + c] = g;
+    }
+  }
   sums.stats.assign(k, ForceStats{});
   sums.energy.assign(k, 0);
-  for (int b = 0; b < k; ++b) {
-    int end = first_sphere(b + 1);
-    for (int i = first_sphere(b); i < first_sphere(b + 1); ++i)
-      if (list.start[i + 1] > list.start[i]) end = std::max(end, list.j[list.start[i + 1] - 1] + 1);
-    sums.end[b] = end;
-    sums.at[b + 1] = sums.at[b] + static_cast<size_t>(end - first_sphere(b));
-  }
   sums.f.resize(sums.at[k]);
   sums.t.resize(sums.at[k]);
 }
@@ -343,23 +367,31 @@ void Engine::pair_sums(const NeighbourList& list, PairSums& sums, MakePair make_
     ForceStats stats;
     double energy = 0;
     auto pair = make_pair(stats);
-    pair_loop(list, x, first_sphere(b), first_sphere(b + 1), pair, f, t, first_sphere(b), energy);
+    pair_loop(list, x, first_sphere(b), first_sphere(b + 1), pair, f, t, sums.entry.data(), energy);
     sums.stats[b] = stats;
     sums.energy[b] = energy;
   });
 }
 
 // The pair sums of every block that reaches block `block`'s spheres, added to f and t (those
-// spheres' entries) in block order.
+// spheres' entries) in block order, the block's own last: the order of the additions is that
+// of the pairs, and the entries no pair writes (zeros) are left out.
 void Engine::add_sums(const PairSums& sums, int block, Vec3* f, Vec3* t) const {
-  const int begin = first_sphere(block), end = first_sphere(block + 1);
-  for (int b = 0; b <= block; ++b) {
-    const int stop = std::min(end, sums.end[b]);
-    const int base = first_sphere(b);
-    const Vec3* fb = sums.f.data() + sums.at[b];
-    const Vec3* tb = sums.t.data() + sums.at[b];
-    for (int i = begin; i < stop; ++i) f[i] += fb[i - base], t[i] += tb[i - base];
+  const int k = blocks();
+  for (int b = 0; b < block; ++b) {
+    const size_t cut = static_cast<size_t>(b) * (k + 1) + block;
+    const int own = first_sphere(b + 1) - first_sphere(b);
+    const Vec3* fb = sums.f.data() + sums.at[b] + own - sums.ghost_at[b];
+    const Vec3* tb = sums.t.data() + sums.at[b] + own - sums.ghost_at[b];
+    for (int g = sums.ghost_cut[cut]; g < sums.ghost_cut[cut + 1]; ++g) {
+      const int i = sums.ghost[g];
+      f[i] += fb[g], t[i] += tb[g];
+    }
   }
+  const int begin = first_sphere(block), end = first_sphere(block + 1);
+  const Vec3* fb = sums.f.data() + sums.at[block];
+  const Vec3* tb = sums.t.data() + sums.at[block];
+  for (int i = begin; i < end; ++i) f[i] += fb[i - begin], t[i] += tb[i - begin];
 }
 
 // A half-kick of body b: its forces (and, with slow, its dipole forces as the impulse of a

@@ -28,6 +28,7 @@ struct PairBatch {
   int n = 0;                                       // pairs held
   int j[kSize];                                    // partner
   int k[kSize];                                    // its slot in the list (for per-pair history)
+  int at[kSize];                                   // the partner's entry in the sums f and t
   double rx[kSize], ry[kSize], rz[kSize], r2[kSize];  // r = x_i - x_j, m; |r|^2
   // The partner's per-sphere vector, for an evaluator that asks for one (a dipole's moment;
   // HOOMD-blue's needsCharge), gathered with the pair so that the evaluation can vectorise.
@@ -54,22 +55,22 @@ struct PairBatch {
 
 // Adds each pair's contributions in list order, i's own sum last for each i, so that the
 // result does not depend on the batch size or on how an evaluator vectorises (pair_loop.cpp).
-// f and t hold the spheres from `base` on.
-void accumulate_pairs(const PairBatch& b, Vec3& fi, Vec3& ti, Vec3* f, Vec3* t, int base, double& energy);
+void accumulate_pairs(const PairBatch& b, Vec3& fi, Vec3& ti, Vec3* f, Vec3* t, double& energy);
 
 template <class Pair>
-void flush_pairs(Pair& pair, PairBatch& b, int i, Vec3& fi, Vec3& ti, Vec3* f, Vec3* t, int base, double& energy) {
+void flush_pairs(Pair& pair, PairBatch& b, int i, Vec3& fi, Vec3& ti, Vec3* f, Vec3* t, double& energy) {
   pair.evaluate(i, b);
-  accumulate_pairs(b, fi, ti, f, t, base, energy);
+  accumulate_pairs(b, fi, ti, f, t, energy);
 }
 
 // Forces and torques of every interacting pair of `list` owned by the spheres begin ... end-1
-// (positions x) added to f and t, which hold the spheres from `base` on (base <= begin, and
-// past the last partner), their energies to `energy`. The engine runs blocks of rows on
-// threads, each into sums of its own.
+// (positions x) added to f and t, their energies to `energy`. Sphere i's sums are at
+// f[i - begin]; a partner's at f[at[k]] for list slot k, or with at = nullptr at
+// f[j - begin] (then f spans begin ... the last partner). The engine runs blocks of rows on
+// threads, each into sums of its own: the block's spheres, then the partners beyond it.
 template <class Pair>
 void pair_loop(const NeighbourList& list, const Vec3* x, int begin, int end, Pair& pair, Vec3* f, Vec3* t,
-               int base, double& energy) {
+               const int* at, double& energy) {
   PairBatch b;
   const int* start = list.start.data();
   const int* partner = list.j.data();
@@ -83,14 +84,14 @@ void pair_loop(const NeighbourList& list, const Vec3* x, int begin, int end, Pai
       const Vec3 r = xi - x[j];
       const double r2 = r.squaredNorm();
       if (!pair.interacts(i, j, k, r2)) continue;
-      b.j[p] = j, b.k[p] = k;
+      b.j[p] = j, b.k[p] = k, b.at[p] = at ? at[k] : j - begin;
       b.rx[p] = r.x(), b.ry[p] = r.y(), b.rz[p] = r.z(), b.r2[p] = r2;
       if (q) b.qx[p] = q[j].x(), b.qy[p] = q[j].y(), b.qz[p] = q[j].z();
-      if (++p == PairBatch::kSize) b.n = p, p = 0, flush_pairs(pair, b, i, fi, ti, f, t, base, energy);
+      if (++p == PairBatch::kSize) b.n = p, p = 0, flush_pairs(pair, b, i, fi, ti, f, t, energy);
     }
-    if (p) b.n = p, flush_pairs(pair, b, i, fi, ti, f, t, base, energy);
-    f[i - base] += fi;
-    t[i - base] += ti;
+    if (p) b.n = p, flush_pairs(pair, b, i, fi, ti, f, t, energy);
+    f[i - begin] += fi;
+    t[i - begin] += ti;
   }
 }
 
