@@ -32,7 +32,7 @@ for run in "1 1" "1 10" "2 10"; do
 done
 for np in 1 2; do
   (cd "$out/deck" && mpirun --allow-run-as-root --oversubscribe -np "$np" lmp -in in.stage2 -log "log.$np" -screen none)
-  # "Loop time of T on N procs for S steps with A atoms"
-  theirs=$(awk '/^Loop time of/ { t = $4; s = $9; a = $12 } END { printf "%.6g", a * s / t }' "$out/deck/log.$np")
+  # "Loop time of T on N procs for S steps with A atoms", of the run (the deck ends with a "run 0" for its last output)
+  theirs=$(awk '/^Loop time of/ && $9 > 0 { t = $4; s = $9; a = $12 } END { printf "%.6g", a * s / t }' "$out/deck/log.$np")
   printf "| LAMMPS | %s MPI | 1 | %s | %.4g |\n" "$np" "$steps" "$theirs"
 done
