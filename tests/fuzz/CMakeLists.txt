@@ -22,20 +22,9 @@ add_link_options(${SANITIZE})
 # parsers and the model they build. In the engine's loops it would cost 100 times.
 set(FUZZ_COVERAGE -fsanitize=fuzzer-no-link)
 
-add_library(core_asan STATIC
-  ${ROOT}/core/simulation.cpp
-  ${ROOT}/core/engine.cpp
-  ${ROOT}/core/evaluators.cpp
-  ${ROOT}/core/pair_loop.cpp
-  ${ROOT}/core/observables.cpp
-  ${ROOT}/core/model.cpp
-  ${ROOT}/core/clump.cpp
-  ${ROOT}/core/size_distribution.cpp
-  ${ROOT}/core/neighbour_grid.cpp
-  ${ROOT}/core/serialize.cpp
-  ${ROOT}/core/records.cpp
-  ${ROOT}/core/thread_team.cpp
-)
+include(${ROOT}/core/sources.cmake)
+list(TRANSFORM MAGALIGN_CORE_SOURCES PREPEND ${ROOT}/core/)
+add_library(core_asan STATIC ${MAGALIGN_CORE_SOURCES})
 set_source_files_properties(${ROOT}/core/model.cpp ${ROOT}/core/clump.cpp ${ROOT}/core/size_distribution.cpp
                             PROPERTIES COMPILE_OPTIONS "${FUZZ_COVERAGE}")
 target_include_directories(core_asan PUBLIC ${ROOT}/core)
