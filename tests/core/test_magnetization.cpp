@@ -88,7 +88,9 @@ TEST(StonerWohlfarth, EquilibriumAngleIsTheEnergyMinimum) {
         if (et > e) break;
         best = t, e = et;
       }
-      if (sign > 0) EXPECT_NEAR(theta, best, 2e-6) << "B " << b << " psi " << psi;
+      if (sign > 0) {
+        EXPECT_NEAR(theta, best, 2e-6) << "B " << b << " psi " << psi;
+      }
       // dE/dtheta = 0 at the returned angle.
       const double g = b_a * std::sin(theta) * std::cos(theta) + field.z() * std::sin(theta) - field.x() * std::cos(theta);
       EXPECT_NEAR(g, 0, 1e-12 * (b_a + b)) << "B " << b << " psi " << psi;
