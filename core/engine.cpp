@@ -267,7 +267,7 @@ std::string Engine::rebuild_if_needed(double displacement2, StageTimes& times) {
                      (dipoles_ && st_.dipole_neighbours.cutoff != dipole_cutoff_);
   const double half_skin = 0.5 * m.skin;
   if (!stale && displacement2 <= half_skin * half_skin) {  // a NaN rebuilds, which reports it
-    if (contact_sums_.at.empty()) {  // lists of a resumed state
+    if (contact_sums_.ghost_at.empty()) {  // lists of a resumed state
       size_sums(contact_sums_, st_.neighbours);
       if (dipoles_) size_sums(dipole_sums_, st_.dipole_neighbours);
     }
@@ -293,7 +293,7 @@ std::string Engine::rebuild_if_needed(double displacement2, StageTimes& times) {
   // A gas (stage 1) mixes the bodies: once the blocks' sums span far more than the spheres,
   // renumber them in space again (stage 2 keeps its numbering: frames name the bodies).
   // (Not with a size distribution: the model's per-body sizes cannot follow from here.)
-  if (!stage_two_ && !m.sizes_vary && !contact_sums_.at.empty() &&
+  if (!stage_two_ && !m.sizes_vary && !contact_sums_.ghost_at.empty() &&
       contact_sums_.span > 4 * static_cast<size_t>(m.n_spheres)) {
     sort_spatially(m, st_);
     sync_spheres();
@@ -313,7 +313,6 @@ std::string Engine::rebuild_if_needed(double displacement2, StageTimes& times) {
 
 void Engine::size_sums(PairSums& sums, const NeighbourList& list) const {
   const int k = blocks();
-  sums.at.assign(k + 1, 0);
   sums.ghost_at.assign(k + 1, 0);
   sums.ghost.clear();
   sums.entry.resize(list.j.size());
@@ -335,7 +334,6 @@ void Engine::size_sums(PairSums& sums, const NeighbourList& list) const {
                                : own + static_cast<int>(std::lower_bound(ghosts, sums.ghost.end(), j) - ghosts);
     }
     sums.ghost_at[b + 1] = static_cast<int>(sums.ghost.size());
-    sums.at[b + 1] = sums.at[b] + static_cast<size_t>(own + sums.ghost_at[b + 1] - sums.ghost_at[b]);
   }
   sums.ghost_cut.assign(static_cast<size_t>(k) * (k + 1), 0);
   for (int b = 0; b < k; ++b) {
@@ -348,8 +346,8 @@ void Engine::size_sums(PairSums& sums, const NeighbourList& list) const {
   }
   sums.stats.assign(k, ForceStats{});
   sums.energy.assign(k, 0);
-  sums.f.resize(sums.at[k]);
-  sums.t.resize(sums.at[k]);
+  sums.f.resize(static_cast<size_t>(first_sphere(k)) + sums.ghost.size());
+  sums.t.resize(sums.f.size());
 }
 
 // Each block's pair loop into its own sums; make_pair(stats) gives the block's evaluator,
@@ -358,10 +356,11 @@ template <class MakePair>
 void Engine::pair_sums(const NeighbourList& list, PairSums& sums, MakePair make_pair) {
   const Vec3* x = sphere_positions(*model_, st_);
   team_.run(blocks(), [&](int b) {
-    Vec3* f = sums.f.data() + sums.at[b];
-    Vec3* t = sums.t.data() + sums.at[b];
-    std::fill(f, sums.f.data() + sums.at[b + 1], Vec3::Zero());
-    std::fill(t, sums.t.data() + sums.at[b + 1], Vec3::Zero());
+    const size_t from = first_sphere(b) + sums.ghost_at[b], to = first_sphere(b + 1) + sums.ghost_at[b + 1];
+    Vec3* f = sums.f.data() + from;
+    Vec3* t = sums.t.data() + from;
+    std::fill(f, sums.f.data() + to, Vec3::Zero());
+    std::fill(t, sums.t.data() + to, Vec3::Zero());
     // The figures in locals, written once: blocks side by side in one cache line would
     // otherwise share it between threads at every pair.
     ForceStats stats;
@@ -380,17 +379,16 @@ void Engine::add_sums(const PairSums& sums, int block, Vec3* f, Vec3* t) const {
   const int k = blocks();
   for (int b = 0; b < block; ++b) {
     const size_t cut = static_cast<size_t>(b) * (k + 1) + block;
-    const int own = first_sphere(b + 1) - first_sphere(b);
-    const Vec3* fb = sums.f.data() + sums.at[b] + own - sums.ghost_at[b];
-    const Vec3* tb = sums.t.data() + sums.at[b] + own - sums.ghost_at[b];
+    const Vec3* fb = sums.f.data() + first_sphere(b + 1);  // ghost g at fb[g]
+    const Vec3* tb = sums.t.data() + first_sphere(b + 1);
     for (int g = sums.ghost_cut[cut]; g < sums.ghost_cut[cut + 1]; ++g) {
       const int i = sums.ghost[g];
       f[i] += fb[g], t[i] += tb[g];
     }
   }
   const int begin = first_sphere(block), end = first_sphere(block + 1);
-  const Vec3* fb = sums.f.data() + sums.at[block];
-  const Vec3* tb = sums.t.data() + sums.at[block];
+  const Vec3* fb = sums.f.data() + begin + sums.ghost_at[block];
+  const Vec3* tb = sums.t.data() + begin + sums.ghost_at[block];
   for (int i = begin; i < end; ++i) f[i] += fb[i - begin], t[i] += tb[i - begin];
 }
 

@@ -100,16 +100,15 @@ class Engine {
   double max_speed() const;
 
  private:
-  // The sums of one pair loop per block of rows (core/pair_loop.hpp), over the spheres from
-  // the block's first row to its last partner; added up per sphere in block order, so that
-  // the sums never depend on which thread ran a block.
-  // Block b's sums: its own spheres, then its ghosts (the partners beyond the block, in
-  // sphere order), so that a step zeroes and adds up only what the pairs can write.
+  // The sums of one pair loop per block of rows (core/pair_loop.hpp): block b's own spheres,
+  // then its ghosts (the partners beyond the block, in sphere order), so that a step zeroes
+  // and adds up only what the pairs can write; added up per sphere in block order, so that
+  // the sums never depend on which thread ran a block. Block b's entries start at
+  // first_sphere(b) + ghost_at[b] in f and t, its ghosts' at first_sphere(b + 1) + ghost_at[b].
   struct PairSums {
     std::vector<Vec3> f, t;         // the blocks' entries one after another
-    std::vector<size_t> at;         // (blocks + 1) where block b's entries start in f and t
     std::vector<int> ghost;         // the blocks' ghosts one after another
-    std::vector<int> ghost_at;      // (blocks + 1) where block b's ghosts start
+    std::vector<int> ghost_at;      // (blocks + 1) where block b's ghosts start; empty: not sized yet
     std::vector<int> ghost_cut;     // (blocks x (blocks + 1)) [b][c]: block b's first ghost in block c or later
     std::vector<int> entry;         // (list pairs) the partner's entry in its block's f and t
     size_t span = 0;                // the blocks from their first sphere to their last partner: how far the numbering has mixed

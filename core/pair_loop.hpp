@@ -65,8 +65,7 @@ void flush_pairs(Pair& pair, PairBatch& b, int i, Vec3& fi, Vec3& ti, Vec3* f, V
 
 // Forces and torques of every interacting pair of `list` owned by the spheres begin ... end-1
 // (positions x) added to f and t, their energies to `energy`. Sphere i's sums are at
-// f[i - begin]; a partner's at f[at[k]] for list slot k, or with at = nullptr at
-// f[j - begin] (then f spans begin ... the last partner). The engine runs blocks of rows on
+// f[i - begin], the partner at list slot k's at f[at[k]]. The engine runs blocks of rows on
 // threads, each into sums of its own: the block's spheres, then the partners beyond it.
 template <class Pair>
 void pair_loop(const NeighbourList& list, const Vec3* x, int begin, int end, Pair& pair, Vec3* f, Vec3* t,
@@ -84,7 +83,7 @@ void pair_loop(const NeighbourList& list, const Vec3* x, int begin, int end, Pai
       const Vec3 r = xi - x[j];
       const double r2 = r.squaredNorm();
       if (!pair.interacts(i, j, k, r2)) continue;
-      b.j[p] = j, b.k[p] = k, b.at[p] = at ? at[k] : j - begin;
+      b.j[p] = j, b.k[p] = k, b.at[p] = at[k];
       b.rx[p] = r.x(), b.ry[p] = r.y(), b.rz[p] = r.z(), b.r2[p] = r2;
       if (q) b.qx[p] = q[j].x(), b.qy[p] = q[j].y(), b.qz[p] = q[j].z();
       if (++p == PairBatch::kSize) b.n = p, p = 0, flush_pairs(pair, b, i, fi, ti, f, t, energy);

@@ -53,7 +53,8 @@ TEST(PairLoop, EveryInteractingPairOnceWithNewtonsThirdLaw) {
   SpringPairs pair{2.0, 100.0, q.data()};
   std::vector<Vec3> f(n, Vec3::Zero()), t(n, Vec3::Zero());
   double energy = 0;
-  pair_loop(list, x.data(), 0, n, pair, f.data(), t.data(), nullptr, energy);
+  const std::vector<int> at(list.j.begin(), list.j.end());  // sums of all spheres from 0
+  pair_loop(list, x.data(), 0, n, pair, f.data(), t.data(), at.data(), energy);
 
   // The same sums pair by pair.
   std::vector<Vec3> fw(n, Vec3::Zero()), tw(n, Vec3::Zero());
