@@ -504,8 +504,8 @@ std::string Engine::forces(double dt, StageTimes& times, bool dipoles_due, doubl
     }
     if (!moment_energy_.empty())  // induced moments: their self- and anisotropy energy
       for (int i = begin; i < end; ++i) zeeman_energy += moment_energy_[i];
-    if (m.viscosity > 0) {
-      StokesDrag drag{m.sphere_radius.data(), v, w, m.viscosity};
+    if (const double viscosity = m.viscosity + packing_viscosity_; viscosity > 0) {
+      StokesDrag drag{m.sphere_radius.data(), v, w, viscosity};
       double none = 0;
       one_body_loop(begin, end, drag, f, t, none);
     }

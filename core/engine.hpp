@@ -77,6 +77,10 @@ class Engine {
   // Stage 1: the packing contacts (Model::packing_contact, packing_wall_contact) in place of
   // the material's, from the fast protocol's unloading on.
   void set_packing_damping(bool on);
+  // Stage 1: a Stokes drag of this viscosity (Pa s) on every sphere besides the medium's
+  // (the fast protocol's unloading; 0: none).
+  void set_packing_viscosity(double viscosity) { packing_viscosity_ = viscosity; }
+  double packing_viscosity() const { return packing_viscosity_; }
   int threads() const { return team_.size(); }
 
   // One velocity-Verlet step of length dt; with dipoles, the dipole forces kick at the start
@@ -144,6 +148,7 @@ class Engine {
   // The contact laws in use: the material's, or in stage 1 the packing ones.
   const HertzContact::Params *contact_, *wall_contact_;
   double gravity_scale_ = 1;
+  double packing_viscosity_ = 0;
   double contact_cutoff_, dipole_cutoff_;  // list ranges including the skin
   std::vector<double> inv_mass_;    // (n_bodies)
   std::vector<Vec3> inv_inertia_;   // (n_bodies x 3) principal, body frame

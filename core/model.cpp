@@ -149,6 +149,7 @@ Model build_model(const Spec& s, bool figures_only, const ClumpShape* shape) {
   const double fast = std::max(0.0, m.initial_height - m.final_height - slow);
   const bool fast_protocol = s.packing.protocol == "fast";
   m.packing_gravity_scale = fast_protocol ? s.packing.gravity_scale : 1.0;
+  m.unload_viscosity = fast_protocol ? s.packing.unload_viscosity_Pa_s : 0.0;
   m.unload_time = fast_protocol ? s.packing.unload_us * 1e-6 : 0.0;
   m.packing_time_estimate = fast / m.lid_speed + slow / m.lid_slow_speed + m.settle_max_time;
 

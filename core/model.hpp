@@ -104,10 +104,11 @@ struct Model {
   double packing_impact_steps = 10;
   double packing_sample_every = 0;
   // The protocol (packing.protocol, docs/model.md): gravity packing_gravity_scale × gravity
-  // and the packing contacts until the bed settles at the speed scale of that gravity, then
-  // gravity down to 1 × over unload_time, then settled again. The paper's protocol: scale 1,
-  // unload_time 0, the packing contacts those of stage 2.
-  double packing_gravity_scale = 1, unload_time = 0;
+  // until the bed settles at the speed scale of that gravity; then the packing contacts, and
+  // gravity down to 1 × over unload_time with a Stokes drag of unload_viscosity (Pa s); then
+  // settled under 1 ×. The paper's protocol: scale 1, unload_time 0, no drag, the packing
+  // contacts those of stage 2.
+  double packing_gravity_scale = 1, unload_time = 0, unload_viscosity = 0;
   HertzContact::Params packing_contact, packing_wall_contact;
 
   // Stage 2.

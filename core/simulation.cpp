@@ -487,19 +487,17 @@ struct Simulation::Impl {
     if (!(t < model.unload_time)) return 1.0;
     return std::pow(lambda, 1.0 - t / model.unload_time);
   }
+  bool unloading() const { return unload_start >= 0 && engine->state().time - unload_start < model.unload_time; }
 
-  // Stage 1 ends with the lid at its final height. The paper's protocol: once the bed has
-  // settled under g. The fast one: once the bed has settled under the protocol's gravity
-  // (below the settling speed times sqrt(scale), the speed scale of that gravity) and gravity
-  // has come down to g with the damped contacts; what the bed still moves then is discarded,
-  // as at every end of stage 1 (stage 2 starts at rest), and summary.settled says whether it
-  // was below the settling speed. settle_max_time with the lid there ends it in any case.
+  // Stage 1 ends with the lid at its final height and the bed settled under g: its rms speed
+  // below the settling speed. The paper's protocol: the first time it is. The fast one: once
+  // the bed has settled under the protocol's gravity (below the settling speed times
+  // sqrt(scale), the speed scale of that gravity), gravity has come down to g with the damped
+  // contacts and the unloading's drag, and the bed has settled under g with the damped
+  // contacts alone. settle_max_time with the lid there ends it in any case (summary.settled
+  // says which).
   bool settled() const { return engine->rms_speed() < model.settle_rms_speed; }
-  bool packing_done() const {
-    if (model.unload_time > 0 || model.packing_gravity_scale != 1)
-      return unload_start >= 0 && !(engine->state().time - unload_start < model.unload_time);
-    return unload_start >= 0 && settled();
-  }
+  bool packing_done() const { return unload_start >= 0 && !unloading() && settled(); }
 
   // Stage 1 lid: on its schedule, stopping exactly at its final height, then held there.
   void set_lid_speed() {
@@ -640,7 +638,10 @@ RunResult Simulation::run(const Hooks& hooks) {
     Engine& e = *I.engine;
     const bool packing = I.stage == Stage::packing;
     const double dt = packing ? I.dt1 : I.model.dt_alignment;
-    if (packing) I.set_lid_speed(), e.set_gravity_scale(I.gravity_scale()), e.set_packing_damping(I.unload_start >= 0);
+    if (packing) {
+      I.set_lid_speed(), e.set_gravity_scale(I.gravity_scale()), e.set_packing_damping(I.unload_start >= 0);
+      e.set_packing_viscosity(I.unloading() ? I.model.unload_viscosity : 0.0);
+    }
     if (auto err = e.step(dt, stage_times()); !err.empty()) {
       close_stage_clock();
       const long failed_step = e.state().step + 1;

@@ -104,9 +104,14 @@ struct ContainerSpec {
   double initial_height_d = 200.0;  // lid start height, in diameters
 };
 
+// The lid's speeds under packing.protocol "fast" when the spec does not give them.
+inline constexpr double kFastLidSpeed_m_s = 20.0, kFastLidSlowSpeed_m_s = 2.0;
+
 struct PackingSpec {
   double filling_density_g_cm3 = 3.4;  // target rho_f; the lid stops at h = N m / (rho_f side^2)
   double gravity_m_s2 = 9.81;          // along -z
+  // Under packing.protocol "fast" the spec parser takes kFastLidSpeed_m_s and
+  // kFastLidSlowSpeed_m_s when these keys are absent.
   double lid_speed_m_s = 5.0;          // fast lid while far above its final height
   double lid_slow_speed_m_s = 0.5;     // slow lid for the last slow_zone_d
   double slow_zone_d = 5.0;
@@ -114,14 +119,16 @@ struct PackingSpec {
   double settle_max_us = 5000.0;       // or after this long with the lid at its final height
   double impact_steps = 10.0;          // auto dt: an impact at the current top speed lasts this many steps
   std::optional<double> dt_s;          // unset: auto (impact rule, capped by the resting-contact rule)
-  // The protocol (docs/model.md, Stage 1): "fast" settles the bed under gravity_scale × g, then
-  // brings gravity down to g over unload_us with its contacts damped to damping_ratio and lets
-  // it settle again; "paper" is the paper's, 1 g and the material's damping throughout (the
-  // three keys below then take no part).
+  // The protocol (docs/model.md, Stage 1): "fast" settles the bed under gravity_scale × g,
+  // then brings gravity down to g over unload_us with its contacts damped to damping_ratio and
+  // a Stokes drag of unload_viscosity_Pa_s, and lets it settle under g with the damped
+  // contacts; "paper" is the paper's, 1 g and the material's damping throughout (the four
+  // keys below then take no part).
   std::string protocol = "paper";
-  double gravity_scale = 1e4;     // "fast": the settling gravity in units of gravity_m_s2
-  double damping_ratio = 0.3;     // "fast": from the unloading on; of the dt rule's resting contact under g
-  double unload_us = 20.0;        // "fast": gravity from gravity_scale × g down to g over this long
+  double gravity_scale = 1e4;           // "fast": the settling gravity in units of gravity_m_s2
+  double damping_ratio = 0.3;           // "fast": from the unloading on; of the dt rule's resting contact under g
+  double unload_viscosity_Pa_s = 1e-3;  // "fast": the unloading's Stokes drag (water's viscosity)
+  double unload_us = 20.0;              // "fast": gravity from gravity_scale × g down to g over this long
 };
 
 struct PlateauSpec {

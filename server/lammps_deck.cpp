@@ -6,6 +6,7 @@
 #include <cstdio>
 #include <cstring>
 #include <map>
+#include <numbers>
 #include <optional>
 #include <sstream>
 
@@ -108,7 +109,8 @@ std::string stage1_deck(const Spec& spec, const Model& m) {
     os << "# packing.protocol \"fast\": gravity is packing.gravity_scale = " << num(m.packing_gravity_scale)
        << " g until the bed settles, then comes\n# down to g over packing.unload_us with the contacts damped to "
           "packing.damping_ratio = "
-       << num(spec.packing.damping_ratio) << ".\n";
+       << num(spec.packing.damping_ratio) << "\n# and a Stokes drag of packing.unload_viscosity_Pa_s = "
+       << num(m.unload_viscosity) << " Pa s.\n";
   os << "pair_style gran/hertz/history " << hertz_args(m.contact) << "\npair_coeff * *\n"
      << neighbours(m) << side_walls(m.wall_contact)
      << "fix wall_floor all wall/gran hertz/history " << hertz_args(m.wall_contact) << " zplane 0 NULL\n"
@@ -142,10 +144,13 @@ std::string stage1_deck(const Spec& spec, const Model& m) {
   if (unloads) {
     const double g = -m.gravity.z(), lambda = m.packing_gravity_scale;
     const long unload_steps = static_cast<long>(std::clamp(std::ceil(m.unload_time / dt), 1.0, kMaxStageSteps));
-    os << "# Unloading: gravity from " << num(lambda) << " g down to g, geometrically over packing.unload_us, then\n"
-       << "# settled again under g (magalign bounds both settlings together by packing.settle_max_us), with\n"
-       << "# the damped contacts; the walls are fixed anew with them, which drops their tangential springs\n"
-       << "# (magalign keeps them).\n"
+    const long settle_steps = static_cast<long>(std::clamp(std::ceil(m.settle_max_time / dt), 0.0, kMaxStageSteps));
+    const double gamma = 6 * std::numbers::pi * m.unload_viscosity * m.diameter / 2;
+    os << "# Unloading: gravity from " << num(lambda) << " g down to g, geometrically over packing.unload_us, with\n"
+       << "# the damped contacts and a Stokes drag 6 pi eta R (fix viscous: on the velocity only, magalign's\n"
+       << "# also on the spin); then settled again under g with the damped contacts alone (magalign bounds\n"
+       << "# both settlings together by packing.settle_max_us). The walls are fixed anew with the damped\n"
+       << "# contacts, which drops their tangential springs (magalign keeps them).\n"
        << "# Only a bed that settled under the load is unloaded (as magalign does); else stage 1 ends here.\n"
        << "variable settled equal v_rms<" << num(m.settle_rms_speed * std::sqrt(lambda)) << "\n"
        << "if \"${settled} == 0\" then \"jump SELF packed\"\n"
@@ -155,10 +160,10 @@ std::string stage1_deck(const Spec& spec, const Model& m) {
        << "fix wall_floor all wall/gran hertz/history " << hertz_args(m.packing_wall_contact) << " zplane 0 NULL\n"
        << "fix wall_lid all wall/gran/region hertz/history " << hertz_args(m.packing_wall_contact) << " region lid\n"
        << "variable g equal " << num(g) << "*" << num(lambda) << "^(1-elapsed/" << unload_steps << ")\n"
-       << "run " << unload_steps << "\n"
-       << "variable g delete\nvariable g equal " << num(g) << "\n"
+       << (gamma > 0 ? "fix drag all viscous " + num(gamma) + "\n" : "") << "run " << unload_steps << "\n"
+       << (gamma > 0 ? "unfix drag\n" : "") << "variable g delete\nvariable g equal " << num(g) << "\n"
        << "fix settle all halt 64 v_rms < " << num(m.settle_rms_speed) << " error continue\n"
-       << "run " << static_cast<long>(std::clamp(std::ceil(m.settle_max_time / dt), 0.0, kMaxStageSteps)) << "\n";
+       << "run " << settle_steps << "\n";
   }
   if (unloads) os << "label packed\n";
   os << "write_data packed.data\n";

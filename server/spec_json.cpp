@@ -454,8 +454,12 @@ void read_packing(Reader& r, const json& j, PackingSpec& s) {
   const std::string p = "/packing";
   if (!r.object(j, p, {"filling_density_g_cm3", "gravity_m_s2", "lid_speed_m_s", "lid_slow_speed_m_s",
                        "slow_zone_d", "settle_rms_speed_m_s", "settle_max_us", "impact_steps", "dt_s", "protocol",
-                       "gravity_scale", "damping_ratio", "unload_us"}))
+                       "gravity_scale", "damping_ratio", "unload_viscosity_Pa_s", "unload_us"}))
     return;
+  r.word(j, p, "protocol", s.protocol, {"fast", "paper"});
+  // The lid's speeds default by the protocol: the fast one's bed forms under its heavier
+  // gravity after the lid has stopped, so its lid need not come down at the paper's pace.
+  if (s.protocol == "fast") s.lid_speed_m_s = kFastLidSpeed_m_s, s.lid_slow_speed_m_s = kFastLidSlowSpeed_m_s;
   r.number(j, p, "filling_density_g_cm3", s.filling_density_g_cm3, positive());
   r.number(j, p, "gravity_m_s2", s.gravity_m_s2, closed(0, 1000));
   r.number(j, p, "lid_speed_m_s", s.lid_speed_m_s, left_open(0, 100));
@@ -466,10 +470,10 @@ void read_packing(Reader& r, const json& j, PackingSpec& s) {
   r.number(j, p, "settle_max_us", s.settle_max_us, closed(0, 1e4));
   r.number(j, p, "impact_steps", s.impact_steps, closed(1, 1000));
   r.number_or_word(j, p, "dt_s", s.dt_s, closed(kMinTimeStep_s, 1e-6), "auto");
-  r.word(j, p, "protocol", s.protocol, {"fast", "paper"});
   // The fast protocol's keys: null is its default; with "paper" they must stay unset.
   const std::pair<const char*, double*> fast_keys[] = {
-      {"gravity_scale", &s.gravity_scale}, {"damping_ratio", &s.damping_ratio}, {"unload_us", &s.unload_us}};
+      {"gravity_scale", &s.gravity_scale}, {"damping_ratio", &s.damping_ratio}, {"unload_viscosity_Pa_s", &s.unload_viscosity_Pa_s},
+      {"unload_us", &s.unload_us}};
   for (const auto& [key, out] : fast_keys) {
     const json* v = Reader::find(j, key);
     if (!v || v->is_null()) continue;
@@ -481,6 +485,7 @@ void read_packing(Reader& r, const json& j, PackingSpec& s) {
     const std::string k = key;
     if (k == "gravity_scale") r.number(j, p, key, *out, closed(1, 1e5));
     else if (k == "damping_ratio") r.number(j, p, key, *out, closed(0, 2));
+    else if (k == "unload_viscosity_Pa_s") r.number(j, p, key, *out, closed(0, 1e3));
     else r.number(j, p, key, *out, closed(0, 1000));
   }
 }
@@ -797,6 +802,7 @@ json spec_to_json(const Spec& s) {
       {"protocol", s.packing.protocol},
       {"gravity_scale", fast ? json(s.packing.gravity_scale) : json(nullptr)},
       {"damping_ratio", fast ? json(s.packing.damping_ratio) : json(nullptr)},
+      {"unload_viscosity_Pa_s", fast ? json(s.packing.unload_viscosity_Pa_s) : json(nullptr)},
       {"unload_us", fast ? json(s.packing.unload_us) : json(nullptr)},
   };
   j["alignment"] = {

@@ -123,6 +123,15 @@ TEST(StokesDrag, FreeSphereVelocityAndSpinDecayExponentially) {
   for (int k = 0; k < 100; ++k) ASSERT_EQ(free.step(dt, times), "");
   EXPECT_EQ(free.state().v[0], v0);
   EXPECT_EQ(free.state().w[0], w0);
+  // The fast protocol's unloading drag (Engine::set_packing_viscosity) is the same drag.
+  Engine unloading(vacuum, s, false, false), medium(m, s, false, false);
+  unloading.set_packing_viscosity(eta);
+  ASSERT_EQ(unloading.compute_forces(dt, times), "");
+  ASSERT_EQ(medium.compute_forces(dt, times), "");
+  for (int k = 0; k < 100; ++k) ASSERT_EQ(unloading.step(dt, times), ""), ASSERT_EQ(medium.step(dt, times), "");
+  EXPECT_EQ(unloading.state().v[0], medium.state().v[0]);
+  EXPECT_EQ(unloading.state().w[0], medium.state().w[0]);
+  EXPECT_NE(unloading.state().v[0], v0);
 }
 
 // alignment.field_ramp_us: the applied field at time t, linear and exponential, and the step.

@@ -467,27 +467,35 @@ Spec settling_spec() {
 }
 
 // The fast protocol (docs/model.md, Stage 1): gravity at its settling scale until the bed
-// settles under it, then down to 1 g over unload_us, where the stage ends; the bed it leaves
-// has the overlaps of 1 g, not those of the load. (What it saves is the collapse of a tall
-// bed: docs/RESULTS.md, on the paper bed; this small bed settles quickly either way.)
+// settles under it, then down to 1 g over unload_us with the unloading's drag, then settled
+// under 1 g without it, where the stage ends; the bed it leaves has the overlaps of 1 g, not
+// those of the load. (What it saves is the collapse of a tall bed: docs/RESULTS.md, on the
+// paper bed; this small bed settles quickly either way.)
 TEST(SimulationPacking, FastProtocolSettlesLoadedThenUnloadsToOneG) {
   const Spec spec = settling_spec();
   ASSERT_EQ(spec.packing.protocol, "fast");
   Simulation sim(spec);
-  std::vector<double> scale, overlap;
+  std::vector<double> scale, overlap, drag;
   Hooks h;
   h.stop_requested = [&] {
-    if (sim.stage() == Stage::packing)
+    if (sim.stage() == Stage::packing) {
       scale.push_back(sim.engine().gravity_scale()), overlap.push_back(sim.engine().state().stats.max_overlap);
+      drag.push_back(sim.engine().packing_viscosity());
+    }
     return false;
   };
   const RunResult r = sim.run(h);
   ASSERT_EQ(r.status, RunStatus::completed) << r.reason;
   ASSERT_GT(scale.size(), 10u);
   EXPECT_EQ(scale.front(), spec.packing.gravity_scale);
-  EXPECT_LT(scale.back(), 1.1) << "the stage ends with gravity down to g (the last poll before the end)";
+  EXPECT_EQ(scale.back(), 1.0) << "the stage ends under g (the last poll before the end)";
+  EXPECT_TRUE(sim.summary().settled) << "and settled under g";
   EXPECT_TRUE(std::is_sorted(scale.rbegin(), scale.rend())) << "gravity only comes down";
   const auto loaded_end = std::find_if(scale.begin(), scale.end(), [&](double g) { return g < spec.packing.gravity_scale; });
+  for (size_t k = 0; k < scale.size(); ++k) {
+    const bool unloading = k >= size_t(loaded_end - scale.begin()) && scale[k] > 1.0;
+    EXPECT_EQ(drag[k], unloading ? spec.packing.unload_viscosity_Pa_s : 0.0) << "poll " << k << ", " << scale[k] << " g";
+  }
   const long unloading_polls = scale.end() - loaded_end;
   // 2 us of unloading at the steps of a loaded bed: many polls of 64 steps.
   EXPECT_GT(unloading_polls, 20);

@@ -221,6 +221,7 @@ TEST(LammpsDeck, FastProtocolStageOneRunsInLammps) {
   const auto first = deck.find("pair_style gran/hertz/history ");
   EXPECT_NE(deck.find("pair_style gran/hertz/history ", first + 1), std::string::npos) << "given again for the unloading";
   EXPECT_GT(m.packing_contact.gamma_n, m.contact.gamma_n * 100) << "the unloading's contacts are damped";
+  EXPECT_NE(deck.find("fix drag all viscous "), std::string::npos) << "and it has the drag";
   const std::string cmd = "cd " + dir.path.string() + " && lmp -in in.stage1 -log log.stage1 -screen none";
   if (std::system(cmd.c_str()) != 0) {
     const std::string log = read_file(dir.path / "log.stage1");

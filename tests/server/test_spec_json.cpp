@@ -61,6 +61,7 @@ void expect_same(const Spec& a, const Spec& b) {
   EXPECT_EQ(a.packing.protocol, b.packing.protocol);
   EXPECT_EQ(a.packing.gravity_scale, b.packing.gravity_scale);
   EXPECT_EQ(a.packing.damping_ratio, b.packing.damping_ratio);
+  EXPECT_EQ(a.packing.unload_viscosity_Pa_s, b.packing.unload_viscosity_Pa_s);
   EXPECT_EQ(a.packing.unload_us, b.packing.unload_us);
   EXPECT_EQ(a.alignment.field_T, b.alignment.field_T);
   EXPECT_EQ(a.alignment.field_direction, b.alignment.field_direction);
@@ -175,6 +176,7 @@ TEST(ParseSpec, EveryKeyChangedRoundTrips) {
   s.packing.protocol = "fast";
   s.packing.gravity_scale = 321;
   s.packing.damping_ratio = 0.7;
+  s.packing.unload_viscosity_Pa_s = 2e-3;
   s.packing.unload_us = 4.5;
   s.alignment.field_T = 0.7;
   s.alignment.field_direction = {1.0 / std::sqrt(2.0), 0.0, 1.0 / std::sqrt(2.0)};
@@ -230,7 +232,7 @@ TEST(SpecToJson, WritesEveryKeyAndTheWordsForUnsetOptionals) {
   EXPECT_EQ(j["material"]["hamaker_J"], 0.0);
   EXPECT_EQ(j["material"]["rolling_friction"], 0.0);
   EXPECT_EQ(j["container"].size(), 2u);
-  EXPECT_EQ(j["packing"].size(), 13u);
+  EXPECT_EQ(j["packing"].size(), 14u);
   EXPECT_EQ(j["packing"]["protocol"], "paper");
   EXPECT_TRUE(j["packing"]["gravity_scale"].is_null());
   EXPECT_EQ(j["alignment"].size(), 12u);
@@ -527,19 +529,31 @@ TEST(ParseSpec, MeanFieldBeyondTheCutoff) {
   EXPECT_TRUE(contains(only_issue(lammps, "/alignment/mean_field"), "the paper's model only"));
 }
 
-// Stage 1's protocol: "paper" by default, with none of the fast protocol's three keys (null in
-// the resolved spec, which reads back), and refusing them by name; "fast" with its keys.
+// Stage 1's protocol: "paper" by default, with none of the fast protocol's four keys (null in
+// the resolved spec, which reads back), and refusing them by name; "fast" with its keys and
+// its faster lid unless the spec gives the lid's speeds.
 TEST(ParseSpec, PackingProtocolAndItsKeys) {
   const Spec d = parse_spec({{"packing", {{"protocol", "fast"}}}});
   EXPECT_EQ(parse_spec(json::object()).packing.protocol, "paper");
   EXPECT_EQ(d.packing.protocol, "fast");
   EXPECT_EQ(d.packing.gravity_scale, 1e4);
   EXPECT_EQ(d.packing.damping_ratio, 0.3);
+  EXPECT_EQ(d.packing.unload_viscosity_Pa_s, 1e-3);
   EXPECT_EQ(d.packing.unload_us, 20);
-  const Spec f = parse_spec(
-      {{"packing", {{"protocol", "fast"}, {"gravity_scale", 100}, {"damping_ratio", 0.1}, {"unload_us", 5}}}});
+  EXPECT_EQ(d.packing.lid_speed_m_s, kFastLidSpeed_m_s);
+  EXPECT_EQ(d.packing.lid_slow_speed_m_s, kFastLidSlowSpeed_m_s);
+  EXPECT_EQ(parse_spec(json::object()).packing.lid_speed_m_s, 5) << "the paper's lid";
+  EXPECT_EQ(parse_spec(json::object()).packing.lid_slow_speed_m_s, 0.5);
+  const Spec given = parse_spec({{"packing", {{"protocol", "fast"}, {"lid_speed_m_s", 5}, {"lid_slow_speed_m_s", 0.5}}}});
+  EXPECT_EQ(given.packing.lid_speed_m_s, 5) << "a speed the spec gives stays";
+  EXPECT_EQ(given.packing.lid_slow_speed_m_s, 0.5);
+  expect_same(parse_spec(spec_to_json(d)), d);
+  const Spec f = parse_spec({{"packing",
+                              {{"protocol", "fast"}, {"gravity_scale", 100}, {"damping_ratio", 0.1},
+                               {"unload_viscosity_Pa_s", 0.5}, {"unload_us", 5}}}});
   EXPECT_EQ(f.packing.gravity_scale, 100);
   EXPECT_EQ(f.packing.damping_ratio, 0.1);
+  EXPECT_EQ(f.packing.unload_viscosity_Pa_s, 0.5);
   EXPECT_EQ(f.packing.unload_us, 5);
   EXPECT_EQ(parse_spec({{"packing", {{"protocol", "fast"}, {"gravity_scale", nullptr}}}}).packing.gravity_scale, 1e4)
       << "null: the default";
@@ -547,7 +561,7 @@ TEST(ParseSpec, PackingProtocolAndItsKeys) {
   const Spec p = parse_spec(json::object());
   EXPECT_EQ(p.packing.protocol, "paper");
   const json resolved = spec_to_json(p);
-  for (const char* key : {"gravity_scale", "damping_ratio", "unload_us"}) {
+  for (const char* key : {"gravity_scale", "damping_ratio", "unload_viscosity_Pa_s", "unload_us"}) {
     EXPECT_TRUE(resolved["packing"][key].is_null()) << key;
     EXPECT_TRUE(contains(only_issue({{"packing", {{"protocol", "paper"}, {key, 1}}}}, std::string("/packing/") + key),
                          "applies to packing.protocol \"fast\" only"))
@@ -563,6 +577,9 @@ TEST(ParseSpec, PackingProtocolAndItsKeys) {
             "must be in [0, 2], got -1");
   EXPECT_EQ(only_issue({{"packing", {{"protocol", "fast"}, {"unload_us", 2000}}}}, "/packing/unload_us"),
             "must be in [0, 1000], got 2000");
+  EXPECT_EQ(only_issue({{"packing", {{"protocol", "fast"}, {"unload_viscosity_Pa_s", -1}}}},
+                       "/packing/unload_viscosity_Pa_s"),
+            "must be in [0, 1000], got -1");
 }
 
 TEST(ParseSpec, ContactLeverAndEasyAxesAreWords) {
