@@ -95,6 +95,10 @@ struct Model {
   double lid_schedule(double lid_z) const;
   // Longest stage 1 expected, s: the lid's travel at its two speeds plus settle_max_time.
   double packing_time_estimate = 0;
+  // The stage 1 time that progress reports count on, s: packing_time_estimate; in the fast
+  // protocol the lid's travel, settle_max_time / sqrt(gravity scale) (settling times go as
+  // 1 / sqrt(gravity)) and the unloading.
+  double packing_progress_time = 0;
   double settle_rms_speed = 0, settle_max_time = 0;
   // Stage 1 dt: fixed if the spec sets it, else adapted every few steps so that an impact at
   // twice the current top speed lasts packing_impact_steps, but never above dt_packing (the

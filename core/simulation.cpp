@@ -513,9 +513,9 @@ struct Simulation::Impl {
 
   // Whole-run progress, weighting each stage by its (estimated) number of steps.
   double fraction() const {
-    const double est1 = model.packing_time_estimate / model.dt_packing;
+    const double est1 = model.packing_progress_time / model.dt_packing;
     const double w1 = stage == Stage::packing ? est1 : double(summary.steps_packing);
-    const double f1 = stage == Stage::packing ? std::min(engine->state().time / model.packing_time_estimate, 1.0) : 1.0;
+    const double f1 = stage == Stage::packing ? std::min(engine->state().time / model.packing_progress_time, 1.0) : 1.0;
     const double f2 = stage == Stage::alignment ? double(engine->state().step) / alignment_steps
                                                  : (stage == Stage::done ? 1.0 : 0.0);
     return std::clamp((w1 * f1 + alignment_steps * f2) / (w1 + alignment_steps), 0.0, 1.0);

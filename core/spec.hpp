@@ -128,7 +128,7 @@ struct PackingSpec {
   double gravity_scale = 1e4;           // "fast": the settling gravity in units of gravity_m_s2
   double damping_ratio = 0.3;           // "fast": from the unloading on; of the dt rule's resting contact under g
   double unload_viscosity_Pa_s = 1e-3;  // "fast": the unloading's Stokes drag (water's viscosity)
-  double unload_us = 20.0;              // "fast": gravity from gravity_scale × g down to g over this long
+  double unload_us = 10.0;              // "fast": gravity from gravity_scale × g down to g over this long
 };
 
 struct PlateauSpec {

@@ -31,14 +31,16 @@ json quick_rod_overlay() {
 
 // The paper's Fig. 2 runs (SPEC §7): 1000 spheres of 1 µm, rho_f = 3.4 g/cm3, mu = 0.3.
 // The values that are also defaults are written out so a preset does not drift when a
-// default changes.
+// default changes. Stage 1 by the fast protocol, whose beds give the paper protocol's packing
+// fraction, coordination and alpha_final within its seed spread (docs/RESULTS.md, "The
+// packing protocol"); --set packing.protocol=paper runs the paper's literal stage 1.
 json paper_overlay(const std::string& name, double field_T) {
   return {
       {"name", name},
       {"particles", {{"count", 1000}, {"diameter_um", 1.0}}},
       {"material", {{"friction", 0.3}}},
       {"container", {{"side_d", 10.0}, {"initial_height_d", 200.0}}},
-      {"packing", {{"filling_density_g_cm3", 3.4}}},
+      {"packing", {{"filling_density_g_cm3", 3.4}, {"protocol", "fast"}}},
       {"alignment", {{"field_T", field_T}, {"duration_us", 3.0}}},
   };
 }

@@ -159,6 +159,14 @@ TEST(ModelFromSpec, LidScheduleAndPackingTimeEstimate) {
   EXPECT_EQ(m.lid_schedule(h - d), 0.0);
   const double estimate = (150 * d - h - 3.5 * d) / 4.1 + 3.5 * d / 0.35 + 1234e-6;
   expect_rel(m.packing_time_estimate, estimate, 1e-12, "stage 1 estimate");
+  EXPECT_EQ(m.packing_progress_time, m.packing_time_estimate) << "the paper's protocol: progress counts on it";
+  // The fast protocol's progress counts on its settling under the heavier gravity, shorter
+  // by sqrt(scale), and the unloading; the bound on its cost stays the estimate.
+  Spec fast = odd_spec();
+  fast.packing.protocol = "fast";
+  const Model f = build_model(fast);
+  expect_rel(f.packing_time_estimate, estimate, 1e-12, "stage 1 estimate, fast");
+  expect_rel(f.packing_progress_time, estimate - 1234e-6 + 1234e-6 / 100 + fast.packing.unload_us * 1e-6, 1e-12, "stage 1 progress time, fast");
 }
 
 // A model built for its figures alone has every constant of the full one and no arrays.

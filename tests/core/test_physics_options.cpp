@@ -128,7 +128,10 @@ TEST(StokesDrag, FreeSphereVelocityAndSpinDecayExponentially) {
   unloading.set_packing_viscosity(eta);
   ASSERT_EQ(unloading.compute_forces(dt, times), "");
   ASSERT_EQ(medium.compute_forces(dt, times), "");
-  for (int k = 0; k < 100; ++k) ASSERT_EQ(unloading.step(dt, times), ""), ASSERT_EQ(medium.step(dt, times), "");
+  for (int k = 0; k < 100; ++k) {
+    ASSERT_EQ(unloading.step(dt, times), "");
+    ASSERT_EQ(medium.step(dt, times), "");
+  }
   EXPECT_EQ(unloading.state().v[0], medium.state().v[0]);
   EXPECT_EQ(unloading.state().w[0], medium.state().w[0]);
   EXPECT_NE(unloading.state().v[0], v0);

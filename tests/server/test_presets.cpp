@@ -66,6 +66,14 @@ TEST(Presets, PaperRunsDifferOnlyInFieldAndName) {
     EXPECT_EQ(s.material.friction, 0.3);
     EXPECT_EQ(s.alignment.duration_us, 3.0);
     EXPECT_EQ(s.packing.filling_density_g_cm3, 3.4);
+    EXPECT_EQ(s.packing.protocol, "fast") << "docs/RESULTS.md, the packing protocol";
+    EXPECT_EQ(s.packing.lid_speed_m_s, kFastLidSpeed_m_s);
+    // The paper's literal stage 1 by one key.
+    nlohmann::json literal = find_preset(name).overlay;
+    literal.merge_patch({{"packing", {{"protocol", "paper"}}}});
+    const Spec paper = parse_spec(literal);
+    EXPECT_EQ(paper.packing.lid_speed_m_s, 5);
+    EXPECT_EQ(paper.packing.lid_slow_speed_m_s, 0.5);
     auto j = spec_to_json(s);
     auto base = spec_to_json(parse_spec(find_preset("paper-1.4T").overlay));
     j["alignment"]["field_T"] = base["alignment"]["field_T"];

@@ -539,7 +539,7 @@ TEST(ParseSpec, PackingProtocolAndItsKeys) {
   EXPECT_EQ(d.packing.gravity_scale, 1e4);
   EXPECT_EQ(d.packing.damping_ratio, 0.3);
   EXPECT_EQ(d.packing.unload_viscosity_Pa_s, 1e-3);
-  EXPECT_EQ(d.packing.unload_us, 20);
+  EXPECT_EQ(d.packing.unload_us, 10);
   EXPECT_EQ(d.packing.lid_speed_m_s, kFastLidSpeed_m_s);
   EXPECT_EQ(d.packing.lid_slow_speed_m_s, kFastLidSlowSpeed_m_s);
   EXPECT_EQ(parse_spec(json::object()).packing.lid_speed_m_s, 5) << "the paper's lid";
