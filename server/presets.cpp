@@ -50,11 +50,11 @@ std::vector<Preset> make_presets() {
       {"quick", "demo: 300 spheres in a 6 d box, 0.1 ms of settling, 1 T for 1 us; checks an install end to end", quick_overlay()},
       {"quick-rod", "demo with clumps: quick's 300 spheres as 100 rods of 3, easy axis along the rods",
        quick_rod_overlay()},
-      {"paper-0.1T", "the paper's Fig. 2 run at 0.1 T: 1000 spheres, mu = 0.3, 3 us",
+      {"paper-0.1T", "the paper's Fig. 2 run at 0.1 T: 1000 spheres, mu = 0.3, 3 us; stage 1 by the fast protocol",
        paper_overlay("paper-0.1T", 0.1)},
-      {"paper-0.5T", "the paper's Fig. 2 run at 0.5 T: 1000 spheres, mu = 0.3, 3 us",
+      {"paper-0.5T", "the paper's Fig. 2 run at 0.5 T: 1000 spheres, mu = 0.3, 3 us; stage 1 by the fast protocol",
        paper_overlay("paper-0.5T", 0.5)},
-      {"paper-1.4T", "the paper's Fig. 2 run at 1.4 T: 1000 spheres, mu = 0.3, 3 us",
+      {"paper-1.4T", "the paper's Fig. 2 run at 1.4 T: 1000 spheres, mu = 0.3, 3 us; stage 1 by the fast protocol",
        paper_overlay("paper-1.4T", 1.4)},
   };
 }

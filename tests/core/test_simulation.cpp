@@ -233,6 +233,16 @@ TEST(SimulationThreads, PhysicsOptionsGiveTheSameBitsOnAnyThreadCount) {
   }
 }
 
+// The fast protocol (the paper presets' stage 1): its heavier gravity, damped contacts and
+// the unloading's drag give the same bits on one and two threads, and the bed settles.
+TEST(SimulationThreads, FastProtocolGivesTheSameBitsOnAnyThreadCount) {
+  Spec spec = threaded_spec("sphere", 5);
+  spec.packing.protocol = "fast";
+  spec.packing.settle_max_us = 150;
+  const Finished one = on_one_and_two_threads(spec);
+  EXPECT_TRUE(one.sim.summary().settled);
+}
+
 // A run stopped on two threads and resumed on one (and the other way round) ends as a
 // straight run on one; the thread count may also change while a run goes on.
 TEST(SimulationThreads, ResumedOnAnotherThreadCountEqualsAStraightRun) {
