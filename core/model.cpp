@@ -151,10 +151,11 @@ Model build_model(const Spec& s, bool figures_only, const ClumpShape* shape) {
   m.packing_gravity_scale = fast_protocol ? s.packing.gravity_scale : 1.0;
   m.unload_viscosity = fast_protocol ? s.packing.unload_viscosity_Pa_s : 0.0;
   m.unload_time = fast_protocol ? s.packing.unload_us * 1e-6 : 0.0;
-  m.packing_time_estimate = fast / m.lid_speed + slow / m.lid_slow_speed + m.settle_max_time;
-  m.packing_progress_time = fast_protocol ? fast / m.lid_speed + slow / m.lid_slow_speed +
-                                                m.settle_max_time / std::sqrt(m.packing_gravity_scale) + m.unload_time
-                                          : m.packing_time_estimate;
+  const double lid_travel = fast / m.lid_speed + slow / m.lid_slow_speed;
+  m.packing_time_estimate = lid_travel + m.settle_max_time;
+  m.packing_progress_time =
+      fast_protocol ? lid_travel + m.settle_max_time / std::sqrt(m.packing_gravity_scale) + m.unload_time
+                    : m.packing_time_estimate;
 
   Vec3 dir(s.alignment.field_direction[0], s.alignment.field_direction[1],
            s.alignment.field_direction[2]);

@@ -105,6 +105,7 @@ std::string stage1_deck(const Spec& spec, const Model& m) {
      << "read_data start.data\n" << kTypeMass
      << contact_notes(spec);
   const bool unloads = m.packing_gravity_scale != 1 || m.unload_time > 0;
+  const long settle_steps = static_cast<long>(std::clamp(std::ceil(m.settle_max_time / dt), 0.0, kMaxStageSteps));
   if (spec.packing.protocol == "fast")
     os << "# packing.protocol \"fast\": gravity is packing.gravity_scale = " << num(m.packing_gravity_scale)
        << " g until the bed settles, then comes\n# down to g over packing.unload_us with the contacts damped to "
@@ -140,11 +141,10 @@ std::string stage1_deck(const Spec& spec, const Model& m) {
      << "# packing.settle_max_us with the lid at h.\n"
      << "fix settle all halt 64 v_rms < " << num(m.settle_rms_speed * std::sqrt(m.packing_gravity_scale))
      << " error continue\n"
-     << "run " << static_cast<long>(std::clamp(std::ceil(m.settle_max_time / dt), 0.0, kMaxStageSteps)) << "\n";
+     << "run " << settle_steps << "\n";
   if (unloads) {
     const double g = -m.gravity.z(), lambda = m.packing_gravity_scale;
     const long unload_steps = static_cast<long>(std::clamp(std::ceil(m.unload_time / dt), 1.0, kMaxStageSteps));
-    const long settle_steps = static_cast<long>(std::clamp(std::ceil(m.settle_max_time / dt), 0.0, kMaxStageSteps));
     const double gamma = 6 * std::numbers::pi * m.unload_viscosity * m.diameter / 2;
     os << "# Unloading: gravity from " << num(lambda) << " g down to g, geometrically over packing.unload_us, with\n"
        << "# the damped contacts and a Stokes drag 6 pi eta R (fix viscous: on the velocity only, magalign's\n"
