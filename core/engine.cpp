@@ -1,12 +1,14 @@
 #include "engine.hpp"
 
 #include <algorithm>
+#include <bit>
 #include <cassert>
 #include <chrono>
 #include <cmath>
 #include <limits>
 #include <numbers>
 #include <sstream>
+#include <utility>
 
 #include "evaluators.hpp"
 #include "observables.hpp"
@@ -312,26 +314,32 @@ std::string Engine::rebuild_if_needed(double displacement2, StageTimes& times) {
 }
 
 void Engine::size_sums(PairSums& sums, const NeighbourList& list) const {
-  const int k = blocks();
+  const int k = blocks(), n = model_->n_spheres;
   sums.ghost_at.assign(k + 1, 0);
   sums.ghost.clear();
   sums.entry.resize(list.j.size());
   sums.span = 0;
+  // A bitmap of a block's ghosts (zero between blocks), and each ghost's entry.
+  std::vector<std::uint64_t> seen(n / 64 + 1, 0);
+  std::vector<int> slot(n);
   for (int b = 0; b < k; ++b) {
-    const int begin = first_sphere(b), end = first_sphere(b + 1);
-    const auto from = sums.ghost.size();
+    const int begin = first_sphere(b), end = first_sphere(b + 1), own = end - begin;
     int last = end;
-    for (int kk = list.start[begin]; kk < list.start[end]; ++kk)
-      if (list.j[kk] >= end) sums.ghost.push_back(list.j[kk]), last = std::max(last, list.j[kk] + 1);
-    sums.span += static_cast<size_t>(last - begin);
-    const auto ghosts = sums.ghost.begin() + static_cast<std::ptrdiff_t>(from);
-    std::sort(ghosts, sums.ghost.end());
-    sums.ghost.erase(std::unique(ghosts, sums.ghost.end()), sums.ghost.end());
-    const int own = end - begin;
     for (int kk = list.start[begin]; kk < list.start[end]; ++kk) {
       const int j = list.j[kk];
-      sums.entry[kk] = j < end ? j - begin
-                               : own + static_cast<int>(std::lower_bound(ghosts, sums.ghost.end(), j) - ghosts);
+      if (j >= end) seen[j >> 6] |= std::uint64_t{1} << (j & 63), last = std::max(last, j + 1);
+    }
+    sums.span += static_cast<size_t>(last - begin);
+    // The ghosts in ascending order.
+    for (int word = end >> 6; word <= (last - 1) >> 6 && last > end; ++word)
+      for (std::uint64_t bits = std::exchange(seen[word], 0); bits; bits &= bits - 1) {
+        const int j = word * 64 + std::countr_zero(bits);
+        slot[j] = own + static_cast<int>(sums.ghost.size()) - sums.ghost_at[b];
+        sums.ghost.push_back(j);
+      }
+    for (int kk = list.start[begin]; kk < list.start[end]; ++kk) {
+      const int j = list.j[kk];
+      sums.entry[kk] = j < end ? j - begin : slot[j];
     }
     sums.ghost_at[b + 1] = static_cast<int>(sums.ghost.size());
   }

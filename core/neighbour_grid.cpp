@@ -1,6 +1,9 @@
 #include "neighbour_grid.hpp"
 
 #include <algorithm>
+#include <bit>
+#include <cstdint>
+#include <utility>
 #include <cmath>
 
 namespace magalign {
@@ -14,13 +17,22 @@ void build_neighbours(NeighbourList& list, const Vec3* x, int n, const std::vect
 void build_neighbours(NeighbourList& list, const Vec3* x, int n, const std::vector<int>& body,
                       double cutoff, const Vec3& lo, const Vec3& hi, ThreadTeam& team,
                       const std::vector<int>& row_start) {
-  // Cells at least `cutoff` wide, so all partners are in the 27 surrounding cells.
-  // A sparse box would need far more cells than spheres: widen the cells so that there
-  // are at most about two per sphere (the list is the same, only the search is wider).
+  // Cells at least cutoff / reach wide, so that all partners are within `reach` cells in
+  // each direction. A sparse box would need far more cells than spheres: the cells are at
+  // least so wide that there are at most about two per sphere. Of reach 1, 2 and 3 the one
+  // that visits the fewest cells and spheres (a visit to a cell counted as one sphere): a
+  // dipole range of 2.6 d in a bed of 10 d is one cell of the whole bed at reach 1. The list
+  // is the same whatever the grid, only the search differs.
   double extent[3], volume = 1;
   for (int a = 0; a < 3; ++a) extent[a] = std::max(hi[a] - lo[a], cutoff), volume *= extent[a];
-  const double max_cells = std::max(2.0 * n, 27.0);
-  const double cell = std::max(cutoff, std::cbrt(volume / max_cells));
+  const double min_cell = std::cbrt(volume / std::max(2.0 * n, 27.0));
+  int reach = 1;
+  double cell = std::max(cutoff, min_cell), best = INFINITY;
+  for (int r = 1; r <= 3; ++r) {
+    const double width = std::max(cutoff / r, min_cell), side = 2 * r + 1;
+    const double cost = side * side * side * (1 + n * width * width * width / volume);
+    if (cost < best) best = cost, reach = r, cell = width;
+  }
   int dims[3];
   double inv_cell[3];
   for (int a = 0; a < 3; ++a) {
@@ -39,10 +51,16 @@ void build_neighbours(NeighbourList& list, const Vec3* x, int n, const std::vect
     ++cell_start[c + 1];
   }
   for (long c = 0; c < n_cells; ++c) cell_start[c + 1] += cell_start[c];
-  std::vector<int> cell_items(n);
+  // The spheres cell by cell, with their positions and bodies beside them (the search reads
+  // them in that order).
+  std::vector<int> cell_items(n), cell_body(n);
+  std::vector<Vec3> cell_x(n);
   {
     std::vector<int> fill(cell_start.begin(), cell_start.end() - 1);
-    for (int i = 0; i < n; ++i) cell_items[fill[cell_of[i]]++] = i;
+    for (int i = 0; i < n; ++i) {
+      const int k = fill[cell_of[i]]++;
+      cell_items[k] = i, cell_body[k] = body[i], cell_x[k] = x[i];
+    }
   }
 
   // Touching pairs of the old list, per owner, to carry their history over.
@@ -61,22 +79,44 @@ void build_neighbours(NeighbourList& list, const Vec3* x, int n, const std::vect
   const double rc2 = cutoff * cutoff;
   team.run(blocks, [&](int blk) {
     std::vector<int>& js = partners[blk];
+    // A row's candidates, written whether or not they are partners and counted only if they
+    // are: no branch that the pairs' order makes unpredictable.
+    std::vector<int> row_partners(n);
+    std::vector<std::uint64_t> seen(n / 64 + 1, 0);  // a bitmap of the row's partners, zero between rows
+    const int* items = cell_items.data();
+    const int* item_body = cell_body.data();
+    const Vec3* item_x = cell_x.data();
     for (int i = row_start[blk]; i < row_start[blk + 1]; ++i) {
       const int cx = coord(x[i], 0), cy = coord(x[i], 1), cz = coord(x[i], 2);
-      const auto begin = js.size();
-      for (int z = std::max(cz - 1, 0); z <= std::min(cz + 1, dims[2] - 1); ++z)
-        for (int y = std::max(cy - 1, 0); y <= std::min(cy + 1, dims[1] - 1); ++y)
-          for (int xx = std::max(cx - 1, 0); xx <= std::min(cx + 1, dims[0] - 1); ++xx) {
-            const int c = (z * dims[1] + y) * dims[0] + xx;
-            for (int k = cell_start[c]; k < cell_start[c + 1]; ++k) {
-              const int jj = cell_items[k];
-              if (jj <= i || body[jj] == body[i]) continue;
-              if ((x[i] - x[jj]).squaredNorm() < rc2) js.push_back(jj);
-            }
+      const Vec3 xi = x[i];
+      const int bi = body[i];
+      const int x0 = std::max(cx - reach, 0), x1 = std::min(cx + reach, dims[0] - 1);
+      int count = 0;
+      for (int z = std::max(cz - reach, 0); z <= std::min(cz + reach, dims[2] - 1); ++z)
+        for (int y = std::max(cy - reach, 0); y <= std::min(cy + reach, dims[1] - 1); ++y) {
+          // The cells x0 ... x1 of a row are consecutive.
+          const int row = (z * dims[1] + y) * dims[0];
+          for (int k = cell_start[row + x0]; k < cell_start[row + x1 + 1]; ++k) {
+            const int jj = items[k];
+            row_partners[count] = jj;
+            count += (jj > i) & (item_body[k] != bi) & ((xi - item_x[k]).squaredNorm() < rc2);
           }
-      // Ascending partners: a cache-friendly order that does not depend on the grid.
-      std::sort(js.begin() + begin, js.end());
-      list.start[i + 1] = static_cast<int>(js.size() - begin);
+        }
+      // Ascending partners: a cache-friendly order that does not depend on the grid. Partners
+      // close in number (a bed in spatial order) are put in order by a bitmap of their
+      // numbers, others by sorting.
+      int lo_j = n, hi_j = -1;
+      for (int c = 0; c < count; ++c) lo_j = std::min(lo_j, row_partners[c]), hi_j = std::max(hi_j, row_partners[c]);
+      if (count > 0 && hi_j - lo_j < 256 * count) {
+        for (int c = 0; c < count; ++c) seen[row_partners[c] >> 6] |= std::uint64_t{1} << (row_partners[c] & 63);
+        for (int word = lo_j >> 6; word <= hi_j >> 6; ++word)
+          for (std::uint64_t bits = std::exchange(seen[word], 0); bits; bits &= bits - 1)
+            js.push_back(word * 64 + std::countr_zero(bits));
+      } else {
+        std::sort(row_partners.begin(), row_partners.begin() + count);
+        js.insert(js.end(), row_partners.begin(), row_partners.begin() + count);
+      }
+      list.start[i + 1] = count;
     }
   });
   for (int i = 0; i < n; ++i) list.start[i + 1] += list.start[i];
