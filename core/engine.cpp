@@ -5,6 +5,7 @@
 #include <cassert>
 #include <chrono>
 #include <cmath>
+#include <cstdint>
 #include <limits>
 #include <numbers>
 #include <sstream>
@@ -46,6 +47,89 @@ Quat rotate(const Quat& q, const Vec3& w, double dt) {
   // One Newton step towards unit length: keeps |q| = 1 to round-off without sqrt or divide.
   r.coeffs() *= 0.5 * (3.0 - r.squaredNorm());
   return r;
+}
+
+// A half-kick of n spheres that are bodies, on plain arrays so that the loops vectorise:
+// v += (half / m) f, w += (half / I) tau, and when slow the dipoles' impulse of a cycle
+// (cycle = k half), each a product and a sum on its own, so that every clone gives the same bits.
+MAGALIGN_TARGET_CLONES("avx512f", "avx2", "default")
+void kick_spheres(int n, double half, double cycle, bool slow, const double* __restrict inv_mass,
+                  const double* __restrict inv_inertia, const double* __restrict f, const double* __restrict tau,
+                  const double* __restrict f_slow, const double* __restrict tau_slow, double* __restrict v,
+                  double* __restrict w) {
+  for (int i = 0; i < 3 * n; ++i) {
+    const int b = i / 3;
+    v[i] += (half * inv_mass[b]) * f[i];
+    w[i] += (half * inv_inertia[3 * b]) * tau[i];
+  }
+  if (slow)
+    for (int i = 0; i < 3 * n; ++i) {
+      const int b = i / 3;
+      v[i] += (cycle * inv_mass[b]) * f_slow[i];
+      w[i] += (cycle * inv_inertia[3 * b]) * tau_slow[i];
+    }
+}
+
+// rotate() of n spheres' orientations q (x, y, z, w each) by their w, then (unless ms is
+// null) their moments ms = moment sign (q e) as sync_block() sets them, and (unless x_ref is
+// null) the largest squared distance of x from x_ref, on plain arrays so that the loops
+// vectorise; each clone gives rotate()'s bits. Returns that distance (0 without x_ref, NaN
+// if any is NaN), or -1, having changed nothing, if a half-angle is beyond rotate()'s series.
+MAGALIGN_TARGET_CLONES("avx512f", "avx2", "default")
+double rotate_spheres(int n, double dt, const double* __restrict w, const double* __restrict moment,
+                      const double* __restrict sign, Vec3 axis, const double* __restrict x,
+                      const double* __restrict x_ref, double* __restrict q, double* __restrict ms) {
+  int beyond = 0;
+  for (int i = 0; i < n; ++i) {
+    const double wx = w[3 * i], wy = w[3 * i + 1], wz = w[3 * i + 2];
+    beyond += !(0.25 * ((wx * wx + wy * wy) + wz * wz) * dt * dt < 1e-6);
+  }
+  if (beyond) return -1;
+  for (int i = 0; i < n; ++i) {
+    const double wx = w[3 * i], wy = w[3 * i + 1], wz = w[3 * i + 2];
+    const double w2 = (wx * wx + wy * wy) + wz * wz;
+    const double h2 = 0.25 * w2 * dt * dt;
+    const double c = 1 - h2 * (0.5 - h2 * (1.0 / 24));
+    const double s = 0.5 * dt * (1 - h2 * (1.0 / 6 - h2 * (1.0 / 120)));
+    const double aw = c, ax = s * wx, ay = s * wy, az = s * wz;  // dq
+    const double bx = q[4 * i], by = q[4 * i + 1], bz = q[4 * i + 2], bw = q[4 * i + 3];
+    // Eigen's dq * q (its SSE2 order), then one Newton step towards unit length.
+    double rx = (aw * bx + ay * bz) - (az * by - ax * bw), ry = (aw * by + ay * bw) + (az * bx - ax * bz);
+    double rz = (aw * bz - ay * bx) + (az * bw + ax * by), rw = (aw * bw - ay * by) - (az * bz + ax * bx);
+    const double norm = 0.5 * (3.0 - ((rx * rx + rz * rz) + (ry * ry + rw * rw)));
+    // A sphere at rest keeps its orientation.
+    // (A select of bits: the loop has no branch then.)
+    const std::uint64_t still = -static_cast<std::uint64_t>(w2 == 0);
+    auto pick = [still](double old_value, double value) {
+      return std::bit_cast<double>((std::bit_cast<std::uint64_t>(old_value) & still) |
+                                   (std::bit_cast<std::uint64_t>(value) & ~still));
+    };
+    q[4 * i] = pick(bx, rx * norm), q[4 * i + 1] = pick(by, ry * norm);
+    q[4 * i + 2] = pick(bz, rz * norm), q[4 * i + 3] = pick(bw, rw * norm);
+  }
+  if (ms) {
+    const double ex = axis.x(), ey = axis.y(), ez = axis.z();
+    for (int i = 0; i < n; ++i) {  // Eigen's q * e: e + 2 w (u x e) + u x (2 u x e)
+      const double rx = q[4 * i], ry = q[4 * i + 1], rz = q[4 * i + 2], rw = q[4 * i + 3];
+      double u0 = ry * ez - rz * ey, u1 = rz * ex - rx * ez, u2 = rx * ey - ry * ex;
+      u0 += u0, u1 += u1, u2 += u2;
+      const double k = moment[i] * sign[i];
+      ms[3 * i] = k * ((ex + rw * u0) + (ry * u2 - rz * u1));
+      ms[3 * i + 1] = k * ((ey + rw * u1) + (rz * u0 - rx * u2));
+      ms[3 * i + 2] = k * ((ez + rw * u2) + (rx * u1 - ry * u0));
+    }
+  }
+  if (!x_ref) return 0;
+  // The largest by its bits: a sum of squares is +0 or more, where the bits order as the values.
+  std::int64_t d2 = 0;
+  int nan = 0;
+  for (int i = 0; i < n; ++i) {
+    const double dx = x[3 * i] - x_ref[3 * i], dy = x[3 * i + 1] - x_ref[3 * i + 1], dz = x[3 * i + 2] - x_ref[3 * i + 2];
+    const double e = (dx * dx + dy * dy) + dz * dz;
+    nan += e != e;
+    d2 = std::max(d2, std::bit_cast<std::int64_t>(e));
+  }
+  return nan ? NAN : std::bit_cast<double>(d2);
 }
 
 // Free rotation of a rigid body for dt (Dullweber, Reich & Leimkuhler 1997): the
@@ -400,23 +484,27 @@ void Engine::add_sums(const PairSums& sums, int block, Vec3* f, Vec3* t) const {
   for (int i = begin; i < end; ++i) f[i] += fb[i - begin], t[i] += tb[i - begin];
 }
 
-// A half-kick of body b: its forces (and, with slow, its dipole forces as the impulse of a
-// cycle of dipole_every steps).
+// A half-kick of clump b: its forces (and, with slow, its dipole forces as the impulse of a
+// cycle of dipole_every steps). Spheres that are bodies: kick_block.
 void Engine::kick(int b, double half, bool slow) {
   const Model& m = *model_;
   State& s = st_;
   const double cycle = half * m.dipole_every;
   s.v[b] += (half * inv_mass_[b]) * s.f[b];
   if (slow) s.v[b] += (cycle * inv_mass_[b]) * s.f_slow[b];
-  if (m.spheres_are_bodies) {
-    s.w[b] += (half * inv_inertia_[b].x()) * s.tau[b];
-    if (slow) s.w[b] += (cycle * inv_inertia_[b].x()) * s.tau_slow[b];
-  } else {
-    Vec3 torque = half * s.tau[b];
-    if (slow) torque += cycle * s.tau_slow[b];
-    s.lb[b] += s.q[b].conjugate() * torque;
-    s.w[b] = s.q[b] * inv_inertia_[b].cwiseProduct(s.lb[b]);
-  }
+  Vec3 torque = half * s.tau[b];
+  if (slow) torque += cycle * s.tau_slow[b];
+  s.lb[b] += s.q[b].conjugate() * torque;
+  s.w[b] = s.q[b] * inv_inertia_[b].cwiseProduct(s.lb[b]);
+}
+
+// The half-kick of a block's bodies when they are spheres (kick_spheres).
+void Engine::kick_block(int block, double half, bool slow) {
+  State& s = st_;
+  const int b0 = block_body_[block], count = block_body_[block + 1] - b0;
+  auto at = [b0](std::vector<Vec3>& a) { return a.data()->data() + 3 * b0; };
+  kick_spheres(count, half, half * model_->dipole_every, slow, inv_mass_.data() + b0, at(inv_inertia_), at(s.f),
+               at(s.tau), slow ? at(s.f_slow) : nullptr, slow ? at(s.tau_slow) : nullptr, at(s.v), at(s.w));
 }
 
 // The dipole forces and torques on the bodies, into State::f_slow and tau_slow.
@@ -527,8 +615,9 @@ std::string Engine::forces(double dt, StageTimes& times, bool dipoles_due, doubl
         }
       }
       s.f[body] += m.body_mass[body] * gravity;
-      if (kick_dt > 0) kick(body, 0.5 * kick_dt, dipoles_due);
+      if (kick_dt > 0 && !sab) kick(body, 0.5 * kick_dt, dipoles_due);
     }
+    if (kick_dt > 0 && sab) kick_block(b, 0.5 * kick_dt, dipoles_due);
     auto c3 = Clock::now();
     block_s_[b] = {std::chrono::duration<double>(c1 - c0).count(), std::chrono::duration<double>(c2 - c1).count(),
                    std::chrono::duration<double>(c3 - c2).count()};
@@ -586,13 +675,31 @@ std::string Engine::step(double dt, StageTimes& times) {
   const int k = std::max(1, m.dipole_every);
   const bool cycle_starts = dipoles_ && s.step % k == 0, cycle_ends = dipoles_ && (s.step + 1) % k == 0;
   const bool sync = !m.spheres_are_bodies || dipoles_ || field_on_;
+  const NeighbourList& l = s.neighbours;
+  const bool have_ref = l.x_ref.size() == static_cast<size_t>(m.n_spheres);
   team_.run(blocks(), [&](int blk) {
-    for (int b = block_body_[blk]; b < block_body_[blk + 1]; ++b) {
-      kick(b, half, cycle_starts);
-      s.x[b] += dt * s.v[b];
-      if (m.spheres_are_bodies) {
-        s.q[b] = rotate(s.q[b], s.w[b], dt);
-      } else {
+    const int b0 = block_body_[blk], count = block_body_[blk + 1] - b0;
+    if (m.spheres_are_bodies) {  // on plain arrays, in vector units
+      kick_block(blk, half, cycle_starts);
+      for (int b = b0; b < b0 + count; ++b) s.x[b] += dt * s.v[b];
+      // Permanent moments are set here, induced ones by sync_block.
+      const bool induced = m.magnetization.induced();
+      const double d2 = rotate_spheres(count, dt, s.w.data()->data() + 3 * b0, m.sphere_moment.data() + b0,
+                                       s.moment_sign.data() + b0, m.easy_axis_body, s.x.data()->data() + 3 * b0,
+                                       have_ref ? l.x_ref.data()->data() + 3 * b0 : nullptr,
+                                       s.q.data()->coeffs().data() + 4 * b0,
+                                       sync && !induced ? s.ms.data()->data() + 3 * b0 : nullptr);
+      const bool rotated = d2 >= 0 || std::isnan(d2);
+      if (rotated && !(sync && induced)) {
+        moved2_[blk] = d2;
+        return;
+      }
+      if (!rotated)
+        for (int b = b0; b < b0 + count; ++b) s.q[b] = rotate(s.q[b], s.w[b], dt);  // beyond the series
+    } else {
+      for (int b = b0; b < b0 + count; ++b) {
+        kick(b, half, cycle_starts);
+        s.x[b] += dt * s.v[b];
         free_rotation(s.q[b], s.lb[b], inv_inertia_[b], dt);
         s.w[b] = s.q[b] * inv_inertia_[b].cwiseProduct(s.lb[b]);
       }
@@ -600,8 +707,7 @@ std::string Engine::step(double dt, StageTimes& times) {
     if (sync) sync_block(blk, s.time + dt);
     // How far the spheres have moved since the lists were built.
     double d2 = 0;
-    const NeighbourList& l = s.neighbours;
-    if (l.x_ref.size() == static_cast<size_t>(m.n_spheres)) {
+    if (have_ref) {
       const Vec3* x = sphere_positions(m, s);
       for (int i = first_sphere(blk); i < first_sphere(blk + 1); ++i) {
         const double e = (x[i] - l.x_ref[i]).squaredNorm();

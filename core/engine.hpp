@@ -135,7 +135,8 @@ class Engine {
   template <class MakePair>
   void pair_sums(const NeighbourList& list, PairSums& sums, MakePair make_pair);
   void add_sums(const PairSums& sums, int block, Vec3* f, Vec3* t) const;
-  void kick(int body, double half, bool slow);
+  void kick(int body, double half, bool slow);         // a clump
+  void kick_block(int block, double half, bool slow);  // a block of spheres that are bodies
   int blocks() const { return static_cast<int>(block_body_.size()) - 1; }
   int first_sphere(int block) const { return block_body_[block] * model_->spheres_per_body; }
 

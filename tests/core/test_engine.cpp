@@ -292,6 +292,41 @@ TEST(EngineField, SmallAngleOscillationPeriod) {
   EXPECT_NEAR(crossings.front() / period, 0.25, 0.005);
 }
 
+// Free spheres spinning about one axis in a zero field (so that their moments follow their
+// orientations): each moment turns about it by |w| t, whether its block steps in vector units
+// (every half-angle per step in the rotation's series) or one by one (a sphere of the block
+// spins too fast for the series), and a slow sphere's bits do not depend on which.
+TEST(EngineRotation, FreeSpinTurnsTheMomentByItsAngleOnEitherPath) {
+  const double dt = 1e-10;
+  const Quat start = random_rotation(0.3, 0.6, 0.8);
+  const Vec3 spin_axis(0.48, 0.6, 0.64);  // unit
+  auto run = [&](std::vector<double> rates, long steps) {
+    Model m = free_space_model(static_cast<int>(rates.size()));
+    m.field = Vec3::Zero();
+    State s = empty_state(m);
+    for (size_t i = 0; i < rates.size(); ++i) {
+      s.x[i] = kCentre + Vec3(3.0 * kD * i, 0, 0);
+      s.w[i] = rates[i] * spin_axis;
+      s.q[i] = start;
+    }
+    Engine e(m, s, false, true);
+    StageTimes times;
+    EXPECT_EQ(e.compute_forces(dt, times), "");
+    for (long k = 0; k < steps; ++k) EXPECT_EQ(e.step(dt, times), "");
+    return e.state();
+  };
+  // 1e5 rad/s: 1e-5 rad per step, in the series; 5e8 rad/s: 0.05 rad per step, beyond it.
+  const long steps = 400;
+  const State alone = run({1e5}, steps), mixed = run({1e5, 5e8}, steps);
+  const Vec3 axis0 = start * Vec3::UnitZ();  // the easy axis at the start
+  auto expected = [&](double rate) { return Eigen::AngleAxisd(rate * steps * dt, spin_axis) * axis0; };
+  for (const State* st : {&alone, &mixed})
+    EXPECT_LT((st->ms[0].normalized() - expected(1e5)).norm(), 1e-12);
+  EXPECT_LT((mixed.ms[1].normalized() - expected(5e8)).norm(), 1e-9);
+  for (int a = 0; a < 4; ++a) EXPECT_EQ(alone.q[0].coeffs()[a], mixed.q[0].coeffs()[a]) << a;
+  for (int a = 0; a < 3; ++a) EXPECT_EQ(alone.ms[0][a], mixed.ms[0][a]) << a;
+}
+
 // Two spheres approaching head on along x at relative speed v; returns the contact duration
 // (from the interpolated instants where the centre distance crosses 2R) and the restitution.
 struct Collision {
