@@ -98,14 +98,9 @@ double rotate_spheres(int n, double dt, const double* __restrict w, const double
     double rz = (aw * bz - ay * bx) + (az * bw + ax * by), rw = (aw * bw - ay * by) - (az * bz + ax * bx);
     const double norm = 0.5 * (3.0 - ((rx * rx + rz * rz) + (ry * ry + rw * rw)));
     // A sphere at rest keeps its orientation.
-    // (A select of bits: the loop has no branch then.)
-    const std::uint64_t still = -static_cast<std::uint64_t>(w2 == 0);
-    auto pick = [still](double old_value, double value) {
-      return std::bit_cast<double>((std::bit_cast<std::uint64_t>(old_value) & still) |
-                                   (std::bit_cast<std::uint64_t>(value) & ~still));
-    };
-    q[4 * i] = pick(bx, rx * norm), q[4 * i + 1] = pick(by, ry * norm);
-    q[4 * i + 2] = pick(bz, rz * norm), q[4 * i + 3] = pick(bw, rw * norm);
+    const bool still = w2 == 0;
+    q[4 * i] = select(still, bx, rx * norm), q[4 * i + 1] = select(still, by, ry * norm);
+    q[4 * i + 2] = select(still, bz, rz * norm), q[4 * i + 3] = select(still, bw, rw * norm);
   }
   if (ms) {
     const double ex = axis.x(), ey = axis.y(), ez = axis.z();

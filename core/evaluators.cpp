@@ -3,24 +3,50 @@
 namespace magalign {
 namespace {
 
-// The dipole kernel over a batch (the partners' moments in q), in an AVX-512 or AVX2 clone
-// where the CPU has one. No clone uses fused multiply-add (-ffp-contract=off), so all give
-// the same bits.
-MAGALIGN_TARGET_CLONES("avx512f", "avx2", "default") void dipole_batch(PairBatch& b, double ix, double iy,
-                                                                    double iz) {
+// The dipole kernel over a batch (the owners' moments in p, the partners' in q), in an
+// AVX-512 or AVX2 clone where the CPU has one. No clone uses fused multiply-add
+// (-ffp-contract=off), so all give the same bits.
+MAGALIGN_TARGET_CLONES("avx512f", "avx2", "default") void dipole_batch(PairBatch& b) {
   for (int p = 0; p < b.n; ++p) {
-    const auto o = DipoleDipole::kernel(b.rx[p], b.ry[p], b.rz[p], ix, iy, iz, b.qx[p], b.qy[p], b.qz[p]);
+    const auto o = DipoleDipole::kernel(b.rx[p], b.ry[p], b.rz[p], b.px[p], b.py[p], b.pz[p], b.qx[p], b.qy[p], b.qz[p]);
     b.fx[p] = o.fx, b.fy[p] = o.fy, b.fz[p] = o.fz;
     b.tix[p] = o.tix, b.tiy[p] = o.tiy, b.tiz[p] = o.tiz;
     b.tjx[p] = o.tjx, b.tjy[p] = o.tjy, b.tjz[p] = o.tjz, b.u[p] = o.u;
   }
 }
 
+template <bool law>
+[[gnu::always_inline]] inline void contact_lanes(const HertzContact::Params p, bool lever_at_radius, double dt,
+                                                 PairBatch& __restrict b, ContactBatch& __restrict c) {
+  const int n = b.n;
+  for (int k = 0; k < n; ++k) {
+    const double ri = c.ri[k], rj = c.rj[k], mi = c.mi[k], mj = c.mj[k];
+    const double reach = ri + rj;
+    const double dist = std::sqrt(b.r2[k]);
+    const double delta = reach - dist;
+    const double inset = select(lever_at_radius, 0.0, 0.5 * delta);
+    const double nx = b.rx[k] / dist, ny = b.ry[k] / dist, nz = b.rz[k] / dist;
+    const double r_eff = ri * rj / reach, m_eff = mi * mj / (mi + mj);
+    const auto o = HertzContact::kernel(p, law, nx, ny, nz, delta, ri - inset, rj - inset, r_eff, m_eff, c.vix[k],
+                                        c.viy[k], c.viz[k], c.vjx[k], c.vjy[k], c.vjz[k], c.wix[k], c.wiy[k],
+                                        c.wiz[k], c.wjx[k], c.wjy[k], c.wjz[k], c.hx[k], c.hy[k], c.hz[k], dt);
+    b.fx[k] = o.fx, b.fy[k] = o.fy, b.fz[k] = o.fz;
+    b.tix[k] = o.tix, b.tiy[k] = o.tiy, b.tiz[k] = o.tiz, b.tjx[k] = o.tjx, b.tjy[k] = o.tjy, b.tjz[k] = o.tjz;
+    b.u[k] = o.u;
+    c.hx[k] = o.hx, c.hy[k] = o.hy, c.hz[k] = o.hz;
+    c.nx[k] = nx, c.ny[k] = ny, c.nz[k] = nz, c.delta[k] = delta, c.r_eff[k] = r_eff, c.m_eff[k] = m_eff;
+    c.fn[k] = o.fn, c.sliding[k] = o.sliding;
+  }
+}
+
 }  // namespace
 
-void DipolePairs::evaluate(int i, PairBatch& b) const {
-  const Vec3& m = partner_vector[i];
-  dipole_batch(b, m.x(), m.y(), m.z());
+MAGALIGN_TARGET_CLONES("avx512f", "avx2", "default")
+void contact_batch(const HertzContact::Params& law, bool lever_at_radius, double dt, PairBatch& b, ContactBatch& c) {
+  if (law.eta > 0) contact_lanes<true>(law, lever_at_radius, dt, b, c);
+  else contact_lanes<false>(law, lever_at_radius, dt, b, c);
 }
+
+void DipolePairs::evaluate(PairBatch& b) const { dipole_batch(b); }
 
 }  // namespace magalign

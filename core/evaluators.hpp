@@ -15,6 +15,25 @@
 
 namespace magalign {
 
+// A batch of contacts on plain arrays for the vectorised kernel: in, the spheres' radii,
+// masses, velocities and spins and the springs; out, the geometry and what the pair loop's
+// batch does not hold.
+struct ContactBatch {
+  static constexpr int kSize = PairBatch::kSize;
+  double ri[kSize], rj[kSize], mi[kSize], mj[kSize];
+  double vix[kSize], viy[kSize], viz[kSize], vjx[kSize], vjy[kSize], vjz[kSize];
+  double wix[kSize], wiy[kSize], wiz[kSize], wjx[kSize], wjy[kSize], wjz[kSize];
+  double hx[kSize], hy[kSize], hz[kSize];  // the springs; after the kernel, as they are after the step
+  double nx[kSize], ny[kSize], nz[kSize], delta[kSize], r_eff[kSize], m_eff[kSize];
+  double fn[kSize], sliding[kSize];  // |F_n|; 1 while sliding
+};
+
+// HertzContact::kernel over a batch's pairs (evaluators.cpp): the contact geometry from r
+// (the contact point at the middle of the overlap, or with lever_at_radius at the radius),
+// the force, torques and energy into b, the rest into c. Pairs that do not overlap come out
+// with figures the caller throws away.
+void contact_batch(const HertzContact::Params& law, bool lever_at_radius, double dt, PairBatch& b, ContactBatch& c);
+
 // Hertz contacts over the contact list, with its tangential springs (SPEC §4), and the van der
 // Waals adhesion of material.hamaker_J (within its range beyond contact too).
 struct ContactPairs {
@@ -39,39 +58,45 @@ struct ContactPairs {
     return m.vdw.cutoff > 0 && r2 < range * range;
   }
 
-  void evaluate(int i, PairBatch& b) {
-    const double ri = m.sphere_radius[i];
-    const double mi = m.body_mass[m.sphere_body[i]];
+  // The pairs' inputs gathered, the contact kernel run over the batch in vector units
+  // (evaluators.cpp), then what is per pair: the springs, rolling, the figures, adhesion.
+  void evaluate(PairBatch& b) {
+    ContactBatch c;
     for (int p = 0; p < b.n; ++p) {
-      const int j = b.j[p], k = b.k[p];
-      const double rj = m.sphere_radius[j];
-      const double reach = ri + rj;
-      const double dist = std::sqrt(b.r2[p]);
-      const double delta = reach - dist;
-      const double inset = m.lever_at_radius ? 0.0 : 0.5 * delta;
-      const double mj = m.body_mass[m.sphere_body[j]];
-      const Vec3 r(b.rx[p], b.ry[p], b.rz[p]);
-      const HertzContact::Input in{r / dist, delta, ri - inset, rj - inset,
-                                   ri * rj / reach, mi * mj / (mi + mj), v[i], v[j], w[i], w[j]};
+      const int i = b.i[p], j = b.j[p];
+      c.ri[p] = m.sphere_radius[i], c.rj[p] = m.sphere_radius[j];
+      c.mi[p] = m.body_mass[m.sphere_body[i]], c.mj[p] = m.body_mass[m.sphere_body[j]];
+      c.vix[p] = v[i].x(), c.viy[p] = v[i].y(), c.viz[p] = v[i].z();
+      c.vjx[p] = v[j].x(), c.vjy[p] = v[j].y(), c.vjz[p] = v[j].z();
+      c.wix[p] = w[i].x(), c.wiy[p] = w[i].y(), c.wiz[p] = w[i].z();
+      c.wjx[p] = w[j].x(), c.wjy[p] = w[j].y(), c.wjz[p] = w[j].z();
+      const Vec3& h = list.history[b.k[p]];
+      c.hx[p] = h.x(), c.hy[p] = h.y(), c.hz[p] = h.z();
+    }
+    contact_batch(law, m.lever_at_radius, dt, b, c);
+    for (int p = 0; p < b.n; ++p) {
+      const int i = b.i[p], j = b.j[p], k = b.k[p];
+      const double delta = c.delta[p];
+      const Vec3 n(c.nx[p], c.ny[p], c.nz[p]);
       if (delta > 0) {
         list.touching[k] = 1;
-        const auto c = HertzContact::evaluate(law, in, list.history[k], dt);
-        b.set(p, c.force, c.torque_i, c.torque_j, c.energy);
-        if (m.rolling.mu > 0) add_rolling(b, p, in, c.normal_force, list.rolling[k]);
+        list.history[k] = Vec3(c.hx[p], c.hy[p], c.hz[p]);
+        if (m.rolling.mu > 0)
+          add_rolling(b, p, n, c.r_eff[p], c.m_eff[p], delta, w[i], w[j], c.fn[p], list.rolling[k]);
         ++stats.contacts;
-        stats.sliding += c.sliding;
+        stats.sliding += c.sliding[p] > 0;
         if (delta > stats.max_overlap) stats.max_overlap = delta, stats.worst_i = i, stats.worst_j = j;
       } else {  // within the adhesive range only
         b.set(p, Vec3::Zero(), Vec3::Zero(), Vec3::Zero(), 0.0);
       }
-      if (m.vdw.hamaker > 0) add_adhesion(b, p, in.n, in.r_eff, -delta);
+      if (m.vdw.hamaker > 0) add_adhesion(b, p, n, c.r_eff[p], -delta);
     }
   }
 
   // Rolling resistance: torques only, its spring's energy into the pair's.
-  void add_rolling(PairBatch& b, int p, const HertzContact::Input& in, double fn, Vec3& xi) const {
-    const auto r = RollingResistance::evaluate(m.rolling, law, in.n, in.r_eff, in.m_eff, in.delta, in.w_i,
-                                               in.w_j, fn, xi, dt);
+  void add_rolling(PairBatch& b, int p, const Vec3& n, double r_eff, double m_eff, double delta, const Vec3& w_i,
+                   const Vec3& w_j, double fn, Vec3& xi) const {
+    const auto r = RollingResistance::evaluate(m.rolling, law, n, r_eff, m_eff, delta, w_i, w_j, fn, xi, dt);
     b.tix[p] += r.torque_i.x(), b.tiy[p] += r.torque_i.y(), b.tiz[p] += r.torque_i.z();
     b.tjx[p] -= r.torque_i.x(), b.tjy[p] -= r.torque_i.y(), b.tjz[p] -= r.torque_i.z();
     b.u[p] += r.energy;
@@ -91,7 +116,7 @@ struct DipolePairs {
   double cutoff2;              // m^2; infinity: every listed pair
 
   bool interacts(int, int, int, double r2) const { return r2 < cutoff2; }
-  void evaluate(int i, PairBatch& b) const;  // vectorised (evaluators.cpp)
+  void evaluate(PairBatch& b) const;  // vectorised (evaluators.cpp)
 };
 
 // The dipolar field of each moment at its partners over the dipole list, within the cutoff:
@@ -102,11 +127,10 @@ struct DipoleFieldPairs {
   double cutoff2;              // m^2; infinity: every listed pair
 
   bool interacts(int, int, int, double r2) const { return r2 < cutoff2; }
-  void evaluate(int i, PairBatch& b) const {
-    const Vec3 mi = partner_vector[i];
+  void evaluate(PairBatch& b) const {
     for (int p = 0; p < b.n; ++p) {
       const Vec3 r(b.rx[p], b.ry[p], b.rz[p]);
-      const Vec3 mj(b.qx[p], b.qy[p], b.qz[p]);
+      const Vec3 mi(b.px[p], b.py[p], b.pz[p]), mj(b.qx[p], b.qy[p], b.qz[p]);
       b.set(p, Vec3::Zero(), dipole_field(r, mj), dipole_field(r, mi), 0.0);
     }
   }

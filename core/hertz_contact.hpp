@@ -46,55 +46,83 @@ struct HertzContact {
     bool sliding;
   };
 
-  // history: tangential spring displacement Delta s (m), updated in place.
-  static Result evaluate(const Params& p, const Input& c, Vec3& history, double dt) {
-    const double hertz = std::sqrt(c.delta * c.r_eff);
-    const Vec3 vr = c.v_i - c.v_j - (c.lever_i * c.w_i + c.lever_j * c.w_j).cross(c.n);
-    const double vn_mag = vr.dot(c.n);
-    const Vec3 vn = vn_mag * c.n;
-    const Vec3 vt = vr - vn;
+  // The kernel on plain numbers and without branches, so that a batch of contacts can
+  // vectorise (each clone gives the same bits: no fused multiply-add). law: p.eta > 0.
+  // In: the Input's fields and the spring h; out: the Result's, the spring as it is after
+  // the step, and sliding as 1 or 0.
+  struct Terms {
+    double fx, fy, fz, tix, tiy, tiz, tjx, tjy, tjz, fn, u, hx, hy, hz, sliding;
+  };
+  [[gnu::always_inline]] static inline Terms kernel(const Params& p, bool law, double nx, double ny, double nz, double delta, double li,
+                             double lj, double r_eff, double m_eff, double vix, double viy, double viz, double vjx,
+                             double vjy, double vjz, double wix, double wiy, double wiz, double wjx, double wjy,
+                             double wjz, double hx, double hy, double hz, double dt) {
+    const double hertz = std::sqrt(delta * r_eff);
+    // v_r = v_i - v_j - (l_i w_i + l_j w_j) x n
+    const double ax = li * wix + lj * wjx, ay = li * wiy + lj * wjy, az = li * wiz + lj * wjz;
+    const double vrx = (vix - vjx) - (ay * nz - az * ny), vry = (viy - vjy) - (az * nx - ax * nz),
+                 vrz = (viz - vjz) - (ax * ny - ay * nx);
+    const double vn_mag = (vrx * nx + vry * ny) + vrz * nz;
+    const double vnx = vn_mag * nx, vny = vn_mag * ny, vnz = vn_mag * nz;
+    const double vtx = vrx - vnx, vty = vry - vny, vtz = vrz - vnz;
 
     // The dashpots' coefficients c_n, c_t (force per speed) of the restitution law; the
     // gamma law keeps its own expressions below.
-    const bool law = p.eta > 0;
-    const double c_n = law ? p.eta * std::sqrt(c.m_eff * p.kn * hertz) : 0.0;
+    const double c_n = law ? p.eta * std::sqrt(m_eff * p.kn * hertz) : 0.0;
     const double c_t = p.eta_t_over_n * c_n;
-    const Vec3 fn = law ? Vec3(hertz * p.kn * c.delta * c.n - c_n * vn)
-                        : Vec3(hertz * (p.kn * c.delta * c.n - c.m_eff * p.gamma_n * vn));
-    const double fn_mag = fn.norm();
+    const double spring = hertz * p.kn * delta, stiff = p.kn * delta, damp_n = m_eff * p.gamma_n;
+    const double fnx = law ? spring * nx - c_n * vnx : hertz * (stiff * nx - damp_n * vnx);
+    const double fny = law ? spring * ny - c_n * vny : hertz * (stiff * ny - damp_n * vny);
+    const double fnz = law ? spring * nz - c_n * vnz : hertz * (stiff * nz - damp_n * vnz);
+    const double fn_mag = std::sqrt((fnx * fnx + fny * fny) + fnz * fnz);
 
     // Keep the spring in the tangent plane as the contact rotates, preserving its length.
-    const double h_len = history.norm();
-    history -= history.dot(c.n) * c.n;
-    const double h_proj = history.norm();
-    if (h_proj > 0) history *= h_len / h_proj;
-    history += vt * dt;
+    const double h_len = std::sqrt((hx * hx + hy * hy) + hz * hz);
+    const double along = (hx * nx + hy * ny) + hz * nz;
+    hx -= along * nx, hy -= along * ny, hz -= along * nz;
+    const double h_proj = std::sqrt((hx * hx + hy * hy) + hz * hz);
+    const double keep = h_len / h_proj;
+    const bool turned = h_proj > 0;
+    hx = select(turned, hx * keep, hx), hy = select(turned, hy * keep, hy), hz = select(turned, hz * keep, hz);
+    hx += vtx * dt, hy += vty * dt, hz += vtz * dt;
 
-    Vec3 ft = law ? Vec3(-(hertz * p.kt * history + c_t * vt)) : Vec3(-hertz * (p.kt * history + c.m_eff * p.gamma_t * vt));
-    const double ft_mag = ft.norm();
+    const double kt_h = hertz * p.kt, damp_t = m_eff * p.gamma_t;
+    double ftx = law ? -(kt_h * hx + c_t * vtx) : -hertz * (p.kt * hx + damp_t * vtx);
+    double fty = law ? -(kt_h * hy + c_t * vty) : -hertz * (p.kt * hy + damp_t * vty);
+    double ftz = law ? -(kt_h * hz + c_t * vtz) : -hertz * (p.kt * hz + damp_t * vtz);
+    const double ft_mag = std::sqrt((ftx * ftx + fty * fty) + ftz * ftz);
     const double ft_max = p.mu * fn_mag;
-    bool sliding = false;
-    if (ft_mag > ft_max) {
-      // Slip: scale the force to the cap and the spring to what gives it (as LAMMPS).
-      const double ratio = ft_max / ft_mag;
-      ft *= ratio;
-      if (p.kt > 0) {
-        const Vec3 damp = (law ? c_t / (hertz * p.kt) : c.m_eff * p.gamma_t / p.kt) * vt;
-        history = ratio * (history + damp) - damp;
-      }
-      sliding = true;
-    }
+    // Slip: scale the force to the cap and the spring to what gives it (as LAMMPS).
+    const bool slip = ft_mag > ft_max;
+    const double ratio = ft_max / ft_mag;
+    ftx = select(slip, ftx * ratio, ftx), fty = select(slip, fty * ratio, fty), ftz = select(slip, ftz * ratio, ftz);
+    const double coef = law ? c_t / (hertz * p.kt) : damp_t / p.kt;
+    const double dx = coef * vtx, dy = coef * vty, dz = coef * vtz;
+    const bool rescale = slip & (p.kt > 0);
+    hx = select(rescale, ratio * (hx + dx) - dx, hx);
+    hy = select(rescale, ratio * (hy + dy) - dy, hy);
+    hz = select(rescale, ratio * (hz + dz) - dz, hz);
 
-    Result res;
-    res.force = fn + ft;
-    const Vec3 nxft = c.n.cross(ft);
-    res.torque_i = -c.lever_i * nxft;
-    res.torque_j = -c.lever_j * nxft;
-    res.normal_force = fn_mag;
-    res.energy = 0.4 * p.kn * hertz * c.delta * c.delta +
-                 0.5 * p.kt * hertz * history.squaredNorm();
-    res.sliding = sliding;
-    return res;
+    // n x F_t, the torque's lever arms at the contact point.
+    const double cx = ny * ftz - nz * fty, cy = nz * ftx - nx * ftz, cz = nx * fty - ny * ftx;
+    Terms o;
+    o.fx = fnx + ftx, o.fy = fny + fty, o.fz = fnz + ftz;
+    o.tix = -li * cx, o.tiy = -li * cy, o.tiz = -li * cz;
+    o.tjx = -lj * cx, o.tjy = -lj * cy, o.tjz = -lj * cz;
+    o.fn = fn_mag;
+    o.u = 0.4 * p.kn * hertz * delta * delta + 0.5 * p.kt * hertz * ((hx * hx + hy * hy) + hz * hz);
+    o.hx = hx, o.hy = hy, o.hz = hz;
+    o.sliding = select(slip, 1.0, 0.0);
+    return o;
+  }
+
+  // history: tangential spring displacement Delta s (m), updated in place.
+  static Result evaluate(const Params& p, const Input& c, Vec3& history, double dt) {
+    const Terms o = kernel(p, p.eta > 0, c.n.x(), c.n.y(), c.n.z(), c.delta, c.lever_i, c.lever_j, c.r_eff, c.m_eff,
+                           c.v_i.x(), c.v_i.y(), c.v_i.z(), c.v_j.x(), c.v_j.y(), c.v_j.z(), c.w_i.x(), c.w_i.y(),
+                           c.w_i.z(), c.w_j.x(), c.w_j.y(), c.w_j.z(), history.x(), history.y(), history.z(), dt);
+    history = Vec3(o.hx, o.hy, o.hz);
+    return {Vec3(o.fx, o.fy, o.fz), Vec3(o.tix, o.tiy, o.tiz), Vec3(o.tjx, o.tjy, o.tjz), o.fn, o.u, o.sliding > 0};
   }
 
   // A contact at rest under a normal load (N): its overlap, from load = k_n sqrt(R_eff)

@@ -21,18 +21,21 @@
 
 namespace magalign {
 
-// The interacting partners of one sphere i, gathered into plain arrays so that an evaluator
-// can vectorise over them, and what the evaluator made of each.
+// Interacting pairs gathered into plain arrays, a batch at a time across the rows of the
+// loop, so that an evaluator can vectorise over them, and what the evaluator made of each.
 struct PairBatch {
   static constexpr int kSize = 64;
   int n = 0;                                       // pairs held
+  int i[kSize];                                    // owner (pairs in list order: by owner, then partner)
   int j[kSize];                                    // partner
   int k[kSize];                                    // its slot in the list (for per-pair history)
   int at[kSize];                                   // the partner's entry in the sums f and t
   double rx[kSize], ry[kSize], rz[kSize], r2[kSize];  // r = x_i - x_j, m; |r|^2
-  // The partner's per-sphere vector, for an evaluator that asks for one (a dipole's moment;
-  // HOOMD-blue's needsCharge), gathered with the pair so that the evaluation can vectorise.
-  double qx[kSize], qy[kSize], qz[kSize];
+  // The owner's and the partner's per-sphere vectors, for an evaluator that asks for them (a
+  // dipole's moment; HOOMD-blue's needsCharge), gathered with the pair so that the
+  // evaluation can vectorise.
+  double px[kSize], py[kSize], pz[kSize];  // the owner's
+  double qx[kSize], qy[kSize], qz[kSize];  // the partner's
   // Filled by the evaluator: the force on i (j gets minus it), the torques on i and on j,
   // the pair's energy.
   double fx[kSize], fy[kSize], fz[kSize];
@@ -49,18 +52,26 @@ struct PairBatch {
 
 // A pair evaluator provides
 //   bool interacts(int i, int j, int k, double r2);  // the pair at list slot k, |x_i - x_j|^2 = r2
-//   void evaluate(int i, PairBatch& b);             // fill the outputs of b's n pairs
-//   const Vec3* partner_vector;                     // (n_spheres x 3) to gather into q, or nullptr
+//   void evaluate(PairBatch& b);                    // fill the outputs of b's n pairs
+//   const Vec3* partner_vector;                     // (n_spheres x 3) to gather into p and q, or nullptr
 // interacts may update the pair's history (a contact that has parted forgets its spring).
 
-// Adds each pair's contributions in list order, i's own sum last for each i, so that the
-// result does not depend on the batch size or on how an evaluator vectorises (pair_loop.cpp).
-void accumulate_pairs(const PairBatch& b, Vec3& fi, Vec3& ti, Vec3* f, Vec3* t, double& energy);
+// The sums of the row being added up: its owner and what its pairs gave it so far.
+struct RowSums {
+  int i = -1;
+  Vec3 f = Vec3::Zero(), t = Vec3::Zero();
+};
+
+// Adds each pair's contributions in list order, and each owner's own sum once its row is
+// done (row.i < 0: none yet), so that the result does not depend on the batch size or on how
+// an evaluator vectorises (pair_loop.cpp). Sphere i's entry in f and t is i - begin.
+void accumulate_pairs(const PairBatch& b, int begin, RowSums& row, Vec3* f, Vec3* t, double& energy);
 
 template <class Pair>
-void flush_pairs(Pair& pair, PairBatch& b, int i, Vec3& fi, Vec3& ti, Vec3* f, Vec3* t, double& energy) {
-  pair.evaluate(i, b);
-  accumulate_pairs(b, fi, ti, f, t, energy);
+void flush_pairs(Pair& pair, PairBatch& b, int begin, RowSums& row, Vec3* f, Vec3* t, double& energy) {
+  pair.evaluate(b);
+  accumulate_pairs(b, begin, row, f, t, energy);
+  b.n = 0;
 }
 
 // Forces and torques of every interacting pair of `list` owned by the spheres begin ... end-1
@@ -71,27 +82,26 @@ template <class Pair>
 void pair_loop(const NeighbourList& list, const Vec3* x, int begin, int end, Pair& pair, Vec3* f, Vec3* t,
                const int* at, double& energy) {
   PairBatch b;
+  RowSums row;
   const int* start = list.start.data();
   const int* partner = list.j.data();
   const Vec3* q = pair.partner_vector;
   for (int i = begin; i < end; ++i) {
     const Vec3 xi = x[i];
-    Vec3 fi = Vec3::Zero(), ti = Vec3::Zero();
-    int p = 0;  // pairs in the batch
     for (int k = start[i]; k < start[i + 1]; ++k) {
       const int j = partner[k];
       const Vec3 r = xi - x[j];
       const double r2 = r.squaredNorm();
       if (!pair.interacts(i, j, k, r2)) continue;
-      b.j[p] = j, b.k[p] = k, b.at[p] = at[k];
+      const int p = b.n;
+      b.i[p] = i, b.j[p] = j, b.k[p] = k, b.at[p] = at[k];
       b.rx[p] = r.x(), b.ry[p] = r.y(), b.rz[p] = r.z(), b.r2[p] = r2;
-      if (q) b.qx[p] = q[j].x(), b.qy[p] = q[j].y(), b.qz[p] = q[j].z();
-      if (++p == PairBatch::kSize) b.n = p, p = 0, flush_pairs(pair, b, i, fi, ti, f, t, energy);
+      if (q) b.px[p] = q[i].x(), b.py[p] = q[i].y(), b.pz[p] = q[i].z(), b.qx[p] = q[j].x(), b.qy[p] = q[j].y(), b.qz[p] = q[j].z();
+      if (++b.n == PairBatch::kSize) flush_pairs(pair, b, begin, row, f, t, energy);
     }
-    if (p) b.n = p, flush_pairs(pair, b, i, fi, ti, f, t, energy);
-    f[i - begin] += fi;
-    t[i - begin] += ti;
   }
+  if (b.n) flush_pairs(pair, b, begin, row, f, t, energy);
+  if (row.i >= 0) f[row.i - begin] += row.f, t[row.i - begin] += row.t;
 }
 
 // A one-body evaluator provides

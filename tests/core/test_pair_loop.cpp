@@ -12,8 +12,8 @@
 namespace magalign {
 namespace {
 
-// A linear spring between spheres closer than `range`, a torque k (r x q_j) on i and its
-// opposite on j, energy k r^2 / 2; counts what it was shown.
+// A linear spring between spheres closer than `range`, a torque k (r x q_j) on i and
+// -k (r x q_i) on j, energy k r^2 / 2; counts what it was shown.
 struct SpringPairs {
   double k, range;
   const Vec3* partner_vector;
@@ -23,11 +23,11 @@ struct SpringPairs {
     ++asked;
     return r2 < range * range;
   }
-  void evaluate(int, PairBatch& b) {
+  void evaluate(PairBatch& b) {
     for (int p = 0; p < b.n; ++p) {
       const Vec3 r(b.rx[p], b.ry[p], b.rz[p]);
-      const Vec3 q(b.qx[p], b.qy[p], b.qz[p]);
-      b.set(p, -k * r, k * r.cross(q), -k * r.cross(q), 0.5 * k * b.r2[p]);
+      const Vec3 qi(b.px[p], b.py[p], b.pz[p]), qj(b.qx[p], b.qy[p], b.qz[p]);
+      b.set(p, -k * r, k * r.cross(qj), -k * r.cross(qi), 0.5 * k * b.r2[p]);
       ++evaluated;
     }
   }
@@ -44,45 +44,58 @@ NeighbourList all_pairs(int n) {
   return l;
 }
 
-TEST(PairLoop, EveryInteractingPairOnceWithNewtonsThirdLaw) {
-  // 150 spheres on a line 1 apart: sphere 0 has 149 listed partners (more than two batches).
+// 150 spheres on a curve about 1 apart: with a range of 100, sphere 0 has 149 listed
+// partners (more than two batches); with a range of 3, rows of a few pairs, so that a batch
+// holds many rows.
+class PairLoopRange : public ::testing::TestWithParam<double> {};
+
+TEST_P(PairLoopRange, EveryInteractingPairOnceWithNewtonsThirdLawInListOrder) {
   const int n = 150;
+  const double range = GetParam();
   std::vector<Vec3> x(n), q(n);
-  for (int i = 0; i < n; ++i) x[i] = Vec3(i, 0.1 * i * i, 0), q[i] = Vec3(0, 0, 1 + i);
+  for (int i = 0; i < n; ++i) x[i] = Vec3(i, 0.001 * i * i, 0), q[i] = Vec3(0, 0, 1 + i);
   const NeighbourList list = all_pairs(n);
-  SpringPairs pair{2.0, 100.0, q.data()};
+  SpringPairs pair{2.0, range, q.data()};
   std::vector<Vec3> f(n, Vec3::Zero()), t(n, Vec3::Zero());
   double energy = 0;
   const std::vector<int> at(list.j.begin(), list.j.end());  // sums of all spheres from 0
   pair_loop(list, x.data(), 0, n, pair, f.data(), t.data(), at.data(), energy);
 
-  // The same sums pair by pair.
+  // The same sums pair by pair in the loop's promised order: each pair's share to its partner
+  // in list order, the owner's own sum (of its row, in order) once its row is done.
   std::vector<Vec3> fw(n, Vec3::Zero()), tw(n, Vec3::Zero());
   double ew = 0;
   int within = 0;
-  for (int i = 0; i < n; ++i)
+  for (int i = 0; i < n; ++i) {
+    Vec3 fi = Vec3::Zero(), ti = Vec3::Zero();
     for (int j = i + 1; j < n; ++j) {
       const Vec3 r = x[i] - x[j];
-      if (r.norm() >= 100) continue;
+      if (r.squaredNorm() >= range * range) continue;
       ++within;
-      fw[i] -= 2 * r, fw[j] += 2 * r;
-      tw[i] += 2 * r.cross(q[j]), tw[j] -= 2 * r.cross(q[j]);
-      ew += r.squaredNorm();
+      const Vec3 force = -2 * r;
+      fi += force, fw[j] -= force;
+      ti += 2 * r.cross(q[j]), tw[j] += -2 * r.cross(q[i]);
+      ew += 0.5 * 2 * r.squaredNorm();
     }
+    fw[i] += fi, tw[i] += ti;
+  }
   EXPECT_EQ(pair.asked, n * (n - 1) / 2);
   EXPECT_EQ(pair.evaluated, within);
   ASSERT_GT(within, 200);
   ASSERT_LT(within, n * (n - 1) / 2);  // the range left some listed pairs out
-  Vec3 total = Vec3::Zero(), torque = Vec3::Zero();
+  Vec3 total = Vec3::Zero();
   for (int i = 0; i < n; ++i) {
-    EXPECT_LE((f[i] - fw[i]).norm(), 1e-9 * fw[i].norm() + 1e-9) << "force on " << i;
-    EXPECT_LE((t[i] - tw[i]).norm(), 1e-9 * tw[i].norm() + 1e-9) << "torque on " << i;
-    total += f[i], torque += t[i];
+    for (int a = 0; a < 3; ++a) {
+      EXPECT_EQ(f[i][a], fw[i][a]) << "force on " << i;
+      EXPECT_EQ(t[i][a], tw[i][a]) << "torque on " << i;
+    }
+    total += f[i];
   }
   EXPECT_LE(total.norm(), 1e-9);
-  EXPECT_LE(torque.norm(), 1e-7);
-  EXPECT_NEAR(energy, ew, 1e-12 * ew);
+  EXPECT_EQ(energy, ew);
 }
+
+INSTANTIATE_TEST_SUITE_P(Ranges, PairLoopRange, ::testing::Values(100.0, 3.0));
 
 // Spheres below z = 1 get a push; the rest are never handed to evaluate.
 struct FloorPush {
