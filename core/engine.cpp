@@ -51,22 +51,21 @@ Quat rotate(const Quat& q, const Vec3& w, double dt) {
 
 // A half-kick of n spheres that are bodies, on plain arrays so that the loops vectorise:
 // v += (half / m) f, w += (half / I) tau, and when slow the dipoles' impulse of a cycle
-// (cycle = k half), each a product and a sum on its own, so that every clone gives the same bits.
+// (cycle = k half), each a product and a sum on its own, so that every clone gives the same
+// bits. inv_mass and inv_inertia hold each sphere's 1/m and 1/I three times, beside v and w.
 MAGALIGN_TARGET_CLONES("avx512f", "avx2", "default")
 void kick_spheres(int n, double half, double cycle, bool slow, const double* __restrict inv_mass,
                   const double* __restrict inv_inertia, const double* __restrict f, const double* __restrict tau,
                   const double* __restrict f_slow, const double* __restrict tau_slow, double* __restrict v,
                   double* __restrict w) {
   for (int i = 0; i < 3 * n; ++i) {
-    const int b = i / 3;
-    v[i] += (half * inv_mass[b]) * f[i];
-    w[i] += (half * inv_inertia[3 * b]) * tau[i];
+    v[i] += (half * inv_mass[i]) * f[i];
+    w[i] += (half * inv_inertia[i]) * tau[i];
   }
   if (slow)
     for (int i = 0; i < 3 * n; ++i) {
-      const int b = i / 3;
-      v[i] += (cycle * inv_mass[b]) * f_slow[i];
-      w[i] += (cycle * inv_inertia[3 * b]) * tau_slow[i];
+      v[i] += (cycle * inv_mass[i]) * f_slow[i];
+      w[i] += (cycle * inv_inertia[i]) * tau_slow[i];
     }
 }
 
@@ -242,6 +241,8 @@ Engine::Engine(const Model& model, State state, bool dipoles, bool field_on, int
   for (int b = 0; b < m.n_bodies; ++b) {
     inv_mass_.push_back(1.0 / m.body_mass[b]);
     inv_inertia_.push_back(m.body_inertia[b].cwiseInverse());
+    if (!m.spheres_are_bodies) continue;
+    for (int a = 0; a < 3; ++a) kick_mass_.push_back(inv_mass_[b]), kick_inertia_.push_back(inv_inertia_[b].x());
   }
   // Blocks of about 64 spheres, at most 64 blocks: enough to share among threads, few enough
   // that the per-block sums stay small.
@@ -498,7 +499,7 @@ void Engine::kick_block(int block, double half, bool slow) {
   State& s = st_;
   const int b0 = block_body_[block], count = block_body_[block + 1] - b0;
   auto at = [b0](std::vector<Vec3>& a) { return a.data()->data() + 3 * b0; };
-  kick_spheres(count, half, half * model_->dipole_every, slow, inv_mass_.data() + b0, at(inv_inertia_), at(s.f),
+  kick_spheres(count, half, half * model_->dipole_every, slow, kick_mass_.data() + 3 * b0, kick_inertia_.data() + 3 * b0, at(s.f),
                at(s.tau), slow ? at(s.f_slow) : nullptr, slow ? at(s.tau_slow) : nullptr, at(s.v), at(s.w));
 }
 

@@ -153,6 +153,8 @@ class Engine {
   double contact_cutoff_, dipole_cutoff_;  // list ranges including the skin
   std::vector<double> inv_mass_;    // (n_bodies)
   std::vector<Vec3> inv_inertia_;   // (n_bodies x 3) principal, body frame
+  // Spheres that are bodies: 1/m and 1/I of each, three times, beside v and w (kick_block).
+  std::vector<double> kick_mass_, kick_inertia_;
   ThreadTeam team_;
   // The fixed partition of the loops: block b holds bodies block_body_[b] ... block_body_[b+1]-1
   // and their spheres. It depends on the bed only (DESIGN §14).
