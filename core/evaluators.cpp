@@ -19,35 +19,40 @@ MAGALIGN_TARGET_CLONES("avx512f", "avx2", "default") void dipole_batch(PairBatch
 }
 
 template <bool law>
-[[gnu::always_inline]] inline void contact_lanes(const HertzContact::Params p, bool lever_at_radius, double dt,
-                                                 PairBatch& __restrict b, ContactBatch& __restrict c) {
-  const int n = b.n;
-  for (int k = 0; k < n; ++k) {
-    const double ri = c.ri[k], rj = c.rj[k], mi = c.mi[k], mj = c.mj[k];
-    const double reach = ri + rj;
-    const double dist = std::sqrt(b.r2[k]);
-    const double delta = reach - dist;
-    const double inset = select(lever_at_radius, 0.0, 0.5 * delta);
-    const double nx = b.rx[k] / dist, ny = b.ry[k] / dist, nz = b.rz[k] / dist;
-    const double r_eff = ri * rj / reach, m_eff = mi * mj / (mi + mj);
-    const auto o = HertzContact::kernel(p, law, nx, ny, nz, delta, ri - inset, rj - inset, r_eff, m_eff, c.vix[k],
-                                        c.viy[k], c.viz[k], c.vjx[k], c.vjy[k], c.vjz[k], c.wix[k], c.wiy[k],
-                                        c.wiz[k], c.wjx[k], c.wjy[k], c.wjz[k], c.hx[k], c.hy[k], c.hz[k], dt);
-    b.fx[k] = o.fx, b.fy[k] = o.fy, b.fz[k] = o.fz;
-    b.tix[k] = o.tix, b.tiy[k] = o.tiy, b.tiz[k] = o.tiz, b.tjx[k] = o.tjx, b.tjy[k] = o.tjy, b.tjz[k] = o.tjz;
-    b.u[k] = o.u;
-    c.hx[k] = o.hx, c.hy[k] = o.hy, c.hz[k] = o.hz;
-    c.nx[k] = nx, c.ny[k] = ny, c.nz[k] = nz, c.delta[k] = delta, c.r_eff[k] = r_eff, c.m_eff[k] = m_eff;
-    c.fn[k] = o.fn, c.sliding[k] = o.sliding;
+[[gnu::always_inline]] inline void contact_lanes(const HertzContact::Params p, double dt, ContactBatch& __restrict c) {
+  const int n = c.n;
+  for (int e = 0; e < n; ++e) {
+    const auto o = HertzContact::kernel(p, law, c.nx[e], c.ny[e], c.nz[e], c.delta[e], c.li[e], c.lj[e], c.r_eff[e],
+                                        c.m_eff[e], c.vix[e], c.viy[e], c.viz[e], c.vjx[e], c.vjy[e], c.vjz[e],
+                                        c.wix[e], c.wiy[e], c.wiz[e], c.wjx[e], c.wjy[e], c.wjz[e], c.hx[e], c.hy[e],
+                                        c.hz[e], dt);
+    c.fx[e] = o.fx, c.fy[e] = o.fy, c.fz[e] = o.fz;
+    c.tix[e] = o.tix, c.tiy[e] = o.tiy, c.tiz[e] = o.tiz, c.tjx[e] = o.tjx, c.tjy[e] = o.tjy, c.tjz[e] = o.tjz;
+    c.u[e] = o.u, c.fn[e] = o.fn, c.sliding[e] = o.sliding;
+    c.hx[e] = o.hx, c.hy[e] = o.hy, c.hz[e] = o.hz;
   }
 }
 
 }  // namespace
 
 MAGALIGN_TARGET_CLONES("avx512f", "avx2", "default")
-void contact_batch(const HertzContact::Params& law, bool lever_at_radius, double dt, PairBatch& b, ContactBatch& c) {
-  if (law.eta > 0) contact_lanes<true>(law, lever_at_radius, dt, b, c);
-  else contact_lanes<false>(law, lever_at_radius, dt, b, c);
+void contact_batch(const HertzContact::Params& law, double dt, ContactBatch& c) {
+  if (law.eta > 0) contact_lanes<true>(law, dt, c);
+  else contact_lanes<false>(law, dt, c);
+}
+
+MAGALIGN_TARGET_CLONES("avx512f", "avx2", "default")
+void pair_geometry(bool lever_at_radius, const PairBatch& __restrict b, ContactBatch& __restrict c) {
+  const int n = b.n;
+  for (int p = 0; p < n; ++p) {
+    const double ri = c.ri[p], rj = c.rj[p], mi = c.mi[p], mj = c.mj[p];
+    const double reach = ri + rj;
+    const double dist = std::sqrt(b.r2[p]);
+    const double delta = reach - dist;
+    const double inset = select(lever_at_radius, 0.0, 0.5 * delta);
+    c.nx[p] = b.rx[p] / dist, c.ny[p] = b.ry[p] / dist, c.nz[p] = b.rz[p] / dist, c.delta[p] = delta;
+    c.li[p] = ri - inset, c.lj[p] = rj - inset, c.r_eff[p] = ri * rj / reach, c.m_eff[p] = mi * mj / (mi + mj);
+  }
 }
 
 void DipolePairs::evaluate(PairBatch& b) const { dipole_batch(b, cutoff2); }

@@ -15,24 +15,28 @@
 
 namespace magalign {
 
-// A batch of contacts on plain arrays for the vectorised kernel: in, the spheres' radii,
-// masses, velocities and spins and the springs; out, the geometry and what the pair loop's
-// batch does not hold.
+// A batch of contacts on plain arrays for the vectorised kernel (HertzContact::Input's fields
+// and the spring in, Result's out), of sphere pairs or of spheres and walls.
 struct ContactBatch {
   static constexpr int kSize = PairBatch::kSize;
-  double ri[kSize], rj[kSize], mi[kSize], mj[kSize];
+  int n = 0;
+  int i[kSize], k[kSize];  // walls: the sphere and the wall (pairs: in their PairBatch)
+  double nx[kSize], ny[kSize], nz[kSize], delta[kSize], li[kSize], lj[kSize], r_eff[kSize], m_eff[kSize];
   double vix[kSize], viy[kSize], viz[kSize], vjx[kSize], vjy[kSize], vjz[kSize];
   double wix[kSize], wiy[kSize], wiz[kSize], wjx[kSize], wjy[kSize], wjz[kSize];
   double hx[kSize], hy[kSize], hz[kSize];  // the springs; after the kernel, as they are after the step
-  double nx[kSize], ny[kSize], nz[kSize], delta[kSize], r_eff[kSize], m_eff[kSize];
-  double fn[kSize], sliding[kSize];  // |F_n|; 1 while sliding
+  double fx[kSize], fy[kSize], fz[kSize], tix[kSize], tiy[kSize], tiz[kSize], tjx[kSize], tjy[kSize], tjz[kSize];
+  double u[kSize], fn[kSize], sliding[kSize];  // energy, |F_n|, 1 while sliding
+  double ri[kSize], rj[kSize], mi[kSize], mj[kSize];  // pairs: the spheres' radii and masses
 };
 
-// HertzContact::kernel over a batch's pairs (evaluators.cpp): the contact geometry from r
-// (the contact point at the middle of the overlap, or with lever_at_radius at the radius),
-// the force, torques and energy into b, the rest into c. Pairs that do not overlap come out
-// with figures the caller throws away.
-void contact_batch(const HertzContact::Params& law, bool lever_at_radius, double dt, PairBatch& b, ContactBatch& c);
+// HertzContact::kernel over a batch's n contacts, in vector units (evaluators.cpp). Contacts
+// that do not overlap come out with figures the caller throws away.
+void contact_batch(const HertzContact::Params& law, double dt, ContactBatch& c);
+// The geometry of b's pairs into c, from r and the radii and masses: the normal, the overlap,
+// the levers to the contact point (at the middle of the overlap, or with lever_at_radius at
+// the radius), R_eff and m_eff.
+void pair_geometry(bool lever_at_radius, const PairBatch& b, ContactBatch& c);
 
 // Hertz contacts over the contact list, with its tangential springs (SPEC §4), and the van der
 // Waals adhesion of material.hamaker_J (within its range beyond contact too).
@@ -73,7 +77,9 @@ struct ContactPairs {
       const Vec3& h = list.history[b.k[p]];
       c.hx[p] = h.x(), c.hy[p] = h.y(), c.hz[p] = h.z();
     }
-    contact_batch(law, m.lever_at_radius, dt, b, c);
+    c.n = b.n;
+    pair_geometry(m.lever_at_radius, b, c);
+    contact_batch(law, dt, c);
     for (int p = 0; p < b.n; ++p) {
       const int i = b.i[p], j = b.j[p], k = b.k[p];
       const double delta = c.delta[p];
@@ -81,6 +87,8 @@ struct ContactPairs {
       if (delta > 0) {
         list.touching[k] = 1;
         list.history[k] = Vec3(c.hx[p], c.hy[p], c.hz[p]);
+        b.set(p, Vec3(c.fx[p], c.fy[p], c.fz[p]), Vec3(c.tix[p], c.tiy[p], c.tiz[p]), Vec3(c.tjx[p], c.tjy[p], c.tjz[p]),
+              c.u[p]);
         if (m.rolling.mu > 0)
           add_rolling(b, p, n, c.r_eff[p], c.m_eff[p], delta, w[i], w[j], c.fn[p], list.rolling[k]);
         ++stats.contacts;
@@ -173,42 +181,69 @@ class WallContacts {
     return (touching_[i] != 0) | (room < radius_[i]);
   }
 
-  void evaluate(int i, Vec3& f, Vec3& t, double& energy) {
-    const double ri = radius_[i];
-    unsigned bits = touching_[i];
-    const Vec3& p = x_[i];
-    const double mi = m_.body_mass[m_.sphere_body[i]];
-    Vec3* springs = history_ + static_cast<size_t>(i) * walls_;
-    for (int k = 0; k < walls_; ++k) {
-      const unsigned bit = 1u << k;
-      const double delta = ri - sign_[k] * (p[axis_[k]] - position_[k]);
-      if (delta <= 0) {
-        if (bits & bit) {
-          bits &= ~bit, springs[k].setZero();
-          if (rolling_) rolling_[static_cast<size_t>(i) * walls_ + k].setZero();
+  // The contacts of the spheres take[0 ... count-1] with the walls, in sphere and then wall
+  // order, through the vectorised kernel a batch at a time.
+  void evaluate_batch(const int* take, int count, Vec3* f, Vec3* t, double& energy) {
+    ContactBatch& c = batch_;
+    c.n = 0;
+    for (int s = 0; s < count; ++s) {
+      const int i = take[s];
+      const double ri = radius_[i];
+      unsigned bits = touching_[i];
+      const Vec3& p = x_[i];
+      const double mi = m_.body_mass[m_.sphere_body[i]];
+      Vec3* springs = history_ + static_cast<size_t>(i) * walls_;
+      for (int k = 0; k < walls_; ++k) {
+        const unsigned bit = 1u << k;
+        const double delta = ri - sign_[k] * (p[axis_[k]] - position_[k]);
+        if (delta <= 0) {
+          if (bits & bit) {
+            bits &= ~bit, springs[k].setZero();
+            if (rolling_) rolling_[static_cast<size_t>(i) * walls_ + k].setZero();
+          }
+          continue;
         }
-        continue;
+        bits |= bit;
+        // A wall: the partner of infinite mass and radius, at rest or moving as the lid.
+        const int e = c.n++;
+        c.i[e] = i, c.k[e] = k;
+        c.nx[e] = normal_[k].x(), c.ny[e] = normal_[k].y(), c.nz[e] = normal_[k].z(), c.delta[e] = delta;
+        c.li[e] = m_.lever_at_radius ? ri : ri - 0.5 * delta, c.lj[e] = 0.0, c.r_eff[e] = ri, c.m_eff[e] = mi;
+        c.vix[e] = v_[i].x(), c.viy[e] = v_[i].y(), c.viz[e] = v_[i].z();
+        c.vjx[e] = velocity_[k].x(), c.vjy[e] = velocity_[k].y(), c.vjz[e] = velocity_[k].z();
+        c.wix[e] = w_[i].x(), c.wiy[e] = w_[i].y(), c.wiz[e] = w_[i].z(), c.wjx[e] = 0.0, c.wjy[e] = 0.0, c.wjz[e] = 0.0;
+        c.hx[e] = springs[k].x(), c.hy[e] = springs[k].y(), c.hz[e] = springs[k].z();
+        if (c.n == ContactBatch::kSize) flush(f, t, energy);
       }
-      const HertzContact::Input in{normal_[k], delta, m_.lever_at_radius ? ri : ri - 0.5 * delta, 0.0, ri, mi,
-                                   v_[i], velocity_[k], w_[i], Vec3::Zero()};
-      bits |= bit;
-      const auto c = HertzContact::evaluate(law_, in, springs[k], dt_);
-      f += c.force;
-      t += c.torque_i;
-      energy += c.energy;
-      if (rolling_) {  // a wall: R_eff = R_i, m_eff = m_i, at rest
-        const auto r = RollingResistance::evaluate(m_.rolling, law_, in.n, ri, mi, delta, w_[i],
-                                                   Vec3::Zero(), c.normal_force,
-                                                   rolling_[static_cast<size_t>(i) * walls_ + k], dt_);
-        t += r.torque_i;
-        energy += r.energy;
-      }
-      if (delta > stats_.max_overlap) stats_.max_overlap = delta, stats_.worst_i = i, stats_.worst_j = -1 - k;
+      touching_[i] = static_cast<std::uint8_t>(bits);
     }
-    touching_[i] = static_cast<std::uint8_t>(bits);
+    if (c.n) flush(f, t, energy);
   }
 
  private:
+  // The kernel over the batch, then each contact's spring, force, torque, energy, rolling
+  // and figures in the batch's order.
+  void flush(Vec3* f, Vec3* t, double& energy) {
+    ContactBatch& c = batch_;
+    contact_batch(law_, dt_, c);
+    for (int e = 0; e < c.n; ++e) {
+      const int i = c.i[e], k = c.k[e];
+      history_[static_cast<size_t>(i) * walls_ + k] = Vec3(c.hx[e], c.hy[e], c.hz[e]);
+      f[i] += Vec3(c.fx[e], c.fy[e], c.fz[e]);
+      t[i] += Vec3(c.tix[e], c.tiy[e], c.tiz[e]);
+      energy += c.u[e];
+      if (rolling_) {  // a wall: R_eff = R_i, m_eff = m_i, at rest
+        const auto r = RollingResistance::evaluate(m_.rolling, law_, normal_[k], c.r_eff[e], c.m_eff[e], c.delta[e],
+                                                   w_[i], Vec3::Zero(), c.fn[e],
+                                                   rolling_[static_cast<size_t>(i) * walls_ + k], dt_);
+        t[i] += r.torque_i;
+        energy += r.energy;
+      }
+      if (c.delta[e] > stats_.max_overlap) stats_.max_overlap = c.delta[e], stats_.worst_i = i, stats_.worst_j = -1 - k;
+    }
+    c.n = 0;
+  }
+
   const Model& m_;
   const HertzContact::Params& law_;
   const double* radius_;  // (n_spheres)
@@ -226,6 +261,7 @@ class WallContacts {
   Vec3 normal_[kMaxWalls], velocity_[kMaxWalls];
   // The box the walls leave free, per axis: the innermost wall facing + and facing -.
   Vec3 low_ = Vec3::Constant(-INFINITY), high_ = Vec3::Constant(INFINITY);
+  ContactBatch batch_;
 };
 
 // Torque and Zeeman energy of every moment in the applied field (SPEC §2).

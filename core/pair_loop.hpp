@@ -129,6 +129,8 @@ void pair_loop(const NeighbourList& list, const Vec3* x, int begin, int end, Pai
 // A one-body evaluator provides
 //   bool acts_on(int i) const;                                  // cheap: whether to evaluate i
 //   void evaluate(int i, Vec3& f_i, Vec3& t_i, double& energy);  // adds its part for sphere i
+// or in place of evaluate, for spheres in order (to vectorise over them)
+//   void evaluate_batch(const int* take, int count, Vec3* f, Vec3* t, double& energy);
 // The spheres it acts on are gathered a batch at a time by the cheap test alone, which then
 // runs without the stores of the evaluation in between (most spheres touch no wall).
 // Spheres begin ... end-1.
@@ -143,7 +145,10 @@ void one_body_loop(int begin, int end, Body& body, Vec3* f, Vec3* t, double& ene
       take[count] = i;
       count += body.acts_on(i);
     }
-    for (int k = 0; k < count; ++k) body.evaluate(take[k], f[take[k]], t[take[k]], energy);
+    if constexpr (requires { body.evaluate_batch(take, count, f, t, energy); })
+      body.evaluate_batch(take, count, f, t, energy);
+    else
+      for (int k = 0; k < count; ++k) body.evaluate(take[k], f[take[k]], t[take[k]], energy);
   }
 }
 
