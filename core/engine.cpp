@@ -69,52 +69,64 @@ void kick_spheres(int n, double half, double cycle, bool slow, const double* __r
     }
 }
 
+// Eight spheres at a time, one per lane of the compiler's vector types (in an AVX-512 clone
+// one register): w, q -> q rotated, as rotate() within its series; a sphere beyond it by
+// rotate() itself.
+using Lanes = double __attribute__((vector_size(64)));
+using LaneMask = long long __attribute__((vector_size(64)));  // a comparison's lanes: -1 or 0
+
 // rotate() of n spheres' orientations q (x, y, z, w each) by their w, then (unless ms is
 // null) their moments ms = moment sign (q e) as sync_block() sets them, and (unless x_ref is
-// null) the largest squared distance of x from x_ref, on plain arrays so that the loops
-// vectorise; each clone gives rotate()'s bits. Returns that distance (0 without x_ref, NaN
-// if any is NaN), or -1, having changed nothing, if a half-angle is beyond rotate()'s series.
+// null) the largest squared distance of x from x_ref, on plain arrays. Each clone gives
+// rotate()'s bits (no fused multiply-add). Returns that distance (0 without x_ref; NaN if
+// any is NaN).
 MAGALIGN_TARGET_CLONES("avx512f", "avx2", "default")
 double rotate_spheres(int n, double dt, const double* __restrict w, const double* __restrict moment,
                       const double* __restrict sign, Vec3 axis, const double* __restrict x,
                       const double* __restrict x_ref, double* __restrict q, double* __restrict ms) {
-  int beyond = 0;
-  for (int i = 0; i < n; ++i) {
-    const double wx = w[3 * i], wy = w[3 * i + 1], wz = w[3 * i + 2];
-    beyond += !(0.25 * ((wx * wx + wy * wy) + wz * wz) * dt * dt < 1e-6);
-  }
-  if (beyond) return -1;
-  for (int i = 0; i < n; ++i) {
-    const double wx = w[3 * i], wy = w[3 * i + 1], wz = w[3 * i + 2];
-    const double w2 = (wx * wx + wy * wy) + wz * wz;
-    const double h2 = 0.25 * w2 * dt * dt;
-    const double c = 1 - h2 * (0.5 - h2 * (1.0 / 24));
-    const double s = 0.5 * dt * (1 - h2 * (1.0 / 6 - h2 * (1.0 / 120)));
-    const double aw = c, ax = s * wx, ay = s * wy, az = s * wz;  // dq
-    const double bx = q[4 * i], by = q[4 * i + 1], bz = q[4 * i + 2], bw = q[4 * i + 3];
-    // Eigen's dq * q (its SSE2 order), then one Newton step towards unit length.
-    double rx = (aw * bx + ay * bz) - (az * by - ax * bw), ry = (aw * by + ay * bw) + (az * bx - ax * bz);
-    double rz = (aw * bz - ay * bx) + (az * bw + ax * by), rw = (aw * bw - ay * by) - (az * bz + ax * bx);
-    const double norm = 0.5 * (3.0 - ((rx * rx + rz * rz) + (ry * ry + rw * rw)));
-    // A sphere at rest keeps its orientation.
-    const bool still = w2 == 0;
-    q[4 * i] = select(still, bx, rx * norm), q[4 * i + 1] = select(still, by, ry * norm);
-    q[4 * i + 2] = select(still, bz, rz * norm), q[4 * i + 3] = select(still, bw, rw * norm);
-  }
-  if (ms) {
-    const double ex = axis.x(), ey = axis.y(), ez = axis.z();
-    for (int i = 0; i < n; ++i) {  // Eigen's q * e: e + 2 w (u x e) + u x (2 u x e)
-      const double rx = q[4 * i], ry = q[4 * i + 1], rz = q[4 * i + 2], rw = q[4 * i + 3];
-      double u0 = ry * ez - rz * ey, u1 = rz * ex - rx * ez, u2 = rx * ey - ry * ex;
-      u0 += u0, u1 += u1, u2 += u2;
+  constexpr int L = 8;
+  const double ex = axis.x(), ey = axis.y(), ez = axis.z();
+  for (int i0 = 0; i0 < n; i0 += L) {
+    const int m = std::min(L, n - i0);
+    Lanes wx = {}, wy = {}, wz = {}, bx = {}, by = {}, bz = {}, bw = {};
+    for (int l = 0; l < m; ++l) {
+      const int i = i0 + l;
+      wx[l] = w[3 * i], wy[l] = w[3 * i + 1], wz[l] = w[3 * i + 2];
+      bx[l] = q[4 * i], by[l] = q[4 * i + 1], bz[l] = q[4 * i + 2], bw[l] = q[4 * i + 3];
+    }
+    const Lanes w2 = (wx * wx + wy * wy) + wz * wz;
+    const Lanes h2 = 0.25 * w2 * dt * dt;
+    const LaneMask big = !(h2 < 1e-6);
+    const Lanes c = 1 - h2 * (0.5 - h2 * (1.0 / 24));
+    const Lanes s = 0.5 * dt * (1 - h2 * (1.0 / 6 - h2 * (1.0 / 120)));
+    const Lanes aw = c, ax = s * wx, ay = s * wy, az = s * wz;
+    Lanes rx = (aw * bx + ay * bz) - (az * by - ax * bw), ry = (aw * by + ay * bw) + (az * bx - ax * bz);
+    Lanes rz = (aw * bz - ay * bx) + (az * bw + ax * by), rw = (aw * bw - ay * by) - (az * bz + ax * bx);
+    const Lanes norm = 0.5 * (3.0 - ((rx * rx + rz * rz) + (ry * ry + rw * rw)));
+    const LaneMask still = w2 == 0;
+    rx = still ? bx : rx * norm, ry = still ? by : ry * norm;  // lane by lane, without a branch
+    rz = still ? bz : rz * norm, rw = still ? bw : rw * norm;
+    for (int l = 0; l < m; ++l)
+      if (big[l]) {
+        const Quat r = rotate(Quat(bw[l], bx[l], by[l], bz[l]), Vec3(wx[l], wy[l], wz[l]), dt);
+        rx[l] = r.x(), ry[l] = r.y(), rz[l] = r.z(), rw[l] = r.w();
+      }
+    for (int l = 0; l < m; ++l) {
+      const int i = i0 + l;
+      q[4 * i] = rx[l], q[4 * i + 1] = ry[l], q[4 * i + 2] = rz[l], q[4 * i + 3] = rw[l];
+    }
+    if (!ms) continue;
+    Lanes u0 = ry * ez - rz * ey, u1 = rz * ex - rx * ez, u2 = rx * ey - ry * ex;
+    u0 += u0, u1 += u1, u2 += u2;
+    const Lanes mx = (ex + rw * u0) + (ry * u2 - rz * u1), my = (ey + rw * u1) + (rz * u0 - rx * u2),
+              mz = (ez + rw * u2) + (rx * u1 - ry * u0);
+    for (int l = 0; l < m; ++l) {
+      const int i = i0 + l;
       const double k = moment[i] * sign[i];
-      ms[3 * i] = k * ((ex + rw * u0) + (ry * u2 - rz * u1));
-      ms[3 * i + 1] = k * ((ey + rw * u1) + (rz * u0 - rx * u2));
-      ms[3 * i + 2] = k * ((ez + rw * u2) + (rx * u1 - ry * u0));
+      ms[3 * i] = k * mx[l], ms[3 * i + 1] = k * my[l], ms[3 * i + 2] = k * mz[l];
     }
   }
   if (!x_ref) return 0;
-  // The largest by its bits: a sum of squares is +0 or more, where the bits order as the values.
   std::int64_t d2 = 0;
   int nan = 0;
   for (int i = 0; i < n; ++i) {
@@ -685,13 +697,10 @@ std::string Engine::step(double dt, StageTimes& times) {
                                        have_ref ? l.x_ref.data()->data() + 3 * b0 : nullptr,
                                        s.q.data()->coeffs().data() + 4 * b0,
                                        sync && !induced ? s.ms.data()->data() + 3 * b0 : nullptr);
-      const bool rotated = d2 >= 0 || std::isnan(d2);
-      if (rotated && !(sync && induced)) {
+      if (!(sync && induced)) {
         moved2_[blk] = d2;
         return;
       }
-      if (!rotated)
-        for (int b = b0; b < b0 + count; ++b) s.q[b] = rotate(s.q[b], s.w[b], dt);  // beyond the series
     } else {
       for (int b = b0; b < b0 + count; ++b) {
         kick(b, half, cycle_starts);

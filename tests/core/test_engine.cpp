@@ -293,9 +293,9 @@ TEST(EngineField, SmallAngleOscillationPeriod) {
 }
 
 // Free spheres spinning about one axis in a zero field (so that their moments follow their
-// orientations): each moment turns about it by |w| t, whether its block steps in vector units
-// (every half-angle per step in the rotation's series) or one by one (a sphere of the block
-// spins too fast for the series), and a slow sphere's bits do not depend on which.
+// orientations): each moment turns about it by |w| t, whether it is rotated in vector lanes
+// (its half-angle per step in the rotation's series) or by the exact rotation (a spin too fast
+// for the series), and a slow sphere's bits do not depend on a fast one beside it.
 TEST(EngineRotation, FreeSpinTurnsTheMomentByItsAngleOnEitherPath) {
   const double dt = 1e-10;
   const Quat start = random_rotation(0.3, 0.6, 0.8);
