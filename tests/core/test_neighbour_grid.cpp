@@ -91,23 +91,32 @@ TEST_P(NeighbourCutoff, ListEqualsBruteForcePairs) {
 // Contact range + skin; the default dipole cutoff 2.5 d + skin; wider than the box (one cell).
 INSTANTIATE_TEST_SUITE_P(Cutoffs, NeighbourCutoff, ::testing::Values(1.1, 2.6, 12.0));
 
-// A denser bed, numbered at random and then in space (along x): the search's cells reach one
-// to three cells out as the range grows, and a row's partners are put in order by a bitmap
-// when their numbers are close (the spatial numbering) and by sorting when not.
+// A denser bed, numbered at random and then in space (along x): as the range grows the
+// search's cells reach one (0.6 and 1.1 d), two (2.6 d) and three (3.2 d) cells out, and a
+// row's partners are put in order by a bitmap when their numbers are close (the spatial
+// numbering) and by sorting when not. Row by row against brute force, without a set of all
+// pairs (the sanitized build keeps what a test allocated, and a later test forks).
 TEST(NeighbourGrid, ListEqualsBruteForceInAnyNumbering) {
-  const int n = 3000;
+  const int n = 2000;
   auto x = random_positions(n, 31);
   const auto body = own_bodies(n);
   for (bool spatial : {false, true}) {
     if (spatial) std::sort(x.begin(), x.end(), [](const Vec3& a, const Vec3& b) { return a.x() < b.x(); });
-    for (double cutoff : {0.6 * kD, 1.1 * kD, 2.6 * kD, 4.0 * kD}) {
+    for (double cutoff : {0.6 * kD, 1.1 * kD, 2.6 * kD, 3.2 * kD}) {
       NeighbourList nl;
       build_neighbours(nl, x.data(), n, body, cutoff, kBox.lo, kBox.hi);
-      const PairSet expected = brute_force(x, body, cutoff);
-      ASSERT_GT(expected.size(), 1000u);
-      EXPECT_EQ(listed(nl, n), expected) << "cutoff " << cutoff / kD << " d, spatial " << spatial;
-      for (int i = 0; i < n; ++i)
-        EXPECT_TRUE(std::is_sorted(nl.j.begin() + nl.start[i], nl.j.begin() + nl.start[i + 1])) << i;
+      ASSERT_EQ(static_cast<int>(nl.start.size()), n + 1);
+      long pairs = 0;
+      std::vector<int> expected;
+      for (int i = 0; i < n; ++i) {
+        expected.clear();
+        for (int j = i + 1; j < n; ++j)
+          if ((x[i] - x[j]).squaredNorm() < cutoff * cutoff) expected.push_back(j);
+        const std::vector<int> row(nl.j.begin() + nl.start[i], nl.j.begin() + nl.start[i + 1]);
+        ASSERT_EQ(row, expected) << "sphere " << i << ", cutoff " << cutoff / kD << " d, spatial " << spatial;
+        pairs += static_cast<long>(expected.size());
+      }
+      EXPECT_GT(pairs, 1000);
     }
   }
 }
