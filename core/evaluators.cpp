@@ -6,15 +6,12 @@ namespace {
 // The dipole kernel over a batch (the owners' moments in p, the partners' in q), in an
 // AVX-512 or AVX2 clone where the CPU has one. No clone uses fused multiply-add
 // (-ffp-contract=off), so all give the same bits.
-// Pairs at or beyond the cutoff get zeros.
-MAGALIGN_TARGET_CLONES("avx512f", "avx2", "default") void dipole_batch(PairBatch& b, double cutoff2) {
+MAGALIGN_TARGET_CLONES("avx512f", "avx2", "default") void dipole_batch(PairBatch& b) {
   for (int p = 0; p < b.n; ++p) {
     const auto o = DipoleDipole::kernel(b.rx[p], b.ry[p], b.rz[p], b.px[p], b.py[p], b.pz[p], b.qx[p], b.qy[p], b.qz[p]);
-    const bool in = b.r2[p] < cutoff2;
-    b.fx[p] = select(in, o.fx, 0.0), b.fy[p] = select(in, o.fy, 0.0), b.fz[p] = select(in, o.fz, 0.0);
-    b.tix[p] = select(in, o.tix, 0.0), b.tiy[p] = select(in, o.tiy, 0.0), b.tiz[p] = select(in, o.tiz, 0.0);
-    b.tjx[p] = select(in, o.tjx, 0.0), b.tjy[p] = select(in, o.tjy, 0.0), b.tjz[p] = select(in, o.tjz, 0.0);
-    b.u[p] = select(in, o.u, 0.0);
+    b.fx[p] = o.fx, b.fy[p] = o.fy, b.fz[p] = o.fz;
+    b.tix[p] = o.tix, b.tiy[p] = o.tiy, b.tiz[p] = o.tiz;
+    b.tjx[p] = o.tjx, b.tjy[p] = o.tjy, b.tjz[p] = o.tjz, b.u[p] = o.u;
   }
 }
 
@@ -55,6 +52,6 @@ void pair_geometry(bool lever_at_radius, const PairBatch& __restrict b, ContactB
   }
 }
 
-void DipolePairs::evaluate(PairBatch& b) const { dipole_batch(b, cutoff2); }
+void DipolePairs::evaluate(PairBatch& b) const { dipole_batch(b); }
 
 }  // namespace magalign

@@ -122,9 +122,8 @@ struct ContactPairs {
 struct DipolePairs {
   const Vec3* partner_vector;  // (n_spheres x 3) world moments, A m^2
   double cutoff2;              // m^2; infinity: every listed pair
-  // Every listed pair, zeros beyond the cutoff.
-  static constexpr bool kEveryListedPair = true;
 
+  bool interacts(int, int, int, double r2) const { return r2 < cutoff2; }
   void evaluate(PairBatch& b) const;  // vectorised (evaluators.cpp)
 };
 

@@ -20,30 +20,4 @@ MAGALIGN_TARGET_CLONES("avx2", "default") void accumulate_pairs(const PairBatch&
   }
 }
 
-// A loop without a branch per pair, on plain arrays in vector clones (moves and a
-// subtraction only: the same bits in every clone).
-MAGALIGN_TARGET_CLONES("avx512f", "avx2", "default")
-void gather_row(PairBatch& __restrict b, int i, int k, int take, const Vec3* x, const int* __restrict partner,
-                const int* __restrict at, const Vec3* q) {
-  const double* __restrict xs = x->data();
-  const double xi = xs[3 * i], yi = xs[3 * i + 1], zi = xs[3 * i + 2];
-  const int p0 = b.n;
-  for (int c = 0; c < take; ++c) {
-    const int p = p0 + c, j = partner[k + c];
-    b.i[p] = i, b.j[p] = j, b.k[p] = k + c, b.at[p] = at[k + c];
-    const double rx = xi - xs[3 * j], ry = yi - xs[3 * j + 1], rz = zi - xs[3 * j + 2];
-    b.rx[p] = rx, b.ry[p] = ry, b.rz[p] = rz, b.r2[p] = (rx * rx + ry * ry) + rz * rz;
-  }
-  if (q) {
-    const double* __restrict qs = q->data();
-    const double qix = qs[3 * i], qiy = qs[3 * i + 1], qiz = qs[3 * i + 2];
-    for (int c = 0; c < take; ++c) {
-      const int p = p0 + c, j = partner[k + c];
-      b.px[p] = qix, b.py[p] = qiy, b.pz[p] = qiz;
-      b.qx[p] = qs[3 * j], b.qy[p] = qs[3 * j + 1], b.qz[p] = qs[3 * j + 2];
-    }
-  }
-  b.n += take;
-}
-
 }  // namespace magalign

@@ -55,9 +55,6 @@ struct PairBatch {
 //   void evaluate(PairBatch& b);                    // fill the outputs of b's n pairs
 //   const Vec3* partner_vector;                     // (n_spheres x 3) to gather into p and q, or nullptr
 // interacts may update the pair's history (a contact that has parted forgets its spring).
-// An evaluator with `static constexpr bool kEveryListedPair = true` is handed every listed
-// pair instead, without interacts, and gives those that do not interact zeros: the batch then
-// fills without a branch per pair (adding a zero leaves every sum as it was).
 
 // The sums of the row being added up: its owner and what its pairs gave it so far.
 struct RowSums {
@@ -69,15 +66,6 @@ struct RowSums {
 // done (row.i < 0: none yet), so that the result does not depend on the batch size or on how
 // an evaluator vectorises (pair_loop.cpp). Sphere i's entry in f and t is i - begin.
 void accumulate_pairs(const PairBatch& b, int begin, RowSums& row, Vec3* f, Vec3* t, double& energy);
-
-template <class Pair>
-constexpr bool every_listed_pair() {
-  if constexpr (requires { Pair::kEveryListedPair; }) return Pair::kEveryListedPair;
-  return false;
-}
-
-// Row i's list slots k ... k+take-1 appended to the batch (pair_loop.cpp).
-void gather_row(PairBatch& b, int i, int k, int take, const Vec3* x, const int* partner, const int* at, const Vec3* q);
 
 template <class Pair>
 void flush_pairs(Pair& pair, PairBatch& b, int begin, RowSums& row, Vec3* f, Vec3* t, double& energy) {
@@ -98,15 +86,6 @@ void pair_loop(const NeighbourList& list, const Vec3* x, int begin, int end, Pai
   const int* start = list.start.data();
   const int* partner = list.j.data();
   const Vec3* q = pair.partner_vector;
-  if constexpr (every_listed_pair<Pair>()) {
-    for (int i = begin; i < end; ++i)
-      for (int k = start[i]; k < start[i + 1];) {
-        const int take = std::min(start[i + 1] - k, PairBatch::kSize - b.n);
-        gather_row(b, i, k, take, x, partner, at, q);
-        k += take;
-        if (b.n == PairBatch::kSize) flush_pairs(pair, b, begin, row, f, t, energy);
-      }
-  } else {
   for (int i = begin; i < end; ++i) {
     const Vec3 xi = x[i];
     for (int k = start[i]; k < start[i + 1]; ++k) {
@@ -120,7 +99,6 @@ void pair_loop(const NeighbourList& list, const Vec3* x, int begin, int end, Pai
       if (q) b.px[p] = q[i].x(), b.py[p] = q[i].y(), b.pz[p] = q[i].z(), b.qx[p] = q[j].x(), b.qy[p] = q[j].y(), b.qz[p] = q[j].z();
       if (++b.n == PairBatch::kSize) flush_pairs(pair, b, begin, row, f, t, energy);
     }
-  }
   }
   if (b.n) flush_pairs(pair, b, begin, row, f, t, energy);
   if (row.i >= 0) f[row.i - begin] += row.f, t[row.i - begin] += row.t;
